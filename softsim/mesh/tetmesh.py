@@ -1,0 +1,215 @@
+"""`TetMesh`: the one mesh type of the simulator.
+
+Vertices are in metres (float64), tetrahedra are vertex-index quadruples with positive
+orientation: ``det[x1-x0, x2-x0, x3-x0] > 0``. Every tetrahedron carries an integer region
+label, used to assign per-region materials (e.g. the inchworm's stiff grid vs its soft ends).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import MeshError
+
+# Local faces of a tet, ordered so that their normals point out of a positive tet.
+_TET_FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]])
+_TET_EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+
+
+def signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Signed volume of every tetrahedron (positive for positive orientation), in m³."""
+    x = vertices[tets]
+    d = x[:, 1:] - x[:, :1]  # (m, 3 edges, 3 coords)
+    return np.einsum("ij,ij->i", d[:, 0], np.cross(d[:, 1], d[:, 2])) / 6.0
+
+
+@dataclass
+class TetMesh:
+    """A tetrahedral volume mesh.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float array
+        Rest positions in metres.
+    tets : (m, 4) int array
+        Vertex indices of each tetrahedron, positively oriented.
+    regions : (m,) int array, optional
+        Region label of each tetrahedron (default all 0).
+    region_names : dict[int, str], optional
+        Human-readable names of the labels, e.g. ``{0: "ends", 1: "grid"}``.
+
+    Raises
+    ------
+    MeshError
+        On wrong shapes, non-finite coordinates, out-of-range indices, or inverted/degenerate
+        tetrahedra (use :meth:`from_arrays` with ``fix_orientation=True`` to repair inverted ones).
+    """
+
+    vertices: np.ndarray
+    tets: np.ndarray
+    regions: np.ndarray | None = None
+    region_names: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64)
+        self.tets = np.ascontiguousarray(self.tets, dtype=np.int64)
+        if self.vertices.ndim != 2 or self.vertices.shape[1] != 3:
+            raise MeshError(f"vertices must have shape (n, 3), got {self.vertices.shape}")
+        if self.tets.ndim != 2 or self.tets.shape[1] != 4:
+            raise MeshError(f"tets must have shape (m, 4), got {self.tets.shape}")
+        if len(self.tets) == 0:
+            raise MeshError("mesh has no tetrahedra")
+        if not np.all(np.isfinite(self.vertices)):
+            bad = np.flatnonzero(~np.all(np.isfinite(self.vertices), axis=1))
+            raise MeshError(f"{len(bad)} vertices have NaN/inf coordinates (first: vertex {bad[0]})")
+        if self.tets.min() < 0 or self.tets.max() >= len(self.vertices):
+            raise MeshError(f"tet vertex indices out of range [0, {len(self.vertices)})")
+        if self.regions is None:
+            self.regions = np.zeros(len(self.tets), dtype=np.int32)
+        self.regions = np.ascontiguousarray(self.regions, dtype=np.int32)
+        if self.regions.shape != (len(self.tets),):
+            raise MeshError(f"regions must have shape ({len(self.tets)},), got {self.regions.shape}")
+        vol = signed_volumes(self.vertices, self.tets)
+        scale = max(float(np.ptp(self.vertices, axis=0).max()), 1e-300) ** 3
+        degenerate = np.abs(vol) <= 1e-14 * scale
+        if degenerate.any():
+            raise MeshError(f"{int(degenerate.sum())} zero-volume (degenerate) tetrahedra, "
+                            f"first: tet {int(np.flatnonzero(degenerate)[0])}")
+        if (vol < 0).any():
+            raise MeshError(f"{int((vol < 0).sum())} inverted tetrahedra (negative volume), first: tet "
+                            f"{int(np.flatnonzero(vol < 0)[0])}; load with fix_orientation=True to repair")
+
+    @classmethod
+    def from_arrays(cls, vertices, tets, regions=None, region_names=None, fix_orientation=False,
+                    drop_unused=False) -> "TetMesh":
+        """Build a mesh, optionally flipping inverted tets and dropping unreferenced vertices."""
+        vertices = np.asarray(vertices, dtype=np.float64)
+        tets = np.array(tets, dtype=np.int64)
+        if fix_orientation and tets.ndim == 2 and tets.shape[1] == 4 and len(tets):
+            neg = signed_volumes(vertices, tets) < 0
+            tets[neg] = tets[neg][:, [0, 2, 1, 3]]
+        if drop_unused and len(tets):
+            used = np.unique(tets)
+            remap = -np.ones(len(vertices), dtype=np.int64)
+            remap[used] = np.arange(len(used))
+            vertices, tets = vertices[used], remap[tets]
+        return cls(vertices, tets, regions, dict(region_names or {}))
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def n_tets(self) -> int:
+        return len(self.tets)
+
+    def volumes(self) -> np.ndarray:
+        """Volume of each tetrahedron in m³."""
+        return signed_volumes(self.vertices, self.tets)
+
+    def total_volume(self) -> float:
+        """Total volume in m³."""
+        return float(self.volumes().sum())
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)`` corners of the axis-aligned bounding box of the rest positions."""
+        return self.vertices.min(axis=0), self.vertices.max(axis=0)
+
+    def edges(self) -> np.ndarray:
+        """Unique undirected edges, shape (e, 2)."""
+        e = np.sort(self.tets[:, _TET_EDGES].reshape(-1, 2), axis=1)
+        return np.unique(e, axis=0)
+
+    def boundary_faces(self) -> np.ndarray:
+        """Boundary triangles (faces used by exactly one tet), outward oriented, shape (f, 3)."""
+        faces = self.tets[:, _TET_FACES].reshape(-1, 3)
+        key = np.sort(faces, axis=1)
+        _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        return faces[counts[inverse.ravel()] == 1]
+
+    def boundary_vertices(self) -> np.ndarray:
+        """Indices of the vertices on the boundary surface."""
+        return np.unique(self.boundary_faces())
+
+    def select_box(self, lo, hi) -> np.ndarray:
+        """Indices of vertices whose rest position lies in the box ``[lo, hi]`` (inclusive, like
+        SOFA's BoxROI)."""
+        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        inside = np.all((self.vertices >= lo) & (self.vertices <= hi), axis=1)
+        return np.flatnonzero(inside)
+
+    def quality(self) -> "MeshQuality":
+        """Quality report of the tetrahedra (see :class:`MeshQuality`)."""
+        return MeshQuality.of(self)
+
+    def copy(self) -> "TetMesh":
+        return TetMesh(self.vertices.copy(), self.tets.copy(), self.regions.copy(), dict(self.region_names))
+
+    def scaled(self, factor: float) -> "TetMesh":
+        """A copy with coordinates multiplied by ``factor``."""
+        return TetMesh(self.vertices * factor, self.tets.copy(), self.regions.copy(), dict(self.region_names))
+
+    def __repr__(self):
+        lo, hi = self.bounding_box()
+        return (f"TetMesh({self.n_vertices} vertices, {self.n_tets} tets, regions={sorted(set(self.regions.tolist()))}, "
+                f"bbox={np.round(lo, 6).tolist()}..{np.round(hi, 6).tolist()} m)")
+
+
+@dataclass
+class MeshQuality:
+    """Quality figures of a tet mesh. Angles in degrees, volumes in m³.
+
+    ``aspect_ratio`` is the longest edge over the smallest altitude of each tet's faces
+    (radius-free measure; 1.22 for a regular tet).
+    """
+
+    n_tets: int
+    min_dihedral_deg: float
+    max_dihedral_deg: float
+    max_aspect_ratio: float
+    mean_aspect_ratio: float
+    min_volume: float
+    max_volume: float
+    n_inverted: int
+    n_degenerate: int
+
+    @classmethod
+    def of(cls, mesh: TetMesh) -> "MeshQuality":
+        x = mesh.vertices[mesh.tets]
+        vol = signed_volumes(mesh.vertices, mesh.tets)
+        # Face normals (area-weighted) of the 4 faces, outward for positive tets.
+        f = x[:, _TET_FACES]  # (m, 4, 3, 3)
+        n = np.cross(f[:, :, 1] - f[:, :, 0], f[:, :, 2] - f[:, :, 0])
+        area2 = np.linalg.norm(n, axis=2)
+        nu = n / np.maximum(area2, 1e-300)[..., None]
+        # Dihedral angle at the edge shared by faces i, j is pi - angle(n_i, n_j).
+        ii, jj = np.triu_indices(4, 1)
+        cosang = np.clip(np.einsum("mkc,mkc->mk", nu[:, ii], nu[:, jj]), -1, 1)
+        dihedral = np.degrees(np.pi - np.arccos(cosang))
+        edges = x[:, _TET_EDGES[:, 1]] - x[:, _TET_EDGES[:, 0]]
+        longest = np.linalg.norm(edges, axis=2).max(axis=1)
+        altitude = 3.0 * np.abs(vol)[:, None] / np.maximum(area2 / 2.0, 1e-300)
+        aspect = longest / np.maximum(altitude.min(axis=1), 1e-300)
+        scale = max(float(np.ptp(mesh.vertices, axis=0).max()), 1e-300) ** 3
+        return cls(
+            n_tets=mesh.n_tets,
+            min_dihedral_deg=float(dihedral.min()),
+            max_dihedral_deg=float(dihedral.max()),
+            max_aspect_ratio=float(aspect.max()),
+            mean_aspect_ratio=float(aspect.mean()),
+            min_volume=float(vol.min()),
+            max_volume=float(vol.max()),
+            n_inverted=int((vol < 0).sum()),
+            n_degenerate=int((np.abs(vol) <= 1e-14 * scale).sum()),
+        )
+
+    def summary(self, length_unit: str = "mm") -> str:
+        """Readable multi-line report; volumes shown in ``length_unit``³."""
+        s = {"m": 1.0, "mm": 1e3, "cm": 1e2}[length_unit] ** 3
+        return (f"tets: {self.n_tets}\n"
+                f"dihedral angle: min {self.min_dihedral_deg:.2f} deg, max {self.max_dihedral_deg:.2f} deg\n"
+                f"aspect ratio: max {self.max_aspect_ratio:.2f}, mean {self.mean_aspect_ratio:.2f}\n"
+                f"tet volume: min {self.min_volume * s:.4g} {length_unit}^3, max {self.max_volume * s:.4g} {length_unit}^3\n"
+                f"inverted: {self.n_inverted}, degenerate: {self.n_degenerate}")
