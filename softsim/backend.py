@@ -47,7 +47,7 @@ def init(arch: str | None = None, precision: str = "float64", num_threads: int |
                 "it cannot be re-initialised in the same process")
         return settings()
     fp = ti.f64 if precision == "float64" else ti.f32
-    kwargs = dict(arch=getattr(ti, arch), default_fp=fp, default_ip=ti.i32, debug=debug,
+    kwargs = dict(arch=getattr(ti, arch), default_fp=fp, default_ip=ti.i32, debug=debug, unrolling_limit=0,
                   log_level=ti.WARN, offline_cache=True)
     if num_threads and arch == "cpu":
         kwargs["cpu_max_num_threads"] = int(num_threads)

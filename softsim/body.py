@@ -1,0 +1,232 @@
+"""`SoftBody`: the state of a deformable body in Taichi fields, and its elastic energy,
+forces and stiffness computed by Taichi kernels.
+
+Degrees of freedom are vertex positions in metres, flattened as ``dof = 3 * vertex + axis``.
+Per-element results (energies, 12-vectors of gradients, 12×12 Hessians) are written to fields
+and gathered per vertex / per matrix entry in a fixed order, so results are bit-for-bit
+reproducible whatever the number of threads (no floating-point atomics).
+"""
+
+import numpy as np
+import taichi as ti
+
+from .backend import ensure_initialized
+from .errors import InvertedElementError
+from .material import MODELS, Material
+from .mesh.tetmesh import TetMesh
+
+
+def _per_region(material, regions: np.ndarray) -> dict:
+    if isinstance(material, Material):
+        return {int(r): material for r in np.unique(regions)}
+    table = {int(k): v for k, v in dict(material).items()}
+    missing = sorted(set(np.unique(regions).tolist()) - set(table))
+    if missing:
+        raise ValueError(f"no material given for region label(s) {missing}; materials cover {sorted(table)}")
+    return table
+
+
+class SoftBody:
+    """A tetrahedral FEM body.
+
+    Parameters
+    ----------
+    mesh : TetMesh
+        Rest configuration (metres).
+    material : Material or dict[int, Material]
+        One material, or one per region label of the mesh. All must use the same model
+        (parameters may differ per region).
+
+    Attributes
+    ----------
+    mesh : TetMesh
+    n_vertices, n_tets, n_dofs : int
+    masses : (n,) ndarray
+        Lumped vertex masses in kg (each tet gives ρV/4 to each of its vertices).
+    rest_volumes : (m,) ndarray
+        Element rest volumes in m³.
+    """
+
+    def __init__(self, mesh: TetMesh, material):
+        ensure_initialized()
+        self.mesh = mesh
+        self.materials = _per_region(material, mesh.regions)
+        models = {mat.model for mat in self.materials.values()}
+        if len(models) != 1:
+            raise ValueError(f"all regions of one body must share a material model, got {sorted(models)}")
+        self.model_name = models.pop()
+        self.model = MODELS[self.model_name]
+        self.allows_inversion = self.model_name == "stable_neo_hookean"
+
+        n, m = mesh.n_vertices, mesh.n_tets
+        self.n_vertices, self.n_tets, self.n_dofs = n, m, 3 * n
+        self.rest_volumes = mesh.volumes()
+        mu = np.array([self.materials[int(r)].shear_modulus for r in mesh.regions])
+        lam = np.array([self.materials[int(r)].lame_lambda for r in mesh.regions])
+        rho = np.array([self.materials[int(r)].density for r in mesh.regions])
+        self.masses = np.bincount(mesh.tets.ravel(), np.repeat(rho * self.rest_volumes / 4.0, 4), minlength=n)
+        X = mesh.vertices[mesh.tets]
+        Dm = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))  # columns are edge vectors
+        Dm_inv = np.linalg.inv(Dm)
+        # B[e, a, j] = ∂F_ij/∂x_{a,i}: rows 1..3 of Dm⁻¹ for vertices 1..3, minus their sum for vertex 0.
+        B = np.concatenate([-Dm_inv.sum(axis=1, keepdims=True), Dm_inv], axis=1)
+
+        self.x = ti.Vector.field(3, float, shape=n)
+        self.tets = ti.Vector.field(4, ti.i32, shape=m)
+        self.B = ti.Matrix.field(4, 3, float, shape=m)
+        self.vol = ti.field(float, shape=m)
+        self.mu = ti.field(float, shape=m)
+        self.lam = ti.field(float, shape=m)
+        self.elem_energy = ti.field(float, shape=m)
+        self.elem_det = ti.field(float, shape=m)
+        self.elem_grad = ti.field(float, shape=m * 12)
+        self.elem_hess = ti.field(float, shape=m * 144)
+        self.tets.from_numpy(mesh.tets.astype(np.int32))
+        self.B.from_numpy(B)
+        self.vol.from_numpy(self.rest_volumes)
+        self.mu.from_numpy(mu)
+        self.lam.from_numpy(lam)
+        self._positions = mesh.vertices.copy()
+        self.x.from_numpy(self._positions)
+        self._kernels = _kernels_for(self.model_name)
+
+        # Fixed-order gather of element gradients into vertex dofs.
+        local = np.arange(m * 12)
+        dof = (3 * mesh.tets[:, :, None] + np.arange(3)).reshape(-1)
+        order = np.argsort(dof, kind="stable")
+        self._grad_src = local[order]
+        self._grad_ptr = np.searchsorted(dof[order], np.arange(3 * n + 1))
+
+    # ------------------------------------------------------------------ state
+    @property
+    def positions(self) -> np.ndarray:
+        """Current vertex positions, (n, 3) metres (a copy)."""
+        return self._positions.copy()
+
+    @positions.setter
+    def positions(self, value):
+        value = np.asarray(value, dtype=np.float64).reshape(self.n_vertices, 3)
+        if not np.all(np.isfinite(value)):
+            raise InvertedElementError("refusing to set non-finite vertex positions")
+        self._positions = value.copy()
+        self.x.from_numpy(self._positions)
+
+    @property
+    def rest_positions(self) -> np.ndarray:
+        return self.mesh.vertices
+
+    # ------------------------------------------------------------------ physics
+    def element_energies(self) -> np.ndarray:
+        """Elastic energy of each element at the current positions, in J."""
+        self._kernels["energy"](self)
+        return self.elem_energy.to_numpy()
+
+    def elastic_energy(self) -> float:
+        """Total elastic energy in J (summed in a fixed order)."""
+        return float(np.sum(self.element_energies()))
+
+    def elastic_gradient(self) -> np.ndarray:
+        """∂E/∂x, (n, 3) in N (the negative of the elastic forces)."""
+        self._kernels["gradient"](self)
+        g = self.elem_grad.to_numpy()[self._grad_src]
+        return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
+
+    def compute_element_hessians(self):
+        """Fill ``elem_hess`` with each element's 12×12 ∂²E/∂x² (local dof = 3 a + axis)."""
+        self._kernels["hessian"](self)
+
+    def element_hessians(self) -> np.ndarray:
+        """The element Hessians as an (m, 12, 12) array."""
+        self.compute_element_hessians()
+        return self.elem_hess.to_numpy().reshape(self.n_tets, 12, 12)
+
+    def deformation_gradients(self) -> np.ndarray:
+        """F of every element, (m, 3, 3)."""
+        x = self._positions[self.mesh.tets]
+        B = self.B.to_numpy()
+        return np.einsum("eai,eaj->eij", x, B)
+
+    def element_determinants(self) -> np.ndarray:
+        """det F of every element at the current positions."""
+        self._kernels["det"](self)
+        return self.elem_det.to_numpy()
+
+    def check_elements(self, where: str = ""):
+        """Raise :class:`InvertedElementError` if an element is inverted (det F ≤ 0) and the
+        material cannot represent it, or if any element quantity is not finite."""
+        J = self.element_determinants()
+        bad = ~np.isfinite(J)
+        if bad.any():
+            raise InvertedElementError(f"{where}non-finite deformation in element {int(np.flatnonzero(bad)[0])}")
+        if not self.allows_inversion and (J <= 0).any():
+            e = int(np.argmin(J))
+            raise InvertedElementError(
+                f"{where}element {e} inverted (det F = {J[e]:.3g}) and the {self.model_name} model cannot "
+                "handle inversion; use the stable_neo_hookean model or smaller load steps")
+
+
+_KERNEL_CACHE: dict = {}
+
+
+def _kernels_for(model_name: str) -> dict:
+    """Compile-once Taichi kernels for a material model."""
+    if model_name in _KERNEL_CACHE:
+        return _KERNEL_CACHE[model_name]
+    model = MODELS[model_name]
+
+    @ti.func
+    def deformation_gradient(body: ti.template(), e):
+        t = body.tets[e]
+        Bm = body.B[e]
+        F = ti.Matrix.zero(float, 3, 3)
+        for a in ti.static(range(4)):
+            xa = body.x[t[a]]
+            for i, j in ti.static(ti.ndrange(3, 3)):
+                F[i, j] += xa[i] * Bm[a, j]
+        return F
+
+    @ti.kernel
+    def energy(body: ti.template()):
+        for e in body.tets:
+            F = deformation_gradient(body, e)
+            body.elem_energy[e] = body.vol[e] * model.energy_density(F, body.mu[e], body.lam[e])
+
+    @ti.kernel
+    def det(body: ti.template()):
+        for e in body.tets:
+            body.elem_det[e] = deformation_gradient(body, e).determinant()
+
+    @ti.kernel
+    def gradient(body: ti.template()):
+        for e in body.tets:
+            F = deformation_gradient(body, e)
+            P = model.first_piola(F, body.mu[e], body.lam[e])
+            Bm = body.B[e]
+            for a, i in ti.static(ti.ndrange(4, 3)):
+                g = 0.0
+                for j in ti.static(range(3)):
+                    g += P[i, j] * Bm[a, j]
+                body.elem_grad[e * 12 + 3 * a + i] = body.vol[e] * g
+
+    @ti.kernel
+    def hessian(body: ti.template()):
+        # H_(a,i),(b,k) = V Σ_jl B[a,j] ∂P_ij/∂F_kl B[b,l]
+        for e in body.tets:
+            F = deformation_gradient(body, e)
+            D = model.stress_derivative(F, body.mu[e], body.lam[e])
+            Bm = body.B[e]
+            V = body.vol[e]
+            for a, i in ti.static(ti.ndrange(4, 3)):
+                G = ti.Matrix.zero(float, 3, 3)  # G[k, l] = Σ_j B[a,j] D[3i+j, 3k+l]
+                for k, l in ti.static(ti.ndrange(3, 3)):
+                    for j in ti.static(range(3)):
+                        G[k, l] += Bm[a, j] * D[3 * i + j, 3 * k + l]
+                for b, k in ti.static(ti.ndrange(4, 3)):
+                    h = 0.0
+                    for l in ti.static(range(3)):
+                        h += G[k, l] * Bm[b, l]
+                    body.elem_hess[e * 144 + (3 * a + i) * 12 + 3 * b + k] = V * h
+
+    kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian)
+    _KERNEL_CACHE[model_name] = kernels
+    return kernels
