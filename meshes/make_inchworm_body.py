@@ -1,0 +1,51 @@
+"""Write the inchworm body surface ``meshes/inchworm_body.stl`` (mm) and its parameters
+``meshes/inchworm_body.json``.
+
+Usage: ``python meshes/make_inchworm_body.py [--out-dir DIR] [--PARAM VALUE ...]`` where PARAM is
+any field of :class:`softsim.mesh.inchworm_body.InchwormBodyParams` (e.g. ``--length_mm 120``).
+The JSON also records the region map (x ranges of front / grid / rear, mm) and the cable paths.
+"""
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+from softsim.mesh.inchworm_body import (REGION_NAMES, InchwormBodyParams, cable_path_mm, front_box_mm,
+                                        make_inchworm_surface, rear_box_mm)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out-dir", type=Path, default=Path(__file__).resolve().parent)
+    for f in dataclasses.fields(InchwormBodyParams):
+        parser.add_argument(f"--{f.name}", type=type(f.default), default=f.default)
+    args = parser.parse_args(argv)
+    params = InchwormBodyParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(InchwormBodyParams)})
+    surface = make_inchworm_surface(params)
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    stl = args.out_dir / "inchworm_body.stl"
+    surface.export(stl)
+    half = params.length_mm / 2
+    info = {
+        "units": "mm",
+        "params": params.as_dict(),
+        "volume_mm3": float(surface.volume),
+        "regions": {
+            str(label): {"name": name, "x_range_mm": rng}
+            for (label, name), rng in zip(sorted(REGION_NAMES.items()),
+                                          [[params.front_start_x_mm, half],
+                                           [params.rear_end_x_mm, params.front_start_x_mm],
+                                           [-half, params.rear_end_x_mm]])
+        },
+        "region_rule": "label of a tet = region whose x range contains its centroid",
+        "cables_mm": {side: cable_path_mm(params, side).tolist() for side in ("left", "right")},
+        "front_box_mm": [v.tolist() for v in front_box_mm(params)],
+        "rear_box_mm": [v.tolist() for v in rear_box_mm(params)],
+    }
+    (args.out_dir / "inchworm_body.json").write_text(json.dumps(info, indent=2) + "\n")
+    print(f"wrote {stl} ({len(surface.faces)} triangles, volume {surface.volume:.1f} mm^3, "
+          f"watertight={surface.is_watertight}) and {args.out_dir / 'inchworm_body.json'}")
+
+
+if __name__ == "__main__":
+    main()

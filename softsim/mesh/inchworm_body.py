@@ -1,0 +1,268 @@
+"""The procedural inchworm body: two solid end blocks joined by a diamond-lattice middle.
+
+Geometry (all in millimetres, the CAD edge; :func:`make_inchworm_mesh` returns metres)::
+
+      z                 rear block      diamond grid (through-holes along y)      front block
+      ^            +-----------+---------------------------------------------+-----------+
+      |            |           | \\/  \\/  \\/  \\/  \\/  \\/   (top triangles)   |           |
+      |            |           | <>  <>  <>  <>  <>  <>  <>  (diamonds)        |           |
+      |            |           | /\\  /\\  /\\  /\\  /\\  /\\   (bottom triangles) |           |
+      |            |           |  solid bottom plate (cables run inside it)  |           |
+      +--> x       +-----------+---------------------------------------------+-----------+
+                 -L/2                                                                  +L/2
+
+The side profile (x–z) is a rectangle minus the lattice holes; it is extruded through the width
+(y), so the surface is a watertight prism by construction (manifold3d booleans).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import trimesh
+
+from ..errors import MeshError
+from ..units import MM
+
+FRONT, GRID, REAR = 0, 1, 2
+REGION_NAMES = {FRONT: "front", GRID: "grid", REAR: "rear"}
+
+
+@dataclass(frozen=True)
+class InchwormBodyParams:
+    """Dimensions of the inchworm body, in millimetres.
+
+    The body lies along +x (front at +x), centred at the origin in x and y, bottom face at z = 0.
+
+    Parameters
+    ----------
+    length_mm : float
+        Total length along x (120 mm).
+    width_mm : float
+        Width along y (36 mm).
+    height_mm : float
+        Height along z (20 mm).
+    front_block_mm, rear_block_mm : float
+        Lengths of the solid end blocks (18 mm each); the motor sits in the front block, the cable
+        anchors in the rear block, the legs under both.
+    bottom_plate_mm : float
+        Thickness of the solid plate under the lattice (7 mm). The cables run inside it, so it
+        must exceed ``cable_z_mm`` plus the cable's material cover.
+    top_skin_mm : float
+        Thickness of the solid skin above the lattice (3.5 mm; thinner skins give more sliver tets
+        at the default resolution).
+    n_cells : int
+        Number of full diamonds along the grid (7 → pitch 12 mm for the defaults). Between
+        neighbouring diamonds a triangular half-cell opens at the top and at the bottom of the
+        lattice band, so the band is a true crossed-strut diamond lattice that folds when the
+        cables pull (arching the middle and bringing the end blocks together).
+    web_mm : float
+        Perpendicular thickness of the lattice struts (3.5 mm). With the default mesh
+        (~4,000 tets, edge ~5 mm) each strut is at least one tet thick; holes are >= 5 mm across,
+        so no sliver holes.
+    cable_z_mm : float
+        Height of the cables above the bottom face (4.5 mm).
+    cable_inset_mm : float
+        Distance of each cable from its side face: cables at ``y = ±(width/2 - inset)`` (5 mm).
+    cable_spacing_mm : float
+        Spacing of the cable polyline points (5 mm).
+    foot_box_height_mm : float
+        Height of the fixed/contact boxes under each end block (2 mm).
+    """
+
+    length_mm: float = 120.0
+    width_mm: float = 36.0
+    height_mm: float = 20.0
+    front_block_mm: float = 18.0
+    rear_block_mm: float = 18.0
+    bottom_plate_mm: float = 7.0
+    top_skin_mm: float = 3.5
+    n_cells: int = 7
+    web_mm: float = 3.5
+    cable_z_mm: float = 4.5
+    cable_inset_mm: float = 5.0
+    cable_spacing_mm: float = 5.0
+    foot_box_height_mm: float = 2.0
+
+    def __post_init__(self):
+        positive = ["length_mm", "width_mm", "height_mm", "front_block_mm", "rear_block_mm",
+                    "bottom_plate_mm", "top_skin_mm", "web_mm", "cable_spacing_mm", "foot_box_height_mm"]
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise MeshError(f"InchwormBodyParams.{name} must be positive and finite, got {value}")
+        if int(self.n_cells) < 1:
+            raise MeshError(f"InchwormBodyParams.n_cells must be >= 1, got {self.n_cells}")
+        if self.grid_length_mm <= 0:
+            raise MeshError(f"end blocks ({self.rear_block_mm} + {self.front_block_mm} mm) leave no room "
+                            f"for the grid in a {self.length_mm} mm body")
+        if self.lattice_height_mm <= 0:
+            raise MeshError(f"bottom plate + top skin ({self.bottom_plate_mm} + {self.top_skin_mm} mm) "
+                            f"fill the whole {self.height_mm} mm height")
+        if self._hole_scale() <= 0.05:
+            raise MeshError(f"web_mm={self.web_mm} is too thick for {self.n_cells} cells: the diamond holes vanish")
+        if not 0 < self.cable_z_mm < self.bottom_plate_mm:
+            raise MeshError(f"cable_z_mm={self.cable_z_mm} must lie inside the bottom plate (0, {self.bottom_plate_mm})")
+        if not 0 < self.cable_inset_mm < self.width_mm / 2:
+            raise MeshError(f"cable_inset_mm={self.cable_inset_mm} must be in (0, width/2)")
+
+    # ------------------------------------------------------------------ derived sizes (mm)
+    @property
+    def grid_length_mm(self) -> float:
+        return self.length_mm - self.front_block_mm - self.rear_block_mm
+
+    @property
+    def lattice_height_mm(self) -> float:
+        return self.height_mm - self.bottom_plate_mm - self.top_skin_mm
+
+    @property
+    def rear_end_x_mm(self) -> float:
+        """x where the rear block ends and the grid begins."""
+        return -self.length_mm / 2 + self.rear_block_mm
+
+    @property
+    def front_start_x_mm(self) -> float:
+        """x where the grid ends and the front block begins."""
+        return self.length_mm / 2 - self.front_block_mm
+
+    @property
+    def cell_pitch_mm(self) -> float:
+        return self.grid_length_mm / int(self.n_cells)
+
+    def _hole_scale(self) -> float:
+        """Scale of a hole relative to its lattice cell (rhombus shrunk by web/2 on every edge)."""
+        a, b = self.cell_pitch_mm / 2, self.lattice_height_mm / 2  # half diagonals of a cell
+        inradius = a * b / np.hypot(a, b)
+        return 1.0 - (self.web_mm / 2) / inradius
+
+    def hole_polygons_mm(self) -> list[np.ndarray]:
+        """The lattice holes in the side (x, z) plane, each a counter-clockwise (k, 2) polygon, mm."""
+        k = self._hole_scale()
+        a, b = k * self.cell_pitch_mm / 2, k * self.lattice_height_mm / 2
+        z0, z1 = self.bottom_plate_mm, self.height_mm - self.top_skin_mm
+        zc = (z0 + z1) / 2
+        holes = []
+        for i in range(int(self.n_cells)):
+            xc = self.rear_end_x_mm + (i + 0.5) * self.cell_pitch_mm
+            holes.append(np.array([[xc, zc - b], [xc + a, zc], [xc, zc + b], [xc - a, zc]]))
+        for i in range(1, int(self.n_cells)):
+            xc = self.rear_end_x_mm + i * self.cell_pitch_mm
+            holes.append(np.array([[xc - a, z0], [xc + a, z0], [xc, z0 + b]]))  # bottom triangle
+            holes.append(np.array([[xc - a, z1], [xc, z1 - b], [xc + a, z1]]))  # top triangle
+        return holes
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def make_inchworm_surface(params: InchwormBodyParams | None = None) -> trimesh.Trimesh:
+    """Watertight, outward-oriented surface of the body, in millimetres."""
+    import manifold3d
+
+    p = params or InchwormBodyParams()
+    L, W, H = p.length_mm, p.width_mm, p.height_mm
+    profile = manifold3d.CrossSection([np.array([[-L / 2, 0.0], [L / 2, 0.0], [L / 2, H], [-L / 2, H]])])
+    holes = manifold3d.CrossSection.batch_boolean(
+        [manifold3d.CrossSection([poly]) for poly in p.hole_polygons_mm()], manifold3d.OpType.Add)
+    profile = profile - holes
+    # Extrude the (x, z) profile along its normal, then rotate +90 deg about x: (u, v, w) -> (u, -w, v).
+    solid = manifold3d.Manifold.extrude(profile, W).rotate((90.0, 0.0, 0.0)).translate((0.0, W / 2, 0.0))
+    out = solid.to_mesh()
+    mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts), process=True)
+    if not mesh.is_watertight or mesh.volume <= 0:
+        raise MeshError("inchworm surface came out open or inverted (manifold3d); check the parameters")
+    return mesh
+
+
+def inchworm_region_labels(params: InchwormBodyParams | None, points_m) -> np.ndarray:
+    """Region label of each point (typically tet centroids), in metres: 0 front, 1 grid, 2 rear."""
+    p = params or InchwormBodyParams()
+    x_mm = np.asarray(points_m, dtype=float)[:, 0] / MM
+    labels = np.full(len(x_mm), GRID, dtype=np.int32)
+    labels[x_mm >= p.front_start_x_mm] = FRONT
+    labels[x_mm <= p.rear_end_x_mm] = REAR
+    return labels
+
+
+def cable_path_mm(params: InchwormBodyParams | None = None, side: str = "left") -> np.ndarray:
+    """Cable polyline from the rear anchor to the front pull point, (k, 3) in mm.
+
+    ``side="left"`` is +y, ``"right"`` is -y. The cable runs straight along x at height
+    ``cable_z_mm``, from the middle of the rear block to the middle of the front block (where the
+    motor sits), with points about ``cable_spacing_mm`` apart; it lies inside the bottom plate, so
+    every point is inside material.
+    """
+    p = params or InchwormBodyParams()
+    if side not in ("left", "right"):
+        raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+    y = (p.width_mm / 2 - p.cable_inset_mm) * (1.0 if side == "left" else -1.0)
+    x0 = -p.length_mm / 2 + p.rear_block_mm / 2
+    x1 = p.length_mm / 2 - p.front_block_mm / 2
+    n = max(2, int(np.ceil((x1 - x0) / p.cable_spacing_mm)) + 1)
+    x = np.linspace(x0, x1, n)
+    return np.column_stack([x, np.full(n, y), np.full(n, p.cable_z_mm)])
+
+
+def front_box_mm(params: InchwormBodyParams | None = None, margin_mm: float = 0.5):
+    """``(lo, hi)`` box (mm) covering the bottom ``foot_box_height_mm`` of the front block, grown by
+    ``margin_mm`` outward so that boundary vertices are caught robustly."""
+    p = params or InchwormBodyParams()
+    m = margin_mm
+    lo = np.array([p.front_start_x_mm, -p.width_mm / 2 - m, -m])
+    hi = np.array([p.length_mm / 2 + m, p.width_mm / 2 + m, p.foot_box_height_mm])
+    return lo, hi
+
+
+def rear_box_mm(params: InchwormBodyParams | None = None, margin_mm: float = 0.5):
+    """``(lo, hi)`` box (mm) covering the bottom ``foot_box_height_mm`` of the rear block."""
+    p = params or InchwormBodyParams()
+    m = margin_mm
+    lo = np.array([-p.length_mm / 2 - m, -p.width_mm / 2 - m, -m])
+    hi = np.array([p.rear_end_x_mm, p.width_mm / 2 + m, p.foot_box_height_mm])
+    return lo, hi
+
+
+def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: int | None = 4000, *,
+                       max_volume_mm3: float | None = None, min_dihedral: float | None = None,
+                       radius_edge: float | None = None, cache: bool = True):
+    """Tetrahedral mesh of the inchworm body, in metres, with regions front/grid/rear.
+
+    Parameters
+    ----------
+    params : InchwormBodyParams, optional
+        Dimensions (defaults if omitted).
+    target_tets : int, optional
+        Approximate number of tets (default 4,000). Ignored when ``max_volume_mm3`` is given.
+    max_volume_mm3 : float, optional
+        Largest tet volume in mm³ instead of a target count.
+    min_dihedral, radius_edge : float, optional
+        Quality bounds (defaults of :func:`~softsim.mesh.tetrahedralize.tetrahedralize`).
+    cache : bool
+        Reuse a cached mesh for the same parameters and settings (see :mod:`softsim.mesh.cache`).
+
+    Returns
+    -------
+    TetMesh
+        ``regions`` labels 0 "front", 1 "grid", 2 "rear" by tet centroid.
+    """
+    from . import cache as mesh_cache
+    from .tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE, tetrahedralize
+
+    p = params or InchwormBodyParams()
+    if max_volume_mm3 is not None:
+        target_tets = None
+    settings = {"target_tets": target_tets, "max_volume": max_volume_mm3,
+                "min_dihedral": DEFAULT_MIN_DIHEDRAL_DEG if min_dihedral is None else float(min_dihedral),
+                "radius_edge": DEFAULT_RADIUS_EDGE if radius_edge is None else float(radius_edge)}
+    key = mesh_cache.cache_key(repr(sorted(p.as_dict().items())).encode(), {"kind": "inchworm", **settings})
+    if cache:
+        hit = mesh_cache.load(key)
+        if hit is not None:
+            return hit
+    mesh = tetrahedralize(make_inchworm_surface(p), units="mm", **settings)
+    centroids = mesh.vertices[mesh.tets].mean(axis=1)
+    mesh.regions = inchworm_region_labels(p, centroids)
+    mesh.region_names = dict(REGION_NAMES)
+    if cache:
+        mesh_cache.store(key, mesh)
+    return mesh
