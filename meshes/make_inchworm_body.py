@@ -3,15 +3,30 @@
 
 Usage: ``python meshes/make_inchworm_body.py [--out-dir DIR] [--PARAM VALUE ...]`` where PARAM is
 any field of :class:`softsim.mesh.inchworm_body.InchwormBodyParams` (e.g. ``--length_mm 120``).
-The JSON also records the region map (x ranges of front / grid / rear, mm) and the cable paths.
+The JSON also records the region map (x ranges of front / grid / rear, mm, and the ``region_map``
+boxes that ``softsim mesh`` / ``load_mesh`` apply automatically), the cable paths and the foot boxes.
 """
 import argparse
 import dataclasses
 import json
 from pathlib import Path
 
-from softsim.mesh.inchworm_body import (REGION_NAMES, InchwormBodyParams, cable_path_mm, front_box_mm,
+from softsim.mesh.inchworm_body import (FRONT, GRID, REAR, REGION_NAMES, InchwormBodyParams, cable_path_mm, front_box_mm,
                                         make_inchworm_surface, rear_box_mm)
+
+
+def region_map(params: InchwormBodyParams, pad_mm: float = 1.0) -> dict:
+    """Region boxes read by :func:`softsim.mesh.io.apply_region_map` (front, rear; grid elsewhere)."""
+    half_l, half_w, h = params.length_mm / 2 + pad_mm, params.width_mm / 2 + pad_mm, params.height_mm + pad_mm
+    return {
+        "units": "mm",
+        "names": {str(k): v for k, v in REGION_NAMES.items()},
+        "default": GRID,
+        "boxes": [
+            {"label": FRONT, "lo": [params.front_start_x_mm, -half_w, -pad_mm], "hi": [half_l, half_w, h]},
+            {"label": REAR, "lo": [-half_l, -half_w, -pad_mm], "hi": [params.rear_end_x_mm, half_w, h]},
+        ],
+    }
 
 
 def main(argv=None):
@@ -38,6 +53,7 @@ def main(argv=None):
                                            [-half, params.rear_end_x_mm]])
         },
         "region_rule": "label of a tet = region whose x range contains its centroid",
+        "region_map": region_map(params),
         "cables_mm": {side: cable_path_mm(params, side).tolist() for side in ("left", "right")},
         "front_box_mm": [v.tolist() for v in front_box_mm(params)],
         "rear_box_mm": [v.tolist() for v in rear_box_mm(params)],

@@ -9,6 +9,7 @@ from .backend import init
 from .errors import (ActuationError, ConfigError, InvertedElementError, MeshError, SoftsimError,
                      SolverDivergedError)
 from .mesh import TetMesh, beam_mesh, box_mesh
+from .mesh import load_mesh, save_mesh
 
-__all__ = ["init", "TetMesh", "box_mesh", "beam_mesh", "SoftsimError", "MeshError",
+__all__ = ["init", "TetMesh", "box_mesh", "beam_mesh", "load_mesh", "save_mesh", "SoftsimError", "MeshError",
            "SolverDivergedError", "InvertedElementError", "ActuationError", "ConfigError"]

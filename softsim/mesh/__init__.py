@@ -1,5 +1,11 @@
 """Meshes: the `TetMesh` type, import/export, tetrahedralisation and simple shapes."""
 from .tetmesh import MeshQuality, TetMesh, signed_volumes
 from .primitives import beam_mesh, box_mesh
+from .tetrahedralize import TetSettings, check_surface, tetrahedralize
+from .io import detect_format, load_mesh, load_surface, save_mesh
+from .inchworm_body import InchwormBodyParams, make_inchworm_mesh, make_inchworm_surface
 
-__all__ = ["TetMesh", "MeshQuality", "signed_volumes", "box_mesh", "beam_mesh"]
+__all__ = ["TetMesh", "MeshQuality", "signed_volumes", "box_mesh", "beam_mesh",
+           "TetSettings", "check_surface", "tetrahedralize",
+           "detect_format", "load_mesh", "load_surface", "save_mesh",
+           "InchwormBodyParams", "make_inchworm_mesh", "make_inchworm_surface"]

@@ -13,6 +13,7 @@ import math
 import os
 import sys
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -35,6 +36,8 @@ _MEAN_TO_MAX_VOLUME = 0.45
 #: TetGen optimisation: level 9, all operations (flips, smoothing, insertion), target max
 #: dihedral 165 deg. Cuts the worst slivers of the inchworm body from ~1.6 deg to ~4 deg.
 _OPTIMISE = "O9/7o/165"
+#: Files TetGen writes into the working directory when it finds self-intersections.
+_TETGEN_DEBUG_FILES = ("_skipped.face", "_skipped.node")
 
 
 @dataclass(frozen=True)
@@ -233,6 +236,7 @@ def _run_tetgen(vertices, faces, max_volume, radius_edge, min_dihedral):
     if max_volume is not None:
         switches += f"a{max_volume:.9g}"
     switches += _OPTIMISE + "zQ"  # mesh optimisation, zero-based indices, quiet
+    leftovers = [Path(name) for name in _TETGEN_DEBUG_FILES if not Path(name).exists()]
     try:
         with _silenced_stdout():
             nodes, tets, *_ = tetgen.TetGen(vertices, faces).tetrahedralize(switches=switches)
@@ -240,6 +244,9 @@ def _run_tetgen(vertices, faces, max_volume, radius_edge, min_dihedral):
         if "self-intersect" in str(exc).lower():
             raise MeshError(f"surface self-intersects ({exc}); repair it (e.g. boolean union) before meshing") from exc
         raise
+    finally:  # TetGen drops the offending faces into the working directory; don't litter it
+        for leftover in leftovers:
+            leftover.unlink(missing_ok=True)
     tets = np.asarray(tets, dtype=np.int64)[:, :4]
     if len(tets) == 0:
         raise RuntimeError("TetGen produced no tetrahedra")

@@ -1,0 +1,362 @@
+"""Reading and writing meshes.
+
+* Surfaces (STL, OBJ, PLY, OFF) are read with trimesh, checked and tetrahedralised
+  (:func:`~softsim.mesh.tetrahedralize.tetrahedralize`); results are cached
+  (:mod:`softsim.mesh.cache`), so the second load is instant.
+* Volume meshes (legacy VTK, XML VTU, Gmsh MSH, XDMF, Medit) are read with meshio. Only the
+  tetrahedra are kept (SOFA files mix vertices, lines and triangles in); quadratic tets keep their
+  corners. The file format is sniffed from the content, so an XML VTU named ``.vtk`` still loads.
+* :func:`save_mesh` writes VTU/VTK/MSH with the region labels as cell data ``region`` (VTU, VTK)
+  or Gmsh physical tags (MSH 2.2); region names are kept in VTU field data and MSH physical names.
+
+Length units: files are in ``units`` ("mm" by default, as CAD files are); :class:`TetMesh` is
+always in metres. VTU files written by :func:`save_mesh` record their unit (field data
+``softsim_metres_per_unit``), which :func:`load_mesh` honours when ``units`` is not given.
+"""
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeshError
+from ..units import length_scale
+from . import cache as mesh_cache
+from .tetmesh import TetMesh
+from .tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE, TetSettings, tetrahedralize
+
+SURFACE_SUFFIXES = {".stl": "stl", ".obj": "obj", ".ply": "ply", ".off": "off"}
+VOLUME_SUFFIXES = {".vtk": "vtk", ".vtu": "vtu", ".msh": "gmsh", ".xdmf": "xdmf", ".xmf": "xdmf",
+                   ".mesh": "medit"}
+WRITE_FORMATS = {".vtu": "vtu", ".vtk": "vtk", ".msh": "gmsh"}
+DEFAULT_UNITS = "mm"
+#: Field-data key recording metres per file unit in files written by :func:`save_mesh`.
+UNIT_FIELD = "softsim_metres_per_unit"
+#: Field-data key prefix naming region labels in VTU/VTK files written by :func:`save_mesh`.
+REGION_NAME_PREFIX = "region_name:"
+#: Cell-data keys read as region labels, in order of preference.
+REGION_KEYS = ("region", "gmsh:physical", "CellEntityIds", "medit:ref", "RegionId", "tetgen:ref")
+#: Plausible body size (bounding-box diagonal) in metres; outside it a unit mistake is likely.
+PLAUSIBLE_SIZE_M = (1e-3, 10.0)
+
+
+def detect_format(path) -> tuple[str, str]:
+    """``(kind, format)`` of a mesh file: kind is ``"surface"`` or ``"volume"``, format a meshio /
+    trimesh name. Content is sniffed first (XML VTU/XDMF, legacy VTK, Gmsh), then the suffix.
+
+    Raises
+    ------
+    MeshError
+        Missing or empty file, or an unknown format.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MeshError(f"mesh file not found: {path}")
+    if not path.is_file():
+        raise MeshError(f"not a file: {path}")
+    if path.stat().st_size == 0:
+        raise MeshError(f"mesh file is empty: {path}")
+    with open(path, "rb") as f:
+        head = f.read(4096)
+    stripped = head.lstrip()
+    if stripped.startswith(b"<"):
+        if b"<VTKFile" in head and b"UnstructuredGrid" in head:
+            return "volume", "vtu"
+        if b"<Xdmf" in head or b"<Xdmf".lower() in head.lower():
+            return "volume", "xdmf"
+    if head.startswith(b"# vtk DataFile"):
+        return "volume", "vtk"
+    if stripped.startswith(b"$MeshFormat"):
+        return "volume", "gmsh"
+    suffix = path.suffix.lower()
+    if suffix in SURFACE_SUFFIXES:
+        return "surface", SURFACE_SUFFIXES[suffix]
+    if suffix in VOLUME_SUFFIXES:
+        return "volume", VOLUME_SUFFIXES[suffix]
+    known = sorted(SURFACE_SUFFIXES) + sorted(VOLUME_SUFFIXES)
+    raise MeshError(f"unknown mesh format {suffix or '(no suffix)'!r} for {path.name}; expected one of {known}")
+
+
+def load_surface(path):
+    """Read a triangle surface (file units, nothing repaired) as a ``trimesh.Trimesh``."""
+    import trimesh
+
+    path = Path(path)
+    kind, fmt = detect_format(path)
+    if kind != "surface":
+        raise MeshError(f"{path.name} is a volume mesh ({fmt}), not a surface")
+    try:
+        loaded = trimesh.load(path, file_type=fmt, force="mesh", process=False)
+    except Exception as exc:
+        raise MeshError(f"could not read {path.name} as {fmt.upper()}: {exc}") from exc
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise MeshError(f"{path.name} contains no triangles")
+    return loaded
+
+
+def load_mesh(path, *, units: str | None = None, max_volume: float | None = None,
+              target_tets: int | None = None, min_dihedral: float = DEFAULT_MIN_DIHEDRAL_DEG,
+              radius_edge: float = DEFAULT_RADIUS_EDGE, fix_orientation: bool = False,
+              cache: bool = True, region_map=None) -> TetMesh:
+    """Load a surface (tetrahedralised) or volume mesh as a :class:`TetMesh` in metres.
+
+    Parameters
+    ----------
+    path : str or Path
+        STL/OBJ/PLY/OFF surface, or VTK/VTU/MSH/XDMF/MESH volume mesh.
+    units : {"mm", "m", "cm"}, optional
+        Length unit of the file. Default: the unit recorded by :func:`save_mesh`, else ``"mm"``.
+    max_volume : float, optional
+        Surfaces only: largest tet volume in ``units``³ (e.g. mm³).
+    target_tets : int, optional
+        Surfaces only: approximate number of tets (exclusive with ``max_volume``).
+    min_dihedral, radius_edge : float
+        Surfaces only: quality bounds (degrees; circumradius / shortest edge).
+    fix_orientation : bool
+        Volume meshes only: flip inverted tets instead of raising.
+    cache : bool
+        Surfaces only: reuse / store the result in the mesh cache.
+    region_map : dict, str, Path or False, optional
+        Surfaces only: region boxes labelling the tets (see :func:`apply_region_map`). Default: the
+        sidecar ``<stem>.json`` next to the surface if it has a ``"region_map"`` entry (as
+        ``meshes/inchworm_body.json`` does); ``False`` disables it.
+
+    Returns
+    -------
+    TetMesh
+
+    Raises
+    ------
+    MeshError
+        Missing/empty/unreadable file, unknown format, unusable surface (open, inconsistent winding,
+        self-intersecting), TetGen failure, no tetrahedra, NaN/inf coordinates, zero-volume or
+        inverted tets (unless ``fix_orientation``).
+
+    Warns
+    -----
+    UserWarning
+        If the mesh is implausibly large or small for the stated units.
+    """
+    path = Path(path)
+    kind, fmt = detect_format(path)
+    if units is not None:
+        length_scale(units)  # validate early
+    if kind == "surface":
+        mesh = _load_and_tetrahedralize(path, units or DEFAULT_UNITS, max_volume, target_tets,
+                                        min_dihedral, radius_edge, cache)
+        _warn_if_implausible(mesh, path, units or DEFAULT_UNITS)
+        region_map = find_region_map(path) if region_map is None else region_map
+        if region_map:
+            mesh = apply_region_map(mesh, region_map)
+        return mesh
+    if max_volume is not None or target_tets is not None:
+        warnings.warn(f"{path.name} is already a volume mesh; max_volume/target_tets are ignored", stacklevel=2)
+    mesh, file_units = _read_volume(path, fmt, units, fix_orientation)
+    _warn_if_implausible(mesh, path, file_units)
+    return mesh
+
+
+def find_region_map(path) -> dict | None:
+    """The ``"region_map"`` entry of the sidecar ``<stem>.json`` next to ``path``, if any."""
+    sidecar = Path(path).with_suffix(".json")
+    if not sidecar.is_file():
+        return None
+    try:
+        data = json.loads(sidecar.read_text())
+    except (OSError, ValueError) as exc:
+        raise MeshError(f"region sidecar {sidecar.name} is not valid JSON: {exc}") from exc
+    return data.get("region_map") if isinstance(data, dict) else None
+
+
+def apply_region_map(mesh: TetMesh, region_map) -> TetMesh:
+    """Label tets by the first region box containing their centroid (inclusive bounds).
+
+    Parameters
+    ----------
+    mesh : TetMesh
+    region_map : dict, str or Path
+        ``{"units": "mm", "names": {"0": "front", ...}, "default": 1,
+        "boxes": [{"label": 0, "lo": [x, y, z], "hi": [x, y, z]}, ...]}`` (or a JSON file holding
+        it, at top level or under ``"region_map"``). Unmatched tets get ``default`` (0 if absent).
+
+    Returns
+    -------
+    TetMesh
+        The same mesh with ``regions`` and ``region_names`` set.
+    """
+    if isinstance(region_map, (str, Path)):
+        try:
+            data = json.loads(Path(region_map).read_text())
+        except (OSError, ValueError) as exc:
+            raise MeshError(f"cannot read region map {region_map}: {exc}") from exc
+        region_map = data.get("region_map", data)
+    try:
+        scale = length_scale(region_map.get("units", DEFAULT_UNITS))
+        centroids = mesh.vertices[mesh.tets].mean(axis=1) / scale
+        labels = np.full(mesh.n_tets, int(region_map.get("default", 0)), dtype=np.int32)
+        assigned = np.zeros(mesh.n_tets, dtype=bool)
+        for box in region_map["boxes"]:
+            lo, hi = np.asarray(box["lo"], dtype=float), np.asarray(box["hi"], dtype=float)
+            inside = ~assigned & np.all((centroids >= lo) & (centroids <= hi), axis=1)
+            labels[inside] = int(box["label"])
+            assigned |= inside
+        names = {int(k): str(v) for k, v in region_map.get("names", {}).items()}
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise MeshError(f"malformed region map ({type(exc).__name__}: {exc}); expected "
+                        "{'units', 'names', 'default', 'boxes': [{'label', 'lo', 'hi'}]}") from exc
+    mesh.regions = labels
+    mesh.region_names = names
+    return mesh
+
+
+def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral, radius_edge, use_cache):
+    settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge))
+    key = mesh_cache.cache_key(path.read_bytes(), {"kind": "surface", "units": units, **settings.as_dict()})
+    if use_cache:
+        hit = mesh_cache.load(key)
+        if hit is not None:
+            return hit
+    surface = load_surface(path)
+    try:
+        mesh = tetrahedralize(surface, max_volume=max_volume, target_tets=target_tets, min_dihedral=min_dihedral,
+                              radius_edge=radius_edge, units=units)
+    except MeshError as exc:
+        raise MeshError(f"{path.name}: {exc}") from exc
+    if use_cache:
+        mesh_cache.store(key, mesh)
+    return mesh
+
+
+def _read_volume(path, fmt, units, fix_orientation):
+    import meshio
+
+    try:
+        data = meshio.read(path, file_format=fmt)
+    except (Exception, SystemExit) as exc:  # meshio's legacy VTK reader calls sys.exit on bad headers
+        raise MeshError(f"could not read {path.name} as {fmt.upper()}: {exc or type(exc).__name__}") from None
+    blocks, labels = [], []
+    for i, block in enumerate(data.cells):
+        if block.type not in ("tetra", "tetra10"):
+            continue
+        tets = np.asarray(block.data)[:, :4]
+        blocks.append(tets)
+        labels.append(_block_regions(data, i, len(tets)))
+    if not blocks:
+        types = sorted({b.type for b in data.cells}) or ["none"]
+        raise MeshError(f"{path.name} contains no tetrahedra (cell types: {', '.join(types)})")
+    recorded = data.field_data.get(UNIT_FIELD)
+    if units is None and recorded is not None:
+        scale, file_units = float(np.ravel(recorded)[0]), _unit_name(float(np.ravel(recorded)[0]))
+    else:
+        file_units = units or DEFAULT_UNITS
+        scale = length_scale(file_units)
+    names = _region_names(data.field_data)
+    try:
+        mesh = TetMesh.from_arrays(np.asarray(data.points, dtype=np.float64)[:, :3] * scale, np.vstack(blocks),
+                                   np.concatenate(labels), names, fix_orientation=fix_orientation,
+                                   drop_unused=True)
+    except MeshError as exc:
+        raise MeshError(f"{path.name}: {exc}") from exc
+    return mesh, file_units
+
+
+def _block_regions(data, block_index, n):
+    for key in REGION_KEYS:
+        values = data.cell_data.get(key)
+        if values is not None and len(values) > block_index and len(values[block_index]) == n:
+            return np.asarray(values[block_index]).astype(np.int32).ravel()
+    return np.zeros(n, dtype=np.int32)
+
+
+def _region_names(field_data) -> dict:
+    names = {}
+    for key, value in field_data.items():
+        value = np.ravel(value)
+        if key.startswith(REGION_NAME_PREFIX) and len(value):
+            names[int(value[0])] = key[len(REGION_NAME_PREFIX):]
+        elif key != UNIT_FIELD and len(value) == 2 and int(value[1]) == 3:  # gmsh physical volume
+            names[int(value[0])] = key
+    return names
+
+
+def _unit_name(scale: float) -> str:
+    for name in ("m", "cm", "mm"):
+        if np.isclose(scale, length_scale(name)):
+            return name
+    return f"{scale:g} m"
+
+
+def _warn_if_implausible(mesh: TetMesh, path: Path, units: str):
+    lo, hi = mesh.bounding_box()
+    size = float(np.linalg.norm(hi - lo))
+    if not PLAUSIBLE_SIZE_M[0] <= size <= PLAUSIBLE_SIZE_M[1]:
+        warnings.warn(f"{path.name} is {size:.3g} m across when read as {units!r}; is the unit right? "
+                      f"(pass units='mm' or units='m')", UserWarning, stacklevel=3)
+
+
+def save_mesh(mesh: TetMesh, path, *, units: str = DEFAULT_UNITS) -> Path:
+    """Write ``mesh`` to VTU, VTK (legacy) or MSH (Gmsh 2.2), with the regions as cell data.
+
+    Parameters
+    ----------
+    mesh : TetMesh
+    path : str or Path
+        Output file; the suffix picks the format.
+    units : {"mm", "m", "cm"}
+        Length unit of the written coordinates (default mm, for CAD tools and ParaView). VTU files
+        record it in field data so that :func:`load_mesh` reads the file back in metres.
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    import meshio
+
+    path = Path(path)
+    fmt = WRITE_FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise MeshError(f"cannot write {path.suffix or '(no suffix)'!r}; use one of {sorted(WRITE_FORMATS)}")
+    scale = length_scale(units)
+    points = mesh.vertices / scale
+    regions = mesh.regions.astype(np.int32)
+    if fmt == "gmsh":
+        cell_data = {"gmsh:physical": [regions], "gmsh:geometrical": [regions]}
+        field_data = {name: np.array([label, 3]) for label, name in mesh.region_names.items()}
+    else:
+        cell_data = {"region": [regions]}
+        field_data = {UNIT_FIELD: np.array([scale])}
+        field_data.update({f"{REGION_NAME_PREFIX}{name}": np.array([label], dtype=np.int32)
+                           for label, name in mesh.region_names.items()})
+    out = meshio.Mesh(points, [("tetra", mesh.tets.astype(np.int64))], cell_data=cell_data,
+                      field_data=field_data if fmt == "gmsh" else {})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        meshio.write(path, out, file_format="gmsh22" if fmt == "gmsh" else fmt)
+        if fmt == "vtu":  # meshio reads VTU field data but does not write it
+            _insert_vtu_field_data(path, field_data)
+    except Exception as exc:
+        raise MeshError(f"could not write {path}: {exc}") from exc
+    return path
+
+
+def _insert_vtu_field_data(path: Path, field_data: dict):
+    """Add a ``<FieldData>`` block (ASCII arrays) right after ``<UnstructuredGrid>``."""
+    from xml.sax.saxutils import quoteattr
+
+    arrays = []
+    for name, value in field_data.items():
+        value = np.ravel(value)
+        vtk_type, text = (("Float64", " ".join(repr(float(v)) for v in value)) if value.dtype.kind == "f"
+                          else ("Int32", " ".join(str(int(v)) for v in value)))
+        arrays.append(f'<DataArray type="{vtk_type}" Name={quoteattr(name)} NumberOfTuples="{len(value)}" '
+                      f'format="ascii">{text}</DataArray>')
+    block = ("<FieldData>" + "".join(arrays) + "</FieldData>").encode()
+    raw = path.read_bytes()
+    tag = b"<UnstructuredGrid>"
+    at = raw.find(tag)
+    if at < 0:
+        raise MeshError(f"unexpected VTU layout in {path.name}: no <UnstructuredGrid> element")
+    path.write_bytes(raw[:at + len(tag)] + block + raw[at + len(tag):])
