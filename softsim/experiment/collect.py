@@ -1,0 +1,459 @@
+"""Resumable, incremental collection of gait trajectories.
+
+One trajectory is described by a :class:`TrajectorySpec` (picklable: it travels to worker
+processes) and written by :func:`collect_trajectory` into ``OUT/NAME.csv`` + ``OUT/NAME.json`` in
+the format of :mod:`learning.data`. While it runs, three files hold the work in progress:
+
+``NAME.csv.part``
+    the CSV rows so far, appended in chunks of ``chunk_steps`` rows, each chunk flushed and
+    fsync'ed;
+``NAME.ckpt``
+    an NPZ written atomically (temporary file + ``os.replace``) after every flushed chunk: the
+    robot's full checkpoint (:meth:`get_checkpoint`), the number of rows and bytes of the part
+    file it belongs to, and the fingerprint of the spec.
+
+Running the same collection again (after ``kill -9``, a power cut or a simulator failure)
+verifies the fingerprint, truncates the part file to the checkpoint's byte count, restores the
+robot and continues; because the robot restores bit-exactly and the policies are pure functions
+of (settings, state, history), the finished file is byte-identical to an uninterrupted run.
+When the last row is written, the JSON sidecar is written atomically and the part file is
+renamed to ``NAME.csv`` (the completion marker); the checkpoint is removed.
+
+Row k of the CSV holds the state at the start of step k and the input applied during it; the
+robot works in SI units and the conversion happens here, via :mod:`softsim.units` only.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import statistics
+import time
+from concurrent.futures import as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ConfigError, SoftsimError
+from ..units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
+from .policies import POLICIES, make_policy
+from .robots import make_robot
+
+PART_SUFFIX = ".csv.part"
+CKPT_SUFFIX = ".ckpt"
+
+
+class CollectionError(SoftsimError, RuntimeError):
+    """The simulator (or the policy) failed during a collection; the partial data are kept."""
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """Everything that determines one collected trajectory.
+
+    Attributes
+    ----------
+    name : str
+        File stem: the trajectory is written to ``NAME.csv`` / ``NAME.json``.
+    policy : {"random", "map-tracking"}
+        Input policy.
+    steps : int
+        Number of gait steps K (the CSV gets K+1 rows).
+    seed : int
+        Seed of the policy.
+    start_pose : tuple of float
+        ``(y1 mm, y2 mm, theta deg)`` at step 0.
+    input_low_mm, input_high_mm : float
+        Bounds of the cable pulls l1, l2 (mm).
+    robot : dict
+        The ``[robot]`` settings (``factory``, ``target_tets``, ``mode``, ``params``).
+    policy_options : dict
+        Extra keyword arguments of the policy (e.g. the map-tracking settings).
+    chunk_steps : int
+        Rows per flushed chunk and robot checkpoint. Does not change the data.
+    """
+
+    name: str
+    policy: str
+    steps: int
+    seed: int = 0
+    start_pose: tuple = (0.0, 0.0, 0.0)
+    input_low_mm: float = 0.0
+    input_high_mm: float = 30.0
+    robot: dict = field(default_factory=lambda: {"factory": "inchworm"})
+    policy_options: dict = field(default_factory=dict)
+    chunk_steps: int = 50
+
+    def __post_init__(self):
+        if not self.name or any(c in self.name for c in "/\\") or self.name.startswith("."):
+            raise ConfigError(f"trajectory name {self.name!r} must be a plain file stem")
+        if self.policy not in POLICIES:
+            raise ConfigError(f"unknown policy {self.policy!r}; valid policies: {', '.join(POLICIES)}")
+        if int(self.steps) != self.steps or self.steps < 1:
+            raise ConfigError(f"steps must be a positive integer, got {self.steps!r}")
+        if len(self.start_pose) != 3 or not np.all(np.isfinite(np.asarray(self.start_pose, float))):
+            raise ConfigError(f"start_pose must be 3 finite numbers (y1 mm, y2 mm, theta deg), got {self.start_pose!r}")
+        if not self.input_low_mm < self.input_high_mm:
+            raise ConfigError(f"input bounds must satisfy low < high, got [{self.input_low_mm}, {self.input_high_mm}]")
+        if int(self.chunk_steps) != self.chunk_steps or self.chunk_steps < 1:
+            raise ConfigError(f"chunk_steps must be a positive integer, got {self.chunk_steps!r}")
+        object.__setattr__(self, "start_pose", tuple(float(v) for v in self.start_pose))
+
+    def data_settings(self) -> dict:
+        """The settings that determine the data (all but ``chunk_steps``), JSON-serialisable."""
+        d = asdict(self)
+        d.pop("chunk_steps")
+        d["start_pose"] = list(d["start_pose"])
+        return d
+
+    def fingerprint(self) -> str:
+        """SHA-256 of :meth:`data_settings` (identifies the data a resume must continue)."""
+        text = json.dumps(self.data_settings(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def metadata(self) -> dict:
+        """The JSON sidecar's content (deterministic: no times, no host names)."""
+        d = self.data_settings()
+        return {
+            "source": "softsim",
+            "softsim_version": __version__,
+            "name": d.pop("name"),
+            "policy": d.pop("policy"),
+            "seed": d.pop("seed"),
+            "steps": d.pop("steps"),
+            "start_pose": dict(zip(("y1_mm", "y2_mm", "theta_deg"), d.pop("start_pose"))),
+            "input_bounds_mm": [d.pop("input_low_mm"), d.pop("input_high_mm")],
+            **d,
+            "fingerprint": self.fingerprint(),
+            "units": {"length": "mm", "angle": "deg"},
+        }
+
+
+@dataclass
+class CollectionResult:
+    """What :func:`collect_trajectory` did.
+
+    Attributes
+    ----------
+    name : str
+    csv_path : Path
+    steps : int
+        Steps K of the trajectory.
+    resumed_from : int
+        Step the run started from (0: fresh; K: it was already complete).
+    skipped : bool
+        The trajectory was already complete; nothing ran.
+    wall_s : float
+        Wall time of this call (s).
+    step_times_s : list of float
+        Wall time of each robot step run by this call (s).
+    """
+
+    name: str
+    csv_path: Path
+    steps: int
+    resumed_from: int = 0
+    skipped: bool = False
+    wall_s: float = 0.0
+    step_times_s: list = field(default_factory=list)
+
+    @property
+    def median_step_s(self) -> float:
+        """Median wall time of one robot step (s); NaN if none ran."""
+        return statistics.median(self.step_times_s) if self.step_times_s else float("nan")
+
+    def summary(self) -> dict:
+        """JSON-serialisable summary (no per-step list)."""
+        return {"name": self.name, "csv": str(self.csv_path), "steps": self.steps,
+                "resumed_from": self.resumed_from, "skipped": self.skipped, "wall_s": self.wall_s,
+                "steps_run": len(self.step_times_s), "median_step_s": self.median_step_s}
+
+
+# ----------------------------------------------------------------------------------------------
+def paths_for(spec: TrajectorySpec, out_dir) -> dict:
+    """The files of a trajectory: ``csv``, ``json``, ``part``, ``ckpt``."""
+    out = Path(out_dir)
+    return {"csv": out / f"{spec.name}.csv", "json": out / f"{spec.name}.json",
+            "part": out / f"{spec.name}{PART_SUFFIX}", "ckpt": out / f"{spec.name}{CKPT_SUFFIX}"}
+
+
+def collect_trajectory(spec: TrajectorySpec, out_dir, progress: bool = True,
+                       position: int | None = None) -> CollectionResult:
+    """Collect (or resume, or skip if complete) one trajectory into ``out_dir``.
+
+    Raises
+    ------
+    ConfigError
+        A finished or partial trajectory of the same name exists with different settings.
+    CollectionError
+        The simulator failed at some step; the rows up to that step are kept in the part file
+        and a re-run resumes from the last checkpoint.
+    """
+    t0 = time.perf_counter()
+    files = paths_for(spec, out_dir)
+    files["csv"].parent.mkdir(parents=True, exist_ok=True)
+    if files["csv"].exists():
+        _check_finished(spec, files)
+        for key in ("part", "ckpt"):
+            files[key].unlink(missing_ok=True)
+        return CollectionResult(spec.name, files["csv"], spec.steps, spec.steps, True,
+                                time.perf_counter() - t0)
+    return _Collector(spec, files, progress, position).run(t0)
+
+
+def collect_many(specs, out_dir, executor=None, progress: bool = True) -> list[CollectionResult]:
+    """Collect several trajectories, in parallel when ``executor`` is given.
+
+    Every trajectory runs to its end or failure; failures are reported together afterwards.
+
+    Parameters
+    ----------
+    specs : sequence of TrajectorySpec
+    out_dir : path-like
+        Output folder (shared by all workers).
+    executor : concurrent.futures.Executor, optional
+        From :func:`softsim.experiment.executors.make_executor`; ``None`` runs in this process.
+
+    Returns
+    -------
+    list of CollectionResult
+        In the order of ``specs``.
+    """
+    specs = list(specs)
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"trajectory names must be unique, got {names}")
+    out_dir = str(out_dir)
+    if executor is None:
+        return [collect_trajectory(s, out_dir, progress) for s in specs]
+    single = bool(getattr(executor, "single_threaded", True))
+    slots = max(1, int(getattr(executor, "workers", 1) or 1))
+    futures = {executor.submit(_collect_task, s, out_dir, progress, i % slots, single): i
+               for i, s in enumerate(specs)}
+    results, failures = [None] * len(specs), []
+    for fut in as_completed(futures):
+        i = futures[fut]
+        try:
+            results[i] = fut.result()
+        except Exception as exc:  # reported together below
+            failures.append((specs[i].name, exc))
+    if failures:
+        lines = "; ".join(f"{name}: {exc}" for name, exc in failures)
+        raise CollectionError(f"{len(failures)} of {len(specs)} trajectories failed: {lines}") from failures[0][1]
+    return results
+
+
+def _collect_task(spec, out_dir, progress, position, single_threaded):
+    """Worker entry point (module level, so it pickles by reference)."""
+    if single_threaded:
+        from .threads import limit_threads
+        limit_threads()
+    return collect_trajectory(spec, out_dir, progress=progress, position=position)
+
+
+# ----------------------------------------------------------------------------------------------
+class _Collector:
+    """One run of one trajectory: fresh start or resume, then the step loop."""
+
+    def __init__(self, spec, files, progress, position):
+        self.spec, self.files, self.progress, self.position = spec, files, progress, position
+        self.inputs = np.zeros((spec.steps, 2))
+        self.states = np.zeros((spec.steps + 1, 3))
+
+    def run(self, t0) -> CollectionResult:
+        spec = self.spec
+        robot = make_robot(spec.robot)
+        policy = make_policy(spec)
+        start = self._resume(robot)
+        if start is None:
+            start = self._fresh(robot)
+        step_times = []
+        from learning.data import Trajectory, format_csv_row
+
+        with open(self.files["part"], "r+b") as fh, _progress_bar(spec, start, self.progress, self.position) as bar:
+            fh.seek(0, io.SEEK_END)
+            buffer = []
+            for k in range(start, spec.steps):
+                history = Trajectory(self.inputs[:k], self.states[:k + 1])
+                l1, l2 = self._policy_input(policy, k, history)
+                tic = time.perf_counter()
+                try:
+                    result = robot.step(mm_to_m(l1), mm_to_m(l2))
+                except SoftsimError as exc:
+                    buffer.append(format_csv_row(k, l1, l2, *self.states[k]))
+                    self._write(fh, buffer)
+                    raise CollectionError(
+                        f"trajectory {spec.name!r}: the simulator failed at step {k} with input "
+                        f"l1={l1:.4g} mm, l2={l2:.4g} mm ({type(exc).__name__}: {exc}); the {k} steps "
+                        f"collected so far are kept in {self.files['part']}; re-running resumes from "
+                        f"the last checkpoint") from exc
+                step_times.append(time.perf_counter() - tic)
+                self.inputs[k] = (l1, l2)
+                self.states[k + 1] = _state_mm_deg(result.state)
+                buffer.append(format_csv_row(k, l1, l2, *self.states[k]))
+                bar.update(1)
+                if (k + 1) % spec.chunk_steps == 0:
+                    self._write(fh, buffer)
+                    self._save_checkpoint(robot, k + 1, fh.tell())
+            buffer.append(format_csv_row(spec.steps, None, None, *self.states[spec.steps]))
+            self._write(fh, buffer)
+        self._finish()
+        return CollectionResult(spec.name, self.files["csv"], spec.steps, start, False,
+                                time.perf_counter() - t0, step_times)
+
+    # -- start / resume -----------------------------------------------------------------------
+    def _fresh(self, robot) -> int:
+        from learning.data import CSV_HEADER
+
+        y1, y2, theta = self.spec.start_pose
+        robot.reset(y1=mm_to_m(y1), y2=mm_to_m(y2), theta=np.deg2rad(theta))
+        self.states[0] = _state_mm_deg(robot.state())
+        with open(self.files["part"], "wb") as fh:
+            self._write(fh, [CSV_HEADER + "\n"])
+            size = fh.tell()
+        self._save_checkpoint(robot, 0, size)
+        return 0
+
+    def _resume(self, robot) -> int | None:
+        """Restore from the checkpoint; the step to continue from, or None for a fresh start."""
+        part, ckpt = self.files["part"], self.files["ckpt"]
+        if not (part.exists() and ckpt.exists()):
+            return None
+        try:
+            with np.load(ckpt, allow_pickle=False) as z:
+                saved = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as exc:
+            _warn(f"{ckpt}: unreadable checkpoint ({exc}); starting {self.spec.name!r} afresh")
+            return None
+        fingerprint = str(saved.pop("meta__fingerprint"))
+        if fingerprint != self.spec.fingerprint():
+            raise ConfigError(
+                f"{part} was collected with different settings (fingerprint {fingerprint[:12]} != "
+                f"{self.spec.fingerprint()[:12]}); delete {part} and {ckpt} or choose another folder")
+        rows, size = int(saved.pop("meta__rows")), int(saved.pop("meta__bytes"))
+        if part.stat().st_size < size:
+            _warn(f"{part} is shorter than its checkpoint says; starting {self.spec.name!r} afresh")
+            return None
+        with open(part, "r+b") as fh:  # drop rows written after the last checkpoint
+            fh.truncate(size)
+            fh.flush()
+            os.fsync(fh.fileno())
+        state = saved.pop("meta__state")
+        robot_ckpt = {k[len("robot__"):]: v for k, v in saved.items() if k.startswith("robot__")}
+        robot.set_checkpoint(robot_ckpt)
+        self._load_rows(part, rows)
+        self.states[rows] = _state_mm_deg(robot.state())
+        if not np.array_equal(self.states[rows], state):
+            raise CollectionError(f"{ckpt}: the restored robot state {self.states[rows]} differs from the "
+                                  f"saved one {state}; the robot checkpoint does not restore exactly")
+        return rows
+
+    def _load_rows(self, part, rows):
+        """Read the first ``rows`` rows of the part file back into ``inputs``/``states``."""
+        from learning.data import CSV_HEADER, format_csv_row
+
+        lines = part.read_text().splitlines(keepends=True)
+        if not lines or lines[0] != CSV_HEADER + "\n" or len(lines) != rows + 1:
+            raise CollectionError(f"{part}: expected the header and {rows} rows, found {len(lines) - 1} rows")
+        for k, line in enumerate(lines[1:]):
+            fields = line.split(",")
+            values = [float(v) for v in fields[1:]]
+            if int(fields[0]) != k or format_csv_row(k, *values) != line:
+                raise CollectionError(f"{part}, line {k + 2}: not a row this collector wrote: {line!r}")
+            self.inputs[k], self.states[k] = values[:2], values[2:]
+
+    # -- files ----------------------------------------------------------------------------------
+    @staticmethod
+    def _write(fh, chunks):
+        if chunks:
+            fh.write("".join(chunks).encode())
+            chunks.clear()
+        fh.flush()
+        os.fsync(fh.fileno())
+
+    def _save_checkpoint(self, robot, rows, size):
+        arrays = {f"robot__{k}": np.asarray(v) for k, v in robot.get_checkpoint().items()}
+        arrays.update(meta__rows=np.array(rows), meta__bytes=np.array(size),
+                      meta__fingerprint=np.array(self.spec.fingerprint()),
+                      meta__state=self.states[rows].copy())
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        _atomic_write(self.files["ckpt"], buf.getvalue())
+
+    def _finish(self):
+        from learning.data import Trajectory, format_csv, read_trajectory
+
+        files = self.files
+        expected = format_csv(Trajectory(self.inputs, self.states)).encode()
+        if files["part"].read_bytes() != expected:  # the incremental file must equal a one-shot write
+            raise CollectionError(f"{files['part']}: the incremental file differs from the collected data")
+        meta = json.dumps(self.spec.metadata(), indent=2, sort_keys=True, allow_nan=False) + "\n"
+        _atomic_write(files["json"], meta.encode())
+        os.replace(files["part"], files["csv"])
+        files["ckpt"].unlink(missing_ok=True)
+        _fsync_dir(files["csv"].parent)
+        read_trajectory(files["csv"])  # the finished pair must be readable by learning.data
+
+    def _policy_input(self, policy, k, history):
+        try:
+            l1, l2 = policy(self.states[k].copy(), history)
+            l1, l2 = float(l1), float(l2)
+        except (TypeError, ValueError) as exc:
+            raise CollectionError(f"trajectory {self.spec.name!r}: the policy failed at step {k}: {exc}") from exc
+        lo, hi = self.spec.input_low_mm, self.spec.input_high_mm
+        if not (lo <= l1 <= hi and lo <= l2 <= hi):
+            raise CollectionError(f"trajectory {self.spec.name!r}: the policy chose l1={l1}, l2={l2} mm at "
+                                  f"step {k}, outside [{lo}, {hi}] mm")
+        return l1, l2
+
+
+def _check_finished(spec, files):
+    try:
+        meta = json.loads(files["json"].read_text())
+    except (OSError, ValueError):
+        raise ConfigError(f"{files['csv']} exists but its sidecar {files['json']} is missing or unreadable; "
+                          "delete the CSV to collect it again") from None
+    if meta.get("fingerprint") != spec.fingerprint():
+        raise ConfigError(f"{files['csv']} exists with different settings; delete it or choose another folder")
+
+
+def _state_mm_deg(state_si) -> np.ndarray:
+    """Robot state ``[y1 m, y2 m, theta rad]`` -> ``[y1 mm, y2 mm, theta deg]`` (theta wrapped)."""
+    s = np.asarray(state_si, dtype=float)
+    if s.shape != (3,) or not np.all(np.isfinite(s)):
+        raise CollectionError(f"the robot returned an invalid state {s!r}; expected 3 finite numbers")
+    return np.array([m_to_mm(s[0]), m_to_mm(s[1]), wrap_degrees(rad_to_deg(s[2]))])
+
+
+def _atomic_write(path: Path, data: bytes):
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _fsync_dir(path: Path):
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # pragma: no cover - not on all platforms
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _warn(message):
+    import warnings
+    warnings.warn(message, RuntimeWarning, stacklevel=3)
+
+
+def _progress_bar(spec, start, enabled, position):
+    from tqdm.auto import tqdm
+    return tqdm(total=spec.steps, initial=start, desc=spec.name, unit="step", disable=not enabled,
+                position=position, leave=True, dynamic_ncols=True, mininterval=0.5)

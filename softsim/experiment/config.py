@@ -1,0 +1,358 @@
+"""Experiment configuration: a TOML file (stdlib ``tomllib``) with documented, checked keys.
+
+A configuration has six tables. Every key is optional; a missing key takes the value of the
+preset named by ``experiment.base`` (``"quick"`` or ``"paper"``) or, without a base, the
+default listed below (the defaults are the paper's scale, section VI of the paper).
+Unknown tables or keys, and values of the wrong type, raise :class:`~softsim.errors.ConfigError`
+naming the valid keys.
+
+``[experiment]``
+    ``name`` (str)            -- label used in the report.
+    ``base`` (str)            -- preset to inherit from: ``"quick"``, ``"paper"`` or ``""`` (none).
+    ``seed`` (int)            -- base seed; trajectory seeds are derived from it (see
+                                 :func:`softsim.experiment.plan.trajectory_plan`).
+``[robot]``
+    ``factory`` (str)         -- ``"inchworm"`` (the FEM robot) or ``"fake"`` (an analytic
+                                 stand-in for tests and demos, see
+                                 :mod:`softsim.experiment.fake_robot`).
+    ``target_tets`` (int)     -- approximate tetrahedron count of the body mesh.
+    ``mode`` (str)            -- simulation mode of the gait step, e.g. ``"quasi-static"``.
+    ``params`` (table)        -- any further robot parameters, passed verbatim to the robot
+                                 (``InchwormParams`` field overrides).
+``[collection]``
+    ``train_random`` (int)        -- number of random-input training trajectories.
+    ``train_map_tracking`` (int)  -- number of map-tracking-input training trajectories.
+    ``train_steps`` (int)         -- gait steps per training trajectory.
+    ``test_steps`` (list of int)  -- gait steps of each (random-input) test trajectory.
+    ``start_pose`` (list of 3 float) -- start pose ``[y1 mm, y2 mm, theta deg]``.
+    ``input_low_mm``, ``input_high_mm`` (float) -- bounds of the cable pulls l1, l2 in mm.
+    ``chunk_steps`` (int)         -- steps per flushed chunk (and robot checkpoint).
+    ``workers`` (int)             -- local worker processes (trajectories run in parallel).
+    ``scheduler`` (str)           -- Dask scheduler address ``tcp://host:port`` (``""``: none).
+    ``dask_local`` (int)          -- start a Dask ``LocalCluster`` with this many workers (0: no).
+    ``progress`` (bool)           -- show progress bars.
+    ``map_tracking`` (table)      -- extra keyword arguments of the map-tracking policy.
+``[learning]``
+    ``lattice_low``, ``lattice_high``, ``lattice_spacing`` (float) -- RBF centres on
+                                 ``[low:spacing:high]^3`` in normalised units (paper: -1.2, 1.2, 0.15).
+    ``eta`` (float)           -- RBF width (0: equal to the spacing).
+    ``passes`` (int)          -- passes over each training trajectory (paper: 300).
+    ``a``, ``alpha``, ``p``, ``ts`` (float) -- the constants of eqs 3-4 (0.5, 1.5, 10, 1).
+    ``combination`` (str)     -- weight combination of eq 11: ``"max"`` (paper) or ``"sum"``.
+    ``coverage_threshold`` (float) -- activation above which a node counts as excited.
+    ``estimator_b`` (float)   -- the estimator constant b of eq 12 (must satisfy -1/Ts < b < 0).
+``[evaluation]``
+    ``baselines`` (list of str) -- baselines to fit: any of ``tree, tree_ensemble, gpr,
+                                 svr_rbf, svr_linear, ridge_rbf``.
+``[figures]``
+    ``enabled`` (bool)        -- draw the figures.
+    ``dpi`` (int)             -- resolution of the PNG files.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from ..errors import ConfigError
+
+PRESETS = ("quick", "paper")
+ROBOT_FACTORIES = ("inchworm", "fake")
+BASELINE_NAMES = ("tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear", "ridge_rbf")
+
+
+@dataclass(frozen=True)
+class ExperimentSection:
+    name: str = "paper"
+    base: str = ""
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class RobotSection:
+    factory: str = "inchworm"
+    target_tets: int = 3000
+    mode: str = "quasi-static"
+    params: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class CollectionSection:
+    train_random: int = 4
+    train_map_tracking: int = 4
+    train_steps: int = 4000
+    test_steps: list = field(default_factory=lambda: [80, 141, 619, 7649])
+    start_pose: list = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    input_low_mm: float = 0.0
+    input_high_mm: float = 30.0
+    chunk_steps: int = 50
+    workers: int = 2
+    scheduler: str = ""
+    dask_local: int = 0
+    progress: bool = True
+    map_tracking: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LearningSection:
+    lattice_low: float = -1.2
+    lattice_high: float = 1.2
+    lattice_spacing: float = 0.15
+    eta: float = 0.0
+    passes: int = 300
+    a: float = 0.5
+    alpha: float = 1.5
+    p: float = 10.0
+    ts: float = 1.0
+    combination: str = "max"
+    coverage_threshold: float = 0.5
+    estimator_b: float = -0.8
+
+
+@dataclass(frozen=True)
+class EvaluationSection:
+    baselines: list = field(default_factory=lambda: list(BASELINE_NAMES))
+
+
+@dataclass(frozen=True)
+class FiguresSection:
+    enabled: bool = True
+    dpi: int = 120
+
+
+SECTIONS = {
+    "experiment": ExperimentSection,
+    "robot": RobotSection,
+    "collection": CollectionSection,
+    "learning": LearningSection,
+    "evaluation": EvaluationSection,
+    "figures": FiguresSection,
+}
+
+# Element types of list-valued keys and exact lengths where fixed.
+_LIST_ITEMS = {("collection", "test_steps"): (int, None), ("collection", "start_pose"): (float, 3),
+               ("evaluation", "baselines"): (str, None)}
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A validated experiment configuration (one attribute per TOML table)."""
+
+    experiment: ExperimentSection = field(default_factory=ExperimentSection)
+    robot: RobotSection = field(default_factory=RobotSection)
+    collection: CollectionSection = field(default_factory=CollectionSection)
+    learning: LearningSection = field(default_factory=LearningSection)
+    evaluation: EvaluationSection = field(default_factory=EvaluationSection)
+    figures: FiguresSection = field(default_factory=FiguresSection)
+    source: str = "defaults"
+
+    def to_dict(self) -> dict:
+        """The settings as nested plain dicts (TOML-serialisable, see :func:`dump_toml`)."""
+        return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
+
+    def replace(self, **sections: Mapping[str, Any]) -> "ExperimentConfig":
+        """A copy with some keys changed, e.g. ``cfg.replace(robot={"factory": "fake"})``."""
+        merged = self.to_dict()
+        for name, values in sections.items():
+            if name not in SECTIONS:
+                raise ConfigError(f"unknown config table [{name}]; valid tables: {', '.join(SECTIONS)}")
+            merged[name] = {**merged[name], **dict(values)}
+        return _build(merged, self.source)
+
+
+# ----------------------------------------------------------------------------------------------
+def load_config(name_or_path: str | Path = "quick") -> ExperimentConfig:
+    """Load a preset (``"quick"``, ``"paper"``) or a TOML file.
+
+    Raises
+    ------
+    ConfigError
+        The file is missing or not valid TOML, or a table, key or value is invalid.
+    """
+    text, source = _read_source(name_or_path)
+    return parse_config(text, source)
+
+
+def parse_config(text: str, source: str = "<string>") -> ExperimentConfig:
+    """Parse and validate TOML text (see the module docstring for the keys)."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    _check_tables(raw, source)
+    base = raw.get("experiment", {}).get("base", "")
+    if base:
+        if base not in PRESETS:
+            raise ConfigError(f"{source}: [experiment] base = {base!r}; valid presets: {', '.join(PRESETS)}")
+        if Path(source).name == f"{base}.toml":
+            raise ConfigError(f"{source}: a preset cannot be its own base")
+        merged = load_config(base).to_dict()
+    else:
+        merged = ExperimentConfig().to_dict()
+    for name, values in raw.items():
+        merged[name] = {**merged[name], **values}
+    return _build(merged, source, raw)
+
+
+def preset_path(name: str) -> Path:
+    """Path of a shipped preset TOML file."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
+    return Path(str(resources.files("softsim") / "configs" / f"{name}.toml"))
+
+
+def dump_toml(config: ExperimentConfig) -> str:
+    """The configuration as TOML text that :func:`parse_config` reads back to an equal config."""
+    lines = []
+    for name, values in config.to_dict().items():
+        lines.append(f"[{name}]")
+        for key, value in values.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+def _read_source(name_or_path):
+    name = str(name_or_path)
+    if name in PRESETS:
+        path = preset_path(name)
+    else:
+        path = Path(name)
+        if not path.is_file():
+            raise ConfigError(f"config {name!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file")
+    try:
+        return path.read_text(encoding="utf-8"), str(path)
+    except OSError as exc:
+        raise ConfigError(f"cannot read config {path}: {exc}") from None
+
+
+def _check_tables(raw, source):
+    for name, values in raw.items():
+        if name not in SECTIONS:
+            raise ConfigError(f"{source}: unknown table [{name}]; valid tables: {', '.join(SECTIONS)}")
+        if not isinstance(values, dict):
+            raise ConfigError(f"{source}: {name!r} must be a table [{name}]")
+        valid = [f.name for f in fields(SECTIONS[name])]
+        for key in values:
+            if key not in valid:
+                raise ConfigError(f"{source}: unknown key {key!r} in [{name}]; valid keys: {', '.join(valid)}")
+
+
+def _build(merged, source, raw=None):
+    _check_tables(merged, source)
+    sections = {}
+    for name, cls in SECTIONS.items():
+        values = {}
+        for f in fields(cls):
+            if f.name not in merged.get(name, {}):
+                continue
+            values[f.name] = _coerce(name, f, merged[name][f.name], source)
+        sections[name] = cls(**values)
+    config = ExperimentConfig(**sections, source=source)
+    _check_values(config, source)
+    return config
+
+
+def _coerce(section, f, value, source):
+    where = f"{source}: [{section}] {f.name}"
+    default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+    kind = type(default)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer, got {value!r}")
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{where} must be a finite number, got {value!r}")
+        return float(value)
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string, got {value!r}")
+        return value
+    if kind is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a table, got {value!r}")
+        return dict(value)
+    if kind is list:
+        item_type, length = _LIST_ITEMS[(section, f.name)]
+        if not isinstance(value, list):
+            raise ConfigError(f"{where} must be a list, got {value!r}")
+        if length is not None and len(value) != length:
+            raise ConfigError(f"{where} must have {length} entries, got {len(value)}")
+        probe = dataclasses.field(default=item_type())
+        probe.name = f"{f.name}[]"
+        return [_coerce(section, probe, v, source) for v in value]
+    raise AssertionError(f"unsupported config type {kind}")  # pragma: no cover
+
+
+def _check_values(cfg, source):
+    def fail(msg):
+        raise ConfigError(f"{source}: {msg}")
+
+    if cfg.robot.factory not in ROBOT_FACTORIES:
+        fail(f"[robot] factory = {cfg.robot.factory!r}; valid factories: {', '.join(ROBOT_FACTORIES)}")
+    c = cfg.collection
+    for key in ("train_random", "train_map_tracking", "dask_local"):
+        if getattr(c, key) < 0:
+            fail(f"[collection] {key} must be >= 0")
+    if c.train_random + c.train_map_tracking == 0:
+        fail("[collection] needs at least one training trajectory (train_random + train_map_tracking > 0)")
+    for key in ("train_steps", "chunk_steps", "workers"):
+        if getattr(c, key) < 1:
+            fail(f"[collection] {key} must be >= 1")
+    if not c.test_steps or min(c.test_steps) < 1:
+        fail("[collection] test_steps must be a non-empty list of positive integers")
+    if not c.input_low_mm < c.input_high_mm:
+        fail("[collection] input_low_mm must be < input_high_mm")
+    if c.scheduler and c.dask_local:
+        fail("[collection] give either scheduler or dask_local, not both")
+    if c.scheduler and not c.scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):
+        fail(f"[collection] scheduler must be an address like tcp://host:8786, got {c.scheduler!r}")
+    le = cfg.learning
+    if not le.lattice_low < le.lattice_high or le.lattice_spacing <= 0:
+        fail("[learning] needs lattice_low < lattice_high and lattice_spacing > 0")
+    if le.eta < 0 or le.passes < 1 or le.ts <= 0 or le.p <= 0 or le.alpha <= 0:
+        fail("[learning] needs eta >= 0, passes >= 1, ts > 0, p > 0, alpha > 0")
+    if not -1.0 / le.ts < le.estimator_b < 0.0:
+        fail(f"[learning] estimator_b = {le.estimator_b} must satisfy -1/ts < b < 0 (eq 12)")
+    if le.combination not in ("max", "sum"):
+        fail(f"[learning] combination = {le.combination!r}; valid: max, sum")
+    if not 0.0 < le.coverage_threshold < 1.0:
+        fail("[learning] coverage_threshold must be in (0, 1)")
+    unknown = [b for b in cfg.evaluation.baselines if b not in BASELINE_NAMES]
+    if unknown:
+        fail(f"[evaluation] unknown baselines {unknown}; valid baselines: {', '.join(BASELINE_NAMES)}")
+    if cfg.figures.dpi < 10:
+        fail("[figures] dpi must be >= 10")
+
+
+def _toml_value(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + "}"
+    raise ConfigError(f"cannot write {value!r} to TOML")
+
+
+def _toml_key(key):
+    return key if key.replace("_", "").replace("-", "").isalnum() else _toml_value(str(key))

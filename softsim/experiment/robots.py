@@ -1,0 +1,43 @@
+"""Robot factories by name: what ``[robot] factory`` selects.
+
+``make_robot(settings)`` builds a robot from the plain ``[robot]`` table (``factory``,
+``target_tets``, ``mode``, ``params``), so a worker process can build its own robot from
+picklable settings. ``"inchworm"`` is the FEM robot of :mod:`softsim.robot`; ``"fake"`` the analytic
+stand-in of :mod:`softsim.experiment.fake_robot`.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from ..errors import ConfigError
+from .fake_robot import make_fake_robot
+
+
+def make_inchworm(settings: dict):
+    """Build :class:`softsim.robot.Inchworm` from ``target_tets``, ``mode`` and ``params``."""
+    from .threads import apply_taichi_thread_limit
+    from ..robot import Inchworm, InchwormParams
+
+    apply_taichi_thread_limit()
+    overrides = dict(settings.get("params", {}))
+    for key in ("target_tets", "mode"):
+        if key in settings:
+            overrides[key] = settings[key]
+    valid = [f.name for f in dataclasses.fields(InchwormParams)]
+    unknown = sorted(set(overrides) - set(valid))
+    if unknown:
+        raise ConfigError(f"unknown inchworm params {unknown}; valid params: {', '.join(valid)}")
+    return Inchworm(InchwormParams(**overrides))
+
+
+ROBOT_FACTORIES = {"inchworm": make_inchworm, "fake": make_fake_robot}
+
+
+def make_robot(settings: dict):
+    """A fresh robot from the ``[robot]`` settings (a plain dict)."""
+    name = settings.get("factory", "inchworm")
+    try:
+        factory = ROBOT_FACTORIES[name]
+    except KeyError:
+        raise ConfigError(f"unknown robot factory {name!r}; valid factories: {', '.join(ROBOT_FACTORIES)}") from None
+    return factory(settings)
