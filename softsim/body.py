@@ -10,7 +10,7 @@ reproducible whatever the number of threads (no floating-point atomics).
 import numpy as np
 import taichi as ti
 
-from .backend import ensure_initialized
+from .backend import ensure_initialized, settings
 from .errors import InvertedElementError
 from .material import MODELS, Material
 from .mesh.tetmesh import TetMesh
@@ -71,23 +71,26 @@ class SoftBody:
         # B[e, a, j] = ∂F_ij/∂x_{a,i}: rows 1..3 of Dm⁻¹ for vertices 1..3, minus their sum for vertex 0.
         B = np.concatenate([-Dm_inv.sum(axis=1, keepdims=True), Dm_inv], axis=1)
 
-        self.x = ti.Vector.field(3, float, shape=n)
-        self.tets = ti.Vector.field(4, ti.i32, shape=m)
-        self.B = ti.Matrix.field(4, 3, float, shape=m)
-        self.vol = ti.field(float, shape=m)
-        self.mu = ti.field(float, shape=m)
-        self.lam = ti.field(float, shape=m)
-        self.elem_energy = ti.field(float, shape=m)
-        self.elem_det = ti.field(float, shape=m)
-        self.elem_grad = ti.field(float, shape=m * 12)
-        self.elem_hess = ti.field(float, shape=m * 144)
+        fp = ti.f64 if settings()["precision"] == "float64" else ti.f32
+        self.dtype = np.float64 if fp == ti.f64 else np.float32
+        # Taichi ndarrays (not fields): kernels compile once per dtype, not once per body.
+        self.x = ti.Vector.ndarray(3, fp, shape=n)
+        self.tets = ti.Vector.ndarray(4, ti.i32, shape=m)
+        self.B = ti.Matrix.ndarray(4, 3, fp, shape=m)
+        self.vol = ti.ndarray(fp, shape=m)
+        self.mu = ti.ndarray(fp, shape=m)
+        self.lam = ti.ndarray(fp, shape=m)
+        self.elem_energy = ti.ndarray(fp, shape=m)
+        self.elem_det = ti.ndarray(fp, shape=m)
+        self.elem_grad = ti.ndarray(fp, shape=m * 12)
+        self.elem_hess = ti.ndarray(fp, shape=m * 144)
         self.tets.from_numpy(mesh.tets.astype(np.int32))
-        self.B.from_numpy(B)
-        self.vol.from_numpy(self.rest_volumes)
-        self.mu.from_numpy(mu)
-        self.lam.from_numpy(lam)
+        self.B.from_numpy(B.astype(self.dtype))
+        self.vol.from_numpy(self.rest_volumes.astype(self.dtype))
+        self.mu.from_numpy(mu.astype(self.dtype))
+        self.lam.from_numpy(lam.astype(self.dtype))
         self._positions = mesh.vertices.copy()
-        self.x.from_numpy(self._positions)
+        self.x.from_numpy(self._positions.astype(self.dtype))
         self._kernels = _kernels_for(self.model_name)
 
         # Fixed-order gather of element gradients into vertex dofs.
@@ -109,7 +112,7 @@ class SoftBody:
         if not np.all(np.isfinite(value)):
             raise InvertedElementError("refusing to set non-finite vertex positions")
         self._positions = value.copy()
-        self.x.from_numpy(self._positions)
+        self.x.from_numpy(self._positions.astype(self.dtype))
 
     @property
     def rest_positions(self) -> np.ndarray:
@@ -118,8 +121,8 @@ class SoftBody:
     # ------------------------------------------------------------------ physics
     def element_energies(self) -> np.ndarray:
         """Elastic energy of each element at the current positions, in J."""
-        self._kernels["energy"](self)
-        return self.elem_energy.to_numpy()
+        self._kernels["energy"](self.x, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_energy)
+        return self.elem_energy.to_numpy().astype(np.float64)
 
     def elastic_energy(self) -> float:
         """Total elastic energy in J (summed in a fixed order)."""
@@ -127,18 +130,22 @@ class SoftBody:
 
     def elastic_gradient(self) -> np.ndarray:
         """∂E/∂x, (n, 3) in N (the negative of the elastic forces)."""
-        self._kernels["gradient"](self)
-        g = self.elem_grad.to_numpy()[self._grad_src]
+        self._kernels["gradient"](self.x, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_grad)
+        g = self.elem_grad.to_numpy().astype(np.float64)[self._grad_src]
         return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
 
     def compute_element_hessians(self):
         """Fill ``elem_hess`` with each element's 12×12 ∂²E/∂x² (local dof = 3 a + axis)."""
-        self._kernels["hessian"](self)
+        self._kernels["hessian"](self.x, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_hess)
 
     def element_hessians(self) -> np.ndarray:
-        """The element Hessians as an (m, 12, 12) array."""
+        """Compute the element Hessians and return them as an (m, 12, 12) array."""
         self.compute_element_hessians()
-        return self.elem_hess.to_numpy().reshape(self.n_tets, 12, 12)
+        return self.element_hessians_array()
+
+    def element_hessians_array(self) -> np.ndarray:
+        """The element Hessians last computed, as an (m, 12, 12) array."""
+        return self.elem_hess.to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
 
     def deformation_gradients(self) -> np.ndarray:
         """F of every element, (m, 3, 3)."""
@@ -148,8 +155,8 @@ class SoftBody:
 
     def element_determinants(self) -> np.ndarray:
         """det F of every element at the current positions."""
-        self._kernels["det"](self)
-        return self.elem_det.to_numpy()
+        self._kernels["det"](self.x, self.tets, self.B, self.elem_det)
+        return self.elem_det.to_numpy().astype(np.float64)
 
     def check_elements(self, where: str = ""):
         """Raise :class:`InvertedElementError` if an element is inverted (det F ≤ 0) and the
@@ -174,48 +181,51 @@ def _kernels_for(model_name: str) -> dict:
         return _KERNEL_CACHE[model_name]
     model = MODELS[model_name]
 
+    arr = ti.types.ndarray()
+
     @ti.func
-    def deformation_gradient(body: ti.template(), e):
-        t = body.tets[e]
-        Bm = body.B[e]
+    def deformation_gradient(x: ti.template(), tets: ti.template(), B: ti.template(), e):
+        t = tets[e]
+        Bm = B[e]
         F = ti.Matrix.zero(float, 3, 3)
         for a in ti.static(range(4)):
-            xa = body.x[t[a]]
+            xa = x[t[a]]
             for i, j in ti.static(ti.ndrange(3, 3)):
                 F[i, j] += xa[i] * Bm[a, j]
         return F
 
     @ti.kernel
-    def energy(body: ti.template()):
-        for e in body.tets:
-            F = deformation_gradient(body, e)
-            body.elem_energy[e] = body.vol[e] * model.energy_density(F, body.mu[e], body.lam[e])
+    def energy(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
+        for e in range(tets.shape[0]):
+            F = deformation_gradient(x, tets, B, e)
+            out[e] = vol[e] * model.energy_density(F, mu[e], lam[e])
 
     @ti.kernel
-    def det(body: ti.template()):
-        for e in body.tets:
-            body.elem_det[e] = deformation_gradient(body, e).determinant()
+    def det(x: arr, tets: arr, B: arr, out: arr):
+        for e in range(tets.shape[0]):
+            out[e] = deformation_gradient(x, tets, B, e).determinant()
 
     @ti.kernel
-    def gradient(body: ti.template()):
-        for e in body.tets:
-            F = deformation_gradient(body, e)
-            P = model.first_piola(F, body.mu[e], body.lam[e])
-            Bm = body.B[e]
+    def gradient(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
+        # ∂E_e/∂x_(a,i) = V Σ_j P_ij B[a,j]
+        for e in range(tets.shape[0]):
+            F = deformation_gradient(x, tets, B, e)
+            P = model.first_piola(F, mu[e], lam[e])
+            Bm = B[e]
             for a, i in ti.static(ti.ndrange(4, 3)):
                 g = 0.0
                 for j in ti.static(range(3)):
                     g += P[i, j] * Bm[a, j]
-                body.elem_grad[e * 12 + 3 * a + i] = body.vol[e] * g
+                out[e * 12 + 3 * a + i] = vol[e] * g
 
     @ti.kernel
-    def hessian(body: ti.template()):
+    def hessian(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
         # H_(a,i),(b,k) = V Σ_jl B[a,j] ∂P_ij/∂F_kl B[b,l]
-        for e in body.tets:
-            F = deformation_gradient(body, e)
-            D = model.stress_derivative(F, body.mu[e], body.lam[e])
-            Bm = body.B[e]
-            V = body.vol[e]
+        for e in range(tets.shape[0]):
+            F = deformation_gradient(x, tets, B, e)
+            D = model.stress_derivative(F, mu[e], lam[e])
+            Bm = B[e]
+            V = vol[e]
             for a, i in ti.static(ti.ndrange(4, 3)):
                 G = ti.Matrix.zero(float, 3, 3)  # G[k, l] = Σ_j B[a,j] D[3i+j, 3k+l]
                 for k, l in ti.static(ti.ndrange(3, 3)):
@@ -225,7 +235,7 @@ def _kernels_for(model_name: str) -> dict:
                     h = 0.0
                     for l in ti.static(range(3)):
                         h += G[k, l] * Bm[b, l]
-                    body.elem_hess[e * 144 + (3 * a + i) * 12 + 3 * b + k] = V * h
+                    out[e * 144 + (3 * a + i) * 12 + 3 * b + k] = V * h
 
     kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian)
     _KERNEL_CACHE[model_name] = kernels

@@ -1,10 +1,10 @@
 """Stable neo-Hookean model (Smith, de Goes, Kim 2018, "Stable Neo-Hookean Flesh Simulation").
 
-    Ψ(F) = μ/2 (I_C − 3) + λ'/2 (J − α)²,   I_C = tr(FᵀF),  J = det F,
+    Ψ(F) = μ/2 (I_C − 3) + λ'/2 (J − α)² − μ²/(2λ'),   I_C = tr(FᵀF),  J = det F,
     λ' = λ + μ,  α = 1 + μ/λ'
 
 The reparametrisation λ' = λ + μ makes the model coincide with linear elasticity (E, ν) at small
-strain, and α makes the rest state stress free. There is no log J, so Ψ, P and ∂P/∂F stay
+strain, α makes the rest state stress free and the constant makes Ψ(I) = 0. There is no log J, so Ψ, P and ∂P/∂F stay
 finite for inverted elements (J ≤ 0).
 
     P = μ F + λ' (J − α) ∂J/∂F,        ∂J/∂F = cof F
@@ -23,7 +23,7 @@ def energy_density(F, mu, lam):
     alpha = 1.0 + mu / lp
     ic = (F.transpose() @ F).trace()
     J = F.determinant()
-    return 0.5 * mu * (ic - 3.0) + 0.5 * lp * (J - alpha) ** 2
+    return 0.5 * mu * (ic - 3.0) + 0.5 * lp * (J - alpha) ** 2 - 0.5 * mu * mu / lp
 
 
 @ti.func

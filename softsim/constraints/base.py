@@ -1,0 +1,91 @@
+"""The protocol between a body's attachments and the solvers.
+
+A *component* is anything attached to a body that enters its equations. There are three kinds:
+
+- :class:`PotentialForce` adds an energy ``energy(x)`` with gradient and (optional) Hessian —
+  gravity, point loads, a force-controlled cable, later contact;
+- :class:`Constraint` is a scalar condition ``c(x) = 0`` (or ``c(x) ≤ 0`` if ``unilateral``)
+  enforced exactly with a Lagrange multiplier — a displacement-controlled cable;
+- :class:`Dirichlet` fixes vertices at target positions — fixed boxes.
+
+Positions ``x`` are always the (n, 3) array of current vertex positions in metres. Sparse
+derivatives are returned as ``(dofs, values)`` with ``dofs = 3 * vertex + axis``.
+
+Load stepping: when a solve fails, the solver retries in increments and calls
+``set_load_fraction(s)`` with s in (0, 1] on every component, which interpolates between the
+state committed by the last converged solve (s = 0) and the requested one (s = 1). After a
+converged solve the solver calls ``commit()``.
+"""
+import numpy as np
+
+
+class Component:
+    """Base class of everything attached to a body (see module docstring)."""
+
+    body = None
+
+    def attach(self, body):
+        """Called once when the component is added to a scene with this body."""
+        self.body = body
+
+    def set_load_fraction(self, fraction: float):
+        """Apply ``fraction`` of the change requested since the last commit (load stepping)."""
+
+    def commit(self):
+        """Record the current settings as converged."""
+
+
+class PotentialForce(Component):
+    """A conservative force: energy, gradient and Hessian in SI units (J, N, N/m)."""
+
+    def energy(self, x: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def gradient(self, x: np.ndarray):
+        """``(dofs, values)``: ∂energy/∂x on the listed dofs."""
+        raise NotImplementedError
+
+    def hessian_dofs(self):
+        """Dofs of the (dense) Hessian block, fixed for the life of the component, or None
+        if the Hessian is zero."""
+        return None
+
+    def hessian(self, x: np.ndarray):
+        """Dense (k, k) Hessian block on ``hessian_dofs()``, or None."""
+        return None
+
+
+class Constraint(Component):
+    """A scalar constraint c(x) = 0 enforced with a Lagrange multiplier (the ``multiplier``
+    attribute after a solve). If ``unilateral`` is True the constraint is c(x) ≤ 0 with
+    multiplier ≥ 0 (a cable may go slack but cannot push)."""
+
+    unilateral = False
+    multiplier = 0.0
+    active = True  #: whether the constraint was active at the last solution
+
+    def value(self, x: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def jacobian(self, x: np.ndarray):
+        """``(dofs, values)``: ∂c/∂x."""
+        raise NotImplementedError
+
+    def hessian_dofs(self):
+        return None
+
+    def hessian(self, x: np.ndarray):
+        """Dense ∂²c/∂x² on ``hessian_dofs()`` (the solver adds multiplier × this)."""
+        return None
+
+    def scale(self) -> float:
+        """A magnitude of c used for the convergence test (metres for length constraints)."""
+        return 1.0
+
+
+class Dirichlet(Component):
+    """Fixes ``vertices`` at ``targets`` (n_fixed, 3) while ``enabled``."""
+
+    enabled = True
+    vertices = np.zeros(0, dtype=np.int64)
+    targets = np.zeros((0, 3))

@@ -1,0 +1,67 @@
+"""Fixed regions (Dirichlet conditions), selected by a box or by vertex indices.
+
+A fixed region can be switched at run time. When it is (re-)enabled it fixes its vertices
+*where they are at that moment* — this is how the inchworm's friction-switching legs are
+modelled: fix the front, pull, fix the rear where it has moved to, release.
+"""
+import numpy as np
+
+from .base import Dirichlet
+
+
+class FixedRegion(Dirichlet):
+    """Fix a set of vertices.
+
+    Parameters
+    ----------
+    vertices : array of int, optional
+        Vertex indices.
+    box : (lo, hi), optional
+        Select the vertices whose *rest* position lies in the axis-aligned box (inclusive,
+        SOFA's BoxROI semantics), in metres.
+    enabled : bool
+        Whether the region starts fixed. On attach it fixes the vertices at their current
+        positions.
+    name : str
+        For reports.
+    """
+
+    def __init__(self, vertices=None, box=None, enabled=True, name="fixed"):
+        if (vertices is None) == (box is None):
+            raise ValueError("give exactly one of vertices= or box=")
+        self._given = None if vertices is None else np.unique(np.asarray(vertices, dtype=np.int64))
+        self.box = None if box is None else (np.asarray(box[0], float), np.asarray(box[1], float))
+        self.enabled = bool(enabled)
+        self.name = name
+
+    def attach(self, body):
+        super().attach(body)
+        if self._given is not None:
+            if len(self._given) and (self._given.min() < 0 or self._given.max() >= body.n_vertices):
+                raise ValueError(f"{self.name}: vertex index out of range [0, {body.n_vertices})")
+            self.vertices = self._given
+        else:
+            self.vertices = body.mesh.select_box(*self.box)
+        if len(self.vertices) == 0:
+            raise ValueError(f"{self.name}: the fixed region selects no vertex"
+                             + (f" (box {self.box[0].tolist()}..{self.box[1].tolist()} m)" if self.box else ""))
+        self.targets = body.positions[self.vertices]
+
+    def enable(self):
+        """Fix the vertices where they are now."""
+        self.targets = self.body.positions[self.vertices]
+        self.enabled = True
+
+    def disable(self):
+        """Release the vertices."""
+        self.enabled = False
+
+    def set_targets(self, targets):
+        """Move the fixed vertices to prescribed positions (n_fixed, 3) at the next solve."""
+        targets = np.asarray(targets, float).reshape(len(self.vertices), 3)
+        self.targets = targets.copy()
+
+
+def FixedBox(lo, hi, enabled=True, name="fixed_box") -> FixedRegion:
+    """A :class:`FixedRegion` selecting the vertices inside the box ``[lo, hi]`` (metres)."""
+    return FixedRegion(box=(lo, hi), enabled=enabled, name=name)

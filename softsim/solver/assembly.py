@@ -1,0 +1,120 @@
+"""Assembly of the global stiffness matrix in a fixed sparsity pattern.
+
+The pattern (upper triangle, CSR over all ``3 n`` dofs) holds every element's 12×12 block
+plus the dense blocks of the components (cables, ...). It is built once. Each assembly
+gathers the element Hessians into the CSR values with a Taichi kernel that sums each entry's
+contributions in a fixed order (bit-reproducible). Fixing vertices removes rows and columns;
+the reduced pattern of each fixed set is cached, so switching between a few fixed sets (the
+inchworm's front and rear legs) never rebuilds anything.
+"""
+import numpy as np
+import scipy.sparse as sp
+import taichi as ti
+
+
+@ti.kernel
+def _gather(data: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.ndarray(),
+            values: ti.types.ndarray()):
+    for s in range(data.shape[0]):
+        acc = 0.0
+        for p in range(ptr[s], ptr[s + 1]):
+            acc += values[src[p]]
+        data[s] = acc
+
+
+class ReducedPattern:
+    """The free-dof sub-matrix of the global pattern for one set of fixed dofs."""
+
+    def __init__(self, indptr, indices, rows, cols, free_mask):
+        keep = free_mask[rows] & free_mask[cols]
+        self.keep = np.flatnonzero(keep)
+        self.free = np.flatnonzero(free_mask)
+        remap = -np.ones(len(free_mask), dtype=np.int64)
+        remap[self.free] = np.arange(len(self.free))
+        r, c = remap[rows[keep]], remap[cols[keep]]
+        n = len(self.free)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))]).astype(np.int32)
+        self.indices = c.astype(np.int32)
+        self.shape = (n, n)
+        self.id = hash(free_mask.tobytes())
+
+    def matrix(self, full_data) -> sp.csr_matrix:
+        """Upper-triangular CSR matrix of the free dofs."""
+        m = sp.csr_matrix((full_data[self.keep], self.indices, self.indptr), shape=self.shape)
+        m.has_sorted_indices = True
+        return m
+
+
+class StiffnessAssembler:
+    """Global stiffness pattern of a body and its components.
+
+    Parameters
+    ----------
+    body : SoftBody
+    extra_dof_blocks : list of int arrays
+        Dofs of the dense Hessian blocks of components.
+    """
+
+    def __init__(self, body, extra_dof_blocks=()):
+        self.body = body
+        tets = body.mesh.tets
+        m, ndof = len(tets), body.n_dofs
+        ldof = (3 * tets[:, :, None] + np.arange(3)).reshape(m, 12)
+        R = np.repeat(ldof, 12, axis=1)   # (m, 144): row dof of local entry (a, b) at a * 12 + b
+        C = np.tile(ldof, (1, 12))
+        upper = R <= C
+        contrib = np.flatnonzero(upper.ravel())  # index into elem_hess (e * 144 + a * 12 + b)
+        keys = R.ravel()[contrib] * ndof + C.ravel()[contrib]
+        self.blocks = [np.asarray(b, dtype=np.int64) for b in extra_dof_blocks]
+        block_keys = []
+        for dofs in self.blocks:
+            br, bc = np.meshgrid(dofs, dofs, indexing="ij")
+            u = br <= bc
+            block_keys.append(br[u] * ndof + bc[u])
+        all_keys = np.unique(np.concatenate([keys] + block_keys))
+        self.rows = all_keys // ndof
+        self.cols = all_keys % ndof
+        self.nnz = len(all_keys)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.rows, minlength=ndof))])
+        slot = np.searchsorted(all_keys, keys)
+        order = np.argsort(slot, kind="stable")
+        counts = np.bincount(slot, minlength=self.nnz)
+        self._src = ti.ndarray(ti.i32, shape=len(contrib))
+        self._ptr = ti.ndarray(ti.i32, shape=self.nnz + 1)
+        self._data = ti.ndarray(ti.f64 if body.dtype == np.float64 else ti.f32, shape=self.nnz)
+        self._src.from_numpy(contrib[order].astype(np.int32))
+        self._ptr.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
+        # Slots of each component block's upper entries, and which block entries they are.
+        self._block_slots = []
+        for dofs in self.blocks:
+            br, bc = np.meshgrid(np.arange(len(dofs)), np.arange(len(dofs)), indexing="ij")
+            u = dofs[br] <= dofs[bc]
+            slots = np.searchsorted(all_keys, dofs[br[u]] * ndof + dofs[bc[u]])
+            self._block_slots.append((slots, br[u], bc[u]))
+        self._reduced = {}
+        self.diagonal_slots = np.flatnonzero(self.rows == self.cols)
+
+    def element_data(self, element_hessians=None) -> np.ndarray:
+        """CSR values of the elastic stiffness (upper triangle), from the body's ``elem_hess``
+        field (already computed) or from an explicit (m, 12, 12) array."""
+        if element_hessians is not None:
+            self.body.elem_hess.from_numpy(np.ascontiguousarray(element_hessians, dtype=self.body.dtype).ravel())
+        _gather(self._data, self._src, self._ptr, self.body.elem_hess)
+        return self._data.to_numpy().astype(np.float64)
+
+    def add_block(self, data, block_index, H):
+        """Add a component's dense block ``H`` (in the order of its dofs) into ``data``."""
+        slots, i, j = self._block_slots[block_index]
+        data[slots] += H[i, j]
+
+    def reduced(self, free_mask) -> ReducedPattern:
+        key = free_mask.tobytes()
+        if key not in self._reduced:
+            self._reduced[key] = ReducedPattern(self.indptr, None, self.rows, self.cols, free_mask)
+        return self._reduced[key]
+
+    def full_matrix(self, data) -> sp.csr_matrix:
+        """The symmetric matrix over all dofs (for tests and diagnostics)."""
+        n = self.body.n_dofs
+        U = sp.csr_matrix((data, (self.rows, self.cols)), shape=(n, n))
+        return (U + sp.triu(U, 1).T).tocsr()

@@ -1,0 +1,261 @@
+"""Newton's method on the total potential energy, with exact Lagrange-multiplier constraints.
+
+Unknowns are the free vertex positions x (Dirichlet vertices are held at their targets) and
+the multipliers T of the active constraints. Each iteration solves the KKT system
+
+    [ K   Jᵀ ] [dx]     [ g + Jᵀ T ]        K = ∇²E + Σ T_i ∇²c_i
+    [ J   0  ] [dT] = − [ c         ]
+
+by the Schur complement with one factorisation of K: Y = K⁻¹Jᵀ,
+(J Y) T = J u + c, dx = u − Y T with u = −K⁻¹ g (the new multipliers directly). Unilateral constraints (cables: c ≤ 0, T ≥ 0) use an
+active set. K is used exactly; only when the factorisation reports negative eigenvalues is
+each element block projected to SPD for that iteration. Steps are globalised with a
+backtracking line search on the energy (no active constraint) or on the KKT residual.
+"""
+import time
+
+import numpy as np
+
+from ..constraints.base import Constraint, Dirichlet, PotentialForce
+from ..errors import InvertedElementError, SolverDivergedError
+from .assembly import StiffnessAssembler
+from .linear import make_linear_solver
+from .result import SolveResult
+
+
+def project_spd(H: np.ndarray) -> np.ndarray:
+    """Clamp the negative eigenvalues of a stack of symmetric matrices (…, k, k) to zero."""
+    w, V = np.linalg.eigh(H)
+    return np.einsum("...ij,...j,...kj->...ik", V, np.maximum(w, 0.0), V)
+
+
+class Newton:
+    """One Newton minimisation of a scene's potential energy at its current loads.
+
+    Parameters
+    ----------
+    scene : Scene
+        Body and components.
+    tolerance : float
+        Relative residual ‖free residual‖ / force scale at which to stop (and |c| / scale for
+        constraints).
+    max_iterations : int
+    linear_solver : {"auto", "pardiso", "splu"}
+    hessian : {"auto", "exact", "projected"}
+        ``auto`` uses the exact Hessian and projects only when it is indefinite.
+    """
+
+    def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
+                 max_backtracks=20):
+        if hessian not in ("auto", "exact", "projected"):
+            raise ValueError(f"hessian must be 'auto', 'exact' or 'projected', got {hessian!r}")
+        self.scene = scene
+        self.body = scene.body
+        self.tolerance = float(tolerance)
+        self.max_iterations = int(max_iterations)
+        self.hessian_mode = hessian
+        self.max_backtracks = int(max_backtracks)
+        self.linear = make_linear_solver(linear_solver)
+        self._assembler = None
+        self._assembled_for = None
+        self.extra_terms = []  # PotentialForce-like terms added by time integrators (inertia)
+        mats = self.body.materials.values()
+        lo, hi = self.body.mesh.bounding_box()
+        self._force_floor = 1e-12 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
+
+    # ------------------------------------------------------------------ structure
+    def _components(self):
+        comps = self.scene.components
+        terms = [c for c in comps if isinstance(c, PotentialForce)] + list(self.extra_terms)
+        constraints = [c for c in comps if isinstance(c, Constraint)]
+        dirichlet = [c for c in comps if isinstance(c, Dirichlet) and c.enabled]
+        return terms, constraints, dirichlet
+
+    def _assembler_for(self, terms, constraints):
+        blocks = tuple(id(t) for t in terms + constraints if t.hessian_dofs() is not None)
+        if self._assembler is None or self._assembled_for != blocks:
+            owners = [t for t in terms + constraints if t.hessian_dofs() is not None]
+            self._assembler = StiffnessAssembler(self.body, [o.hessian_dofs() for o in owners])
+            self._block_index = {id(o): i for i, o in enumerate(owners)}
+            self._assembled_for = blocks
+        return self._assembler
+
+    # ------------------------------------------------------------------ evaluation
+    def _energy_gradient(self, x, terms):
+        body = self.body
+        body.positions = x
+        energy = body.elastic_energy()
+        g_el = body.elastic_gradient().ravel()
+        g = g_el.copy()
+        f_ext = 0.0
+        for t in terms:
+            energy += t.energy(x)
+            d, v = t.gradient(x)
+            g[d] += v
+            f_ext += float(np.dot(v, v))
+        return energy, g, float(np.linalg.norm(g_el)), np.sqrt(f_ext)
+
+    def _inverted(self):
+        if self.body.allows_inversion:
+            return False
+        return bool((self.body.element_determinants() <= 0).any())
+
+    # ------------------------------------------------------------------ solve
+    def minimize(self, where: str = "") -> SolveResult:
+        t0 = time.perf_counter()
+        body = self.body
+        terms, constraints, dirichlet = self._components()
+        assembler = self._assembler_for(terms, constraints)
+        x = body.positions
+        fixed = np.zeros(body.n_dofs, dtype=bool)
+        for d in dirichlet:
+            x[d.vertices] = d.targets
+            fixed[(3 * d.vertices[:, None] + np.arange(3)).ravel()] = True
+        free = ~fixed
+        pattern = assembler.reduced(free)
+        if len(pattern.free) == 0:
+            raise SolverDivergedError(f"{where}every vertex is fixed; nothing to solve")
+        T = np.array([c.multiplier if c.active else 0.0 for c in constraints], dtype=float)
+        active = np.array([c.active or not c.unilateral for c in constraints], dtype=bool)
+        result = SolveResult()
+
+        energy, g, g_el_norm, f_ext = self._energy_gradient(x, terms)
+        if not np.isfinite(energy):
+            raise InvertedElementError(f"{where}energy is not finite at the start of the solve")
+
+        def constraint_state(x):
+            vals = np.array([c.value(x) for c in constraints], dtype=float)
+            jacs = [c.jacobian(x) for c in constraints]
+            return vals, jacs
+
+        def residual(g, vals, jacs, T, active):
+            r = g.copy()
+            f_c = 0.0
+            for i, (d, v) in enumerate(jacs):
+                if active[i]:
+                    r[d] += T[i] * v
+                    f_c += abs(T[i]) * float(np.linalg.norm(v))
+            scale = max(g_el_norm, f_ext, f_c, self._force_floor)
+            rel = float(np.linalg.norm(r[free])) / scale
+            cviol = max([abs(vals[i]) / constraints[i].scale() for i in range(len(vals)) if active[i]], default=0.0)
+            return r, rel, cviol
+
+        vals, jacs = constraint_state(x)
+        for i, c in enumerate(constraints):  # a slack cable pulled too far becomes taut
+            if c.unilateral and not active[i] and vals[i] > 0:
+                active[i] = True
+        r, rel, cviol = residual(g, vals, jacs, T, active)
+        result.residual_history.append(max(rel, cviol))
+
+        for it in range(self.max_iterations + 1):
+            if rel <= self.tolerance and cviol <= self.tolerance:
+                result.converged = True
+                break
+            if it == self.max_iterations:
+                break
+            # ---- linearised system
+            body.compute_element_hessians()
+            data = assembler.element_data()
+            self._add_blocks(assembler, data, x, terms, constraints, T, active)
+            K = pattern.matrix(data)
+            fact = self.linear.factorize(K, pattern.id)
+            projected = self.hessian_mode == "projected" or (
+                self.hessian_mode == "auto" and (fact.negative_eigenvalues or 0) > 0)
+            if projected:
+                He = project_spd(body.element_hessians_array())
+                data = assembler.element_data(He)
+                self._add_blocks(assembler, data, x, terms, constraints, T, active)
+                K = pattern.matrix(data)
+                fact = self.linear.factorize(K, pattern.id)
+                result.projected_iterations += 1
+            dx, T_new, active = self._kkt_step(fact, g, free, vals, jacs, constraints, active)
+            dT = T_new - T
+            if not (np.all(np.isfinite(dx)) and np.all(np.isfinite(dT))):
+                raise SolverDivergedError(f"{where}linear solve produced non-finite values at Newton iteration "
+                                          f"{it}", result.residual_history)
+            # ---- line search
+            use_energy = not active.any()
+            slope = float(np.dot(g, dx))
+            merit0 = rel ** 2 + cviol ** 2
+            alpha, accepted = 1.0, False
+            for _ in range(self.max_backtracks):
+                xt = x + alpha * dx.reshape(-1, 3)
+                Tt = T + alpha * dT
+                et, gt, g_el_norm_t, f_ext_t = self._energy_gradient(xt, terms)
+                if np.isfinite(et) and not self._inverted():
+                    g_el_norm, f_ext = g_el_norm_t, f_ext_t
+                    vt, jt = constraint_state(xt)
+                    rt, relt, cvt = residual(gt, vt, jt, Tt, active)
+                    if use_energy:
+                        ok = et <= energy + 1e-4 * alpha * slope or relt < rel
+                    else:
+                        ok = relt ** 2 + cvt ** 2 <= (1.0 - 1e-4 * alpha) * merit0
+                    if ok:
+                        accepted = True
+                        break
+                alpha *= 0.5
+            if not accepted:
+                body.positions = x
+                raise SolverDivergedError(f"{where}line search failed at Newton iteration {it} "
+                                          f"(relative residual {rel:.3e})", result.residual_history)
+            x, T, energy, g = xt, Tt, et, gt
+            vals, jacs, r, rel, cviol = vt, jt, rt, relt, cvt
+            for i, c in enumerate(constraints):  # slack constraints that became violated
+                if c.unilateral and not active[i] and vals[i] > 0:
+                    active[i] = True
+                    r, rel, cviol = residual(g, vals, jacs, T, active)
+            result.iterations += 1
+            result.residual_history.append(max(rel, cviol))
+
+        body.positions = x
+        result.energy = float(energy)
+        result.time = time.perf_counter() - t0
+        for i, c in enumerate(constraints):
+            c.multiplier = float(T[i]) if active[i] else 0.0
+            c.active = bool(active[i])
+            result.multipliers[getattr(c, "name", f"constraint{i}")] = c.multiplier
+        if not result.converged:
+            raise SolverDivergedError(
+                f"{where}Newton did not converge in {self.max_iterations} iterations "
+                f"(relative residual {result.residual_history[-1]:.3e}, tolerance {self.tolerance:.1e})",
+                result.residual_history)
+        return result
+
+    def _add_blocks(self, assembler, data, x, terms, constraints, T, active):
+        for t in terms:
+            if t.hessian_dofs() is not None:
+                H = t.hessian(x)
+                if H is not None:
+                    assembler.add_block(data, self._block_index[id(t)], H)
+        for i, c in enumerate(constraints):
+            if active[i] and c.hessian_dofs() is not None and T[i] != 0.0:
+                H = c.hessian(x)
+                if H is not None:
+                    assembler.add_block(data, self._block_index[id(c)], T[i] * H)
+
+    def _kkt_step(self, fact, g, free, vals, jacs, constraints, active):
+        """Newton step dx (over all dofs) and the new multipliers T, with the active set updated
+        for unilateral constraints whose multiplier would turn negative: K dx = −g − Jᵀ T,
+        J dx = −c on the active set, T = 0 elsewhere."""
+        n_free = int(free.sum())
+        u = fact.solve(-g[free])
+        k = len(constraints)
+        Jf = np.zeros((k, len(g)))
+        for i, (d, v) in enumerate(jacs):
+            Jf[i, d] += v
+        Jf = Jf[:, free]
+        Y = fact.solve(np.ascontiguousarray(Jf.T)).reshape(n_free, k) if k else np.zeros((n_free, 0))
+        active = active.copy()
+        T = np.zeros(k)
+        for _ in range(k + 1):
+            idx = np.flatnonzero(active)
+            T[:] = 0.0
+            if len(idx):
+                T[idx] = np.linalg.solve(Jf[idx] @ Y[:, idx], Jf[idx] @ u + vals[idx])
+            negative = [i for i in idx if constraints[i].unilateral and T[i] < 0]
+            if not negative:
+                break
+            active[negative] = False
+        dx = np.zeros(len(g))
+        dx[free] = u - Y @ T
+        return dx, T, active

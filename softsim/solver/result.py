@@ -1,0 +1,45 @@
+"""Diagnostics returned by every solve."""
+from dataclasses import dataclass, field
+
+
+@dataclass
+class SolveResult:
+    """What a solve did.
+
+    Attributes
+    ----------
+    converged : bool
+    iterations : int
+        Newton iterations in total (all load steps).
+    residual_history : list of float
+        Relative residual after each iteration (the first entry is the initial residual).
+    energy : float
+        Total potential energy at the solution, J.
+    time : float
+        Wall time of the solve, s.
+    load_steps : int
+        Number of load increments used (1 when the full load converged at once).
+    projected_iterations : int
+        Iterations whose Hessian was indefinite and was projected to SPD per element.
+    multipliers : dict
+        Lagrange multiplier of each constraint by name (e.g. cable tension in N).
+    """
+
+    converged: bool = False
+    iterations: int = 0
+    residual_history: list = field(default_factory=list)
+    energy: float = float("nan")
+    time: float = 0.0
+    load_steps: int = 1
+    projected_iterations: int = 0
+    multipliers: dict = field(default_factory=dict)
+
+    @property
+    def residual(self) -> float:
+        return self.residual_history[-1] if self.residual_history else float("nan")
+
+    def __str__(self):
+        state = "converged" if self.converged else "NOT converged"
+        return (f"{state} in {self.iterations} Newton iterations ({self.load_steps} load step(s), "
+                f"{self.projected_iterations} projected), residual {self.residual:.2e}, "
+                f"energy {self.energy:.6g} J, {self.time * 1e3:.1f} ms")
