@@ -58,7 +58,9 @@ class Newton:
         self.linear = make_linear_solver(linear_solver)
         self._assembler = None
         self._assembled_for = None
-        self.extra_terms = []  # PotentialForce-like terms added by time integrators (inertia)
+        # Terms added by time integrators (inertia): PotentialForce-like objects that may also
+        # define hessian_diagonal(x) -> (dofs, values) for a diagonal Hessian (mass / h²).
+        self.extra_terms = []
         mats = self.body.materials.values()
         lo, hi = self.body.mesh.bounding_box()
         self._force_floor = 1e-12 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
@@ -223,6 +225,9 @@ class Newton:
 
     def _add_blocks(self, assembler, data, x, terms, constraints, T, active):
         for t in terms:
+            if hasattr(t, "hessian_diagonal"):
+                d, v = t.hessian_diagonal(x)
+                data[assembler.diagonal_slots[d]] += v
             if t.hessian_dofs() is not None:
                 H = t.hessian(x)
                 if H is not None:
