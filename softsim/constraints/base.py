@@ -34,6 +34,12 @@ class Component:
     def commit(self):
         """Record the current settings as converged."""
 
+    def parts(self):
+        """The primitive components (PotentialForce / Constraint / Dirichlet) this one stands
+        for right now; a compound component such as a cable returns the part of its current
+        control mode."""
+        return [self]
+
 
 class PotentialForce(Component):
     """A conservative force: energy, gradient and Hessian in SI units (J, N, N/m)."""

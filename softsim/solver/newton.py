@@ -10,7 +10,8 @@ by the Schur complement with one factorisation of K: Y = K⁻¹Jᵀ,
 (J Y) T = J u + c, dx = u − Y T with u = −K⁻¹ g (the new multipliers directly). Unilateral constraints (cables: c ≤ 0, T ≥ 0) use an
 active set. K is used exactly; only when the factorisation reports negative eigenvalues is
 each element block projected to SPD for that iteration. Steps are globalised with a
-backtracking line search on the energy (no active constraint) or on the KKT residual.
+backtracking line search on the l1 merit function E + Σ ν|c| (the energy when no constraint
+is active).
 """
 import time
 
@@ -56,8 +57,7 @@ class Newton:
         self.hessian_mode = hessian
         self.max_backtracks = int(max_backtracks)
         self.linear = make_linear_solver(linear_solver)
-        self._assembler = None
-        self._assembled_for = None
+        self._assemblers = {}
         # Terms added by time integrators (inertia): PotentialForce-like objects that may also
         # define hessian_diagonal(x) -> (dofs, values) for a diagonal Hessian (mass / h²).
         self.extra_terms = []
@@ -67,20 +67,22 @@ class Newton:
 
     # ------------------------------------------------------------------ structure
     def _components(self):
-        comps = self.scene.components
+        comps = [p for c in self.scene.components for p in c.parts()]
         terms = [c for c in comps if isinstance(c, PotentialForce)] + list(self.extra_terms)
         constraints = [c for c in comps if isinstance(c, Constraint)]
         dirichlet = [c for c in comps if isinstance(c, Dirichlet) and c.enabled]
         return terms, constraints, dirichlet
 
     def _assembler_for(self, terms, constraints):
-        blocks = tuple(id(t) for t in terms + constraints if t.hessian_dofs() is not None)
-        if self._assembler is None or self._assembled_for != blocks:
-            owners = [t for t in terms + constraints if t.hessian_dofs() is not None]
-            self._assembler = StiffnessAssembler(self.body, [o.hessian_dofs() for o in owners])
-            self._block_index = {id(o): i for i, o in enumerate(owners)}
-            self._assembled_for = blocks
-        return self._assembler
+        """The stiffness pattern for the components in effect (cached per combination, so
+        switching a cable between force and displacement control rebuilds nothing)."""
+        owners = [t for t in terms + constraints if t.hessian_dofs() is not None]
+        key = tuple(id(o) for o in owners)
+        if key not in self._assemblers:
+            self._assemblers[key] = (StiffnessAssembler(self.body, [o.hessian_dofs() for o in owners]),
+                                     {id(o): i for i, o in enumerate(owners)})
+        assembler, self._block_index = self._assemblers[key]
+        return assembler
 
     # ------------------------------------------------------------------ evaluation
     def _energy_gradient(self, x, terms):
@@ -175,10 +177,12 @@ class Newton:
             if not (np.all(np.isfinite(dx)) and np.all(np.isfinite(dT))):
                 raise SolverDivergedError(f"{where}linear solve produced non-finite values at Newton iteration "
                                           f"{it}", result.residual_history)
-            # ---- line search
-            use_energy = not active.any()
-            slope = float(np.dot(g, dx))
-            merit0 = rel ** 2 + cviol ** 2
+            # ---- line search on the l1 merit φ = E + Σ ν_i |c_i| (ν_i > |T_i|), for which the
+            # Newton step is a descent direction when K is SPD: Dφ = g·dx − Σ ν_i |c_i| < 0.
+            nu = 2.0 * np.abs(T_new) + 1e-300
+            on = active.astype(float)
+            merit0 = energy + float(np.sum(on * nu * np.abs(vals)))
+            dmerit = float(np.dot(g, dx)) - float(np.sum(on * nu * np.abs(vals)))
             alpha, accepted = 1.0, False
             for _ in range(self.max_backtracks):
                 xt = x + alpha * dx.reshape(-1, 3)
@@ -188,11 +192,11 @@ class Newton:
                     g_el_norm, f_ext = g_el_norm_t, f_ext_t
                     vt, jt = constraint_state(xt)
                     rt, relt, cvt = residual(gt, vt, jt, Tt, active)
-                    if use_energy:
-                        ok = et <= energy + 1e-4 * alpha * slope or relt < rel
-                    else:
-                        ok = relt ** 2 + cvt ** 2 <= (1.0 - 1e-4 * alpha) * merit0
-                    if ok:
+                    merit = et + float(np.sum(on * nu * np.abs(vt)))
+                    # near the solution, energy differences drown in round-off: accept any step
+                    # that reduces the residual there
+                    if merit <= merit0 + 1e-4 * alpha * dmerit or (max(rel, cviol) < 1e-6 and
+                                                                     max(relt, cvt) < max(rel, cviol)):
                         accepted = True
                         break
                 alpha *= 0.5

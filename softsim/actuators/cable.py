@@ -1,0 +1,234 @@
+"""Cable actuator (parity with SoftRobots' CableConstraint, without its pitfalls).
+
+A cable is a polyline of points embedded in the body (barycentric coordinates in the tet that
+contains each point at rest), from the pull point through frictionless sliding eyelets to the
+anchor (the last point, fixed in the material). Optionally the pull point is a fixed point in
+space (where a motor outside the body winds the cable), as in SoftRobots. Its length is
+
+    L(x) = |p₀ − pull| + Σ_j |p_{j+1}(x) − p_j(x)|,   p_j(x) = Σ_a w_ja x_{t_j a}.
+
+Two control modes:
+
+- **displacement** (``set_shortening``): the shortening δ = L₀ − L(x) is imposed exactly as the
+  unilateral constraint c(x) = L(x) − (L₀ − δ) ≤ 0 whose Lagrange multiplier is the tension
+  T ≥ 0. If holding the body at that length would need a push, the cable goes slack (T = 0).
+- **force** (``set_tension``): a tension T in newtons adds the energy T·L(x); it does not depend
+  on any time step.
+
+After every solve ``length``, ``shortening`` and ``tension`` report the cable's state.
+"""
+import numpy as np
+
+from ..constraints.base import Component, Constraint, PotentialForce
+from ..errors import ActuationError
+from .embedding import embed_points
+
+
+class _CableGeometry:
+    """Length of the embedded polyline and its first and second derivatives."""
+
+    def __init__(self, mesh, points, pull_point):
+        tets, w = embed_points(mesh, points, what="cable point")
+        verts = mesh.tets[tets]                     # (p, 4)
+        self.vertices, inv = np.unique(verts, return_inverse=True)
+        inv = inv.reshape(verts.shape)
+        p = len(points)
+        self.A = np.zeros((p, len(self.vertices)))  # points = A @ vertex positions
+        np.add.at(self.A, (np.repeat(np.arange(p), 4), inv.ravel()), w.ravel())
+        self.dofs = (3 * self.vertices[:, None] + np.arange(3)).ravel()
+        self.pull_point = None if pull_point is None else np.asarray(pull_point, float)
+        self._A3 = np.kron(self.A, np.eye(3))       # (3p, 3k)
+
+    def points(self, x):
+        return self.A @ x[self.vertices]
+
+    def _segments(self, x):
+        pts = self.points(x)
+        if self.pull_point is not None:
+            pts = np.vstack([self.pull_point, pts])
+        d = np.diff(pts, axis=0)
+        length = np.linalg.norm(d, axis=1)
+        if np.any(length <= 1e-15):
+            raise ActuationError("two consecutive cable points coincide; the cable direction is undefined")
+        return pts, d, length
+
+    def length(self, x):
+        return float(self._segments(x)[2].sum())
+
+    def gradient(self, x):
+        pts, d, length = self._segments(x)
+        n = d / length[:, None]
+        gp = np.zeros_like(pts)
+        gp[1:] += n
+        gp[:-1] -= n
+        if self.pull_point is not None:
+            gp = gp[1:]
+        return self.dofs, (self.A.T @ gp).ravel()
+
+    def hessian(self, x):
+        pts, d, length = self._segments(x)
+        n = d / length[:, None]
+        q = len(pts)
+        Hp = np.zeros((3 * q, 3 * q))
+        for j in range(len(d)):  # (I − n nᵀ)/|d| per segment, a few dozen segments at most
+            h = (np.eye(3) - np.outer(n[j], n[j])) / length[j]
+            a, b = slice(3 * j, 3 * j + 3), slice(3 * j + 3, 3 * j + 6)
+            Hp[a, a] += h
+            Hp[b, b] += h
+            Hp[a, b] -= h
+            Hp[b, a] -= h
+        if self.pull_point is not None:
+            Hp = Hp[3:, 3:]
+        return self._A3.T @ Hp @ self._A3
+
+
+class _LengthConstraint(Constraint):
+    unilateral = True
+
+    def __init__(self, cable):
+        self.cable = cable
+        self.name = cable.name
+
+    def value(self, x):
+        return self.cable._geometry.length(x) - (self.cable.rest_length - self.cable._shortening)
+
+    def jacobian(self, x):
+        return self.cable._geometry.gradient(x)
+
+    def hessian_dofs(self):
+        return self.cable._geometry.dofs
+
+    def hessian(self, x):
+        return self.cable._geometry.hessian(x)
+
+    def scale(self):
+        return self.cable.rest_length
+
+
+class _TensionForce(PotentialForce):
+    def __init__(self, cable):
+        self.cable = cable
+        self.name = cable.name
+
+    def energy(self, x):
+        return self.cable._tension * self.cable._geometry.length(x)
+
+    def gradient(self, x):
+        d, v = self.cable._geometry.gradient(x)
+        return d, self.cable._tension * v
+
+    def hessian_dofs(self):
+        return self.cable._geometry.dofs
+
+    def hessian(self, x):
+        return self.cable._tension * self.cable._geometry.hessian(x)
+
+
+class Cable(Component):
+    """A cable embedded in a body.
+
+    Parameters
+    ----------
+    points : (p, 3) array
+        Rest positions of the cable points in metres, from the pull end to the anchor. Every
+        point must lie inside the body.
+    pull_point : (3,) array, optional
+        A point fixed in space from which the cable enters the body at ``points[0]`` (a motor
+        outside the body). Default: none, ``points[0]`` is the pull point, fixed in the material.
+    max_shortening : float, optional
+        Largest shortening allowed, m (default: half the rest length).
+    name : str
+    """
+
+    def __init__(self, points, pull_point=None, max_shortening=None, name="cable"):
+        self._points = np.atleast_2d(np.asarray(points, float))
+        if self._points.shape[0] < 2 - (pull_point is not None) or self._points.shape[1] != 3:
+            raise ActuationError(f"{name}: a cable needs at least two points of 3 coordinates, got "
+                                 f"shape {self._points.shape}")
+        self._pull_point = pull_point
+        self._max_shortening = max_shortening
+        self.name = name
+        self.mode = "displacement"
+        self._shortening = self._committed_shortening = self._target_shortening = 0.0
+        self._tension = self._committed_tension = self._target_tension = 0.0
+
+    def attach(self, body):
+        super().attach(body)
+        self._geometry = _CableGeometry(body.mesh, self._points, self._pull_point)
+        self.rest_length = self._geometry.length(body.mesh.vertices)
+        self.max_shortening = (0.5 * self.rest_length if self._max_shortening is None
+                               else float(self._max_shortening))
+        self._constraint = _LengthConstraint(self)
+        self._force = _TensionForce(self)
+        self._constraint.attach(body)
+        self._force.attach(body)
+
+    def parts(self):
+        """The primitive component in effect: the length constraint or the tension force."""
+        return [self._constraint] if self.mode == "displacement" else [self._force]
+
+    # ------------------------------------------------------------------ control
+    def set_shortening(self, shortening: float):
+        """Displacement control: impose δ = L₀ − L (m) at the next solve."""
+        shortening = float(shortening)
+        if not np.isfinite(shortening) or shortening < 0 or shortening > self.max_shortening:
+            raise ActuationError(f"{self.name}: shortening {shortening * 1e3:.4g} mm outside the allowed range "
+                                 f"[0, {self.max_shortening * 1e3:.4g}] mm")
+        if self.mode != "displacement":
+            self._committed_shortening = self.shortening
+            self.mode = "displacement"
+        self._target_shortening = self._shortening = shortening
+
+    def set_tension(self, tension: float):
+        """Force control: pull with ``tension`` newtons (≥ 0) at the next solve."""
+        tension = float(tension)
+        if not np.isfinite(tension) or tension < 0:
+            raise ActuationError(f"{self.name}: tension must be a finite number >= 0 N, got {tension}")
+        if self.mode != "force":
+            self._committed_tension = self.tension
+            self.mode = "force"
+        self._target_tension = self._tension = tension
+
+    def release(self):
+        """Back to zero shortening (displacement control)."""
+        self.set_shortening(0.0)
+
+    def set_load_fraction(self, fraction):
+        if self.mode == "displacement":
+            self._shortening = self._committed_shortening + fraction * (
+                self._target_shortening - self._committed_shortening)
+        else:
+            self._tension = self._committed_tension + fraction * (self._target_tension - self._committed_tension)
+
+    def commit(self):
+        self._committed_shortening = self._target_shortening = self._shortening
+        self._committed_tension = self._target_tension = self._tension
+
+    # ------------------------------------------------------------------ state
+    @property
+    def length(self) -> float:
+        """Current length, m."""
+        return self._geometry.length(self.body.positions)
+
+    @property
+    def shortening(self) -> float:
+        """Current shortening L₀ − L, m."""
+        return self.rest_length - self.length
+
+    @property
+    def tension(self) -> float:
+        """Current tension, N (the multiplier under displacement control)."""
+        if self.mode == "displacement":
+            return float(self._constraint.multiplier) if self._constraint.active else 0.0
+        return self._tension
+
+    @property
+    def target_shortening(self) -> float:
+        return self._shortening
+
+    def points(self) -> np.ndarray:
+        """Current positions of the embedded cable points, (p, 3) m."""
+        return self._geometry.points(self.body.positions)
+
+    def state(self) -> dict:
+        return {"length": self.length, "shortening": self.shortening, "tension": self.tension}
