@@ -16,6 +16,7 @@ The side profile (x–z) is a rectangle minus the lattice holes; it is extruded 
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -26,6 +27,8 @@ from ..units import MM
 
 FRONT, GRID, REAR = 0, 1, 2
 REGION_NAMES = {FRONT: "front", GRID: "grid", REAR: "rear"}
+#: Radius-edge bound used when the default bound cannot reach a coarse ``target_tets``.
+COARSE_RADIUS_EDGE = 2.0
 
 
 @dataclass(frozen=True)
@@ -41,7 +44,7 @@ class InchwormBodyParams:
     width_mm : float
         Width along y (36 mm).
     height_mm : float
-        Height along z (20 mm).
+        Height along z (22 mm).
     front_block_mm, rear_block_mm : float
         Lengths of the solid end blocks (18 mm each); the motor sits in the front block, the cable
         anchors in the rear block, the legs under both.
@@ -49,17 +52,18 @@ class InchwormBodyParams:
         Thickness of the solid plate under the lattice (7 mm). The cables run inside it, so it
         must exceed ``cable_z_mm`` plus the cable's material cover.
     top_skin_mm : float
-        Thickness of the solid skin above the lattice (3.5 mm; thinner skins give more sliver tets
-        at the default resolution).
+        Thickness of the solid skin above the lattice (3 mm; thinner skins give more sliver tets
+        at the default resolution). Lattice band = height - plate - skin = 12 mm.
     n_cells : int
-        Number of full diamonds along the grid (7 → pitch 12 mm for the defaults). Between
+        Number of full diamonds along the grid (7 → pitch 12 mm for the defaults, so with the
+        12 mm band the struts run at 45 deg and the diamonds are 7 x 7 mm squares). Between
         neighbouring diamonds a triangular half-cell opens at the top and at the bottom of the
         lattice band, so the band is a true crossed-strut diamond lattice that folds when the
         cables pull (arching the middle and bringing the end blocks together).
     web_mm : float
         Perpendicular thickness of the lattice struts (3.5 mm). With the default mesh
-        (~4,000 tets, edge ~5 mm) each strut is at least one tet thick; holes are >= 5 mm across,
-        so no sliver holes.
+        (~4,000 tets, edge ~5 mm) each strut is at least one tet thick; the diamonds are 7 mm and
+        the half-cell triangles 7 x 3.5 mm, so no sliver holes (default mesh: min dihedral ~5 deg).
     cable_z_mm : float
         Height of the cables above the bottom face (4.5 mm).
     cable_inset_mm : float
@@ -72,11 +76,11 @@ class InchwormBodyParams:
 
     length_mm: float = 120.0
     width_mm: float = 36.0
-    height_mm: float = 20.0
+    height_mm: float = 22.0
     front_block_mm: float = 18.0
     rear_block_mm: float = 18.0
     bottom_plate_mm: float = 7.0
-    top_skin_mm: float = 3.5
+    top_skin_mm: float = 3.0
     n_cells: int = 7
     web_mm: float = 3.5
     cable_z_mm: float = 4.5
@@ -167,7 +171,7 @@ def make_inchworm_surface(params: InchwormBodyParams | None = None) -> trimesh.T
     profile = profile - holes
     # Extrude the (x, z) profile along its normal, then rotate +90 deg about x: (u, v, w) -> (u, -w, v).
     solid = manifold3d.Manifold.extrude(profile, W).rotate((90.0, 0.0, 0.0)).translate((0.0, W / 2, 0.0))
-    out = solid.to_mesh()
+    out = solid.to_mesh64()
     mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts), process=True)
     if not mesh.is_watertight or mesh.volume <= 0:
         raise MeshError("inchworm surface came out open or inverted (manifold3d); check the parameters")
@@ -236,7 +240,9 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
     max_volume_mm3 : float, optional
         Largest tet volume in mm³ instead of a target count.
     min_dihedral, radius_edge : float, optional
-        Quality bounds (defaults of :func:`~softsim.mesh.tetrahedralize.tetrahedralize`).
+        Quality bounds (defaults of :func:`~softsim.mesh.tetrahedralize.tetrahedralize`). If
+        ``radius_edge`` is not given and the default bound cannot get as coarse as ``target_tets``
+        (below ~2,900 tets for the default body), :data:`COARSE_RADIUS_EDGE` is used instead.
     cache : bool
         Reuse a cached mesh for the same parameters and settings (see :mod:`softsim.mesh.cache`).
 
@@ -259,7 +265,17 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
         hit = mesh_cache.load(key)
         if hit is not None:
             return hit
-    mesh = tetrahedralize(make_inchworm_surface(p), units="mm", **settings)
+    surface = make_inchworm_surface(p)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mesh = tetrahedralize(surface, units="mm", **settings)
+    if radius_edge is None and any("not reached" in str(w.message) for w in caught):
+        # The default radius-edge bound floors the count (~2,900 tets for the default body); a
+        # coarser target needs the looser bound (min dihedral stays ~5 deg for the default body).
+        mesh = tetrahedralize(surface, units="mm", **{**settings, "radius_edge": COARSE_RADIUS_EDGE})
+    else:
+        for w in caught:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     centroids = mesh.vertices[mesh.tets].mean(axis=1)
     mesh.regions = inchworm_region_labels(p, centroids)
     mesh.region_names = dict(REGION_NAMES)

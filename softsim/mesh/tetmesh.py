@@ -86,10 +86,14 @@ class TetMesh:
         """Build a mesh, optionally flipping inverted tets and dropping unreferenced vertices."""
         vertices = np.asarray(vertices, dtype=np.float64)
         tets = np.array(tets, dtype=np.int64)
-        if fix_orientation and tets.ndim == 2 and tets.shape[1] == 4 and len(tets):
+        indices_valid = (tets.ndim == 2 and tets.shape[1] == 4 and len(tets) > 0 and vertices.ndim == 2
+                         and vertices.shape[1:] == (3,) and 0 <= tets.min() and tets.max() < len(vertices))
+        if not indices_valid:  # let the constructor name the problem
+            return cls(vertices, tets, regions, dict(region_names or {}))
+        if fix_orientation:
             neg = signed_volumes(vertices, tets) < 0
             tets[neg] = tets[neg][:, [0, 2, 1, 3]]
-        if drop_unused and len(tets):
+        if drop_unused:
             used = np.unique(tets)
             remap = -np.ones(len(vertices), dtype=np.int64)
             remap[used] = np.arange(len(used))

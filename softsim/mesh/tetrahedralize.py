@@ -12,6 +12,7 @@ import contextlib
 import math
 import os
 import sys
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -191,6 +192,10 @@ def _mesh_to_target(vertices, faces, volume, settings: TetSettings):
         if abs(error) <= TARGET_TOLERANCE:
             break
         max_volume *= (len(tets) / target) ** 1.1  # count ~ 1 / max_volume
+    if abs(best[0]) > TARGET_TOLERANCE:
+        warnings.warn(f"target_tets={target} not reached: got {len(best[2])} tets (a surface of "
+                      f"{len(faces)} triangles bounds the coarsest mesh; remesh the surface to go lower)",
+                      UserWarning, stacklevel=3)
     return best[1], best[2]
 
 
