@@ -82,7 +82,8 @@ class ScipySolver:
 
 
 def make_linear_solver(name: str = "auto"):
-    """``"auto"`` (PARDISO if available, else SuperLU), ``"pardiso"`` or ``"splu"``."""
+    """``"auto"`` (PARDISO if available, else SuperLU), ``"pardiso"``, ``"splu"`` or ``"cg"``
+    (block-Jacobi preconditioned CG in Taichi kernels, :mod:`softsim.solver.cg`)."""
     if name in ("auto", "pardiso"):
         try:
             return PardisoSolver()
@@ -91,4 +92,7 @@ def make_linear_solver(name: str = "auto"):
                 raise
     if name in ("auto", "splu", "scipy"):
         return ScipySolver()
-    raise ValueError(f"unknown linear solver {name!r}; expected 'auto', 'pardiso' or 'splu'")
+    if name == "cg":
+        from .cg import CGSolver
+        return CGSolver()
+    raise ValueError(f"unknown linear solver {name!r}; expected 'auto', 'pardiso', 'splu' or 'cg'")

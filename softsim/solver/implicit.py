@@ -1,0 +1,241 @@
+"""Implicit (backward) Euler dynamics with Rayleigh damping (SOFA's ``EulerImplicitSolver``).
+
+One time step of length h from positions xₙ and velocities vₙ solves
+
+    M (vₙ₊₁ − vₙ)/h = f(xₙ₊₁) − (α M + β Kₙ) vₙ₊₁,     xₙ₊₁ = xₙ + h vₙ₊₁,
+
+with the internal and external forces f = −∇(E_elastic + E_external), Rayleigh damping
+coefficients α (``rayleigh_mass``, 1/s) and β (``rayleigh_stiffness``, s) and Kₙ the stiffness at the
+start of the step. This is the stationarity condition of the incremental potential
+
+    Φ(x) = E(x) + 1/(2h²) ‖x − x̃‖²_M + α/(2h) ‖x − xₙ‖²_M + β/(2h) (x − xₙ)ᵀ Kₙ (x − xₙ),
+    x̃ = xₙ + h vₙ,
+
+which :class:`~softsim.solver.newton.Newton` minimises with the scene's components (fixed boxes,
+cables, gravity) plus two extra terms: the inertia/mass-damping term (diagonal Hessian
+M (1/h² + α/h)) and the stiffness-damping term (Hessian β/h Kₙ, the matrix of the first Newton
+iteration of the step). With ``newton_iterations=1`` and a step that starts at xₙ this is exactly
+SOFA's linearised Euler step; more iterations solve the nonlinear step to ``tolerance``.
+Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEuler.velocities` (also set as
+``scene.velocities``).
+"""
+import numpy as np
+
+from ..constraints.base import PotentialForce
+from ..errors import SolverDivergedError
+from .newton import Newton
+from .result import SolveResult
+
+
+class _InertiaTerm:
+    """1/(2h²)‖x − x̃‖²_M + α/(2h)‖x − xₙ‖²_M, with a diagonal Hessian (Newton ``extra_terms``)."""
+
+    def __init__(self, masses):
+        self.m = np.repeat(np.asarray(masses, float), 3)
+        self.dofs = np.arange(len(self.m))
+        self.x_n = self.x_pred = None
+        self.c_inertia = self.c_damping = 0.0
+
+    def set_step(self, x_n, v_n, dt, alpha):
+        self.x_n = x_n.ravel().copy()
+        self.x_pred = (x_n + dt * v_n).ravel()
+        self.c_inertia, self.c_damping = 1.0 / dt ** 2, alpha / dt
+
+    def energy(self, x):
+        a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
+        return 0.5 * float(self.c_inertia * np.dot(self.m * a, a) + self.c_damping * np.dot(self.m * b, b))
+
+    def gradient(self, x):
+        a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
+        return self.dofs, self.m * (self.c_inertia * a + self.c_damping * b)
+
+    def hessian_diagonal(self, x):
+        return self.dofs, self.m * (self.c_inertia + self.c_damping)
+
+    def hessian_dofs(self):
+        return None
+
+
+class _StiffnessDampingTerm:
+    """β/(2h) (x − xₙ)ᵀ Kₙ (x − xₙ). Kₙ is captured from the first matrix Newton assembles at xₙ
+    (so it is the SPD-projected one when Newton had to project)."""
+
+    def __init__(self):
+        self.scale = 0.0
+        self.x_n = None
+        self.K_data = None
+        self._structure = None
+
+    def set_step(self, x_n, scale):
+        self.x_n = x_n.ravel().copy()
+        self.scale = float(scale)
+        self.K_data = None
+
+    def capture(self, assembler, data, x):
+        if self.scale and np.array_equal(x.ravel(), self.x_n):
+            self.K_data = data.copy()
+            self._structure = (assembler.rows, assembler.cols, assembler.rows != assembler.cols)
+
+    def _matvec(self, u):
+        rows, cols, off = self._structure
+        d = self.K_data
+        y = np.bincount(rows, d * u[cols], minlength=len(u))
+        y += np.bincount(cols[off], d[off] * u[rows[off]], minlength=len(u))
+        return y
+
+    def energy(self, x):
+        if self.K_data is None:
+            return 0.0
+        u = x.ravel() - self.x_n
+        return 0.5 * self.scale * float(np.dot(u, self._matvec(u)))
+
+    def gradient(self, x):
+        u = x.ravel() - self.x_n
+        if self.K_data is None:
+            if self.scale and np.any(u):
+                raise RuntimeError("stiffness damping evaluated away from x_n before its matrix was assembled")
+            return np.arange(len(u)), np.zeros_like(u)
+        return np.arange(len(u)), self.scale * self._matvec(u)
+
+    def hessian_dofs(self):
+        return None
+
+
+class _DampedNewton(Newton):
+    """Newton whose matrix also holds β/h Kₙ (the stiffness-damping term's Hessian)."""
+
+    damping = None
+
+    def _add_blocks(self, assembler, data, x, terms, constraints, T, active):
+        d = self.damping
+        if d is not None and d.scale:
+            d.capture(assembler, data, x)
+            if d.K_data is not None:
+                data += d.scale * d.K_data
+        super()._add_blocks(assembler, data, x, terms, constraints, T, active)
+
+
+class ImplicitEuler:
+    """Backward-Euler time integrator with Rayleigh damping.
+
+    Parameters
+    ----------
+    scene : Scene
+        Body and components; gravity and loads act as in the static solve.
+    dt : float
+        Time step h in s.
+    rayleigh_mass : float
+        Mass-proportional damping α in 1/s (SOFA ``rayleighMass``).
+    rayleigh_stiffness : float
+        Stiffness-proportional damping β in s (SOFA ``rayleighStiffness``).
+    newton_iterations : int
+        Most Newton iterations per step (1 = SOFA's linearised step). The step is accepted after
+        them even if ``tolerance`` is not reached (``result.converged`` tells), unless
+        ``require_convergence``.
+    tolerance : float
+        Relative residual at which a step's Newton loop stops early.
+    linear_solver : str
+        See :func:`~softsim.solver.linear.make_linear_solver`.
+    require_convergence : bool
+        Raise :class:`~softsim.errors.SolverDivergedError` when a step does not reach
+        ``tolerance`` within ``newton_iterations``.
+
+    Attributes
+    ----------
+    velocities : (n, 3) ndarray
+        Vertex velocities in m/s (starts at zero).
+    time : float
+        Simulated time in s.
+    steps : int
+        Steps taken.
+    """
+
+    def __init__(self, scene, dt, rayleigh_mass=0.0, rayleigh_stiffness=0.0, newton_iterations=1,
+                 tolerance=1e-6, linear_solver="auto", hessian="auto", require_convergence=False):
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        if rayleigh_mass < 0 or rayleigh_stiffness < 0:
+            raise ValueError(f"Rayleigh coefficients must be >= 0, got mass {rayleigh_mass}, "
+                             f"stiffness {rayleigh_stiffness}")
+        if int(newton_iterations) < 1:
+            raise ValueError(f"newton_iterations must be >= 1, got {newton_iterations}")
+        self.scene = scene
+        self.body = scene.body
+        self.dt = float(dt)
+        self.rayleigh_mass = float(rayleigh_mass)
+        self.rayleigh_stiffness = float(rayleigh_stiffness)
+        self.require_convergence = bool(require_convergence)
+        self.newton = _DampedNewton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
+                                    linear_solver=linear_solver, hessian=hessian)
+        self._inertia = _InertiaTerm(self.body.masses)
+        self._damping = _StiffnessDampingTerm()
+        self.newton.damping = self._damping
+        self.newton.extra_terms = [self._inertia, self._damping]
+        self.velocities = np.zeros((self.body.n_vertices, 3))
+        scene.velocities = self.velocities
+        self.time = 0.0
+        self.steps = 0
+
+    def set_velocities(self, velocities):
+        """Set the vertex velocities, (n, 3) m/s."""
+        v = np.asarray(velocities, float).reshape(self.body.n_vertices, 3)
+        if not np.all(np.isfinite(v)):
+            raise ValueError("velocities must be finite")
+        self.velocities = v.copy()
+        self.scene.velocities = self.velocities
+
+    def step(self) -> SolveResult:
+        """Advance one time step; returns the step's :class:`SolveResult`."""
+        x_n = self.body.positions
+        where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
+        self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
+        self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
+        try:
+            result = self.newton.minimize(where)
+        except SolverDivergedError as exc:
+            out_of_iterations = len(exc.residual_history) == self.newton.max_iterations + 1
+            if self.require_convergence or not out_of_iterations:
+                raise
+            result = SolveResult(converged=False, iterations=self.newton.max_iterations,
+                                 residual_history=list(exc.residual_history))
+            result.energy = self._incremental_potential()
+        x = self.body.positions
+        if not np.all(np.isfinite(x)):
+            raise SolverDivergedError(f"{where}non-finite positions", result.residual_history)
+        self.velocities = (x - x_n) / self.dt
+        self.scene.velocities = self.velocities
+        for c in self.scene.components:
+            c.commit()
+        self.time += self.dt
+        self.steps += 1
+        return result
+
+    def run(self, n_steps, callback=None):
+        """Take ``n_steps`` steps; ``callback(integrator, result)`` after each. Returns the results."""
+        results = []
+        for _ in range(int(n_steps)):
+            r = self.step()
+            results.append(r)
+            if callback is not None:
+                callback(self, r)
+        return results
+
+    def _incremental_potential(self):
+        x = self.body.positions
+        e = self.body.elastic_energy() + self._inertia.energy(x) + self._damping.energy(x)
+        return e + sum(c.energy(x) for c in self.scene.components if isinstance(c, PotentialForce))
+
+    # ------------------------------------------------------------------ diagnostics
+    def kinetic_energy(self) -> float:
+        """½ Σ m v², J."""
+        return 0.5 * float(np.sum(self.body.masses[:, None] * self.velocities ** 2))
+
+    def potential_energy(self) -> float:
+        """Elastic energy plus the energies of the scene's potential forces (gravity, loads), J."""
+        x = self.body.positions
+        return self.body.elastic_energy() + sum(
+            c.energy(x) for c in self.scene.components if isinstance(c, PotentialForce))
+
+    def total_energy(self) -> float:
+        """Kinetic plus potential energy, J."""
+        return self.kinetic_energy() + self.potential_energy()
