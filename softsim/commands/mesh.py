@@ -25,6 +25,8 @@ def register(subparsers):
     p.add_argument("--units", choices=("mm", "cm", "m"), default=None,
                    help="length unit of IN (default: recorded in the file, else mm)")
     p.add_argument("--out-units", choices=("mm", "cm", "m"), default="mm", help="length unit of OUT (default mm)")
+    p.add_argument("--engine", choices=("tetgen", "tetwild"), default="tetgen",
+                   help="tetgen (default, needs a clean surface) or tetwild (optional pytetwild; dirty surfaces)")
     p.add_argument("--fix-orientation", action="store_true", help="flip inverted tets of a volume mesh")
     p.add_argument("--no-cache", action="store_true", help="do not use the mesh cache")
     p.set_defaults(func=run)
@@ -44,7 +46,7 @@ def run(args) -> int:
     mesh = load_mesh(args.input, units=args.units, max_volume=max_volume, target_tets=args.target_tets,
                      min_dihedral=DEFAULT_MIN_DIHEDRAL_DEG if args.min_dihedral is None else args.min_dihedral,
                      radius_edge=DEFAULT_RADIUS_EDGE if args.radius_edge is None else args.radius_edge,
-                     fix_orientation=args.fix_orientation, cache=not args.no_cache)
+                     fix_orientation=args.fix_orientation, cache=not args.no_cache, engine=args.engine)
     elapsed = time.perf_counter() - start
     out = save_mesh(mesh, args.output, units=args.out_units)
     lo, hi = mesh.bounding_box()

@@ -99,7 +99,7 @@ def load_surface(path):
 def load_mesh(path, *, units: str | None = None, max_volume: float | None = None,
               target_tets: int | None = None, min_dihedral: float = DEFAULT_MIN_DIHEDRAL_DEG,
               radius_edge: float = DEFAULT_RADIUS_EDGE, fix_orientation: bool = False,
-              cache: bool = True, region_map=None) -> TetMesh:
+              cache: bool = True, region_map=None, engine: str = "tetgen") -> TetMesh:
     """Load a surface (tetrahedralised) or volume mesh as a :class:`TetMesh` in metres.
 
     Parameters
@@ -118,6 +118,8 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         Volume meshes only: flip inverted tets instead of raising.
     cache : bool
         Surfaces only: reuse / store the result in the mesh cache.
+    engine : {"tetgen", "tetwild"}
+        Surfaces only: mesher; ``"tetwild"`` (optional pytetwild) copes with dirty surfaces.
     region_map : dict, str, Path or False, optional
         Surfaces only: region boxes labelling the tets (see :func:`apply_region_map`). Default: the
         sidecar ``<stem>.json`` next to the surface if it has a ``"region_map"`` entry (as
@@ -145,7 +147,7 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         length_scale(units)  # validate early
     if kind == "surface":
         mesh = _load_and_tetrahedralize(path, units or DEFAULT_UNITS, max_volume, target_tets,
-                                        min_dihedral, radius_edge, cache)
+                                        min_dihedral, radius_edge, cache, engine)
         _warn_if_implausible(mesh, path, units or DEFAULT_UNITS)
         region_map = find_region_map(path) if region_map is None else region_map
         if region_map:
@@ -211,8 +213,8 @@ def apply_region_map(mesh: TetMesh, region_map) -> TetMesh:
     return mesh
 
 
-def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral, radius_edge, use_cache):
-    settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge))
+def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral, radius_edge, use_cache, engine):
+    settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge), engine)
     key = mesh_cache.cache_key(path.read_bytes(), {"kind": "surface", "units": units, **settings.as_dict()})
     if use_cache:
         hit = mesh_cache.load(key)
@@ -221,7 +223,7 @@ def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral,
     surface = load_surface(path)
     try:
         mesh = tetrahedralize(surface, max_volume=max_volume, target_tets=target_tets, min_dihedral=min_dihedral,
-                              radius_edge=radius_edge, units=units)
+                              radius_edge=radius_edge, units=units, engine=engine)
     except MeshError as exc:
         raise MeshError(f"{path.name}: {exc}") from exc
     if use_cache:

@@ -39,6 +39,8 @@ _MEAN_TO_MAX_VOLUME = 0.45
 _OPTIMISE = "O9/7o/165"
 #: Files TetGen writes into the working directory when it finds self-intersections.
 _TETGEN_DEBUG_FILES = ("_skipped.face", "_skipped.node")
+ENGINES = ("tetgen", "tetwild")
+_TETWILD_HINT = " (or pass engine='tetwild' to mesh a dirty surface, if pytetwild is installed)"
 
 
 @dataclass(frozen=True)
@@ -55,14 +57,22 @@ class TetSettings:
         Lower bound on dihedral angles TetGen tries to enforce, degrees (0 – 25).
     radius_edge : float
         Upper bound on the circumradius / shortest-edge ratio (>= 1.0; 1.5 – 2 are robust).
+    engine : {"tetgen", "tetwild"}
+        ``"tetgen"`` (default): exact, fast, needs a clean surface. ``"tetwild"``: the optional
+        ``pytetwild`` package (needs ``pyvista``), which meshes dirty surfaces (open,
+        self-intersecting) approximately (within ~0.1 % of the bounding-box diagonal), tens of
+        times slower; it ignores the quality bounds (it optimises its own energy).
     """
 
     max_volume: float | None = None
     target_tets: int | None = None
     min_dihedral_deg: float = DEFAULT_MIN_DIHEDRAL_DEG
     radius_edge: float = DEFAULT_RADIUS_EDGE
+    engine: str = "tetgen"
 
     def __post_init__(self):
+        if self.engine not in ENGINES:
+            raise MeshError(f"unknown tetrahedralisation engine {self.engine!r}; expected one of {ENGINES}")
         if self.max_volume is not None and self.target_tets is not None:
             raise MeshError("give either max_volume or target_tets, not both")
         if self.max_volume is not None and not (math.isfinite(self.max_volume) and self.max_volume > 0):
@@ -137,7 +147,7 @@ def check_surface(surface) -> trimesh.Trimesh:
 
 def tetrahedralize(surface, *, max_volume=None, target_tets=None,
                    min_dihedral=DEFAULT_MIN_DIHEDRAL_DEG, radius_edge=DEFAULT_RADIUS_EDGE,
-                   units: str = "m", check: bool = True) -> TetMesh:
+                   units: str = "m", check: bool = True, engine: str = "tetgen") -> TetMesh:
     """Tetrahedralise a closed triangle surface.
 
     Parameters
@@ -156,6 +166,9 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
         Length unit of the surface coordinates; the result is in metres.
     check : bool
         Run :func:`check_surface` first (default). Disable only for trusted input.
+    engine : {"tetgen", "tetwild"}
+        Mesher (see :class:`TetSettings`); with ``"tetwild"`` only emptiness and NaN/inf are
+        checked, since open or self-intersecting surfaces are what it is for.
 
     Returns
     -------
@@ -168,8 +181,15 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
         Bad surface (see :func:`check_surface`), self-intersection, or TetGen failure even with
         relaxed quality.
     """
-    settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge))
-    mesh = check_surface(surface) if check else as_trimesh(surface)
+    settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge), engine)
+    if settings.engine == "tetwild":
+        return _tetrahedralize_tetwild(as_trimesh(surface), settings, units)
+    try:
+        mesh = check_surface(surface) if check else as_trimesh(surface)
+    except MeshError as exc:
+        if "watertight" in str(exc) or "winding" in str(exc):
+            raise MeshError(f"{exc}{_TETWILD_HINT}") from None
+        raise
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.asarray(mesh.faces, dtype=np.int32)
     if settings.target_tets is not None:
@@ -247,7 +267,8 @@ def _run_tetgen(vertices, faces, max_volume, radius_edge, min_dihedral):
             nodes, tets, *_ = tetgen.TetGen(vertices, faces).tetrahedralize(switches=switches)
     except RuntimeError as exc:
         if "self-intersect" in str(exc).lower():
-            raise MeshError(f"surface self-intersects ({exc}); repair it (e.g. boolean union) before meshing") from exc
+            raise MeshError(f"surface self-intersects ({exc}); repair it (e.g. boolean union) before "
+                            f"meshing{_TETWILD_HINT}") from exc
         raise
     finally:  # TetGen drops the offending faces into the working directory; don't litter it
         for leftover in leftovers:
@@ -259,3 +280,42 @@ def _run_tetgen(vertices, faces, max_volume, radius_edge, min_dihedral):
     if (np.abs(signed_volumes(nodes, tets)) == 0).any():
         raise RuntimeError("TetGen produced zero-volume tetrahedra")
     return nodes, tets
+
+
+def _tetrahedralize_tetwild(surface: trimesh.Trimesh, settings: TetSettings, units: str) -> TetMesh:
+    """Mesh a (possibly dirty) surface with fTetWild through the optional ``pytetwild`` package."""
+    try:
+        import pytetwild
+    except ImportError as exc:
+        raise MeshError(f"engine='tetwild' needs the optional packages pytetwild and pyvista "
+                        f"(pip install pytetwild pyvista): {exc}") from None
+    if len(surface.faces) == 0:
+        raise MeshError("surface is empty (no triangles)")
+    if not np.all(np.isfinite(surface.vertices)):
+        raise MeshError("surface has vertices with NaN/inf coordinates")
+    vertices = np.asarray(surface.vertices, dtype=np.float64)
+    faces = np.asarray(surface.faces, dtype=np.int32)
+    # Volume estimate for sizing: the convex hull bounds it; closed surfaces give it exactly.
+    volume = abs(float(surface.volume)) if surface.is_watertight else float(surface.convex_hull.volume)
+    if settings.max_volume is not None:
+        mean_volume = _MEAN_TO_MAX_VOLUME * settings.max_volume
+    elif settings.target_tets is not None:
+        mean_volume = volume / int(settings.target_tets)
+    else:
+        mean_volume = None
+
+    def run(mean_tet_volume):
+        kwargs = {} if mean_tet_volume is None else {"edge_length_abs": (6 * np.sqrt(2) * mean_tet_volume) ** (1 / 3)}
+        try:
+            with _silenced_stdout():
+                nodes, tets = pytetwild.tetrahedralize(vertices, faces, quiet=True, **kwargs)
+        except Exception as exc:  # pragma: no cover - depends on the external mesher
+            raise MeshError(f"tetrahedraliser (fTetWild) failed: {exc}") from exc
+        if len(tets) == 0:
+            raise MeshError("tetrahedraliser (fTetWild) produced no tetrahedra (is the surface closed at all?)")
+        return np.asarray(nodes, dtype=np.float64), np.asarray(tets, dtype=np.int64)
+
+    nodes, tets = run(mean_volume)
+    if settings.target_tets is not None and abs(len(tets) / settings.target_tets - 1) > TARGET_TOLERANCE:
+        nodes, tets = run(mean_volume * len(tets) / settings.target_tets)  # one correction
+    return TetMesh.from_arrays(nodes * length_scale(units), tets, fix_orientation=True, drop_unused=True)

@@ -1,5 +1,6 @@
 """tetrahedralize: closed surface → positive tets with the enclosed volume; bad surfaces → MeshError."""
 import importlib
+import sys
 
 import numpy as np
 import pytest
@@ -162,3 +163,29 @@ def test_self_intersection_leaves_no_tetgen_files(tmp_path, monkeypatch):
     with pytest.raises(MeshError):
         tetrahedralize(overlapping_boxes())
     assert not list(tmp_path.glob("_skipped*"))
+
+
+def test_unknown_engine_raises():
+    with pytest.raises(MeshError, match="unknown tetrahedralisation engine"):
+        tetrahedralize(box(), engine="gmsh")
+
+
+def test_clean_surface_errors_point_to_the_tetwild_engine():
+    with pytest.raises(MeshError, match="engine='tetwild'"):
+        tetrahedralize(overlapping_boxes())
+
+
+def test_tetwild_engine_reports_missing_optional_package(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pytetwild", None)  # import fails as if not installed
+    with pytest.raises(MeshError, match="pytetwild"):
+        tetrahedralize(box(), engine="tetwild")
+
+
+def test_tetwild_engine_meshes_self_intersecting_and_open_surfaces():
+    pytest.importorskip("pytetwild", reason="optional engine: pip install pytetwild pyvista")
+    union = tetrahedralize(overlapping_boxes(), engine="tetwild", target_tets=1500)
+    assert np.all(union.volumes() > 0)
+    union_volume = 2 * box().volume - (20 - 5) * (10 - 3) * (5 - 2)
+    assert union.total_volume() == pytest.approx(union_volume, rel=0.01)
+    closed_by_tetwild = tetrahedralize(open_box(), engine="tetwild")
+    assert closed_by_tetwild.total_volume() == pytest.approx(box().volume, rel=0.05)
