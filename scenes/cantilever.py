@@ -1,0 +1,122 @@
+"""Cantilever beam under gravity — the softsim version of SOFA's classic beam scene.
+
+SOFA scene graph                          softsim
+----------------------------------------  ------------------------------------------------
+RegularGridTopology / MeshVTKLoader       beam_mesh(...) or load_mesh("beam.vtu")
+MechanicalObject + UniformMass            SoftBody(mesh, Material(..., density=...))
+TetrahedronFEMForceField(method="large")  Material(model="corotational")  (default here:
+                                          stable neo-Hookean, which survives inversion)
+BoxROI + FixedConstraint                  scene.add(FixedBox(lo, hi))
+gravity="0 0 -9.81"                       Scene(body, gravity=(0, 0, -9.81))
+StaticSolver                              scene.solve_static()
+EulerImplicitSolver(rayleigh...)          ImplicitEuler(scene, dt, rayleigh_mass, rayleigh_stiffness)
+VTKExporter                               write_vtu / VTUSeries (+ .pvd for ParaView)
+
+Run it with ``softsim run scenes/cantilever.py [--steps 100] [--out DIR]`` or
+``python scenes/cantilever.py [--steps 100] [--out DIR]``. It solves the static deflection, writes
+``cantilever_static.vtu`` and prints the tip deflection next to Euler–Bernoulli and Timoshenko
+theory. With ``--steps N`` it first simulates N implicit-Euler steps from rest (gravity switched on
+at t = 0) and writes the series ``cantilever_dynamic_*.vtu`` + ``cantilever_dynamic.pvd``.
+
+Linear tetrahedra are stiff in bending: the FEM deflection approaches beam theory from below as
+the mesh is refined (about 7 % short at the default 80×8×8 cells, within 3 % at 120×12×12 with
+ν = 0; see tests/softsim/solver/test_cantilever.py).
+"""
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+import softsim
+from softsim.body import SoftBody
+from softsim.constraints import FixedBox
+from softsim.io import VTUSeries, write_vtu
+from softsim.material import Material
+from softsim.scene import Scene
+from softsim.solver import ImplicitEuler
+
+# ---- scene parameters (SI units)
+LENGTH, WIDTH, HEIGHT = 0.10, 0.01, 0.01    # m
+CELLS = (80, 8, 8)                          # hexahedral cells along x, y, z (6 tets each)
+YOUNGS_MODULUS = 5e6                        # Pa (stiff rubber: small deflection)
+POISSON_RATIO = 0.3
+DENSITY = 1100.0                            # kg/m^3
+GRAVITY = (0.0, 0.0, -9.81)                 # m/s^2
+DT = 0.01                                   # s
+RAYLEIGH_MASS, RAYLEIGH_STIFFNESS = 1.0, 0.01
+
+
+def beam_theory_tip_deflection(length, width, height, youngs_modulus, poisson_ratio, density, g):
+    """Tip deflection (m, positive down) of a clamped beam under its own weight.
+
+    Returns (Euler–Bernoulli, Timoshenko) with the rectangular-section shear factor
+    κ = 10 (1 + ν) / (12 + 11 ν).
+    """
+    w = density * g * width * height                     # N/m
+    inertia = width * height ** 3 / 12.0                 # m^4
+    eb = w * length ** 4 / (8.0 * youngs_modulus * inertia)
+    shear_modulus = youngs_modulus / (2.0 * (1.0 + poisson_ratio))
+    kappa = 10.0 * (1.0 + poisson_ratio) / (12.0 + 11.0 * poisson_ratio)
+    return eb, eb + w * length ** 2 / (2.0 * kappa * shear_modulus * width * height)
+
+
+def build_scene(cells=CELLS, model="stable_neo_hookean"):
+    mesh = softsim.box_mesh((0.0, -WIDTH / 2, -HEIGHT / 2), (LENGTH, WIDTH / 2, HEIGHT / 2), cells)
+    body = SoftBody(mesh, Material(YOUNGS_MODULUS, POISSON_RATIO, DENSITY, model=model))
+    scene = Scene(body, gravity=GRAVITY)
+    eps = 1e-6 * LENGTH
+    scene.add(FixedBox((-eps, -WIDTH, -HEIGHT), (eps, WIDTH, HEIGHT), name="clamp"))
+    return scene
+
+
+def tip_deflection(scene) -> float:
+    """Mean downward displacement of the free end face, m."""
+    mesh = scene.body.mesh
+    tip = np.isclose(mesh.vertices[:, 0], LENGTH)
+    return float(-scene.displacements[tip, 2].mean())
+
+
+def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene = build_scene()
+    summary = {"tets": scene.body.n_tets, "vertices": scene.body.n_vertices}
+    if steps:
+        integrator = ImplicitEuler(scene, DT, rayleigh_mass=RAYLEIGH_MASS, rayleigh_stiffness=RAYLEIGH_STIFFNESS,
+                                   newton_iterations=1)
+        series = VTUSeries(out_dir, "cantilever_dynamic")
+        series.write(scene.body, 0.0, velocities=integrator.velocities)
+        bar = progress(total=steps, desc="implicit Euler") if progress else None
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            integrator.step()
+            series.write(scene.body, integrator.time, velocities=integrator.velocities)
+            if bar:
+                bar.update(1)
+                bar.set_postfix(tip_mm=f"{tip_deflection(scene) * 1e3:.4f}")
+        if bar:
+            bar.close()
+        summary.update(dynamic_steps=steps, dynamic_time_s=integrator.time,
+                       dynamic_wall_s=time.perf_counter() - t0,
+                       dynamic_tip_deflection_mm=tip_deflection(scene) * 1e3, series=str(series.index_path))
+    result = scene.solve_static()
+    vtu = write_vtu(scene.body, out_dir / "cantilever_static.vtu")
+    eb, timo = beam_theory_tip_deflection(LENGTH, WIDTH, HEIGHT, YOUNGS_MODULUS, POISSON_RATIO, DENSITY,
+                                          -GRAVITY[2])
+    tip = tip_deflection(scene)
+    summary.update(static_newton_iterations=result.iterations, static_residual=result.residual,
+                   static_solve_s=result.time, tip_deflection_mm=tip * 1e3,
+                   euler_bernoulli_mm=eb * 1e3, timoshenko_mm=timo * 1e3,
+                   error_vs_timoshenko_percent=100.0 * (tip / timo - 1.0), static_vtu=str(vtu))
+    return summary
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("out/cantilever"))
+    parser.add_argument("--steps", type=int, default=None)
+    args = parser.parse_args()
+    from tqdm import tqdm
+    from softsim.commands.run import format_summary
+    print(format_summary(run(args.out, steps=args.steps, progress=tqdm)))
