@@ -179,3 +179,34 @@ def test_region_sidecar_labels_surface_meshes(cube_stl):
 def test_malformed_region_map():
     with pytest.raises(MeshError, match="malformed region map"):
         apply_region_map(box_mesh(), {"boxes": [{"lo": [0, 0, 0]}]})
+
+
+def test_medit_mesh_with_region_refs(tmp_path):
+    mesh = box_mesh(divisions=(2, 1, 1))
+    refs = np.arange(mesh.n_tets) % 2
+    path = tmp_path / "box.mesh"
+    meshio.write(path, meshio.Mesh(mesh.vertices * 1e3, [("tetra", mesh.tets)], cell_data={"medit:ref": [refs]}))
+    back = load_mesh(path)
+    assert np.array_equal(back.regions, refs) and back.total_volume() == pytest.approx(mesh.total_volume())
+
+
+XDMF_ONE_TET = """<?xml version="1.0"?>
+<Xdmf Version="3.0"><Domain><Grid Name="g">
+<Topology TopologyType="Tetrahedron" NumberOfElements="1">
+<DataItem Dimensions="1 4" Format="XML" NumberType="Int">0 1 2 3</DataItem></Topology>
+<Geometry GeometryType="XYZ"><DataItem Dimensions="4 3" Format="XML">0 0 0 10 0 0 0 10 0 0 0 10</DataItem></Geometry>
+</Grid></Domain></Xdmf>
+"""
+
+
+def test_xdmf_loads_or_names_the_missing_h5py(tmp_path):
+    path = tmp_path / "one.xdmf"
+    path.write_text(XDMF_ONE_TET)
+    assert detect_format(path) == ("volume", "xdmf")
+    try:
+        import h5py  # noqa: F401  (meshio's XDMF reader imports it even for XML data)
+    except ImportError:
+        with pytest.raises(MeshError, match="could not read one.xdmf as XDMF.*h5py"):
+            load_mesh(path)
+    else:
+        assert load_mesh(path).total_volume() == pytest.approx(1000 / 6 * 1e-9)
