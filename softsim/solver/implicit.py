@@ -20,6 +20,7 @@ Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEule
 ``scene.velocities``).
 """
 import numpy as np
+import scipy.sparse as sp
 
 from ..constraints.base import PotentialForce
 from ..errors import SolverDivergedError
@@ -64,7 +65,7 @@ class _StiffnessDampingTerm:
         self.scale = 0.0
         self.x_n = None
         self.K_data = None
-        self._structure = None
+        self._upper = self._diag = None
 
     def set_step(self, x_n, scale):
         self.x_n = x_n.ravel().copy()
@@ -74,14 +75,14 @@ class _StiffnessDampingTerm:
     def capture(self, assembler, data, x):
         if self.scale and np.array_equal(x.ravel(), self.x_n):
             self.K_data = data.copy()
-            self._structure = (assembler.rows, assembler.cols, assembler.rows != assembler.cols)
+            n = len(assembler.indptr) - 1
+            self._upper = sp.csr_matrix((self.K_data, assembler.cols, assembler.indptr), shape=(n, n))
+            self._diag = np.zeros(n)
+            self._diag[assembler.rows[assembler.diagonal_slots]] = self.K_data[assembler.diagonal_slots]
 
     def _matvec(self, u):
-        rows, cols, off = self._structure
-        d = self.K_data
-        y = np.bincount(rows, d * u[cols], minlength=len(u))
-        y += np.bincount(cols[off], d[off] * u[rows[off]], minlength=len(u))
-        return y
+        """Kₙ u from the upper triangle: U u + Uᵀ u − diag(U) u."""
+        return self._upper @ u + self._upper.T @ u - self._diag * u
 
     def energy(self, x):
         if self.K_data is None:
