@@ -27,11 +27,14 @@ class RBFLattice:
     width : float, optional
         Gaussian width eta (default: the smallest spacing).
     dim : int
-        Input dimension q when low/high/spacing are scalars.
+        Input dimension q when low, high and spacing are all scalars (ignored otherwise).
     """
 
     def __init__(self, low=-1.2, high=1.2, spacing=0.15, width=None, dim=3):
-        q = max(np.size(low), np.size(high), np.size(spacing), 1 if dim is None else int(dim))
+        sizes = {np.size(v) for v in (low, high, spacing)} - {1}
+        if len(sizes) > 1:
+            raise ValueError(f"low, high and spacing have different lengths {sorted(sizes)}")
+        q = sizes.pop() if sizes else int(dim)
         self.low = np.broadcast_to(np.asarray(low, dtype=float), (q,)).copy()
         self.high = np.broadcast_to(np.asarray(high, dtype=float), (q,)).copy()
         self.spacing = np.broadcast_to(np.asarray(spacing, dtype=float), (q,)).copy()

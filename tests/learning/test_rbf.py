@@ -1,0 +1,75 @@
+"""Gaussian RBF lattice: the paper's 17^3 default, and sparse evaluation equal to dense."""
+import numpy as np
+import pytest
+
+from learning.rbf import RBFLattice
+
+
+def dense_from_sparse(lattice, idx, val):
+    S = np.zeros((idx.shape[0], lattice.n_nodes))
+    rows = np.repeat(np.arange(idx.shape[0]), idx.shape[1])
+    keep = idx.ravel() >= 0
+    S[rows[keep], idx.ravel()[keep]] = val.ravel()[keep]
+    return S
+
+
+def test_default_is_the_papers_lattice():
+    lat = RBFLattice()
+    assert lat.n_nodes == 4913 and lat.shape == (17, 17, 17) and lat.width == 0.15
+    assert np.allclose(lat.axis_values(0), np.arange(-1.2, 1.2 + 1e-9, 0.15))
+    c = lat.centres
+    assert np.allclose(c[lat.node_index([3, 5, 7])], [-1.2 + 0.45, -1.2 + 0.75, -1.2 + 1.05])
+
+
+def test_gaussian_activation_formula():
+    lat = RBFLattice(-1.0, 1.0, 0.5, width=0.7, dim=2)
+    z = np.array([[0.1, -0.3]])
+    expect = np.exp(-np.sum((z - lat.centres) ** 2, axis=1) / 0.7 ** 2)
+    assert np.allclose(lat.activations(z)[0], expect)
+
+
+@pytest.mark.parametrize("lattice", [
+    RBFLattice(),
+    RBFLattice(-1.2, 1.2, 0.3, width=0.2),
+    RBFLattice([-1, -2], [1, 2], [0.25, 0.5], width=0.3),       # 2-D, anisotropic spacing
+    RBFLattice(-1.0, 1.0, 0.1, dim=1),
+    RBFLattice(-1.0, 1.0, 0.5, width=0.4, dim=4),
+])
+def test_sparse_equals_dense_to_1e_6(lattice):
+    rng = np.random.default_rng(1)
+    Z = rng.uniform(lattice.low - 0.5, lattice.high + 0.5, (300, lattice.dim))   # also outside
+    idx, val = lattice.sparse_activations(Z)
+    assert np.abs(dense_from_sparse(lattice, idx, val) - lattice.activations(Z)).max() < 1e-6
+    W = rng.normal(size=(lattice.n_nodes, 2))
+    assert np.allclose(lattice.evaluate(W, Z), lattice.activations(Z) @ W, atol=1e-5)
+
+
+def test_sparse_keeps_exactly_the_units_within_the_cutoff():
+    lat = RBFLattice()
+    Z = np.random.default_rng(2).uniform(-1.2, 1.2, (50, 3))
+    cutoff = 2.5
+    idx, val = lat.sparse_activations(Z, cutoff=cutoff)
+    S = dense_from_sparse(lat, idx, val)
+    dist = np.sqrt(((Z[:, None, :] - lat.centres[None]) ** 2).sum(-1))
+    assert np.array_equal(S > 0, dist <= cutoff * lat.width)
+    assert np.all(val[idx < 0] == 0)
+    indptr, ind, v = lat.sparse_csr(Z, cutoff)
+    assert indptr[-1] == ind.size == np.count_nonzero(idx >= 0)
+
+
+def test_slice_nodes_and_dict_round_trip():
+    lat = RBFLattice()
+    sl = lat.slice_nodes(axis=2, value=0.0)
+    assert sl.size == 289 and np.allclose(lat.centres[sl, 2], 0.0)
+    assert RBFLattice.from_dict(lat.to_dict()) == lat
+
+
+def test_invalid_lattices_and_inputs_are_rejected():
+    with pytest.raises(ValueError, match="whole numbers"):
+        RBFLattice(-1, 1, 0.3)
+    with pytest.raises(ValueError, match="positive"):
+        RBFLattice(spacing=0)
+    with pytest.raises(ValueError, match="shape"):
+        RBFLattice().activations(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="non-finite"):
+        RBFLattice().sparse_activations([[0, 0, np.nan]])
