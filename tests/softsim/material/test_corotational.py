@@ -1,0 +1,48 @@
+"""Corotational elasticity: the rotation comes from the polar decomposition of F, so an element's
+energy and nodal forces do not depend on the order in which its vertices are listed."""
+import numpy as np
+
+import softsim
+from softsim.body import SoftBody
+from softsim.errors import InvertedElementError
+from softsim.material import Material
+
+from _material_helpers import random_rotations
+
+import pytest
+
+EVEN_PERMUTATIONS = [(0, 1, 2, 3), (1, 2, 0, 3), (2, 0, 1, 3), (1, 0, 3, 2), (3, 2, 1, 0), (0, 2, 3, 1)]
+
+
+def one_tet_body(order):
+    X = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.002, 0.012, 0.0], [0.001, 0.003, 0.009]])
+    tets = np.array([order])
+    mesh = softsim.TetMesh.from_arrays(X, tets, np.zeros(1, int))
+    return SoftBody(mesh, Material(1e5, 0.4, model="corotational"))
+
+
+def test_element_response_does_not_depend_on_vertex_order():
+    rng = np.random.default_rng(0)
+    Q = random_rotations(rng, 1)[0]
+    X = one_tet_body(EVEN_PERMUTATIONS[0]).positions
+    x = (X + 0.002 * rng.standard_normal(X.shape)) @ Q.T  # a deformation plus a large rotation
+    energies, gradients = [], []
+    for order in EVEN_PERMUTATIONS:
+        body = one_tet_body(order)
+        assert np.all(body.mesh.tets[0] == order)  # orientation kept: the order really changed
+        body.positions = x
+        energies.append(body.elastic_energy())
+        gradients.append(body.elastic_gradient())
+    assert energies[0] > 0
+    assert np.allclose(energies, energies[0], rtol=1e-12)
+    for g in gradients:
+        assert np.allclose(g, gradients[0], rtol=0, atol=1e-10 * np.abs(gradients[0]).max())
+
+
+def test_inverted_element_raises():
+    body = one_tet_body(EVEN_PERMUTATIONS[0])
+    x = body.positions
+    x[3, 2] *= -1.0  # push the apex through the base
+    body.positions = x
+    with pytest.raises(InvertedElementError, match="element 0 inverted"):
+        body.check_elements()
