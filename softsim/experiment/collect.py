@@ -212,8 +212,8 @@ def collect_many(specs, out_dir, executor=None, progress: bool = True) -> list[C
     Parameters
     ----------
     specs : sequence of TrajectorySpec
-    out_dir : path-like
-        Output folder (shared by all workers).
+    out_dir : path-like or list of path-like
+        Output folder (on a file system all workers share), or one folder per spec.
     executor : concurrent.futures.Executor, optional
         From :func:`softsim.experiment.executors.make_executor`; ``None`` runs in this process.
 
@@ -223,16 +223,21 @@ def collect_many(specs, out_dir, executor=None, progress: bool = True) -> list[C
         In the order of ``specs``.
     """
     specs = list(specs)
-    names = [s.name for s in specs]
-    if len(set(names)) != len(names):
-        raise ConfigError(f"trajectory names must be unique, got {names}")
-    out_dir = str(out_dir)
+    if isinstance(out_dir, (list, tuple)):
+        if len(out_dir) != len(specs):
+            raise ConfigError(f"got {len(out_dir)} output folders for {len(specs)} trajectories")
+        out_dirs = [str(d) for d in out_dir]
+    else:
+        out_dirs = [str(out_dir)] * len(specs)
+    keys = [str(Path(d) / s.name) for d, s in zip(out_dirs, specs)]
+    if len(set(keys)) != len(keys):
+        raise ConfigError(f"trajectory names must be unique per folder, got {[s.name for s in specs]}")
     if executor is None:
-        return [collect_trajectory(s, out_dir, progress) for s in specs]
+        return [collect_trajectory(s, d, progress) for s, d in zip(specs, out_dirs)]
     single = bool(getattr(executor, "single_threaded", True))
     slots = max(1, int(getattr(executor, "workers", 1) or 1))
-    futures = {executor.submit(_collect_task, s, out_dir, progress, i % slots, single): i
-               for i, s in enumerate(specs)}
+    futures = {executor.submit(_collect_task, s, d, progress, i % slots, single): i
+               for i, (s, d) in enumerate(zip(specs, out_dirs))}
     results, failures = [None] * len(specs), []
     for fut in as_completed(futures):
         i = futures[fut]

@@ -1,0 +1,62 @@
+"""``softsim evaluate``: Table I -- the DL model and the baselines scored on test trajectories.
+
+    softsim evaluate --train out/data/train --test out/data/test [--model model.npz] --out results/
+
+Without ``--model`` the DL model is trained on ``--train`` first. The baselines are always fitted
+on ``--train``. Writes ``table1.csv``/``.md``, ``table1_physical.csv``/``.md`` and
+``evaluation.json`` (and the increment/rollout figures with ``--figures``).
+"""
+from __future__ import annotations
+
+import json
+
+
+def register(subparsers):
+    p = subparsers.add_parser("evaluate", help="score DL and the baselines on test trajectories (Table I)",
+                              description=__doc__.split("\n\n")[0])
+    p.add_argument("--train", required=True, nargs="+", metavar="FILE_OR_DIR", help="training trajectories")
+    p.add_argument("--test", required=True, nargs="+", metavar="FILE_OR_DIR", help="test trajectories")
+    p.add_argument("--model", default=None, metavar="MODEL.npz", help="a trained DL model (default: train one)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--config", default="paper", help="preset or TOML for [learning]/[evaluation] (default paper)")
+    p.add_argument("--passes", type=int, default=None, help="override [learning] passes (when training)")
+    p.add_argument("--baselines", default=None, metavar="NAMES",
+                   help="comma-separated baselines (default: the config's; 'none' for DL only)")
+    p.add_argument("--figures", action="store_true", help="also draw the increments and rollout figures")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from ..errors import ConfigError
+    from ..experiment.config import BASELINE_NAMES
+    from ..experiment.evaluate import evaluate, write_tables
+    from ..experiment.report import write_summary
+    from ..experiment.train import load_model, train_dl
+    from ..experiment.datasets import learning_config, read_named
+
+    config = learning_config(args)
+    baselines = list(config.evaluation.baselines)
+    if args.baselines is not None:
+        baselines = [] if args.baselines.strip() == "none" else [b.strip() for b in args.baselines.split(",") if b.strip()]
+        unknown = [b for b in baselines if b not in BASELINE_NAMES]
+        if unknown:
+            raise ConfigError(f"unknown baselines {unknown}; valid baselines: {', '.join(BASELINE_NAMES)}")
+    train, test = read_named(args.train), read_named(args.test)
+    if args.model:
+        model = load_model(args.model)
+    else:
+        model, _ = train_dl(train, config.learning, config.collection.input_low_mm, config.collection.input_high_mm)
+    result = evaluate(model, train, test, baselines)
+    out = Path(args.out)
+    paths = write_tables(result, out)
+    figures = {}
+    if args.figures:
+        from ..experiment.figures import make_figures
+        figures = make_figures(model, {}, test, config, out / "figures", result["predictions"])
+    summary = {k: result[k] for k in ("table1", "table1_physical", "rollout", "wall_s")}
+    summary["figures"] = {k: str(v["path"]) for k, v in figures.items()}
+    write_summary(summary, out).rename(out / "evaluation.json")
+    print(paths["table1"]["md"].read_text(), end="")
+    return 0

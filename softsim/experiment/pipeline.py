@@ -1,0 +1,177 @@
+"""``run_experiment(config, out_dir)``: collect -> train -> evaluate -> figures -> report.
+
+The output folder::
+
+    OUT/config.toml            the full settings used (re-run with --config OUT/config.toml)
+    OUT/data/train/*.csv|json  training trajectories (random and map-tracking input)
+    OUT/data/test/*.csv|json   test trajectories (random input)
+    OUT/model.npz              the combined DL model (eq 11)
+    OUT/table1.csv, table1.md  Table I: error E per test trajectory and state (normalised units)
+    OUT/table1_physical.*      the same errors in mm and degrees
+    OUT/figures/*.png          excitation maps (Figs 4-5), increments (Fig 6), rollout, paths
+    OUT/report.md              the report; OUT/summary.json the key numbers for scripts
+
+Every stage is restartable: collection resumes (see :mod:`softsim.experiment.collect`), so
+re-running an interrupted experiment with the same settings continues where it stopped.
+"""
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+from ..errors import ConfigError
+from .collect import collect_many
+from .config import ExperimentConfig, dump_toml, load_config
+from .executors import make_executor
+from .plan import trajectory_plan
+
+STAGES = ("collect", "train", "evaluate", "figures", "report")
+
+
+def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: bool | None = None,
+                   log=print) -> dict:
+    """Run the whole study of the paper with ``config``; write everything into ``out_dir``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig, preset name or TOML path
+    out_dir : path-like
+    progress : bool, optional
+        Progress bars (default: ``[collection] progress``).
+    log : callable
+        Receives one line per stage (``print`` by default; ``lambda *_: None`` for silence).
+
+    Returns
+    -------
+    dict
+        The summary also written to ``summary.json``.
+    """
+    from .evaluate import evaluate, write_tables
+    from .figures import make_figures
+    from .report import software_versions, write_report
+    from .train import coverage_of, save_model, train_dl
+
+    if not isinstance(config, ExperimentConfig):
+        config = load_config(config)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.toml").write_text(dump_toml(config))
+    progress = config.collection.progress if progress is None else progress
+    plan = trajectory_plan(config)
+    wall = {}
+
+    @contextmanager
+    def stage(name):
+        log(f"[{name}] ...")
+        t0 = time.perf_counter()
+        yield
+        wall[name] = time.perf_counter() - t0
+        log(f"[{name}] done in {wall[name]:.1f} s")
+
+    with stage("collect"):
+        collection = _collect(config, plan, out / "data", progress)
+    train_trajs = _read(out / "data" / "train", plan["train"])
+    test_trajs = _read(out / "data" / "test", plan["test"])
+
+    with stage("train"):
+        model, train_info = train_dl(train_trajs, config.learning)
+        save_model(model, out / "model.npz")
+    with stage("evaluate"):
+        evaluation = evaluate(model, train_trajs, test_trajs, config.evaluation.baselines)
+        write_tables(evaluation, out)
+    figures = {}
+    with stage("figures"):
+        if config.figures.enabled:
+            figures = make_figures(model, train_trajs, test_trajs, config, out / "figures",
+                                   evaluation["predictions"])
+    coverage = {name: coverage_of(model, traj, config.learning.coverage_threshold)
+                for name, traj in {**train_trajs, **test_trajs}.items()}
+    with stage("report"):
+        summary = {
+            "name": config.experiment.name,
+            "config_source": config.source,
+            "config_toml": dump_toml(config),
+            "seed": config.experiment.seed,
+            "robot": dict(plan["train"][0].robot),
+            "trajectories": [{"name": s.name, "role": role, "policy": s.policy, "steps": s.steps, "seed": s.seed}
+                             for role in ("train", "test") for s in plan[role]],
+            "coverage": coverage,
+            "coverage_threshold": config.learning.coverage_threshold,
+            "training": train_info,
+            "table1": evaluation["table1"],
+            "table1_physical": evaluation["table1_physical"],
+            "rollout": evaluation.get("rollout", []),
+            "evaluation_wall_s": evaluation.get("wall_s", {}),
+            "collection_timing": collection,
+            "figures": {k: {**v, "path": str(Path(v["path"]).relative_to(out))} for k, v in figures.items()},
+            "checks": qualitative_checks(coverage, evaluation["table1"], plan),
+            "versions": software_versions(),
+            "wall_s": wall,
+        }
+        write_report(summary, out)
+    summary["wall_s"] = wall  # now with the report stage's own time
+    write_report(summary, out)
+    return summary
+
+
+def _collect(config, plan, data_dir, progress):
+    """Collect all trajectories in worker processes (never in this process: Taichi and threads)."""
+    c = config.collection
+    specs = sorted(plan["train"] + plan["test"], key=lambda s: -s.steps)  # longest first: balance
+    dirs = [data_dir / ("train" if s in plan["train"] else "test") for s in specs]
+    t0 = time.perf_counter()
+    with make_executor(workers=min(c.workers, len(specs)), scheduler=c.scheduler or None,
+                       dask_local=c.dask_local or None) as executor:
+        workers = getattr(executor, "workers", c.workers)
+        results = collect_many(specs, dirs, executor, progress=progress)
+    step_times = [t for r in results for t in r.step_times_s]
+    import statistics
+    return {"workers": workers, "wall_s": time.perf_counter() - t0, "steps_run": len(step_times),
+            "median_step_s": statistics.median(step_times) if step_times else None,
+            "trajectories": [r.summary() for r in results]}
+
+
+def _read(directory, specs):
+    from learning.data import read_trajectory
+
+    return {s.name: read_trajectory(directory / f"{s.name}.csv") for s in specs}
+
+
+def qualitative_checks(coverage, table1, plan) -> dict:
+    """The paper's two qualitative results, checked on this run.
+
+    * ``coverage``: the mean θ = 0 coverage of the map-tracking training trajectories exceeds the
+      random ones' (Figs 4-5);
+    * ``dl_among_best``: in every row of Table I the DL error is within 25 % of the best model's
+      (the paper: "our DL model and Model 4 have the best performance").
+    """
+    checks = {}
+    rnd = [coverage[s.name]["slice"] for s in plan["train"] if s.policy == "random"]
+    mt = [coverage[s.name]["slice"] for s in plan["train"] if s.policy == "map-tracking"]
+    if rnd and mt:
+        r, m = sum(rnd) / len(rnd), sum(mt) / len(mt)
+        checks["coverage"] = {"passed": m > r, "random": r, "map_tracking": m,
+                              "text": f"map-tracking input covers more of the θ = 0 map than random input "
+                                      f"({100 * m:.0f}% vs {100 * r:.0f}%, mean over training trajectories)"}
+    ratios = []
+    for row in table1:
+        values = [row[k] for k in row if k not in ("trajectory", "steps", "state") and row[k] is not None]
+        if row.get("DL") is not None and values:
+            ratios.append(row["DL"] / min(values))
+    if ratios:
+        worst = max(ratios)
+        checks["dl_among_best"] = {"passed": worst <= 1.25, "worst_ratio_to_best": worst,
+                                   "rows_best": sum(r <= 1.0 for r in ratios), "rows": len(ratios),
+                                   "text": f"DL is among the best models: best in {sum(r <= 1.0 for r in ratios)} "
+                                           f"of {len(ratios)} rows, at most {100 * (worst - 1):.0f}% above the "
+                                           f"best in any row"}
+    return checks
+
+
+def check_out_dir(out_dir):
+    """Refuse an output path that is an existing file."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out} exists and is not a folder")
+    return out

@@ -1,0 +1,133 @@
+"""``report.md`` and ``summary.json``: what was run, how long it took, what came out.
+
+:func:`write_report` takes the summary dict assembled by :func:`softsim.experiment.pipeline.run_experiment`
+(settings, seeds, coverage, wall times, tables, figure paths, checks) and writes
+
+* ``summary.json`` -- the summary itself, for scripts;
+* ``report.md``    -- a short human-readable report embedding the figures and Table I.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+
+from .table import table_markdown
+
+_PACKAGES = ("numpy", "scipy", "scikit-learn", "taichi", "matplotlib", "pypardiso", "dask", "distributed", "tqdm")
+
+
+def software_versions() -> dict:
+    """Versions of Python, softsim, learning and the main dependencies (absent ones omitted)."""
+    from importlib import metadata
+
+    import learning
+
+    from .. import __version__
+
+    versions = {"python": sys.version.split()[0], "platform": platform.platform(), "softsim": __version__,
+                "learning": getattr(learning, "__version__", "?"), "cpu_count": os.cpu_count()}
+    for name in _PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return versions
+
+
+def write_summary(summary: dict, out_dir) -> Path:
+    """Write ``summary.json`` (sorted keys, no NaN: missing values are ``null``)."""
+    path = Path(out_dir) / "summary.json"
+    path.write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True, allow_nan=False) + "\n")
+    return path
+
+
+def write_report(summary: dict, out_dir) -> Path:
+    """Write ``report.md`` (and ``summary.json``) into ``out_dir``; returns the report's path."""
+    out = Path(out_dir)
+    write_summary(summary, out)
+    s = summary
+    lines = [f"# softsim experiment `{s['name']}`", ""]
+    lines += [f"Configuration: `{s['config_source']}` (full settings in [`config.toml`](config.toml)). "
+              f"Robot: `{s['robot']['factory']}` ({_robot_text(s['robot'])}). Total wall time "
+              f"{_duration(sum(s['wall_s'].values()))}.", ""]
+    checks = s.get("checks", {})
+    if checks:
+        lines += ["## The paper's qualitative results", ""]
+        for check in checks.values():
+            lines.append(f"- {'✅' if check['passed'] else '❌'} {check['text']}")
+        lines.append("")
+    lines += ["## Wall time per stage", "", "| stage | wall time |", "|---|---:|"]
+    lines += [f"| {stage} | {_duration(t)} |" for stage, t in s["wall_s"].items()]
+    coll = s.get("collection_timing", {})
+    if coll.get("median_step_s") is not None:
+        lines += ["", f"Collection: {coll['steps_run']} simulated steps, median {1e3 * coll['median_step_s']:.3g} ms "
+                  f"per step, {coll['workers']} worker(s)."]
+    lines += ["", "## Trajectories and seeds", "",
+              "| trajectory | role | policy | steps | seed | coverage θ=0 | coverage (lattice) |",
+              "|---|---|---|---:|---:|---:|---:|"]
+    for t in s["trajectories"]:
+        cov = s["coverage"].get(t["name"])
+        cov_text = (f"{100 * cov['slice']:.1f}% | {100 * cov['whole']:.1f}%" if cov else " | ")
+        lines.append(f"| {t['name']} | {t['role']} | {t['policy']} | {t['steps']} | {t['seed']} | {cov_text} |")
+    lines += ["", f"Coverage = fraction of RBF nodes whose maximum activation along the trajectory is at least "
+                  f"{s['coverage_threshold']:g}.", ""]
+    lines += ["## Table I: error E of the one-step increment (normalised units)", "",
+              table_markdown(s["table1"]), "",
+              "E = sqrt(Σ (f̂(x) − (x[k+1] − x[k]))² / k) per state on data normalised to [−1.2, 1.2] "
+              "(paper VI-D); the lowest value of each row in bold.", "",
+              "### The same errors in physical units (mm, degrees)", "", table_markdown(s["table1_physical"]), ""]
+    if s.get("rollout"):
+        lines += ["### Open-loop rollout of the DL model (inputs only)", "",
+                  "| test trajectory | steps | final position error (mm) | final θ error (deg) | RMS position error (mm) |",
+                  "|---|---:|---:|---:|---:|"]
+        for r in s["rollout"]:
+            lines.append(f"| {r['trajectory']} | {r['steps']} | {r['final_position_error_mm']:.3g} | "
+                         f"{r['final_theta_error_deg']:.3g} | {r['rms_position_error_mm']:.3g} |")
+        lines.append("")
+    if s.get("figures"):
+        lines += ["## Figures", ""]
+        for key, fig in s["figures"].items():
+            lines += [f"### {fig['title']}", "", f"![{key}]({fig['path']})", ""]
+    lines += ["## Settings", "", "```toml", s.get("config_toml", "").strip(), "```", "",
+              "## Software", "", "| package | version |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in s["versions"].items()]
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _robot_text(robot):
+    if robot.get("factory") == "fake":
+        return "analytic stand-in, no FEM"
+    return f"~{robot.get('target_tets')} tetrahedra, {robot.get('mode')}"
+
+
+def _duration(seconds):
+    seconds = float(seconds)
+    if seconds < 120:
+        return f"{seconds:.1f} s"
+    return f"{int(seconds // 60)} min {seconds % 60:.0f} s"
+
+
+def _jsonable(value):
+    import math
+
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    return value

@@ -1,0 +1,122 @@
+"""``softsim experiment`` end to end on a tiny configuration with the analytic fake robot."""
+import csv
+import json
+import re
+
+import pytest
+
+from softsim.cli import main
+from softsim.experiment.table import TABLE_COLUMNS
+
+TINY = """
+[experiment]
+base = "quick"
+name = "tiny"
+seed = 5
+[robot]
+factory = "fake"
+[collection]
+train_random = 1
+train_map_tracking = 1
+train_steps = 80
+test_steps = [15, 30]
+chunk_steps = 10
+workers = 2
+progress = false
+[learning]
+lattice_spacing = 0.3
+passes = 5
+[evaluation]
+baselines = ["tree", "svr_linear", "ridge_rbf"]
+[figures]
+dpi = 40
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("experiment")
+    config = root / "tiny.toml"
+    config.write_text(TINY)
+    assert main(["experiment", "--config", str(config), "--out", str(root / "out")]) == 0
+    return root / "out", config
+
+
+def test_output_folder_holds_data_model_tables_figures_and_report(tiny_run):
+    out, _ = tiny_run
+    for name in ("config.toml", "model.npz", "table1.csv", "table1.md", "table1_physical.csv",
+                 "table1_physical.md", "report.md", "summary.json"):
+        assert (out / name).is_file(), name
+    assert sorted(p.name for p in (out / "data" / "train").iterdir()) == [
+        "train-map-1.csv", "train-map-1.json", "train-random-1.csv", "train-random-1.json"]
+    assert sorted(p.name for p in (out / "data" / "test").glob("*.csv")) == ["test-1.csv", "test-2.csv"]
+    for fig in ("excitation_theta0.png", "increments_shortest_test.png", "rollout.png", "paths.png"):
+        assert (out / "figures" / fig).stat().st_size > 1000, fig
+
+
+def test_table1_has_the_paper_layout(tiny_run):
+    out, _ = tiny_run
+    with open(out / "table1.csv", newline="") as fh:
+        reader = csv.DictReader(fh)
+        assert tuple(reader.fieldnames) == TABLE_COLUMNS
+        rows = list(reader)
+    assert [(r["trajectory"], r["steps"], r["state"]) for r in rows] == [
+        ("test-1", "15", "theta"), ("test-1", "15", "y1"), ("test-1", "15", "y2"),
+        ("test-2", "30", "theta"), ("test-2", "30", "y1"), ("test-2", "30", "y2")]
+    for r in rows:
+        assert all(float(r[m]) >= 0 for m in ("DL", "tree", "svr_linear", "ridge_rbf"))
+        assert r["gpr"] == r["svr_rbf"] == r["tree_ensemble"] == ""  # not run: empty cells
+    md_rows = [line for line in (out / "table1.md").read_text().splitlines() if line.startswith("| test") or
+               line.startswith("|  |")]
+    assert len(md_rows) == 6 and all(line.count("**") == 2 for line in md_rows)
+
+
+def test_report_embeds_existing_figures_and_states_settings_seeds_versions_times(tiny_run):
+    out, _ = tiny_run
+    report = (out / "report.md").read_text()
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
+    assert len(images) == 4 and all((out / path).is_file() for path in images)
+    for fragment in ("Wall time per stage", "| collect |", "| train |", "| evaluate |", "seed", "1006",
+                     "numpy", "taichi", "Table I", "lattice_spacing = 0.3"):
+        assert fragment in report, fragment
+
+
+def test_summary_json_has_the_key_figures(tiny_run):
+    out, _ = tiny_run
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["wall_s"]) == {"collect", "train", "evaluate", "figures", "report"}
+    assert set(summary["coverage"]) == {"train-random-1", "train-map-1", "test-1", "test-2"}
+    assert all(0 <= c["slice"] <= 1 for c in summary["coverage"].values())
+    assert len(summary["table1"]) == 6 and summary["seed"] == 5
+    assert {"coverage", "dl_among_best"} <= set(summary["checks"])
+
+
+def test_rerun_resumes_nothing_and_reproduces_the_table(tiny_run, tmp_path):
+    out, config = tiny_run
+    before = (out / "table1.csv").read_bytes()
+    assert main(["experiment", "--config", str(config), "--out", str(out)]) == 0
+    assert (out / "table1.csv").read_bytes() == before
+    collection = json.loads((out / "summary.json").read_text())["collection_timing"]
+    assert all(t["skipped"] for t in collection["trajectories"])
+
+
+def test_train_and_evaluate_commands_work_on_the_csv_files(tiny_run, tmp_path, capsys):
+    out, config = tiny_run
+    model = tmp_path / "model.npz"
+    assert main(["train", "--data", str(out / "data" / "train"), "--out", str(model), "--config", str(config)]) == 0
+    assert json.loads(capsys.readouterr().out)["trajectories"] == {"train-map-1": 80, "train-random-1": 80}
+    assert main(["evaluate", "--train", str(out / "data" / "train"), "--test", str(out / "data" / "test" / "test-1.csv"),
+                 "--model", str(model), "--out", str(tmp_path / "eval"), "--config", str(config),
+                 "--baselines", "tree"]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "eval" / "table1.csv")))
+    assert len(rows) == 3 and all(r["DL"] and r["tree"] and not r["ridge_rbf"] for r in rows)
+    # the same model gives the same DL errors as in the experiment
+    exp_rows = [r for r in csv.DictReader(open(out / "table1.csv")) if r["trajectory"] == "test-1"]
+    assert [r["DL"] for r in rows] == [r["DL"] for r in exp_rows]
+
+
+def test_evaluate_rejects_unknown_baselines(tiny_run, tmp_path, capsys):
+    out, config = tiny_run
+    code = main(["evaluate", "--train", str(out / "data" / "train"), "--test", str(out / "data" / "test"),
+                 "--out", str(tmp_path), "--config", str(config), "--baselines", "tree,forest"])
+    assert code == 2 and "valid baselines" in capsys.readouterr().err
