@@ -25,7 +25,7 @@ from .threads import SINGLE_THREAD_ENV, limit_threads
 
 
 def make_executor(workers: int | None = None, scheduler: str | None = None,
-                  dask_local: int | None = None) -> Executor:
+                  dask_local: int | None = None, connect_timeout_s: float = 20.0) -> Executor:
     """An executor for trajectory collection.
 
     Parameters
@@ -36,6 +36,8 @@ def make_executor(workers: int | None = None, scheduler: str | None = None,
         Address of a Dask scheduler, e.g. ``"tcp://10.0.0.5:8786"``.
     dask_local : int, optional
         Start a Dask ``LocalCluster`` with this many worker processes.
+    connect_timeout_s : float
+        How long to try to reach ``scheduler`` (s).
 
     Returns
     -------
@@ -52,7 +54,7 @@ def make_executor(workers: int | None = None, scheduler: str | None = None,
     if scheduler or dask_local is not None:
         if dask_local is not None and dask_local < 1:
             raise ConfigError(f"dask_local must be >= 1, got {dask_local}")
-        return DaskExecutor(scheduler=scheduler, n_workers=dask_local)
+        return DaskExecutor(scheduler=scheduler, n_workers=dask_local, timeout_s=connect_timeout_s)
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
         raise ConfigError(f"workers must be >= 1, got {workers}")
@@ -97,9 +99,11 @@ class DaskExecutor(Executor):
     n_workers : int, optional
         Without ``scheduler``: start a ``LocalCluster(n_workers, processes=True,
         threads_per_worker=1)`` whose workers get the single-thread environment.
+    timeout_s : float
+        Connection timeout for ``scheduler`` (s).
     """
 
-    def __init__(self, scheduler: str | None = None, n_workers: int | None = None):
+    def __init__(self, scheduler: str | None = None, n_workers: int | None = None, timeout_s: float = 20.0):
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError:
@@ -107,7 +111,7 @@ class DaskExecutor(Executor):
         self.cluster = None
         if scheduler:
             try:
-                self.client = Client(scheduler, timeout="20s")
+                self.client = Client(scheduler, timeout=f"{float(timeout_s)}s")
             except (OSError, TimeoutError) as exc:
                 raise ConfigError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
             self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))

@@ -23,11 +23,24 @@ def make_inchworm(settings: dict):
     for key in ("target_tets", "mode"):
         if key in settings:
             overrides[key] = settings[key]
+    defaults = InchwormParams()
     valid = [f.name for f in dataclasses.fields(InchwormParams)]
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
         raise ConfigError(f"unknown inchworm params {unknown}; valid params: {', '.join(valid)}")
-    return Inchworm(InchwormParams(**overrides))
+    for key, value in overrides.items():  # a TOML table for a nested dataclass field (e.g. body)
+        nested = getattr(defaults, key)
+        if isinstance(value, dict) and dataclasses.is_dataclass(nested):
+            try:
+                overrides[key] = dataclasses.replace(nested, **value)
+            except TypeError as exc:
+                fields = ", ".join(f.name for f in dataclasses.fields(nested))
+                raise ConfigError(f"bad inchworm params.{key}: {exc}; valid keys: {fields}") from None
+    try:
+        params = dataclasses.replace(defaults, **overrides)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"bad inchworm params: {exc}") from None
+    return Inchworm(params)
 
 
 ROBOT_FACTORIES = {"inchworm": make_inchworm, "fake": make_fake_robot}

@@ -82,3 +82,19 @@ def test_invalid_executor_options_are_rejected(kwargs):
 def test_duplicate_names_are_rejected(tmp_path, make_spec):
     with pytest.raises(ConfigError, match="unique"):
         collect_many([make_spec(name="a"), make_spec(name="a")], tmp_path, progress=False)
+
+
+def test_a_running_dask_scheduler_is_used_by_address(tmp_path, make_spec):
+    distributed = pytest.importorskip("dask.distributed")
+    collect_many(_specs(make_spec)[:2], tmp_path / "serial", executor=None, progress=False)
+    with distributed.LocalCluster(n_workers=1, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
+        with make_executor(scheduler=cluster.scheduler_address) as executor:
+            assert executor.workers == 1
+            collect_many(_specs(make_spec)[:2], tmp_path / "remote", executor, progress=False)
+    assert _files(tmp_path / "remote") == _files(tmp_path / "serial")
+
+
+def test_unreachable_scheduler_is_a_clear_error():
+    pytest.importorskip("dask.distributed")
+    with pytest.raises(ConfigError, match="cannot connect to the Dask scheduler"):
+        make_executor(scheduler="tcp://127.0.0.1:9", connect_timeout_s=1.0)

@@ -1,0 +1,73 @@
+"""Benchmark: cost of one collected gait step, and the collection stage extrapolated to scale.
+
+Runs one random-input trajectory with the robot of a config (default: the quick preset) in this
+process, single-threaded by default (as each parallel worker runs), and reports the per-step
+median / mean / p90 wall time, then extrapolates the collection stage of the quick and paper
+presets as ``median step time x total steps / workers``.
+
+    python benchmarks/bench_collection.py               # 500 steps
+    python benchmarks/bench_collection.py --quick       # 30 steps (< 1 min)
+    python benchmarks/bench_collection.py --json out.json --threads 2
+"""
+import argparse
+import json
+import os
+import sys
+import tempfile
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=500, help="steps to measure (default 500)")
+    parser.add_argument("--quick", action="store_true", help="30 steps")
+    parser.add_argument("--config", default="quick", help="preset or TOML whose [robot] is measured")
+    parser.add_argument("--robot", default=None, choices=("inchworm", "fake"))
+    parser.add_argument("--threads", type=int, default=1, help="BLAS/MKL/Taichi threads (default 1, as a worker)")
+    parser.add_argument("--json", default=None, metavar="PATH", help="write the numbers as JSON")
+    args = parser.parse_args(argv)
+    if args.threads == 1:
+        from softsim.experiment.threads import limit_threads
+        limit_threads()  # before the robot (Taichi, PARDISO) starts
+    else:
+        os.environ.update({k: str(args.threads) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")})
+
+    import numpy as np
+
+    from softsim.experiment.collect import TrajectorySpec, collect_trajectory
+    from softsim.experiment.config import load_config
+    from softsim.experiment.plan import robot_settings
+
+    config = load_config(args.config)
+    if args.robot:
+        config = config.replace(robot={"factory": args.robot})
+    steps = 30 if args.quick else args.steps
+    spec = TrajectorySpec("bench", "random", steps, seed=0, robot=robot_settings(config),
+                          input_low_mm=config.collection.input_low_mm,
+                          input_high_mm=config.collection.input_high_mm, chunk_steps=50)
+    with tempfile.TemporaryDirectory() as tmp:
+        result = collect_trajectory(spec, tmp, progress=sys.stderr.isatty())
+    t = np.asarray(result.step_times_s)
+    row = {"robot": config.robot.factory, "target_tets": config.robot.target_tets, "mode": config.robot.mode,
+           "threads": args.threads, "steps": steps, "wall_s": result.wall_s,
+           "median_step_s": float(np.median(t)), "mean_step_s": float(t.mean()),
+           "p90_step_s": float(np.percentile(t, 90)), "extrapolated": {}}
+    for preset in ("quick", "paper"):
+        c = load_config(preset).collection
+        total = c.train_steps * (c.train_random + c.train_map_tracking) + sum(c.test_steps)
+        row["extrapolated"][preset] = {"steps": total, "workers": c.workers,
+                                       "collection_s": row["median_step_s"] * total / c.workers}
+    print(f"robot={row['robot']} target_tets={row['target_tets']} mode={row['mode']} threads={args.threads}")
+    print(f"{'steps':>6} {'median ms':>10} {'mean ms':>9} {'p90 ms':>8} {'wall s':>8}")
+    print(f"{steps:>6} {1e3 * row['median_step_s']:>10.2f} {1e3 * row['mean_step_s']:>9.2f} "
+          f"{1e3 * row['p90_step_s']:>8.2f} {row['wall_s']:>8.1f}")
+    print(f"\n{'preset':>6} {'steps':>7} {'workers':>7} {'collection (extrapolated)':>26}")
+    for preset, e in row["extrapolated"].items():
+        print(f"{preset:>6} {e['steps']:>7} {e['workers']:>7} {e['collection_s'] / 60:>22.1f} min")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(row, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
