@@ -149,7 +149,7 @@ def train_trajectories(pairs, lattice: RBFLattice | None = None, settings: DLSet
     N = lattice.n_nodes
     W0 = np.zeros((N, p)) if W0 is None else np.asarray(W0, dtype=float).reshape(N, p)
 
-    csr = [lattice.sparse_csr(Z, settings.cutoff) for Z, _ in pairs]
+    csr = _sparse_all(lattice, [Z for Z, _ in pairs], settings.cutoff)
     gains = []
     for indptr, _, values in csr:
         ss = np.add.reduceat(values ** 2, indptr[:-1]) if values.size else np.zeros(indptr.size - 1)
@@ -165,6 +165,16 @@ def train_trajectories(pairs, lattice: RBFLattice | None = None, settings: DLSet
     if return_final:
         return [wbar for wbar, _ in out], [w for _, w in out]
     return [wbar for wbar, _ in out]
+
+
+def _sparse_all(lattice, Zs, cutoff):
+    """Sparse S(Z) of every trajectory; threads overlap (NumPy releases the GIL in its loops)."""
+    if len(Zs) == 1:
+        return [lattice.sparse_csr(Zs[0], cutoff)]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(len(Zs), _threads())) as pool:
+        return list(pool.map(lambda Z: lattice.sparse_csr(Z, cutoff), Zs))
 
 
 def _nlms_taichi(csr, gains, targets, W0, settings, split_dims):

@@ -188,3 +188,27 @@ def test_predict_before_fit_raises():
     from sklearn.exceptions import NotFittedError
     with pytest.raises(NotFittedError):
         DeterministicLearningRegressor().predict(np.zeros((1, 3)))
+
+
+def test_kernel_is_float64_even_if_taichi_was_initialised_with_float32_first():
+    """A simulator may initialise Taichi before learning does; learning must not re-init it."""
+    import subprocess
+    import sys
+    code = (
+        "import numpy as np, taichi as ti\n"
+        "ti.init(arch=ti.cpu, default_fp=ti.f32, log_level=ti.ERROR)\n"
+        "from taichi.lang import impl\n"
+        "prog = impl.get_runtime().prog\n"
+        "from learning.deterministic import train_trajectory, DLSettings\n"
+        "from learning.rbf import RBFLattice\n"
+        "L = RBFLattice(-1.2, 1.2, 0.3)\n"
+        "rng = np.random.default_rng(0)\n"
+        "Z, dX = rng.uniform(-1.2, 1.2, (40, 3)), rng.normal(size=(40, 3)) * 1e-3\n"
+        "s = DLSettings(passes=3)\n"
+        "fast = train_trajectory(Z, dX, L, s)\n"
+        "ref = train_trajectory(Z, dX, L, s, backend='numpy')\n"
+        "assert impl.get_runtime().prog is prog, 'learning re-initialised Taichi'\n"
+        "print(np.abs(fast - ref).max() / np.abs(ref).max())\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout.strip().splitlines()[-1]) < 1e-12      # f32 would give ~1e-7
