@@ -6,7 +6,8 @@ CSV (``NAME.csv``), header exactly::
 
     step,l1_mm,l2_mm,y1_mm,y2_mm,theta_deg
 
-followed by K+1 data rows, ``step`` = 0, 1, ..., K (consecutive integers). Row k holds the state
+(columns may come in any order; extra columns are ignored) followed by K+1 data rows,
+``step`` = 0, 1, ..., K (consecutive integers). Row k holds the state
 x[k] at the *start* of step k (``y1_mm``, ``y2_mm`` in millimetres, ``theta_deg`` in degrees) and
 the input u[k] applied *during* step k (cable shortenings ``l1_mm``, ``l2_mm`` in millimetres).
 The LAST row (step K) holds the final state x[K] and has EMPTY ``l1_mm`` and ``l2_mm`` fields;

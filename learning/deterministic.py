@@ -152,8 +152,8 @@ def train_trajectories(pairs, lattice: RBFLattice | None = None, settings: DLSet
     csr = _sparse_all(lattice, [Z for Z, _ in pairs], settings.cutoff)
     gains = []
     for indptr, _, values in csr:
-        ss = np.add.reduceat(values ** 2, indptr[:-1]) if values.size else np.zeros(indptr.size - 1)
-        ss[np.diff(indptr) == 0] = 0.0
+        rows = np.repeat(np.arange(indptr.size - 1), np.diff(indptr))
+        ss = np.bincount(rows, weights=values ** 2, minlength=indptr.size - 1)   # S^T S per row
         gains.append(settings.alpha * settings.p / (1.0 + settings.p * ss))
 
     if backend == "numpy":

@@ -122,6 +122,16 @@ def test_backends_task_splits_and_batching_agree():
         assert np.abs(train_trajectory(Z, dX, COARSE, settings, backend="numpy") - W).max() < 1e-12
 
 
+def test_inputs_outside_the_lattice_excite_nothing_and_change_nothing():
+    Z, dX = random_pairs(30, seed=5)
+    Z_out = np.vstack([Z, np.full((5, 3), 9.0)])          # far outside: no unit within the cutoff
+    dX_out = np.vstack([dX, np.ones((5, 3))])
+    W_out = train_trajectory(Z_out, dX_out, COARSE, DLSettings(passes=2, average_window=70))
+    dense = train_trajectory_dense(Z_out, dX_out, COARSE, DLSettings(passes=2, average_window=70))
+    assert np.abs(W_out - dense).max() < 1e-6
+    assert np.isfinite(W_out).all() and np.abs(W_out).max() > 0
+
+
 def test_initial_weights_continue_a_run():
     Z, dX = random_pairs(50, seed=4)
     _, W2 = train_trajectory(Z, dX, COARSE, DLSettings(passes=2), return_final=True)
