@@ -223,7 +223,12 @@ class CGSolver:
         self._workspaces = {}
         self.total_iterations = 0
 
-    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None) -> CGFactorization:
+    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> CGFactorization:
+        """Load K into the workspace of ``pattern_id`` and build the preconditioner.
+
+        ``indefinite`` is accepted for interface compatibility; CG still assumes K positive definite
+        and stops at the first direction of non-positive curvature (see the module docstring).
+        """
         from ..backend import ensure_initialized, settings
         ensure_initialized()
         dtype = np.float64 if settings()["precision"] == "float64" else np.float32
