@@ -4,33 +4,36 @@ Works on any trajectory data (simulated or logged from a real robot). It never i
 """
 __version__ = "0.1.0"
 
-from .errors import DataError
-from .data import (CSV_COLUMNS, CSV_HEADER, Trajectory, TrajectoryCSVWriter, format_csv_row,
-                   read_trajectories, read_trajectory, stack_pairs, trajectory_files,
-                   wrap_degrees, write_trajectory)
-from .normalization import Normalizer, fit_state_normalizer, paper_input_normalizer
-from .rbf import RBFLattice
-from .excitation import coverage, excitation_slice, max_activation, plot_excitation_slice
-from .combination import combine_weights, trajectory_excitation
-from .policy import MapTrackingPolicy, RandomPolicy, make_policy
-from .deterministic import (DeterministicLearningRegressor, DLSettings, train_trajectories,
-                            train_trajectory, train_trajectory_dense)
-from .model import DynamicsModel, load_model, save_model
-from .metrics import paper_error, physical_error, rmse, rollout_error
+import importlib
 
-__all__ = [
-    "DataError", "CSV_COLUMNS", "CSV_HEADER", "Trajectory", "TrajectoryCSVWriter", "format_csv_row",
-    "read_trajectories", "read_trajectory", "stack_pairs", "trajectory_files", "wrap_degrees",
-    "write_trajectory", "Normalizer", "fit_state_normalizer", "paper_input_normalizer",
-    "RBFLattice", "coverage", "excitation_slice", "max_activation", "plot_excitation_slice",
-    "combine_weights", "trajectory_excitation", "MapTrackingPolicy", "RandomPolicy", "make_policy",
-    "DeterministicLearningRegressor", "DLSettings", "train_trajectories", "train_trajectory",
-    "train_trajectory_dense", "DynamicsModel", "load_model", "save_model", "paper_error",
-    "physical_error", "rmse", "rollout_error", "make_baselines",
-]
+# Public names, imported lazily (PEP 562) so that ``import learning.errors`` stays cheap.
+_EXPORTS = {
+    "errors": ["DataError"],
+    "data": ["CSV_COLUMNS", "CSV_HEADER", "Trajectory", "TrajectoryCSVWriter", "format_csv_row",
+             "read_trajectories", "read_trajectory", "stack_pairs", "trajectory_files",
+             "wrap_degrees", "write_trajectory"],
+    "normalization": ["Normalizer", "fit_state_normalizer", "paper_input_normalizer"],
+    "rbf": ["RBFLattice"],
+    "excitation": ["coverage", "excitation_slice", "max_activation", "plot_excitation_slice"],
+    "combination": ["combine_weights", "trajectory_excitation"],
+    "policy": ["MapTrackingPolicy", "RandomPolicy", "make_policy"],
+    "deterministic": ["DeterministicLearningRegressor", "DLSettings", "train_trajectories",
+                      "train_trajectory", "train_trajectory_dense"],
+    "model": ["DynamicsModel", "load_model", "save_model"],
+    "metrics": ["paper_error", "physical_error", "rmse", "rollout_error"],
+    "baselines": ["BASELINE_NAMES", "make_baselines"],
+}
+_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+__all__ = sorted(_WHERE)
 
 
-def make_baselines(random_state: int = 0) -> dict:
-    """The paper's baselines (see :mod:`learning.baselines`); imported lazily (scikit-learn)."""
-    from .baselines import make_baselines as _make
-    return _make(random_state)
+def __getattr__(name):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

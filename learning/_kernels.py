@@ -4,6 +4,9 @@ Taichi is initialised here only if nobody (e.g. the simulator, through ``softsim
 initialised it in this process already; all arrays are explicit float64/int32/int64 Taichi
 ndarrays (NumPy arrays passed in place), so the kernel is independent of ``default_fp`` and keeps
 no Taichi fields that a later ``ti.init`` could invalidate.
+
+If Taichi was already initialised on a GPU, the kernel runs there, correctly but slowly (each
+recursion is serial): a warning says so; ``backend="numpy"`` or a CPU Taichi avoids it.
 """
 
 import numpy as np
@@ -24,6 +27,11 @@ def taichi_ready(num_threads: int | None = None):
         if num_threads:
             kwargs["cpu_max_num_threads"] = int(num_threads)
         ti.init(**kwargs)
+    elif impl.current_cfg().arch not in (ti.x64, ti.arm64):
+        import warnings
+        warnings.warn(f"Taichi is initialised on {impl.current_cfg().arch}; the deterministic-"
+                      "learning recursion is serial per trajectory and is fastest on the CPU",
+                      RuntimeWarning, stacklevel=3)
     return ti
 
 
