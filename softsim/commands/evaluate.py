@@ -48,7 +48,7 @@ def run(args) -> int:
         model = load_model(args.model)
     else:
         model, _ = train_dl(train, config.learning, config.collection.input_low_mm, config.collection.input_high_mm)
-    result = evaluate(model, train, test, baselines)
+    result = evaluate(model, train, test, baselines, config.evaluation.gpr_max_samples)
     out = Path(args.out)
     paths = write_tables(result, out)
     figures = {}

@@ -44,6 +44,8 @@ naming the valid keys.
 ``[evaluation]``
     ``baselines`` (list of str) -- baselines to fit: any of ``tree, tree_ensemble, gpr,
                                  svr_rbf, svr_linear, ridge_rbf``.
+    ``gpr_max_samples`` (int)  -- the Gaussian process is fitted on at most this many training
+                                 pairs (a seeded random subset; its cost grows as n^3).
 ``[figures]``
     ``enabled`` (bool)        -- draw the figures.
     ``dpi`` (int)             -- resolution of the PNG files.
@@ -121,6 +123,7 @@ class LearningSection:
 @dataclass(frozen=True)
 class EvaluationSection:
     baselines: list = field(default_factory=lambda: list(BASELINE_NAMES))
+    gpr_max_samples: int = 2000
 
 
 @dataclass(frozen=True)
@@ -336,6 +339,8 @@ def _check_values(cfg, source):
     unknown = [b for b in cfg.evaluation.baselines if b not in BASELINE_NAMES]
     if unknown:
         fail(f"[evaluation] unknown baselines {unknown}; valid baselines: {', '.join(BASELINE_NAMES)}")
+    if cfg.evaluation.gpr_max_samples < 10:
+        fail("[evaluation] gpr_max_samples must be >= 10")
     if cfg.figures.dpi < 10:
         fail("[figures] dpi must be >= 10")
 

@@ -24,7 +24,7 @@ STATE_COLUMN = {"y1": 0, "y2": 1, "theta": 2}
 
 
 def fit_baselines(model, train_trajectories, names, state_normalizer=None,
-                  random_state: int = 0) -> tuple[dict, dict]:
+                  random_state: int = 0, gpr_max_samples: int = 2000) -> tuple[dict, dict]:
     """Fit the named baselines on the stacked training pairs; returns (estimators, wall_s).
 
     Inputs are normalised with the model's input normaliser, targets with ``state_normalizer``
@@ -38,6 +38,8 @@ def fit_baselines(model, train_trajectories, names, state_normalizer=None,
     fitted, wall = {}, {}
     for name in names:
         est = all_baselines[name]
+        if name == "gpr":
+            est.set_params(estimator__max_samples=int(gpr_max_samples))
         if name == "ridge_rbf":
             lat = model.lattice
             est.set_params(normalize=False, lattice_low=float(lat.low[0]), lattice_high=float(lat.high[0]),
@@ -50,7 +52,8 @@ def fit_baselines(model, train_trajectories, names, state_normalizer=None,
     return fitted, wall
 
 
-def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines) -> dict:
+def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines,
+             gpr_max_samples: int = 2000) -> dict:
     """Table I for ``model`` and the named baselines.
 
     Parameters
@@ -60,6 +63,8 @@ def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines
     train_trajectories, test_trajectories : dict name -> learning.data.Trajectory
     baselines : sequence of str
         Names from :data:`learning.baselines.BASELINE_NAMES`.
+    gpr_max_samples : int
+        Training pairs the Gaussian process is fitted on at most (seeded subset).
 
     Returns
     -------
@@ -69,7 +74,8 @@ def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines
         ``predictions`` (name -> (K, 3) physical DL increments, for the figures).
     """
     state_norm = _state_normalizer(model, train_trajectories)
-    fitted, wall = fit_baselines(model, train_trajectories, list(baselines), state_norm)
+    fitted, wall = fit_baselines(model, train_trajectories, list(baselines), state_norm,
+                                 gpr_max_samples=gpr_max_samples)
     table, physical, rollouts, predictions = [], [], [], {}
     for name, traj in test_trajectories.items():
         Z, dX = traj.pairs()

@@ -78,7 +78,8 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
         model, train_info = train_dl(train_trajs, config.learning)
         save_model(model, out / "model.npz")
     with stage("evaluate"):
-        evaluation = evaluate(model, train_trajs, test_trajs, config.evaluation.baselines)
+        evaluation = evaluate(model, train_trajs, test_trajs, config.evaluation.baselines,
+                              config.evaluation.gpr_max_samples)
         write_tables(evaluation, out)
     figures = {}
     with stage("figures"):
