@@ -87,6 +87,7 @@ class SoftBody:
         self.tets.from_numpy(mesh.tets.astype(np.int32))
         self.B.from_numpy(B.astype(self.dtype))
         self.vol.from_numpy(self.rest_volumes.astype(self.dtype))
+        self._mu, self._lam = mu, lam
         self.mu.from_numpy(mu.astype(self.dtype))
         self.lam.from_numpy(lam.astype(self.dtype))
         self._positions = mesh.vertices.copy()
@@ -146,6 +147,41 @@ class SoftBody:
     def element_hessians_array(self) -> np.ndarray:
         """The element Hessians last computed, as an (m, 12, 12) array."""
         return self.elem_hess.to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
+
+    def projected_element_hessians(self) -> np.ndarray:
+        """The element Hessians last computed, with each indefinite one projected to the nearest
+        SPD matrix (negative eigenvalues clamped to zero), as an (m, 12, 12) array.
+
+        For the stable neo-Hookean model only the elements that are indefinite are
+        eigen-decomposed. With s = λ'(J − α) and singular values σ of F, ∂P/∂F has the six
+        twist/flip eigenvalues μ ± s σ_i and three scaling eigenvalues, those of the 3×3 matrix
+        A_ij = μ δ_ij + λ' ∏_{k≠i} σ_k ∏_{k≠j} σ_k + s σ_k (i ≠ j, k the third index)
+        (Smith et al. 2018, checked against a dense eigen-decomposition in the tests).
+        """
+        H = self.element_hessians_array()
+        if self.model_name == "stable_neo_hookean":
+            sig = np.linalg.svd(self.deformation_gradients(), compute_uv=False)  # (m, 3)
+            J = np.linalg.det(self.deformation_gradients())
+            sig[:, 2] *= np.sign(J)  # rotation-variant SVD: the sign of J sits on the last value
+            lp = self._lam + self._mu
+            s = lp * (J - (1.0 + self._mu / lp))
+            twist_flip_min = self._mu - np.abs(s) * np.abs(sig).max(axis=1)
+            cof = np.stack([sig[:, 1] * sig[:, 2], sig[:, 0] * sig[:, 2], sig[:, 0] * sig[:, 1]], axis=1)
+            A = lp[:, None, None] * cof[:, :, None] * cof[:, None, :]
+            A[:, [0, 1, 2], [0, 1, 2]] += self._mu[:, None]
+            for i, j, k in ((0, 1, 2), (0, 2, 1), (1, 2, 0)):
+                A[:, i, j] += s * sig[:, k]
+                A[:, j, i] += s * sig[:, k]
+            scaling_min = np.linalg.eigvalsh(A)[:, 0]
+            suspect = np.minimum(twist_flip_min, scaling_min) < 0
+        else:
+            suspect = np.ones(self.n_tets, dtype=bool)
+        idx = np.flatnonzero(suspect)
+        self.last_projection_count = len(idx)
+        if len(idx):
+            w, V = np.linalg.eigh(H[idx])
+            H[idx] = np.einsum("eij,ej,ekj->eik", V, np.maximum(w, 0.0), V)
+        return H
 
     def deformation_gradients(self) -> np.ndarray:
         """F of every element, (m, 3, 3)."""

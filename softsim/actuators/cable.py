@@ -18,6 +18,7 @@ Two control modes:
 After every solve ``length``, ``shortening`` and ``tension`` report the cable's state.
 """
 import numpy as np
+import scipy.sparse as sp
 
 from ..constraints.base import Component, Constraint, PotentialForce
 from ..errors import ActuationError
@@ -37,7 +38,7 @@ class _CableGeometry:
         np.add.at(self.A, (np.repeat(np.arange(p), 4), inv.ravel()), w.ravel())
         self.dofs = (3 * self.vertices[:, None] + np.arange(3)).ravel()
         self.pull_point = None if pull_point is None else np.asarray(pull_point, float)
-        self._A3 = np.kron(self.A, np.eye(3))       # (3p, 3k)
+        self._A3 = sp.csr_matrix(np.kron(self.A, np.eye(3)))  # (3p, 3k), 12 non-zeros a row
 
     def points(self, x):
         return self.A @ x[self.vertices]
@@ -65,21 +66,35 @@ class _CableGeometry:
             gp = gp[1:]
         return self.dofs, (self.A.T @ gp).ravel()
 
-    def hessian(self, x):
+    def _segment_hessians(self, x):
+        """(I − n nᵀ)/|d| of each segment, (s, 3, 3)."""
         pts, d, length = self._segments(x)
         n = d / length[:, None]
-        q = len(pts)
-        Hp = np.zeros((3 * q, 3 * q))
-        for j in range(len(d)):  # (I − n nᵀ)/|d| per segment, a few dozen segments at most
-            h = (np.eye(3) - np.outer(n[j], n[j])) / length[j]
-            a, b = slice(3 * j, 3 * j + 3), slice(3 * j + 3, 3 * j + 6)
-            Hp[a, a] += h
-            Hp[b, b] += h
-            Hp[a, b] -= h
-            Hp[b, a] -= h
-        if self.pull_point is not None:
-            Hp = Hp[3:, 3:]
-        return self._A3.T @ Hp @ self._A3
+        return (np.eye(3)[None] - n[:, :, None] * n[:, None, :]) / length[:, None, None]
+
+    def _point_hessian(self, h):
+        """Block-tridiagonal Hessian over the polyline points (pull point excluded)."""
+        q = len(h) + 1
+        Hp = np.zeros((q, 3, q, 3))
+        j = np.arange(len(h))
+        Hp[j, :, j, :] += h
+        Hp[j + 1, :, j + 1, :] += h
+        Hp[j, :, j + 1, :] -= h
+        Hp[j + 1, :, j, :] -= h
+        Hp = Hp.reshape(3 * q, 3 * q)
+        return Hp[3:, 3:] if self.pull_point is not None else Hp
+
+    def hessian(self, x):
+        HA = self._A3.T @ self._point_hessian(self._segment_hessians(x))   # (3k, 3p) dense
+        return np.asarray((self._A3.T @ HA.T).T)
+
+    def structure(self):
+        """Which entries of the dense vertex Hessian can be non-zero (segments only couple the
+        vertices of consecutive cable points), so the stiffness pattern stays sparse."""
+        n_seg = len(self.A) - 1 + (self.pull_point is not None)
+        S = np.abs(self._point_hessian(np.ones((n_seg, 3, 3))))
+        A = abs(self._A3).toarray()
+        return (A.T @ S @ A) > 0
 
 
 class _LengthConstraint(Constraint):
@@ -97,6 +112,9 @@ class _LengthConstraint(Constraint):
 
     def hessian_dofs(self):
         return self.cable._geometry.dofs
+
+    def hessian_structure(self):
+        return self.cable._geometry.structure()
 
     def hessian(self, x):
         return self.cable._geometry.hessian(x)
@@ -119,6 +137,9 @@ class _TensionForce(PotentialForce):
 
     def hessian_dofs(self):
         return self.cable._geometry.dofs
+
+    def hessian_structure(self):
+        return self.cable._geometry.structure()
 
     def hessian(self, x):
         return self.cable._tension * self.cable._geometry.hessian(x)
@@ -190,8 +211,9 @@ class Cable(Component):
         self._target_tension = self._tension = tension
 
     def release(self):
-        """Back to zero shortening (displacement control)."""
-        self.set_shortening(0.0)
+        """Let the cable go slack: zero tension (force control), so the body recovers its rest
+        length without a constraint that sits exactly on its activation boundary."""
+        self.set_tension(0.0)
 
     def set_load_fraction(self, fraction):
         if self.mode == "displacement":

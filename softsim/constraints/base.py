@@ -56,6 +56,10 @@ class PotentialForce(Component):
         if the Hessian is zero."""
         return None
 
+    def hessian_structure(self):
+        """Boolean (k, k) mask of the block entries that can be non-zero (default: all)."""
+        return None
+
     def hessian(self, x: np.ndarray):
         """Dense (k, k) Hessian block on ``hessian_dofs()``, or None."""
         return None
@@ -78,6 +82,10 @@ class Constraint(Component):
         raise NotImplementedError
 
     def hessian_dofs(self):
+        return None
+
+    def hessian_structure(self):
+        """Boolean (k, k) mask of the block entries that can be non-zero (default: all)."""
         return None
 
     def hessian(self, x: np.ndarray):

@@ -159,8 +159,9 @@ class InchwormBodyParams:
         return asdict(self)
 
 
-def make_inchworm_surface(params: InchwormBodyParams | None = None) -> trimesh.Trimesh:
-    """Watertight, outward-oriented surface of the body, in millimetres."""
+def make_inchworm_surface(params: InchwormBodyParams | None = None, half: bool = False) -> trimesh.Trimesh:
+    """Watertight, outward-oriented surface of the body, in millimetres (with ``half=True`` only
+    its left half, y >= 0, closed by the plane y = 0)."""
     import manifold3d
 
     p = params or InchwormBodyParams()
@@ -170,7 +171,8 @@ def make_inchworm_surface(params: InchwormBodyParams | None = None) -> trimesh.T
         [manifold3d.CrossSection([poly]) for poly in p.hole_polygons_mm()], manifold3d.OpType.Add)
     profile = profile - holes
     # Extrude the (x, z) profile along its normal, then rotate +90 deg about x: (u, v, w) -> (u, -w, v).
-    solid = manifold3d.Manifold.extrude(profile, W).rotate((90.0, 0.0, 0.0)).translate((0.0, W / 2, 0.0))
+    depth = W / 2 if half else W
+    solid = manifold3d.Manifold.extrude(profile, depth).rotate((90.0, 0.0, 0.0)).translate((0.0, depth / 2 if not half else W / 2, 0.0))
     out = solid.to_mesh64()
     mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts), process=True)
     if not mesh.is_watertight or mesh.volume <= 0:
@@ -228,7 +230,7 @@ def rear_box_mm(params: InchwormBodyParams | None = None, margin_mm: float = 0.5
 
 def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: int | None = 4000, *,
                        max_volume_mm3: float | None = None, min_dihedral: float | None = None,
-                       radius_edge: float | None = None, cache: bool = True):
+                       radius_edge: float | None = None, cache: bool = True, symmetric: bool = True):
     """Tetrahedral mesh of the inchworm body, in metres, with regions front/grid/rear.
 
     Parameters
@@ -245,6 +247,9 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
         (below ~2,900 tets for the default body), :data:`COARSE_RADIUS_EDGE` is used instead.
     cache : bool
         Reuse a cached mesh for the same parameters and settings (see :mod:`softsim.mesh.cache`).
+    symmetric : bool
+        Mesh the left half and mirror it (default), so the mesh is exactly symmetric about y = 0
+        and equal cable pulls walk straight (see :mod:`softsim.mesh.symmetry`).
 
     Returns
     -------
@@ -260,12 +265,15 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
     settings = {"target_tets": target_tets, "max_volume": max_volume_mm3,
                 "min_dihedral": DEFAULT_MIN_DIHEDRAL_DEG if min_dihedral is None else float(min_dihedral),
                 "radius_edge": DEFAULT_RADIUS_EDGE if radius_edge is None else float(radius_edge)}
-    key = mesh_cache.cache_key(repr(sorted(p.as_dict().items())).encode(), {"kind": "inchworm", **settings})
+    key = mesh_cache.cache_key(repr(sorted(p.as_dict().items())).encode(),
+                               {"kind": "inchworm", "symmetric": bool(symmetric), **settings})
     if cache:
         hit = mesh_cache.load(key)
         if hit is not None:
             return hit
-    surface = make_inchworm_surface(p)
+    surface = make_inchworm_surface(p, half=symmetric)
+    if symmetric and target_tets is not None:
+        settings["target_tets"] = max(1, target_tets // 2)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         mesh = tetrahedralize(surface, units="mm", **settings)
@@ -276,6 +284,9 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
     else:
         for w in caught:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if symmetric:
+        from .symmetry import mirror_merge
+        mesh = mirror_merge(mesh, axis=1, plane=0.0)
     centroids = mesh.vertices[mesh.tets].mean(axis=1)
     mesh.regions = inchworm_region_labels(p, centroids)
     mesh.region_names = dict(REGION_NAMES)

@@ -25,7 +25,7 @@ def _gather(data: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.nda
 class ReducedPattern:
     """The free-dof sub-matrix of the global pattern for one set of fixed dofs."""
 
-    def __init__(self, indptr, indices, rows, cols, free_mask):
+    def __init__(self, rows, cols, free_mask, owner):
         keep = free_mask[rows] & free_mask[cols]
         self.keep = np.flatnonzero(keep)
         self.free = np.flatnonzero(free_mask)
@@ -36,7 +36,7 @@ class ReducedPattern:
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))]).astype(np.int32)
         self.indices = c.astype(np.int32)
         self.shape = (n, n)
-        self.id = hash(free_mask.tobytes())
+        self.id = (owner, free_mask.tobytes())  # identifies the sparsity pattern for symbolic reuse
 
     def matrix(self, full_data) -> sp.csr_matrix:
         """Upper-triangular CSR matrix of the free dofs."""
@@ -53,9 +53,11 @@ class StiffnessAssembler:
     body : SoftBody
     extra_dof_blocks : list of int arrays
         Dofs of the dense Hessian blocks of components.
+    structures : list of (k, k) bool arrays or None
+        Which entries of each block can be non-zero (None: all).
     """
 
-    def __init__(self, body, extra_dof_blocks=()):
+    def __init__(self, body, extra_dof_blocks=(), structures=None):
         self.body = body
         tets = body.mesh.tets
         m, ndof = len(tets), body.n_dofs
@@ -66,10 +68,13 @@ class StiffnessAssembler:
         contrib = np.flatnonzero(upper.ravel())  # index into elem_hess (e * 144 + a * 12 + b)
         keys = R.ravel()[contrib] * ndof + C.ravel()[contrib]
         self.blocks = [np.asarray(b, dtype=np.int64) for b in extra_dof_blocks]
+        structures = list(structures) if structures is not None else [None] * len(self.blocks)
+        masks = [np.ones((len(d), len(d)), bool) if st is None else np.asarray(st, bool)
+                 for d, st in zip(self.blocks, structures)]
         block_keys = []
-        for dofs in self.blocks:
+        for dofs, mask in zip(self.blocks, masks):
             br, bc = np.meshgrid(dofs, dofs, indexing="ij")
-            u = br <= bc
+            u = (br <= bc) & mask
             block_keys.append(br[u] * ndof + bc[u])
         all_keys = np.unique(np.concatenate([keys] + block_keys))
         self.rows = all_keys // ndof
@@ -86,9 +91,9 @@ class StiffnessAssembler:
         self._ptr.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
         # Slots of each component block's upper entries, and which block entries they are.
         self._block_slots = []
-        for dofs in self.blocks:
+        for dofs, mask in zip(self.blocks, masks):
             br, bc = np.meshgrid(np.arange(len(dofs)), np.arange(len(dofs)), indexing="ij")
-            u = dofs[br] <= dofs[bc]
+            u = (dofs[br] <= dofs[bc]) & mask
             slots = np.searchsorted(all_keys, dofs[br[u]] * ndof + dofs[bc[u]])
             self._block_slots.append((slots, br[u], bc[u]))
         self._reduced = {}
@@ -110,7 +115,7 @@ class StiffnessAssembler:
     def reduced(self, free_mask) -> ReducedPattern:
         key = free_mask.tobytes()
         if key not in self._reduced:
-            self._reduced[key] = ReducedPattern(self.indptr, None, self.rows, self.cols, free_mask)
+            self._reduced[key] = ReducedPattern(self.rows, self.cols, free_mask, owner=id(self))
         return self._reduced[key]
 
     def full_matrix(self, data) -> sp.csr_matrix:

@@ -1,12 +1,14 @@
 """Sparse linear solvers for the Newton systems K dx = b (K symmetric, upper-triangle CSR).
 
-- :class:`PardisoSolver` (default where MKL is available): Intel MKL PARDISO through pypardiso
-  in symmetric-indefinite mode (mtype −2). The symbolic analysis (phase 11) runs once per
-  sparsity pattern and is reused; each Newton iteration only refactorises (phase 22). The
-  factorisation reports the matrix inertia, so an indefinite Hessian is detected for free.
+- :class:`PardisoSolver` (default where MKL is available): Intel MKL PARDISO through pypardiso.
+  The symbolic analysis (phase 11) runs once per sparsity pattern and is reused; each Newton
+  iteration only refactorises (phase 22). The Cholesky factorisation fails on an indefinite
+  matrix, so indefiniteness is detected for free.
 - :class:`ScipySolver`: SciPy's SuperLU on the full symmetric matrix (fallback; slower, and it
   detects indefiniteness by the curvature of the solution instead of the inertia).
 """
+import os
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -23,38 +25,71 @@ class Factorization:
         raise NotImplementedError
 
 
+def _set_mkl_threads(libmkl):
+    """MKL threads for PARDISO: ``$SOFTSIM_MKL_THREADS``, default 1. One thread keeps the
+    factorisation bit-reproducible and leaves the cores to Taichi and to parallel workers (data
+    collection runs one process per core); on these 2 cores, two MKL pools fighting Taichi's
+    threads were measured slower."""
+    try:
+        libmkl.MKL_Set_Num_Threads(int(os.environ.get("SOFTSIM_MKL_THREADS", "1")))
+    except AttributeError:
+        pass
+
+
 class PardisoSolver:
-    """MKL PARDISO, symmetric indefinite, with symbolic analysis reused per pattern."""
+    """MKL PARDISO with symbolic analysis reused per sparsity pattern.
+
+    Factorises in SPD mode (Cholesky, mtype 2), which is the fastest and doubles as the test
+    for indefiniteness: PARDISO reports a non-positive pivot (error −4), and the factorisation
+    is then returned with ``negative_eigenvalues = -1`` (unknown count, at least one) and no
+    solve. ``indefinite=True`` uses Bunch–Kaufman (mtype −2) instead, which solves indefinite
+    systems and reports the exact inertia.
+    """
 
     name = "pardiso"
 
     def __init__(self):
         import pypardiso  # noqa: F401  (raises ImportError where MKL is missing)
-        from pypardiso.pardiso_wrapper import PyPardisoSolver
-        self._cls = PyPardisoSolver
+        from pypardiso.pardiso_wrapper import PyPardisoError, PyPardisoSolver
+        self._cls, self._error = PyPardisoSolver, PyPardisoError
         self._solvers = {}
 
-    def factorize(self, K_upper: sp.csr_matrix, pattern_id) -> Factorization:
-        solver = self._solvers.get(pattern_id)
+    def _solver(self, K, pattern_id, mtype):
+        key = (pattern_id, mtype)
+        solver = self._solvers.get(key)
         if solver is None:
-            solver = self._cls(mtype=-2)
-            solver.set_iparm(1, 1)    # use the settings below, not PARDISO's defaults
-            solver.set_iparm(2, 2)    # nested-dissection ordering (METIS)
-            solver.set_iparm(10, 8)   # pivot perturbation 1e-8
-            solver.set_iparm(21, 1)   # Bunch-Kaufman 1x1 and 2x2 pivoting (symmetric indefinite)
+            solver = self._cls(mtype=mtype)
+            # pypardiso searches the whole environment for mkl_rt on every construction unless
+            # told where it is; remember the library found the first time.
+            os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
+            _set_mkl_threads(solver.libmkl)
+            if mtype == -2:
+                solver.set_iparm(1, 1)    # use the settings below, not PARDISO's defaults
+                solver.set_iparm(2, 2)    # nested-dissection ordering (METIS)
+                solver.set_iparm(10, 8)   # pivot perturbation 1e-8
+                solver.set_iparm(21, 1)   # Bunch-Kaufman 1x1 and 2x2 pivoting
+            solver._check_A(K)
             solver.set_phase(11)
-            solver._check_A(K_upper)
-            solver._call_pardiso(K_upper, np.zeros((K_upper.shape[0], 1)))
-            self._solvers[pattern_id] = solver
+            solver._call_pardiso(K, np.zeros((K.shape[0], 1)))
+            self._solvers[key] = solver
+        return solver
+
+    def factorize(self, K_upper: sp.csr_matrix, pattern_id, indefinite=False) -> Factorization:
+        mtype = -2 if indefinite else 2
+        solver = self._solver(K_upper, pattern_id, mtype)
         solver._check_A(K_upper)
         solver.set_phase(22)
+        f = Factorization()
         try:
             solver._call_pardiso(K_upper, np.zeros((K_upper.shape[0], 1)))
-        except Exception as exc:  # PyPardisoError
+        except self._error as exc:
+            del self._solvers[(pattern_id, mtype)]  # PARDISO's handle is unusable after an error
+            if mtype == 2 and "-4" in str(exc):
+                f.negative_eigenvalues = -1
+                f.solve = None
+                return f
             raise SolverDivergedError(f"PARDISO factorisation failed: {exc}") from exc
-        f = Factorization()
-        f.negative_eigenvalues = int(solver.get_iparm(23))
-        f.perturbed_pivots = int(solver.get_iparm(14))
+        f.negative_eigenvalues = int(solver.get_iparm(23)) if mtype == -2 else 0
 
         def solve(b, solver=solver, K=K_upper):
             solver.set_phase(33)
@@ -69,7 +104,7 @@ class ScipySolver:
 
     name = "splu"
 
-    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None) -> Factorization:
+    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
         K = (K_upper + sp.triu(K_upper, 1).T).tocsc()
         try:
             lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A")
@@ -77,7 +112,6 @@ class ScipySolver:
             raise SolverDivergedError(f"SuperLU factorisation failed: {exc}") from exc
         f = Factorization()
         f.solve = lu.solve
-        f.perturbed_pivots = 0
         return f
 
 

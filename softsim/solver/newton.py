@@ -8,8 +8,8 @@ the multipliers T of the active constraints. Each iteration solves the KKT syste
 
 by the Schur complement with one factorisation of K: Y = K⁻¹Jᵀ,
 (J Y) T = J u + c, dx = u − Y T with u = −K⁻¹ g (the new multipliers directly). Unilateral constraints (cables: c ≤ 0, T ≥ 0) use an
-active set. K is used exactly; only when the factorisation reports negative eigenvalues is
-each element block projected to SPD for that iteration. Steps are globalised with a
+active set. K is used exactly; only when its Cholesky factorisation fails (K indefinite) is each
+indefinite element block projected to SPD for that iteration. Steps are globalised with a
 backtracking line search on the l1 merit function E + Σ ν|c| (the energy when no constraint
 is active).
 """
@@ -42,14 +42,17 @@ class Newton:
         constraints).
     max_iterations : int
     linear_solver : {"auto", "pardiso", "splu"}
-    hessian : {"auto", "exact", "projected"}
-        ``auto`` uses the exact Hessian and projects only when it is indefinite.
+    hessian : {"auto", "exact", "projected", "shift"}
+        ``auto`` uses the exact Hessian and, only when it is indefinite, projects every element
+        block to SPD for that iteration; ``shift`` adds τ·diag(K) instead (τ = 1e-3, ×10 until
+        the Cholesky factorisation succeeds); ``projected`` always projects; ``exact`` never
+        does (Bunch–Kaufman solve of the indefinite system).
     """
 
     def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
                  max_backtracks=20):
-        if hessian not in ("auto", "exact", "projected"):
-            raise ValueError(f"hessian must be 'auto', 'exact' or 'projected', got {hessian!r}")
+        if hessian not in ("auto", "exact", "projected", "shift"):
+            raise ValueError(f"hessian must be 'auto', 'exact', 'projected' or 'shift', got {hessian!r}")
         self.scene = scene
         self.body = scene.body
         self.tolerance = float(tolerance)
@@ -63,7 +66,10 @@ class Newton:
         self.extra_terms = []
         mats = self.body.materials.values()
         lo, hi = self.body.mesh.bounding_box()
-        self._force_floor = 1e-12 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
+        # Force scale below which residuals are round-off: 1e-8 of the force that strains the
+        # body's bounding-box cross-section by one (E L²). Guards the relative test when the
+        # loads are zero.
+        self._force_floor = 1e-8 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
 
     # ------------------------------------------------------------------ structure
     def _components(self):
@@ -79,7 +85,8 @@ class Newton:
         owners = [t for t in terms + constraints if t.hessian_dofs() is not None]
         key = tuple(id(o) for o in owners)
         if key not in self._assemblers:
-            self._assemblers[key] = (StiffnessAssembler(self.body, [o.hessian_dofs() for o in owners]),
+            self._assemblers[key] = (StiffnessAssembler(self.body, [o.hessian_dofs() for o in owners],
+                                                        [o.hessian_structure() for o in owners]),
                                      {id(o): i for i, o in enumerate(owners)})
         assembler, self._block_index = self._assemblers[key]
         return assembler
@@ -162,16 +169,30 @@ class Newton:
             data = assembler.element_data()
             self._add_blocks(assembler, data, x, terms, constraints, T, active)
             K = pattern.matrix(data)
-            fact = self.linear.factorize(K, pattern.id)
-            projected = self.hessian_mode == "projected" or (
-                self.hessian_mode == "auto" and (fact.negative_eigenvalues or 0) > 0)
-            if projected:
-                He = project_spd(body.element_hessians_array())
-                data = assembler.element_data(He)
-                self._add_blocks(assembler, data, x, terms, constraints, T, active)
-                K = pattern.matrix(data)
-                fact = self.linear.factorize(K, pattern.id)
-                result.projected_iterations += 1
+            exact_ok = self.hessian_mode != "projected"
+            fact = self.linear.factorize(K, pattern.id) if exact_ok else None
+            if fact is None or fact.solve is None or (fact.negative_eigenvalues or 0) > 0:
+                if self.hessian_mode == "exact":
+                    fact = self.linear.factorize(K, pattern.id, indefinite=True)
+                elif self.hessian_mode == "shift":  # Levenberg-Marquardt: K + τ diag(K)
+                    diag = data[assembler.diagonal_slots]
+                    tau = 1e-3
+                    while fact.solve is None or (fact.negative_eigenvalues or 0) > 0:
+                        shifted = data.copy()
+                        shifted[assembler.diagonal_slots] += tau * np.abs(diag)
+                        fact = self.linear.factorize(pattern.matrix(shifted), pattern.id)
+                        tau *= 10.0
+                        if tau > 1e6:
+                            raise SolverDivergedError(f"{where}no SPD shift of the Hessian found", result.residual_history)
+                    result.projected_iterations += 1
+                else:  # indefinite: project each element block to SPD for this iteration
+                    data = assembler.element_data(body.projected_element_hessians())
+                    self._add_blocks(assembler, data, x, terms, constraints, T, active)
+                    K = pattern.matrix(data)
+                    fact = self.linear.factorize(K, pattern.id)
+                    if fact.solve is None:  # semi-definite after projection: pivot instead
+                        fact = self.linear.factorize(K, pattern.id, indefinite=True)
+                    result.projected_iterations += 1
             dx, T_new, active = self._kkt_step(fact, g, free, vals, jacs, constraints, active)
             dT = T_new - T
             if not (np.all(np.isfinite(dx)) and np.all(np.isfinite(dT))):
@@ -247,13 +268,13 @@ class Newton:
         for unilateral constraints whose multiplier would turn negative: K dx = −g − Jᵀ T,
         J dx = −c on the active set, T = 0 elsewhere."""
         n_free = int(free.sum())
-        u = fact.solve(-g[free])
         k = len(constraints)
         Jf = np.zeros((k, len(g)))
         for i, (d, v) in enumerate(jacs):
             Jf[i, d] += v
         Jf = Jf[:, free]
-        Y = fact.solve(np.ascontiguousarray(Jf.T)).reshape(n_free, k) if k else np.zeros((n_free, 0))
+        sol = fact.solve(np.column_stack([-g[free], Jf.T])).reshape(n_free, k + 1)  # one multi-RHS solve
+        u, Y = sol[:, 0], sol[:, 1:]
         active = active.copy()
         T = np.zeros(k)
         for _ in range(k + 1):

@@ -1,0 +1,352 @@
+"""The cable-driven inchworm soft robot of the reference paper, and its gait.
+
+Model (SI inside; millimetres only in :class:`InchwormBodyParams`):
+
+- body: the procedural mesh of :mod:`softsim.mesh.inchworm_body` with two materials, a stiffer
+  diamond grid (E = 600 kPa) and softer end blocks (E = 150 kPa); ν = 0.45 and ρ = 1070 kg/m³
+  (platinum-cure silicones such as Ecoflex 00-50 / Dragon Skin 10 span 0.1-0.6 MPa; the paper
+  only says the ends are softer than the grid);
+- two cables, left (+y) and right (−y), in the bottom plate from the rear block (anchor) to the
+  front block (pull point, where the motors sit);
+- two fixed boxes, front and rear, under the end blocks: the friction-switching legs.
+
+One gait step ``step(l1, l2)`` runs the paper's four phases:
+
+1. fix the front box (rear free);
+2. shorten the left and right cables by l1 and l2 (quasi-static equilibrium);
+3. move the fix to the rear: the rear box is fixed where it is now, the front released (with no
+   external load the body stays in equilibrium, so nothing moves);
+4. release the cables (equilibrium again): the body recovers its rest shape, up to a rigid motion.
+
+There is no floor contact yet (a later issue). The bottom cables bend the body vertically as
+well as shortening it, so after the pull the free rear foot is pitched and slightly deformed. In
+phase 3 the rear legs set the rear foot down *flat* where it is: the rear box fixes its vertices
+at the rest shape of the foot, placed with the yaw of the foot's best rigid fit and the planar
+position of its centroid (the foot does not slide), on the floor (z as at rest). The release then
+returns the body exactly to its rest shape, on the floor, so the motion stays planar over any
+number of steps. The state (y1, y2, θ) — the planar mass centre and the heading of the
+rear-to-front axis, θ in (−π, π] — is read at the start of each step as in the paper.
+"""
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..actuators import Cable
+from ..body import SoftBody
+from ..constraints import FixedBox
+from ..errors import ActuationError, SolverDivergedError
+from ..material import Material
+from ..mesh.inchworm_body import (InchwormBodyParams, cable_path_mm, front_box_mm, make_inchworm_mesh,
+                                  rear_box_mm)
+from ..scene import Scene
+from ..units import MM, wrap_radians
+from .pose import rigid_fit, yaw_of, yaw_rotation
+
+PHASES = ("fix_front", "pull", "switch", "release")
+
+
+@dataclass
+class InchwormParams:
+    """Settings of the simulated inchworm (SI units unless the name says otherwise).
+
+    Parameters
+    ----------
+    body : InchwormBodyParams
+        Geometry in mm (about 120 × 36 × 20 mm).
+    target_tets : int
+        Size of the tetrahedral mesh (default 3,000).
+    grid_youngs_modulus, end_youngs_modulus : float
+        Young's moduli of the diamond grid and of the end blocks, Pa.
+    poisson_ratio, density : float
+        Shared by both regions (ν, kg/m³).
+    max_shortening_mm : float
+        Largest cable shortening accepted (the paper's inputs are 0-30 mm).
+    mode : {"quasi-static", "dynamic"}
+        Quasi-static solves each phase to equilibrium; dynamic integrates each phase with
+        implicit Euler for ``phase_duration`` seconds.
+    tolerance : float
+        Relative residual of every equilibrium solve.
+    warm_start : bool
+        Start the pull phase from shapes interpolated in a library of pulled shapes solved once
+        at start-up, and the release phase from the rest shape placed on the rear foot.
+    warm_start_grid : int
+        Library size per cable (a ``warm_start_grid``² grid over [0, max_shortening]²).
+    linear_solver : str
+        See :func:`softsim.solver.make_linear_solver`.
+    hessian : str
+        Treatment of indefinite Hessians, see :class:`softsim.solver.Newton`.
+    gravity : bool
+        Gravity along −z. Off by default: without floor contact it would make the free end hang.
+    dt, phase_duration, rayleigh_mass, rayleigh_stiffness : float
+        Dynamic mode only: time step and duration of each phase (s), Rayleigh damping.
+    """
+
+    body: InchwormBodyParams = field(default_factory=InchwormBodyParams)
+    target_tets: int = 3000
+    grid_youngs_modulus: float = 600e3
+    end_youngs_modulus: float = 150e3
+    poisson_ratio: float = 0.45
+    density: float = 1070.0
+    max_shortening_mm: float = 30.0
+    mode: str = "quasi-static"
+    tolerance: float = 1e-6
+    warm_start: bool = True
+    warm_start_grid: int = 7
+    linear_solver: str = "auto"
+    hessian: str = "auto"
+    gravity: bool = False
+    dt: float = 0.01
+    phase_duration: float = 0.3
+    rayleigh_mass: float = 1.0
+    rayleigh_stiffness: float = 0.01
+
+    def __post_init__(self):
+        if self.mode not in ("quasi-static", "dynamic"):
+            raise ValueError(f"mode must be 'quasi-static' or 'dynamic', got {self.mode!r}")
+
+    def replace(self, **overrides) -> "InchwormParams":
+        return dataclasses.replace(self, **overrides)
+
+
+@dataclass
+class StepResult:
+    """Outcome of one gait step: ``state`` after it (m, m, rad) and per-phase diagnostics."""
+
+    state: np.ndarray
+    info: dict
+
+
+class Inchworm:
+    """The simulated inchworm robot.
+
+    Parameters
+    ----------
+    params : InchwormParams, optional
+    mesh : TetMesh, optional
+        Use this mesh instead of generating one (its regions must be 0 front, 1 grid, 2 rear).
+    """
+
+    def __init__(self, params: InchwormParams = None, mesh=None, **overrides):
+        self.params = p = (params or InchwormParams()).replace(**overrides) if overrides else (params or InchwormParams())
+        self.mesh = mesh if mesh is not None else make_inchworm_mesh(p.body, target_tets=p.target_tets)
+        end = Material(p.end_youngs_modulus, p.poisson_ratio, p.density)
+        grid = Material(p.grid_youngs_modulus, p.poisson_ratio, p.density)
+        self.body = SoftBody(self.mesh, {0: end, 1: grid, 2: end})
+        self.scene = Scene(self.body, gravity=(0.0, 0.0, -9.81) if p.gravity else None,
+                           tolerance=p.tolerance, linear_solver=p.linear_solver, hessian=p.hessian)
+        lo, hi = front_box_mm(p.body)
+        self.front = self.scene.add(FixedBox(lo * MM, hi * MM, name="front_box"))
+        lo, hi = rear_box_mm(p.body)
+        self.rear = self.scene.add(FixedBox(lo * MM, hi * MM, enabled=False, name="rear_box"))
+        max_short = p.max_shortening_mm * MM
+        self.cables = [self.scene.add(Cable(cable_path_mm(p.body, side)[::-1] * MM, max_shortening=max_short,
+                                            name=f"{side}_cable")) for side in ("left", "right")]
+        for c in self.cables:
+            c.release()
+        rest = self.mesh.vertices
+        self._weights = self.body.masses / self.body.masses.sum()
+        self._rest_centre = self._weights @ rest
+        self._front_rest = self._weights[self.front.vertices] @ rest[self.front.vertices] / \
+            self._weights[self.front.vertices].sum()
+        self._rear_rest = self._weights[self.rear.vertices] @ rest[self.rear.vertices] / \
+            self._weights[self.rear.vertices].sum()
+        self._dynamics = None
+        self._library = None
+        self.reset()
+
+    # ------------------------------------------------------------------ pose
+    def reset(self, y1: float = 0.0, y2: float = 0.0, theta: float = 0.0):
+        """Put the body, in its rest shape, at planar position (y1, y2) m and heading θ rad."""
+        R = yaw_rotation(theta)
+        rest = self.mesh.vertices
+        c = self._rest_centre
+        self.body.positions = (rest - [c[0], c[1], 0.0]) @ R.T + [y1, y2, 0.0]
+        self.front.enable()
+        self.rear.disable()
+        for cable in self.cables:
+            cable.release()
+            cable.commit()
+
+    def state(self) -> np.ndarray:
+        """(y1, y2, θ): planar mass centre (m) and heading of the rear→front axis (rad)."""
+        x = self.body.positions
+        centre = self._weights @ x
+        w_f, w_r = self._weights[self.front.vertices], self._weights[self.rear.vertices]
+        axis = w_f @ x[self.front.vertices] / w_f.sum() - w_r @ x[self.rear.vertices] / w_r.sum()
+        rest_axis = self._front_rest - self._rear_rest
+        theta = np.arctan2(axis[1], axis[0]) - np.arctan2(rest_axis[1], rest_axis[0])
+        return np.array([centre[0], centre[1], wrap_radians(theta)])
+
+    def _flat_placement(self, foot):
+        """Rigid placement of the body, flat on the floor, that puts ``foot`` in its rest shape
+        where it is now: the yaw of the foot's best rigid fit and the planar position of its
+        centroid (the legs set the foot down without sliding). Returns (R, t)."""
+        x, rest = self.body.positions, self.mesh.vertices
+        v = foot.vertices
+        w = self._weights[v]
+        R, _ = rigid_fit(rest[v], x[v], w)
+        Rz = yaw_rotation(yaw_of(R))
+        t = w @ x[v] / w.sum() - Rz @ (w @ rest[v] / w.sum())
+        t[2] = 0.0
+        return Rz, t
+
+    # ------------------------------------------------------------------ gait
+    def _pull_library(self):
+        """Pulled shapes on a regular (l1, l2) grid, front fixed at the rest placement, solved once
+        by continuation along the grid. A step's pull phase starts from the bilinear
+        interpolation of the four surrounding shapes (moved rigidly to the current pose), which
+        leaves Newton a few iterations. The warm start depends only on (l1, l2), so a run that
+        resumes from a checkpoint repeats the uninterrupted one bit for bit."""
+        if self._library is None:
+            saved = self.body.positions
+            n = max(2, int(self.params.warm_start_grid))
+            grid = np.linspace(0.0, self.params.max_shortening_mm * MM, n)
+            shapes = np.zeros((n, n) + self.mesh.vertices.shape)
+            self.reset()
+            for i in range(n):
+                row = range(n) if i % 2 == 0 else range(n - 1, -1, -1)  # serpentine continuation
+                for j in row:
+                    self.cables[0].set_shortening(grid[i])
+                    self.cables[1].set_shortening(grid[j])
+                    self.scene.solve_static(f"warm-start library ({grid[i] / MM:.1f}, {grid[j] / MM:.1f}) mm: ")
+                    shapes[i, j] = self.body.positions
+            self._library = (grid, shapes)
+            self.reset()
+            self.body.positions = saved
+        return self._library
+
+    def _pull_guess(self, l1, l2):
+        """Bilinear interpolation of the library at (l1, l2), in the rest placement."""
+        grid, shapes = self._pull_library()
+        h = grid[1] - grid[0]
+        i = min(int(l1 // h), len(grid) - 2)
+        j = min(int(l2 // h), len(grid) - 2)
+        a, b = l1 / h - i, l2 / h - j
+        return ((1 - a) * (1 - b) * shapes[i, j] + a * (1 - b) * shapes[i + 1, j]
+                + (1 - a) * b * shapes[i, j + 1] + a * b * shapes[i + 1, j + 1])
+
+    def step(self, l1: float, l2: float) -> StepResult:
+        """One gait step with cable shortenings l1 (left) and l2 (right), in metres.
+
+        Raises
+        ------
+        ActuationError
+            If a shortening is outside [0, max] or the body cannot reach it (the solve fails);
+            the robot is left as it was before the step.
+        """
+        for name, value in (("l1", l1), ("l2", l2)):
+            if not np.isfinite(value) or value < 0 or value > self.cables[0].max_shortening:
+                raise ActuationError(f"{name} = {value / MM:.4g} mm outside [0, {self.params.max_shortening_mm}] mm")
+        before = self.body.positions
+        info = {"phases": {}}
+        t_step = time.perf_counter()
+        try:
+            self._gait(float(l1), float(l2), info)
+        except SolverDivergedError as exc:
+            self._restore(before)
+            raise ActuationError(f"the body cannot reach cable shortenings l1 = {l1 / MM:.3f} mm, "
+                                 f"l2 = {l2 / MM:.3f} mm: {exc}") from exc
+        except BaseException:
+            self._restore(before)
+            raise
+        info["time"] = time.perf_counter() - t_step
+        return StepResult(self.state(), info)
+
+    def _restore(self, positions):
+        self.body.positions = positions
+        self.front.enable()
+        self.rear.disable()
+        for cable in self.cables:
+            cable.release()
+            cable.commit()
+
+    def _solve(self, phase, info):
+        t0 = time.perf_counter()
+        if self.params.mode == "dynamic":
+            result = self._integrate(phase)
+        else:
+            result = self.scene.solve_static(f"{phase} phase: ")
+        info["phases"][phase] = {"iterations": result.iterations, "time": time.perf_counter() - t0,
+                                 "load_steps": result.load_steps, "projected": result.projected_iterations}
+        return result
+
+    def _gait(self, l1, l2, info):
+        p = self.params
+        # 1. fix the front (rear legs extended: free)
+        self.front.enable()
+        self.rear.disable()
+        # 2. pull
+        if p.warm_start and p.mode == "quasi-static" and (l1 > 0 or l2 > 0):
+            # the body is in its rest shape at a rigid placement (R, t): move the guess there
+            rest = self.mesh.vertices
+            R, t = rigid_fit(rest, self.body.positions)
+            self.body.positions = self._pull_guess(l1, l2) @ R.T + t
+        self.cables[0].set_shortening(l1)
+        self.cables[1].set_shortening(l2)
+        pull = self._solve("pull", info)
+        info["tensions"] = [c.tension for c in self.cables]
+        info["shortenings"] = [c.shortening for c in self.cables]
+        # 3. move the fix to the rear: the rear legs set the rear foot down flat where it is
+        t0 = time.perf_counter()
+        R, t = self._flat_placement(self.rear)
+        self.rear.enable()
+        self.rear.set_targets(self.mesh.vertices[self.rear.vertices] @ R.T + t)
+        self.front.disable()
+        if p.gravity or p.mode == "dynamic":
+            self._solve("switch", info)
+        else:  # no external load: the body is in equilibrium, the foot moves with the release
+            info["phases"]["switch"] = {"iterations": 0, "time": time.perf_counter() - t0}
+        # 4. release the cables: back to the rest shape, held by the rear foot
+        for cable in self.cables:
+            cable.release()
+        if p.warm_start and p.mode == "quasi-static":
+            self.body.positions = self.mesh.vertices @ R.T + t
+        self._solve("release", info)
+        info["rest_shape_error"] = self._rest_shape_error()
+        info["newton_iterations"] = sum(ph.get("iterations", 0) for ph in info["phases"].values())
+        del pull
+
+    def _rest_shape_error(self) -> float:
+        """Largest distance (m) of a vertex from the best rigid image of the rest shape."""
+        x, rest = self.body.positions, self.mesh.vertices
+        R, t = rigid_fit(rest, x)
+        return float(np.linalg.norm(x - (rest @ R.T + t), axis=1).max())
+
+    def _integrate(self, phase):
+        from ..solver.implicit import ImplicitEuler
+        p = self.params
+        if self._dynamics is None:
+            self._dynamics = ImplicitEuler(self.scene, dt=p.dt, rayleigh_mass=p.rayleigh_mass,
+                                           rayleigh_stiffness=p.rayleigh_stiffness, tolerance=p.tolerance)
+        total = None
+        for _ in range(max(1, int(round(p.phase_duration / p.dt)))):
+            r = self._dynamics.step()
+            if total is None:
+                total = r
+            else:
+                total.iterations += r.iterations
+                total.projected_iterations += r.projected_iterations
+        return total
+
+    # ------------------------------------------------------------------ checkpoints
+    def get_checkpoint(self) -> dict:
+        """Everything needed to continue bit-exactly: positions (and velocities if dynamic)."""
+        ck = {"positions": self.body.positions}
+        if self._dynamics is not None:
+            ck["velocities"] = np.asarray(self._dynamics.velocities).copy()
+        return ck
+
+    def set_checkpoint(self, checkpoint: dict):
+        self._restore(np.asarray(checkpoint["positions"], float))
+        if "velocities" in checkpoint:
+            if self._dynamics is None:
+                self._integrate_setup()
+            self._dynamics.velocities = np.asarray(checkpoint["velocities"], float).copy()
+
+    def _integrate_setup(self):
+        from ..solver.implicit import ImplicitEuler
+        p = self.params
+        self._dynamics = ImplicitEuler(self.scene, dt=p.dt, rayleigh_mass=p.rayleigh_mass,
+                                       rayleigh_stiffness=p.rayleigh_stiffness, tolerance=p.tolerance)
