@@ -195,6 +195,8 @@ def _nlms_taichi(csr, gains, targets, W0, settings, split_dims):
     n_blocks = p // block
     task_traj = np.repeat(np.arange(L), n_blocks)
     task_col = np.tile(np.arange(0, p, block), L).astype(np.int64)
+    longest_first = np.argsort(-rows[task_traj], kind="stable")      # balances the threads
+    task_traj, task_col = task_traj[longest_first], task_col[longest_first]
     task_rows = rows[task_traj]
     windows = np.array([settings.window(int(k)) for k in rows], dtype=np.int64)[task_traj]
     avg_start = settings.passes * task_rows - windows
@@ -206,6 +208,7 @@ def _nlms_taichi(csr, gains, targets, W0, settings, split_dims):
     out = []
     for l in range(L):
         tasks = np.flatnonzero(task_traj == l)
+        tasks = tasks[np.argsort(task_col[tasks])]
         w = np.concatenate([W[t] for t in tasks], axis=1)
         wbar = np.concatenate([Wsum[t] for t in tasks], axis=1) / windows[tasks[0]]
         out.append((wbar, w))

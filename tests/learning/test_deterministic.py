@@ -222,3 +222,12 @@ def test_kernel_is_float64_even_if_taichi_was_initialised_with_float32_first():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert float(out.stdout.strip().splitlines()[-1]) < 1e-12      # f32 would give ~1e-7
+
+
+def test_trajectories_of_different_lengths_keep_their_own_results():
+    pairs = [random_pairs(k, seed=k) for k in (20, 90, 45)]
+    settings = DLSettings(passes=3)
+    for split in (False, True):
+        batched = train_trajectories(pairs, COARSE, settings, split_dims=split)
+        for (Z, dX), W in zip(pairs, batched):
+            assert np.abs(train_trajectory_dense(Z, dX, COARSE, settings) - W).max() < 1e-6
