@@ -22,7 +22,7 @@ Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEule
 import numpy as np
 import scipy.sparse as sp
 
-from ..constraints.base import PotentialForce
+from ..constraints.base import Dirichlet, PotentialForce
 from ..errors import SolverDivergedError
 from .newton import Newton
 from .result import SolveResult
@@ -187,7 +187,14 @@ class ImplicitEuler:
 
     def step(self) -> SolveResult:
         """Advance one time step; returns the step's :class:`SolveResult`."""
+        # Prescribed (Dirichlet) positions take effect at the start of the step, so the
+        # damping matrix is captured at the configuration Newton starts from.
         x_n = self.body.positions
+        for d in self.scene.components:
+            for part in d.parts():
+                if isinstance(part, Dirichlet) and part.enabled:
+                    x_n[part.vertices] = part.targets
+        self.body.positions = x_n
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
