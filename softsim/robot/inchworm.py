@@ -227,8 +227,11 @@ class Inchworm:
         return ((1 - a) * (1 - b) * shapes[i, j] + a * (1 - b) * shapes[i + 1, j]
                 + (1 - a) * b * shapes[i, j + 1] + a * b * shapes[i + 1, j + 1])
 
-    def step(self, l1: float, l2: float) -> StepResult:
+    def step(self, l1: float, l2: float, record: bool = False) -> StepResult:
         """One gait step with cable shortenings l1 (left) and l2 (right), in metres.
+
+        With ``record=True``, ``info["frames"]`` holds the positions at the end of each phase
+        (dict phase -> (n, 3) array), for pictures and animations.
 
         Raises
         ------
@@ -240,7 +243,7 @@ class Inchworm:
             if not np.isfinite(value) or value < 0 or value > self.cables[0].max_shortening:
                 raise ActuationError(f"{name} = {value / MM:.4g} mm outside [0, {self.params.max_shortening_mm}] mm")
         before = self.body.positions
-        info = {"phases": {}}
+        info = {"phases": {}, "frames": {} if record else None}
         t_step = time.perf_counter()
         try:
             self._gait(float(l1), float(l2), info)
@@ -266,10 +269,14 @@ class Inchworm:
         t0 = time.perf_counter()
         if self.params.mode == "dynamic":
             result = self._integrate(phase)
+            if phase == "release":
+                self._integrator().set_velocities(np.zeros((self.body.n_vertices, 3)))
         else:
             result = self.scene.solve_static(f"{phase} phase: ")
         info["phases"][phase] = {"iterations": result.iterations, "time": time.perf_counter() - t0,
                                  "load_steps": result.load_steps, "projected": result.projected_iterations}
+        if info["frames"] is not None:
+            info["frames"][phase] = self.body.positions
         return result
 
     def _gait(self, l1, l2, info):
@@ -277,6 +284,8 @@ class Inchworm:
         # 1. fix the front (rear legs extended: free)
         self.front.enable()
         self.rear.disable()
+        if info["frames"] is not None:
+            info["frames"]["fix_front"] = self.body.positions
         # 2. pull
         if p.warm_start and p.mode == "quasi-static" and (l1 > 0 or l2 > 0):
             # the body is in its rest shape at a rigid placement (R, t): move the guess there
@@ -298,6 +307,8 @@ class Inchworm:
             self._solve("switch", info)
         else:  # no external load: the body is in equilibrium, the foot moves with the release
             info["phases"]["switch"] = {"iterations": 0, "time": time.perf_counter() - t0}
+            if info["frames"] is not None:
+                info["frames"]["switch"] = self.body.positions
         # 4. release the cables: back to the rest shape, held by the rear foot
         for cable in self.cables:
             cable.release()
@@ -314,15 +325,24 @@ class Inchworm:
         R, t = rigid_fit(rest, x)
         return float(np.linalg.norm(x - (rest @ R.T + t), axis=1).max())
 
-    def _integrate(self, phase):
-        from ..solver.implicit import ImplicitEuler
-        p = self.params
+    def _integrator(self):
         if self._dynamics is None:
+            from ..solver.implicit import ImplicitEuler
+            p = self.params
             self._dynamics = ImplicitEuler(self.scene, dt=p.dt, rayleigh_mass=p.rayleigh_mass,
-                                           rayleigh_stiffness=p.rayleigh_stiffness, tolerance=p.tolerance)
+                                           rayleigh_stiffness=p.rayleigh_stiffness, newton_iterations=5,
+                                           tolerance=p.tolerance, linear_solver=p.linear_solver,
+                                           hessian=p.hessian)
+        return self._dynamics
+
+    def _integrate(self, phase):
+        """Dynamic mode: integrate the phase for ``phase_duration`` s, then let the body come to
+        rest (velocities zeroed) so that the state read at the next step is a resting one."""
+        p = self.params
+        dyn = self._integrator()
         total = None
         for _ in range(max(1, int(round(p.phase_duration / p.dt)))):
-            r = self._dynamics.step()
+            r = dyn.step()
             if total is None:
                 total = r
             else:
@@ -339,14 +359,7 @@ class Inchworm:
         return ck
 
     def set_checkpoint(self, checkpoint: dict):
+        """Restore a state saved by :meth:`get_checkpoint`."""
         self._restore(np.asarray(checkpoint["positions"], float))
         if "velocities" in checkpoint:
-            if self._dynamics is None:
-                self._integrate_setup()
-            self._dynamics.velocities = np.asarray(checkpoint["velocities"], float).copy()
-
-    def _integrate_setup(self):
-        from ..solver.implicit import ImplicitEuler
-        p = self.params
-        self._dynamics = ImplicitEuler(self.scene, dt=p.dt, rayleigh_mass=p.rayleigh_mass,
-                                       rayleigh_stiffness=p.rayleigh_stiffness, tolerance=p.tolerance)
+            self._integrator().set_velocities(checkpoint["velocities"])
