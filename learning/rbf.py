@@ -162,12 +162,15 @@ class RBFLattice:
         ok = np.ones((n,) + (1,) * q, dtype=bool)
         for d in range(q):
             offs = np.arange(-reach[d], reach[d] + 1)
-            near = np.round((Z[:, d] - self.low[d]) / self.spacing[d]).astype(np.int64)
+            # clip far-away points (no unit is in range of them either way): no overflow below
+            margin = (reach[d] + 1) * self.spacing[d]
+            z = np.clip(Z[:, d], self.low[d] - margin, self.high[d] + margin)
+            near = np.round((z - self.low[d]) / self.spacing[d]).astype(np.int64)
             i_d = near[:, None] + offs[None, :]                       # (n, m_d)
             mu = self.low[d] + i_d * self.spacing[d]
             shape = [n] + [1] * q
             shape[d + 1] = offs.size
-            d2 = d2 + ((Z[:, d, None] - mu) ** 2).reshape(shape)
+            d2 = d2 + ((z[:, None] - mu) ** 2).reshape(shape)
             flat = flat + (np.clip(i_d, 0, self.shape[d] - 1) * self._strides[d]).reshape(shape)
             ok = ok & ((i_d >= 0) & (i_d < self.shape[d])).reshape(shape)
         mask = (np.broadcast_to(ok, full) & (d2 <= radius * radius)).reshape(n, -1)

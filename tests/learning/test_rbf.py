@@ -57,6 +57,13 @@ def test_sparse_keeps_exactly_the_units_within_the_cutoff():
     assert indptr[-1] == ind.size == np.count_nonzero(idx >= 0)
 
 
+def test_far_away_inputs_have_no_active_units():
+    lat = RBFLattice()
+    idx, val = lat.sparse_activations([[1e30, 0.0, 0.0], [0.0, -1e300, 5.0], [0.0, 0.0, 0.0]])
+    assert np.all(idx[:2] == -1) and np.all(val[:2] == 0)
+    assert val[2].max() == 1.0
+
+
 def test_slice_nodes_and_dict_round_trip():
     lat = RBFLattice()
     sl = lat.slice_nodes(axis=2, value=0.0)
