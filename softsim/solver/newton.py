@@ -133,6 +133,7 @@ class Newton:
         energy, g, g_el_norm, f_ext = self._energy_gradient(x, terms)
         if not np.isfinite(energy):
             raise InvertedElementError(f"{where}energy is not finite at the start of the solve")
+        body.check_elements(where)  # e.g. prescribed targets that invert a corotational element
 
         def constraint_state(x):
             vals = np.array([c.value(x) for c in constraints], dtype=float)
