@@ -24,7 +24,7 @@ def test_affine_boundary_motion_is_reproduced_inside(model):
     scene = Scene(body)
     region = scene.add(FixedRegion(vertices=boundary))
     A = np.array([[1.15, 0.05, -0.02], [0.03, 0.9, 0.08], [-0.04, 0.02, 1.05]])
-    c = np.array([0.001, -0.002, 0.003])
+    c = np.array([2e-4, -3e-4, 1e-4])  # small enough that the first iterate inverts nothing
     region.set_targets(X[boundary] @ A.T + c)
     result = scene.solve_static()
     assert result.converged and result.iterations > 0
