@@ -4,7 +4,7 @@ import pytest
 from sklearn.base import clone
 
 from learning.baselines import BASELINE_NAMES, IQRScaledSVR, RBFRidgeRegressor, make_baselines
-from learning.deterministic import DeterministicLearningRegressor, DLSettings
+from learning.deterministic import DeterministicLearningRegressor
 
 
 def smooth_data(n, seed):
