@@ -272,7 +272,7 @@ class _Collector:
         spec = self.spec
         robot = make_robot(spec.robot)
         policy = make_policy(spec)
-        start = self._resume(robot)
+        start = self._resume(robot, policy)
         if start is None:
             start = self._fresh(robot)
         step_times = []
@@ -284,6 +284,8 @@ class _Collector:
             for k in range(start, spec.steps):
                 history = Trajectory(self.inputs[:k], self.states[:k + 1])
                 l1, l2 = self._policy_input(policy, k, history)
+                closes_chunk = (k + 1) % spec.chunk_steps == 0
+                before = _copy_checkpoint(robot) if closes_chunk else None
                 tic = time.perf_counter()
                 try:
                     result = robot.step(mm_to_m(l1), mm_to_m(l2))
@@ -300,9 +302,9 @@ class _Collector:
                 self.states[k + 1] = _state_mm_deg(result.state)
                 buffer.append(format_csv_row(k, l1, l2, *self.states[k]))
                 bar.update(1)
-                if (k + 1) % spec.chunk_steps == 0:
+                if closes_chunk:
                     self._write(fh, buffer)
-                    self._save_checkpoint(robot, k + 1, fh.tell())
+                    self._save_checkpoint(robot, k + 1, fh.tell(), before)
             buffer.append(format_csv_row(spec.steps, None, None, *self.states[spec.steps]))
             self._write(fh, buffer)
         self._finish()
@@ -322,7 +324,7 @@ class _Collector:
         self._save_checkpoint(robot, 0, size)
         return 0
 
-    def _resume(self, robot) -> int | None:
+    def _resume(self, robot, policy) -> int | None:
         """Restore from the checkpoint; the step to continue from, or None for a fresh start."""
         part, ckpt = self.files["part"], self.files["ckpt"]
         if not (part.exists() and ckpt.exists()):
@@ -348,13 +350,48 @@ class _Collector:
             os.fsync(fh.fileno())
         state = saved.pop("meta__state")
         robot_ckpt = {k[len("robot__"):]: v for k, v in saved.items() if k.startswith("robot__")}
-        robot.set_checkpoint(robot_ckpt)
+        previous = {k[len("prev__"):]: v for k, v in saved.items() if k.startswith("prev__")}
         self._load_rows(part, rows)
+        if previous:
+            self._verify_replay(robot, policy, rows, previous, robot_ckpt)
+        robot.set_checkpoint(robot_ckpt)
         self.states[rows] = _state_mm_deg(robot.state())
         if not np.array_equal(self.states[rows], state):
             raise CollectionError(f"{ckpt}: the restored robot state {self.states[rows]} differs from the "
                                   f"saved one {state}; the robot checkpoint does not restore exactly")
         return rows
+
+    def _verify_replay(self, robot, policy, rows, previous, expected):
+        """Re-simulate the last step before the checkpoint from its own checkpoint.
+
+        Both the policy's input and the robot's full checkpoint after the step must come out
+        bit-identical to what was recorded; otherwise a resumed file would differ from an
+        uninterrupted run, and the collection stops with a clear error instead.
+        """
+        from learning.data import Trajectory
+
+        k = rows - 1
+        name, part = self.spec.name, self.files["part"]
+        l1, l2 = self._policy_input(policy, k, Trajectory(self.inputs[:k], self.states[:k + 1]))
+        if (l1, l2) != tuple(self.inputs[k]):
+            raise CollectionError(f"{part}: the policy now chooses ({l1}, {l2}) mm at step {k} where the file "
+                                  f"has {tuple(self.inputs[k])}; the partial file cannot be resumed exactly")
+        robot.set_checkpoint(previous)
+        try:
+            robot.step(mm_to_m(l1), mm_to_m(l2))
+        except SoftsimError as exc:
+            raise CollectionError(f"trajectory {name!r}: re-simulating step {k} to verify the checkpoint "
+                                  f"failed ({type(exc).__name__}: {exc})") from exc
+        replayed = robot.get_checkpoint()
+        worst = max((float(np.max(np.abs(np.asarray(replayed[key], float) - np.asarray(expected[key], float))))
+                     if np.shape(replayed[key]) == np.shape(expected[key]) else float("inf")
+                     for key in expected), default=0.0)
+        if set(replayed) != set(expected) or worst != 0.0:
+            raise CollectionError(
+                f"trajectory {name!r}: the robot does not resume bit-exactly: re-simulating step {k} from its "
+                f"checkpoint differs from the recorded run by up to {worst:.3g} (checkpoint units), so a resumed "
+                f"file would not equal an uninterrupted one; delete {part} and {self.files['ckpt']} to collect "
+                f"{name!r} afresh")
 
     def _load_rows(self, part, rows):
         """Read the first ``rows`` rows of the part file back into ``inputs``/``states``."""
@@ -379,8 +416,10 @@ class _Collector:
         fh.flush()
         os.fsync(fh.fileno())
 
-    def _save_checkpoint(self, robot, rows, size):
+    def _save_checkpoint(self, robot, rows, size, before_last_step=None):
         arrays = {f"robot__{k}": np.asarray(v) for k, v in robot.get_checkpoint().items()}
+        if before_last_step is not None:  # lets a resume verify that restore + step is exact
+            arrays.update({f"prev__{k}": v for k, v in before_last_step.items()})
         arrays.update(meta__rows=np.array(rows), meta__bytes=np.array(size),
                       meta__fingerprint=np.array(self.spec.fingerprint()),
                       meta__state=self.states[rows].copy())
@@ -413,6 +452,10 @@ class _Collector:
             raise CollectionError(f"trajectory {self.spec.name!r}: the policy chose l1={l1}, l2={l2} mm at "
                                   f"step {k}, outside [{lo}, {hi}] mm")
         return l1, l2
+
+
+def _copy_checkpoint(robot) -> dict:
+    return {k: np.array(v, copy=True) for k, v in robot.get_checkpoint().items()}
 
 
 def _check_finished(spec, files):

@@ -150,3 +150,21 @@ def test_kill_9_and_rerun_gives_the_same_file(tmp_path):
     assert part.exists() and not (tmp_path / "killed" / "map-tracking-seed4.csv").exists()
     subprocess.run(_collect_cmd(tmp_path / "killed", config), check=True, capture_output=True, timeout=120)
     assert _files(tmp_path / "killed") == _files(tmp_path / "straight")
+
+
+def test_a_robot_that_does_not_restore_exactly_is_caught_on_resume(tmp_path, monkeypatch, make_spec):
+    spec = make_spec(steps=30, chunk_steps=10)
+    with monkeypatch.context() as m:
+        _interrupt_after(m, 15)
+        with pytest.raises(_Interrupted):
+            collect_trajectory(spec, tmp_path, progress=False)
+    original = FakeInchworm.set_checkpoint
+
+    def sloppy(self, checkpoint):  # loses one bit of the state: resumed data would differ
+        original(self, checkpoint)
+        self._state = self._state + np.array([1e-15, 0.0, 0.0])
+
+    monkeypatch.setattr(FakeInchworm, "set_checkpoint", sloppy)
+    with pytest.raises(CollectionError, match="does not resume bit-exactly"):
+        collect_trajectory(spec, tmp_path, progress=False)
+    assert paths_for(spec, tmp_path)["part"].exists()  # nothing was thrown away
