@@ -1,0 +1,56 @@
+"""write_vtu: a VTU of the current state that meshio (and so ParaView) reads back: current
+positions, tets, displacement, region, and stresses that vanish at rest."""
+import meshio
+import numpy as np
+import pytest
+
+import softsim
+from softsim.body import SoftBody
+from softsim.io import element_stresses, write_vtu
+from softsim.material import Material
+
+
+@pytest.fixture
+def stretched_body():
+    mesh = softsim.box_mesh((0, 0, 0), (0.02, 0.01, 0.01), (2, 1, 1), region=3)
+    body = SoftBody(mesh, Material(1e5, 0.3))
+    x = body.positions
+    x[:, 0] *= 1.1
+    body.positions = x
+    return body
+
+
+def test_vtu_round_trip(tmp_path, stretched_body):
+    body = stretched_body
+    velocities = np.ones((body.n_vertices, 3))
+    path = write_vtu(body, tmp_path / "sub" / "state.vtu", velocities=velocities)
+    m = meshio.read(path)
+    assert np.allclose(m.points, body.positions)
+    assert np.array_equal(m.cells_dict["tetra"], body.mesh.tets)
+    assert np.allclose(m.point_data["displacement"], body.positions - body.rest_positions)
+    assert np.allclose(m.point_data["velocity"], velocities)
+    assert np.all(m.cell_data["region"][0] == 3)
+    assert np.all(m.cell_data["von_mises"][0] > 0)
+
+
+def test_uniaxial_stress_values(stretched_body):
+    """x stretched by 1.1 with the sides held: Cauchy σ = P Fᵀ / J from the neo-Hookean P."""
+    body = stretched_body
+    vm, pn = element_stresses(body)
+    mat = body.materials[3]
+    mu, lp = mat.shear_modulus, mat.lame_lambda + mat.shear_modulus
+    alpha = 1 + mu / lp
+    J = 1.1
+    P = np.diag([mu * 1.1 + lp * (J - alpha), mu + lp * (J - alpha) * 1.1, mu + lp * (J - alpha) * 1.1])
+    sigma = P @ np.diag([1.1, 1.0, 1.0]) / J
+    expected = abs(sigma[0, 0] - sigma[1, 1])  # von Mises of diag(a, b, b) is |a − b|
+    assert np.allclose(vm, expected, rtol=1e-9)
+    assert np.allclose(pn, np.linalg.norm(P), rtol=1e-9)
+
+
+def test_rest_state_is_stress_free_and_non_vtu_is_rejected(tmp_path):
+    body = SoftBody(softsim.box_mesh(divisions=(1, 1, 1)), Material(1e5, 0.3, model="corotational"))
+    vm, pn = element_stresses(body)
+    assert np.abs(vm).max() < 1e-9 and np.abs(pn).max() < 1e-9
+    with pytest.raises(ValueError, match=".vtu"):
+        write_vtu(body, tmp_path / "state.vtk")
