@@ -198,6 +198,9 @@ class Cable(Component):
         if self.mode != "displacement":
             self._committed_shortening = self.shortening
             self.mode = "displacement"
+            # the multiplier starts from the current tension, not from an earlier pull, so a
+            # solve depends only on the present state (bit-reproducible resumes)
+            self._constraint.multiplier, self._constraint.active = self._tension, True
         self._target_shortening = self._shortening = shortening
 
     def set_tension(self, tension: float):

@@ -1,0 +1,100 @@
+"""The inchworm robot's gait, as the paper describes it (quasi-static mode, coarse mesh)."""
+import numpy as np
+import pytest
+
+from softsim.errors import ActuationError
+from softsim.robot import Inchworm, InchwormParams
+from softsim.units import MM
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Inchworm(InchwormParams(target_tets=2000, warm_start_grid=3))
+
+
+def delta(robot, l1_mm, l2_mm, pose=(0.0, 0.0, 0.0)):
+    robot.reset(*pose)
+    s0 = robot.state()
+    result = robot.step(l1_mm * MM, l2_mm * MM)
+    d = result.state - s0
+    d[2] = (d[2] + np.pi) % (2 * np.pi) - np.pi
+    return d, result
+
+
+def test_reset_places_the_body_at_the_requested_pose(robot):
+    robot.reset(0.05, -0.02, np.deg2rad(30))
+    assert np.allclose(robot.state(), [0.05, -0.02, np.deg2rad(30)], atol=1e-12)
+
+
+def test_no_pull_no_motion(robot):
+    d, _ = delta(robot, 0, 0)
+    assert np.abs(d).max() < 1e-12
+
+
+def test_equal_pulls_walk_straight_forward_in_proportion(robot):
+    d10, _ = delta(robot, 10, 10)
+    d20, _ = delta(robot, 20, 20)
+    assert d10[0] > 5 * MM and d20[0] > d10[0]
+    assert 1.6 < d20[0] / d10[0] < 2.4, "forward motion roughly proportional to the shortening"
+    assert abs(d20[1]) < 1e-4 * MM and abs(d20[2]) < 1e-6, "symmetric body: no drift, no turn"
+
+
+def test_unequal_pulls_turn_mirror_symmetrically_and_more_with_the_difference(robot):
+    d_a, _ = delta(robot, 20, 10)
+    d_b, _ = delta(robot, 10, 20)
+    d_c, _ = delta(robot, 25, 5)
+    assert d_a[2] * d_b[2] < 0, "l1 > l2 and l1 < l2 turn opposite ways"
+    # mirror images up to the solver tolerance (relative residual 1e-6)
+    assert abs(d_a[2] + d_b[2]) < 1e-5 and abs(d_a[1] + d_b[1]) < 1e-4 * MM and abs(d_a[0] - d_b[0]) < 1e-4 * MM
+    assert abs(d_c[2]) > abs(d_a[2]) > 0
+
+
+def test_motion_is_invariant_to_the_start_pose(robot):
+    d0, _ = delta(robot, 22, 9)
+    theta = np.deg2rad(70)
+    d1, _ = delta(robot, 22, 9, pose=(0.1, 0.2, theta))
+    c, s = np.cos(theta), np.sin(theta)
+    body_frame = np.array([c * d1[0] + s * d1[1], -s * d1[0] + c * d1[1]])
+    assert np.allclose(body_frame, d0[:2], atol=1e-4 * MM) and abs(d1[2] - d0[2]) < 1e-5
+
+
+def test_rest_shape_recovered_and_phases_reported(robot):
+    _, result = delta(robot, 30, 17)
+    assert result.info["rest_shape_error"] < 1e-9
+    assert set(result.info["phases"]) == {"pull", "switch", "release"}
+    assert all(t > 0 for t in result.info["tensions"]) and result.info["newton_iterations"] >= 1
+    assert np.allclose(result.info["shortenings"], [30 * MM, 17 * MM], atol=1e-6 * 0.12)
+
+
+def test_bad_inputs_raise_actuation_error_and_leave_the_robot_unchanged(robot):
+    robot.reset()
+    before = robot.body.positions
+    for l1, l2 in ((31, 0), (-1, 5), (np.nan, 0)):
+        with pytest.raises(ActuationError):
+            robot.step(l1 * MM, l2 * MM)
+        assert np.array_equal(robot.body.positions, before)
+
+
+def test_checkpoint_resumes_bit_for_bit(robot):
+    robot.reset()
+    robot.step(12 * MM, 18 * MM)
+    checkpoint = robot.get_checkpoint()
+    a = robot.step(25 * MM, 3 * MM).state
+    robot.set_checkpoint(checkpoint)
+    b = robot.step(25 * MM, 3 * MM).state
+    assert np.array_equal(a, b)
+
+
+def test_hundred_random_steps_stay_stable(robot):
+    robot.reset()
+    rng = np.random.default_rng(7)
+    states = [robot.state()]
+    for _ in range(100):
+        result = robot.step(*rng.uniform(0, 30 * MM, 2))
+        assert result.info["rest_shape_error"] < 1e-9
+        states.append(result.state)
+    states = np.array(states)
+    assert np.all(np.isfinite(states))
+    steps = np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)
+    assert steps.max() < 60 * MM, "no step moves the body more than half its length"
+    assert np.allclose(robot.body.positions[:, 2], robot.mesh.vertices[:, 2], atol=1e-9), "stays on the floor"
