@@ -120,7 +120,8 @@ def main(argv=None):
     print(f"{'row':<20} {'updates':>10} {'wall s':>9} {'us/update':>10} {'max|dW| vs dense':>17}")
     for name, n, t, d in rows:
         print(f"{name:<20} {n:>10d} {t:>9.3f} {t / n * 1e6:>10.3f} {'' if d is None else f'{d:.2e}':>17}")
-    full_estimate = us_fast * 1e-6 * 300 * args.trajectories * args.steps
+    # the sparse precompute is done once; only the recursion scales with the passes
+    full_estimate = t_csr + max(t_total - t_csr, 0.0) * 300 / passes
     print(f"workload CPU time {cpu_total:.2f} s over {t_total:.2f} s wall "
           f"({cpu_total / t_total:.2f} cores busy); 1-min load average before it: {load_before:.2f} "
           "(other processes on the machine slow the wall time)")
