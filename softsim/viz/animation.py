@@ -1,0 +1,202 @@
+"""A gait (or any motion of a tet mesh) as an animated GIF or MP4, rendered headless.
+
+One figure is drawn once and its surface collection updated per frame, with axis limits and the
+colour scale fixed over the whole sequence so the motion is visible. GIFs use matplotlib's
+Pillow writer (always available); MP4 needs an ``ffmpeg`` executable on the PATH.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.animation import FFMpegWriter, PillowWriter, writers
+from matplotlib.cm import ScalarMappable
+from matplotlib.collections import PolyCollection
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+from ..errors import ConfigError
+from ..units import m_to_mm
+from .surface import (color_norm, face_normals, new_figure, set_equal_aspect_3d, shade, view_direction)
+
+VIEWS = ("3d", "top")
+TOP_LIGHT = np.array([0.3, -0.4, 1.0])  #: light direction of the top view (mostly from above)
+EDGE_COLOR = (0, 0, 0, 0.15)
+
+
+def checked_frames(mesh, frames) -> np.ndarray:
+    """``frames`` as a finite float (T, n, 3) array of vertex positions in metres, T >= 1."""
+    f = np.asarray(frames, dtype=float)
+    if f.ndim != 3 or f.shape[1:] != (mesh.n_vertices, 3) or len(f) == 0:
+        raise ValueError(f"frames must be a non-empty sequence of ({mesh.n_vertices}, 3) position arrays "
+                         f"(metres), got an array of shape {f.shape}")
+    bad = ~np.all(np.isfinite(f), axis=(1, 2))
+    if bad.any():
+        raise ValueError(f"frames {np.flatnonzero(bad)[:5].tolist()} contain non-finite positions")
+    return f
+
+
+def frame_face_values(mesh, frames, faces, values) -> np.ndarray:
+    """Per-face scalars for every frame, shape (T, f).
+
+    ``values`` may be ``None`` (displacement from rest in mm), one array for all frames ((n,) per
+    vertex or (f,) per face), or one per frame ((T, n) or (T, f)). Per-vertex values become the
+    mean over each face's corners.
+    """
+    n_frames, n_vertices, n_faces = len(frames), mesh.n_vertices, len(faces)
+    if values is None:
+        v = m_to_mm(np.linalg.norm(frames - mesh.vertices[None], axis=2))
+    else:
+        v = np.asarray(values, dtype=float)
+        if v.ndim == 1:
+            v = np.broadcast_to(v, (n_frames, len(v)))
+        if v.ndim != 2 or len(v) != n_frames or v.shape[1] not in (n_vertices, n_faces):
+            raise ValueError(f"values must have shape ({n_vertices},), ({n_faces},), ({n_frames}, {n_vertices}) or "
+                             f"({n_frames}, {n_faces}) (per vertex or boundary face, for all or each frame), "
+                             f"got {np.shape(values)}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError("values contain non-finite entries")
+    return v[:, faces].mean(axis=2) if v.shape[1] == n_vertices else np.asarray(v)
+
+
+def display_bounds(frames_mm, bounds) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` 3-vectors in mm: the given ``bounds`` (metres, shape (2, 3) or (2, 2) for x-y only,
+    z then taken from the frames) or the range of all frames."""
+    lo, hi = frames_mm.min(axis=(0, 1)), frames_mm.max(axis=(0, 1))
+    if bounds is None:
+        return lo, hi
+    b = np.asarray(bounds, dtype=float)
+    if b.shape not in ((2, 3), (2, 2)) or not np.all(np.isfinite(b)) or np.any(b[1] <= b[0]):
+        raise ValueError(f"bounds must be (lo, hi) corners in metres, shape (2, 3) or (2, 2), with hi > lo; "
+                         f"got {b.tolist() if b.size <= 6 else b.shape}")
+    b_mm = m_to_mm(b)
+    d = b_mm.shape[1]
+    lo[:d], hi[:d] = b_mm[0], b_mm[1]
+    return lo, hi
+
+
+def movie_writer(path: Path, fps: float):
+    """The matplotlib movie writer for ``path``'s extension (``.gif`` or ``.mp4``)."""
+    suffix = path.suffix.lower()
+    if suffix == ".gif":
+        return PillowWriter(fps=fps)
+    if suffix == ".mp4":
+        if not writers.is_available("ffmpeg"):
+            raise ConfigError(f"cannot write {path}: MP4 needs an 'ffmpeg' executable on the PATH and none was "
+                              f"found; write a .gif instead (always available)")
+        return FFMpegWriter(fps=fps)
+    raise ValueError(f"cannot write an animation to {path}: the extension must be .gif or .mp4")
+
+
+class _SurfaceView3D:
+    """A 3-D axes holding the boundary surface; ``update`` redraws it at new positions."""
+
+    def __init__(self, fig, faces, lo, hi, elev, azim, shading):
+        self.faces, self.shading = faces, shading
+        self.light = view_direction(elev + 20.0, azim - 30.0)
+        self.ax = fig.add_subplot(projection="3d")
+        self.surface = Poly3DCollection(np.zeros((0, 3, 3)), edgecolors=EDGE_COLOR, linewidths=0.2)
+        self.ax.add_collection3d(self.surface)
+        set_equal_aspect_3d(self.ax, lo, hi)
+        self.ax.view_init(elev=elev, azim=azim)
+        self.ax.set_xlabel("x [mm]")
+        self.ax.set_ylabel("y [mm]")
+        self.ax.set_zlabel("z [mm]")
+
+    def update(self, points_mm, rgba):
+        if self.shading:
+            rgba = shade(rgba, face_normals(points_mm, self.faces), self.light)
+        self.surface.set_verts(points_mm[self.faces])
+        self.surface.set_facecolor(rgba)
+
+
+class _SurfaceViewTop:
+    """The x-y plane seen from above: upward-facing boundary triangles, lowest drawn first."""
+
+    def __init__(self, fig, faces, lo, hi, shading):
+        self.faces, self.shading = faces, shading
+        self.ax = fig.add_subplot()
+        self.surface = PolyCollection(np.zeros((0, 3, 2)), edgecolors=EDGE_COLOR, linewidths=0.2)
+        self.ax.add_collection(self.surface)
+        pad = 0.03 * float((hi[:2] - lo[:2]).max())
+        self.ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        self.ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        self.ax.set_aspect("equal", adjustable="box")
+        self.ax.set_xlabel("x [mm]")
+        self.ax.set_ylabel("y [mm]")
+        self.ax.grid(True, alpha=0.3)
+
+    def update(self, points_mm, rgba):
+        normals = face_normals(points_mm, self.faces)
+        tri = points_mm[self.faces]
+        visible = np.flatnonzero(normals[:, 2] > 0.0)
+        visible = visible[np.argsort(tri[visible, :, 2].mean(axis=1), kind="stable")]
+        if self.shading:
+            rgba = shade(rgba, normals, TOP_LIGHT)
+        self.surface.set_verts(tri[visible, :, :2])
+        self.surface.set_facecolor(rgba[visible])
+
+
+def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=None, view="3d", bounds=None,
+                          cmap="viridis", label="displacement [mm]", vmin=None, vmax=None, elev=25, azim=-60,
+                          shading=True, figsize=(6.4, 4.8), dpi=100) -> Path:
+    """Write an animation of ``mesh``'s boundary surface moving through ``frames``.
+
+    Parameters
+    ----------
+    mesh : softsim.mesh.TetMesh
+        Rest positions in metres.
+    frames : sequence of (n, 3) arrays or (T, n, 3) array
+        Vertex positions in metres, one set per frame.
+    path : str or Path
+        ``.gif`` (Pillow, always available) or ``.mp4`` (needs ``ffmpeg``; otherwise a
+        :class:`~softsim.errors.ConfigError` saying so).
+    values : array, optional
+        Colour scalars: (n,) / (f,) for all frames or (T, n) / (T, f) per frame, per vertex or per
+        boundary face. Default: displacement from rest in mm (rigid motion included). The colour
+        scale is fixed over all frames (or ``vmin``/``vmax``).
+    fps : float
+        Frames per second.
+    titles : sequence of str, optional
+        One title per frame (default ``"frame i / T"``).
+    view : {"3d", "top"}
+        Perspective 3-D view, or the x-y plane from above (walking and turning read best there).
+    bounds : (2, 3) or (2, 2) array, optional
+        Fixed ``(lo, hi)`` axis corners in metres; by default the range over all frames.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {VIEWS}, got {view!r}")
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    path = Path(path)
+    writer = movie_writer(path, fps)
+    frames = checked_frames(mesh, frames)
+    if titles is None:
+        titles = [f"frame {i + 1} / {len(frames)}" for i in range(len(frames))]
+    elif len(titles) != len(frames):
+        raise ValueError(f"titles must have one entry per frame ({len(frames)}), got {len(titles)}")
+
+    faces = mesh.boundary_faces()
+    per_face = frame_face_values(mesh, frames, faces, values)
+    norm = color_norm(per_face, vmin, vmax)
+    colormap = colormaps[cmap]
+    frames_mm = m_to_mm(frames)
+    lo, hi = display_bounds(frames_mm, bounds)
+
+    fig = new_figure(figsize, dpi)
+    scene = (_SurfaceView3D(fig, faces, lo, hi, elev, azim, shading) if view == "3d"
+             else _SurfaceViewTop(fig, faces, lo, hi, shading))
+    fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=scene.ax, shrink=0.7, label=label)
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with writer.saving(fig, str(path), dpi=fig.dpi):
+        for points_mm, face_vals, title in zip(frames_mm, per_face, titles):
+            scene.update(points_mm, colormap(norm(face_vals)))
+            scene.ax.set_title(title)
+            writer.grab_frame()
+    return path
