@@ -17,7 +17,8 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..errors import ConfigError
 from ..units import m_to_mm
-from .surface import (color_norm, face_normals, new_figure, set_equal_aspect_3d, shade, view_direction)
+from .surface import (COLORBAR_3D, color_norm, face_normals, new_figure, set_equal_aspect_3d, shade,
+                      view_direction)
 
 VIEWS = ("3d", "top")
 TOP_LIGHT = np.array([0.3, -0.4, 1.0])  #: light direction of the top view (mostly from above)
@@ -191,7 +192,8 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
     fig = new_figure(figsize, dpi)
     scene = (_SurfaceView3D(fig, faces, lo, hi, elev, azim, shading) if view == "3d"
              else _SurfaceViewTop(fig, faces, lo, hi, shading))
-    fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=scene.ax, shrink=0.7, label=label)
+    fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=scene.ax, label=label,
+                 **(COLORBAR_3D if view == "3d" else {"shrink": 0.8}))
 
     path.parent.mkdir(parents=True, exist_ok=True)
     with writer.saving(fig, str(path), dpi=fig.dpi):

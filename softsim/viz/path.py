@@ -133,9 +133,10 @@ def plot_states(states, inputs=None, path=None, *, title=None, unwrap_heading=Tr
 
     if inputs is not None:
         l_mm = m_to_mm(inputs)
-        steps = np.arange(len(l_mm))
-        axes[2].step(steps, l_mm[:, 0], where="post", label="l1")
-        axes[2].step(steps, l_mm[:, 1], where="post", label="l2")
+        steps = np.arange(len(l_mm) + 1)  # input k holds from step k to k + 1
+        held = np.vstack([l_mm, l_mm[-1:]])
+        axes[2].step(steps, held[:, 0], where="post", label="l1")
+        axes[2].step(steps, held[:, 1], where="post", label="l2")
         axes[2].set_ylabel("input [mm]")
         axes[2].legend(loc="best", fontsize="small")
     for ax in axes:

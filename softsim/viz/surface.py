@@ -20,6 +20,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 from ..units import m_to_mm
 
 AMBIENT_LIGHT = 0.45  #: brightness of a face seen edge-on to the light (1 = no shading)
+COLORBAR_3D = {"shrink": 0.6, "pad": 0.18}  #: colour bar beside a 3-D axes, clear of its z labels
 
 
 # ------------------------------------------------------------------ figures
@@ -203,7 +204,7 @@ def render_surface(mesh, positions=None, values=None, *, ax=None, path=None, tit
     ax.set_zlabel("z [mm]")
     if title:
         ax.set_title(title)
-    fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=ax, shrink=0.6, pad=0.18, label=label)
+    fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=ax, label=label, **COLORBAR_3D)
     if path is not None:
         save_figure(fig, path)
     return fig
