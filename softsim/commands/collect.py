@@ -31,6 +31,8 @@ def register(subparsers):
     p.add_argument("--robot", default=None, choices=("inchworm", "fake"), help="override [robot] factory")
     p.add_argument("--start", default=None, metavar="Y1,Y2,THETA", help="start pose in mm, mm, deg")
     p.add_argument("--chunk-steps", type=int, default=None, help="rows per flushed chunk/checkpoint")
+    p.add_argument("--on-failure", default=None, choices=("error", "truncate"),
+                   help="a failing simulator step stops with an error (default) or ends the trajectory there")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -58,7 +60,8 @@ def run(args) -> int:
     specs = [TrajectorySpec(name=f"{args.policy}-seed{seed}", policy=args.policy, steps=args.steps, seed=seed,
                             start_pose=start, input_low_mm=c.input_low_mm, input_high_mm=c.input_high_mm,
                             robot=robot_settings(config), policy_options=options,
-                            chunk_steps=args.chunk_steps or c.chunk_steps)
+                            chunk_steps=args.chunk_steps or c.chunk_steps,
+                            on_failure=args.on_failure or c.on_failure)
              for seed in range(args.seed, args.seed + args.trajectories)]
     workers = args.workers or c.workers
     progress = c.progress and not args.no_progress

@@ -43,6 +43,7 @@ from .policies import POLICIES, make_policy
 from .robots import make_robot
 
 PART_SUFFIX = ".csv.part"
+ON_FAILURE = ("error", "truncate")
 CKPT_SUFFIX = ".ckpt"
 
 
@@ -74,6 +75,11 @@ class TrajectorySpec:
         Extra keyword arguments of the policy (e.g. the map-tracking settings).
     chunk_steps : int
         Rows per flushed chunk and robot checkpoint. Does not change the data.
+    on_failure : {"error", "truncate"}
+        When the simulator fails at step k > 0: ``"error"`` raises :class:`CollectionError` and
+        keeps the partial file; ``"truncate"`` ends the trajectory at step k (x[k] becomes the final
+        state) and records ``stopped_early`` (step, input, error) in the sidecar. Both are
+        deterministic, so a re-run reproduces them.
     """
 
     name: str
@@ -86,6 +92,7 @@ class TrajectorySpec:
     robot: dict = field(default_factory=lambda: {"factory": "inchworm"})
     policy_options: dict = field(default_factory=dict)
     chunk_steps: int = 50
+    on_failure: str = "error"
 
     def __post_init__(self):
         if not self.name or any(c in self.name for c in "/\\") or self.name.startswith("."):
@@ -100,6 +107,8 @@ class TrajectorySpec:
             raise ConfigError(f"input bounds must satisfy low < high, got [{self.input_low_mm}, {self.input_high_mm}]")
         if int(self.chunk_steps) != self.chunk_steps or self.chunk_steps < 1:
             raise ConfigError(f"chunk_steps must be a positive integer, got {self.chunk_steps!r}")
+        if self.on_failure not in ON_FAILURE:
+            raise ConfigError(f"on_failure must be one of {', '.join(ON_FAILURE)}, got {self.on_failure!r}")
         object.__setattr__(self, "start_pose", tuple(float(v) for v in self.start_pose))
 
     def data_settings(self) -> dict:
@@ -150,6 +159,8 @@ class CollectionResult:
         Wall time of this call (s).
     step_times_s : list of float
         Wall time of each robot step run by this call (s).
+    stopped_early : dict or None
+        With ``on_failure="truncate"``: where and why the trajectory ended early.
     """
 
     name: str
@@ -159,6 +170,7 @@ class CollectionResult:
     skipped: bool = False
     wall_s: float = 0.0
     step_times_s: list = field(default_factory=list)
+    stopped_early: dict | None = None
 
     @property
     def median_step_s(self) -> float:
@@ -169,7 +181,8 @@ class CollectionResult:
         """JSON-serialisable summary (no per-step list)."""
         return {"name": self.name, "csv": str(self.csv_path), "steps": self.steps,
                 "resumed_from": self.resumed_from, "skipped": self.skipped, "wall_s": self.wall_s,
-                "steps_run": len(self.step_times_s), "median_step_s": self.median_step_s}
+                "steps_run": len(self.step_times_s), "median_step_s": self.median_step_s,
+                "stopped_early": self.stopped_early}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -196,11 +209,12 @@ def collect_trajectory(spec: TrajectorySpec, out_dir, progress: bool = True,
     files = paths_for(spec, out_dir)
     files["csv"].parent.mkdir(parents=True, exist_ok=True)
     if files["csv"].exists():
-        _check_finished(spec, files)
+        meta = _check_finished(spec, files)
         for key in ("part", "ckpt"):
             files[key].unlink(missing_ok=True)
-        return CollectionResult(spec.name, files["csv"], spec.steps, spec.steps, True,
-                                time.perf_counter() - t0)
+        steps = int(meta.get("steps", spec.steps))
+        return CollectionResult(spec.name, files["csv"], steps, steps, True, time.perf_counter() - t0,
+                                stopped_early=meta.get("stopped_early"))
     return _Collector(spec, files, progress, position).run(t0)
 
 
@@ -280,7 +294,7 @@ class _Collector:
 
         with open(self.files["part"], "r+b") as fh, _progress_bar(spec, start, self.progress, self.position) as bar:
             fh.seek(0, io.SEEK_END)
-            buffer = []
+            buffer, stopped = [], None
             for k in range(start, spec.steps):
                 history = Trajectory(self.inputs[:k], self.states[:k + 1])
                 l1, l2 = self._policy_input(policy, k, history)
@@ -290,6 +304,9 @@ class _Collector:
                 try:
                     result = robot.step(mm_to_m(l1), mm_to_m(l2))
                 except SoftsimError as exc:
+                    if spec.on_failure == "truncate" and k > 0:
+                        stopped = {"at_step": k, "input_mm": [l1, l2], "error": f"{type(exc).__name__}: {exc}"}
+                        break
                     buffer.append(format_csv_row(k, l1, l2, *self.states[k]))
                     self._write(fh, buffer)
                     raise CollectionError(
@@ -305,11 +322,15 @@ class _Collector:
                 if closes_chunk:
                     self._write(fh, buffer)
                     self._save_checkpoint(robot, k + 1, fh.tell(), before)
-            buffer.append(format_csv_row(spec.steps, None, None, *self.states[spec.steps]))
+            steps = spec.steps if stopped is None else stopped["at_step"]
+            buffer.append(format_csv_row(steps, None, None, *self.states[steps]))
             self._write(fh, buffer)
-        self._finish()
-        return CollectionResult(spec.name, self.files["csv"], spec.steps, start, False,
-                                time.perf_counter() - t0, step_times)
+        self._finish(steps, stopped)
+        if stopped is not None:
+            _warn(f"trajectory {spec.name!r} stopped early at step {steps} of {spec.steps} "
+                  f"(on_failure='truncate'): {stopped['error']}")
+        return CollectionResult(spec.name, self.files["csv"], steps, start, False,
+                                time.perf_counter() - t0, step_times, stopped)
 
     # -- start / resume -----------------------------------------------------------------------
     def _fresh(self, robot) -> int:
@@ -427,14 +448,17 @@ class _Collector:
         np.savez(buf, **arrays)
         _atomic_write(self.files["ckpt"], buf.getvalue())
 
-    def _finish(self):
+    def _finish(self, steps, stopped):
         from learning.data import Trajectory, format_csv, read_trajectory
 
         files = self.files
-        expected = format_csv(Trajectory(self.inputs, self.states)).encode()
+        expected = format_csv(Trajectory(self.inputs[:steps], self.states[:steps + 1])).encode()
         if files["part"].read_bytes() != expected:  # the incremental file must equal a one-shot write
             raise CollectionError(f"{files['part']}: the incremental file differs from the collected data")
-        meta = json.dumps(self.spec.metadata(), indent=2, sort_keys=True, allow_nan=False) + "\n"
+        metadata = self.spec.metadata()
+        if stopped is not None:
+            metadata.update(steps=steps, stopped_early=stopped)
+        meta = json.dumps(metadata, indent=2, sort_keys=True, allow_nan=False) + "\n"
         _atomic_write(files["json"], meta.encode())
         os.replace(files["part"], files["csv"])
         files["ckpt"].unlink(missing_ok=True)
@@ -466,6 +490,7 @@ def _check_finished(spec, files):
                           "delete the CSV to collect it again") from None
     if meta.get("fingerprint") != spec.fingerprint():
         raise ConfigError(f"{files['csv']} exists with different settings; delete it or choose another folder")
+    return meta
 
 
 def _state_mm_deg(state_si) -> np.ndarray:

@@ -31,6 +31,9 @@ naming the valid keys.
     ``scheduler`` (str)           -- Dask scheduler address ``tcp://host:port`` (``""``: none).
     ``dask_local`` (int)          -- start a Dask ``LocalCluster`` with this many workers (0: no).
     ``progress`` (bool)           -- show progress bars.
+    ``on_failure`` (str)          -- when the simulator fails at a step: ``"error"`` (stop with a
+                                     clear error, partial data kept) or ``"truncate"`` (end that
+                                     trajectory there; recorded in its sidecar and the report).
     ``map_tracking`` (table)      -- extra keyword arguments of the map-tracking policy.
 ``[learning]``
     ``lattice_low``, ``lattice_high``, ``lattice_spacing`` (float) -- RBF centres on
@@ -101,6 +104,7 @@ class CollectionSection:
     scheduler: str = ""
     dask_local: int = 0
     progress: bool = True
+    on_failure: str = "error"
     map_tracking: dict = field(default_factory=dict)
 
 
@@ -321,6 +325,8 @@ def _check_values(cfg, source):
         fail("[collection] test_steps must be a non-empty list of positive integers")
     if not c.input_low_mm < c.input_high_mm:
         fail("[collection] input_low_mm must be < input_high_mm")
+    if c.on_failure not in ("error", "truncate"):
+        fail(f"[collection] on_failure = {c.on_failure!r}; valid: error, truncate")
     if c.scheduler and c.dask_local:
         fail("[collection] give either scheduler or dask_local, not both")
     if c.scheduler and not c.scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):

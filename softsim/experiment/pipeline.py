@@ -95,7 +95,10 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             "config_toml": dump_toml(config),
             "seed": config.experiment.seed,
             "robot": dict(plan["train"][0].robot),
-            "trajectories": [{"name": s.name, "role": role, "policy": s.policy, "steps": s.steps, "seed": s.seed}
+            "trajectories": [{"name": s.name, "role": role, "policy": s.policy, "seed": s.seed,
+                              "requested_steps": s.steps,
+                              "steps": {**train_trajs, **test_trajs}[s.name].n_steps,
+                              "stopped_early": {**train_trajs, **test_trajs}[s.name].metadata.get("stopped_early")}
                              for role in ("train", "test") for s in plan[role]],
             "coverage": coverage,
             "coverage_threshold": config.learning.coverage_threshold,

@@ -59,6 +59,13 @@ def write_report(summary: dict, out_dir) -> Path:
         for check in checks.values():
             lines.append(f"- {'✅' if check['passed'] else '❌'} {check['text']}")
         lines.append("")
+    early = [t for t in s["trajectories"] if t.get("stopped_early")]
+    if early:
+        lines += ["## ⚠ Trajectories that ended early (simulator failure, on_failure = \"truncate\")", ""]
+        for t in early:
+            lines.append(f"- `{t['name']}`: {t['steps']} of {t['requested_steps']} steps; "
+                         f"{t['stopped_early']['error'][:300]}")
+        lines.append("")
     lines += ["## Wall time per stage", "", "| stage | wall time |", "|---|---:|"]
     lines += [f"| {stage} | {_duration(t)} |" for stage, t in s["wall_s"].items()]
     coll = s.get("collection_timing", {})

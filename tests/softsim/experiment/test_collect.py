@@ -168,3 +168,17 @@ def test_a_robot_that_does_not_restore_exactly_is_caught_on_resume(tmp_path, mon
     with pytest.raises(CollectionError, match="does not resume bit-exactly"):
         collect_trajectory(spec, tmp_path, progress=False)
     assert paths_for(spec, tmp_path)["part"].exists()  # nothing was thrown away
+
+
+def test_truncate_on_failure_ends_the_trajectory_deterministically(tmp_path, make_spec):
+    spec = make_spec(steps=30, chunk_steps=10, on_failure="truncate", fail_at_step=17)
+    with pytest.warns(RuntimeWarning, match="stopped early at step 17"):
+        result = collect_trajectory(spec, tmp_path / "a", progress=False)
+    traj = read_trajectory(result.csv_path)
+    assert result.steps == traj.n_steps == 17
+    assert traj.metadata["stopped_early"]["at_step"] == 17 and "SolverDivergedError" in traj.metadata["stopped_early"]["error"]
+    again = collect_trajectory(spec, tmp_path / "a", progress=False)
+    assert again.skipped and again.steps == 17 and again.stopped_early["at_step"] == 17
+    with pytest.warns(RuntimeWarning):
+        collect_trajectory(spec, tmp_path / "b", progress=False)
+    assert _files(tmp_path / "a") == _files(tmp_path / "b")

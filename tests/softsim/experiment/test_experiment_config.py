@@ -56,6 +56,7 @@ def test_unknown_table_is_rejected_listing_the_valid_tables():
     ("[experiment]\nbase = 'huge'\n", "valid presets"),
     ("[collection]\ntrain_random = 0\ntrain_map_tracking = 0\n", "at least one training"),
     ("robot = 3\n", "must be a table"),
+    ("[collection]\non_failure = 'ignore'\n", "valid: error, truncate"),
     ("[collection\n", "invalid TOML"),
 ])
 def test_malformed_values_raise_config_error(text, fragment):
