@@ -95,7 +95,7 @@ class InchwormParams:
     warm_start: bool = True
     warm_start_grid: int = 7
     linear_solver: str = "auto"
-    hessian: str = "auto"
+    hessian: str = "shift"
     gravity: bool = False
     dt: float = 0.01
     phase_duration: float = 0.3

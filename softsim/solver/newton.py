@@ -66,10 +66,10 @@ class Newton:
         self.extra_terms = []
         mats = self.body.materials.values()
         lo, hi = self.body.mesh.bounding_box()
-        # Force scale below which residuals are round-off: 1e-8 of the force that strains the
-        # body's bounding-box cross-section by one (E L²). Guards the relative test when the
-        # loads are zero.
-        self._force_floor = 1e-8 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
+        # Smallest force scale of the relative test, 1e-6 E L² (E the stiffest material, L the
+        # bounding-box diagonal): round-off in the elastic forces is ~1e-16 E L², so the test
+        # stays meaningful down to tolerance 1e-10 when the loads are zero.
+        self._force_floor = 1e-6 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
 
     # ------------------------------------------------------------------ structure
     def _components(self):

@@ -1,0 +1,103 @@
+"""Benchmark of the inchworm gait step (quasi-static).
+
+Reports, for each configuration measured side by side in one run: the median wall time of one
+gait step over random inputs (l1, l2 uniform in [0, 30] mm), its split by phase, the Newton
+iterations per phase, and the start-up cost (mesh + warm-start library). Then the error of the
+default (quick) setting against a refined reference (finer mesh, tighter tolerance) on
+(Δy1, Δy2, Δθ) for a few inputs.
+
+    python benchmarks/bench_gait.py [--quick] [--json PATH] [--steps N]
+
+Thread settings: Taichi uses all cores (2 here) for its kernels; PARDISO runs on
+``$SOFTSIM_MKL_THREADS`` threads (default 1). Both are printed with the results.
+"""
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+from softsim.robot import Inchworm, InchwormParams
+from softsim.units import MM
+
+
+def measure(params, steps, seed=0):
+    t0 = time.perf_counter()
+    robot = Inchworm(params)
+    robot.step(15 * MM, 15 * MM)  # builds the warm-start library, compiles kernels
+    startup = time.perf_counter() - t0
+    rng = np.random.default_rng(seed)
+    times, phases = [], {}
+    for _ in range(steps):
+        r = robot.step(*rng.uniform(0, 30 * MM, 2))
+        times.append(r.info["time"])
+        for name, ph in r.info["phases"].items():
+            phases.setdefault(name, {"time": [], "iterations": []})
+            phases[name]["time"].append(ph["time"])
+            phases[name]["iterations"].append(ph["iterations"])
+    return {"tets": robot.mesh.n_tets, "startup_s": startup, "median_step_ms": 1e3 * float(np.median(times)),
+            "p90_step_ms": 1e3 * float(np.percentile(times, 90)),
+            "phases": {k: {"median_ms": 1e3 * float(np.median(v["time"])),
+                           "mean_iterations": float(np.mean(v["iterations"]))} for k, v in phases.items()}}
+
+
+def deltas(params, inputs_mm):
+    robot = Inchworm(params)
+    out = []
+    for l1, l2 in inputs_mm:
+        robot.reset()
+        s0 = robot.state()
+        s1 = robot.step(l1 * MM, l2 * MM).state
+        out.append([(s1[0] - s0[0]) / MM, (s1[1] - s0[1]) / MM, np.degrees(s1[2] - s0[2])])
+    return np.array(out)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer steps, coarser reference (< 1 min)")
+    ap.add_argument("--json", metavar="PATH", help="write the figures as JSON")
+    ap.add_argument("--steps", type=int, default=None)
+    args = ap.parse_args()
+    steps = args.steps or (15 if args.quick else 100)
+    threads = {"taichi_cpu_threads": os.cpu_count(), "mkl_threads": int(os.environ.get("SOFTSIM_MKL_THREADS", "1"))}
+    configs = {"default (3k tets, shifted Hessian)": InchwormParams(),
+               "projected Hessian": InchwormParams(hessian="auto"),
+               "no warm start": InchwormParams(warm_start=False)}
+    if args.quick:
+        configs.pop("no warm start")
+    results = {name: measure(p, steps) for name, p in configs.items()}
+
+    print(f"gait step, {steps} random steps per configuration, {platform.processor() or platform.machine()}, "
+          f"threads {threads}")
+    print(f"{'configuration':38s} {'tets':>5s} {'median ms':>10s} {'p90 ms':>8s} {'pull ms':>8s} {'pull it':>8s} "
+          f"{'release ms':>10s} {'release it':>10s} {'startup s':>9s}")
+    for name, r in results.items():
+        ph = r["phases"]
+        print(f"{name:38s} {r['tets']:5d} {r['median_step_ms']:10.1f} {r['p90_step_ms']:8.1f} "
+              f"{ph['pull']['median_ms']:8.1f} {ph['pull']['mean_iterations']:8.2f} "
+              f"{ph['release']['median_ms']:10.1f} {ph['release']['mean_iterations']:10.2f} {r['startup_s']:9.1f}")
+    base = results["default (3k tets, shifted Hessian)"]["median_step_ms"]
+    for name, r in results.items():
+        print(f"  ratio {name} / default: {r['median_step_ms'] / base:.2f}")
+
+    inputs = [(10, 10), (30, 30), (25, 5), (5, 25), (18, 27)]
+    ref_params = InchwormParams(target_tets=6000 if args.quick else 20000, tolerance=1e-9, warm_start_grid=4)
+    quick = deltas(InchwormParams(), inputs)
+    ref = deltas(ref_params, inputs)
+    err = quick - ref
+    print(f"\nquick setting (3k tets, tol 1e-6) vs reference ({ref_params.target_tets} tets, tol 1e-9):")
+    print(f"{'l1,l2 mm':>10s} {'dy1 mm':>8s} {'ref':>8s} {'dy2 mm':>8s} {'ref':>8s} {'dth deg':>8s} {'ref':>8s}")
+    for (l1, l2), q, r in zip(inputs, quick, ref):
+        print(f"{l1:4.0f},{l2:4.0f}  {q[0]:8.3f} {r[0]:8.3f} {q[1]:8.3f} {r[1]:8.3f} {q[2]:8.3f} {r[2]:8.3f}")
+    print(f"max |error|: dy {np.abs(err[:, :2]).max():.3f} mm, dtheta {np.abs(err[:, 2]).max():.3f} deg")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"steps": steps, "threads": threads, "configurations": results,
+                       "accuracy": {"inputs_mm": inputs, "quick": quick.tolist(), "reference": ref.tolist(),
+                                    "reference_tets": ref_params.target_tets}}, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
