@@ -65,20 +65,30 @@ class _StiffnessDampingTerm:
         self.scale = 0.0
         self.x_n = None
         self.K_data = None
-        self._upper = self._diag = None
+        self._upper = self._diag = self._captured_at = None
 
     def set_step(self, x_n, scale):
         self.x_n = x_n.ravel().copy()
         self.scale = float(scale)
         self.K_data = None
+        self._captured_at = None
 
     def capture(self, assembler, data, x):
-        if self.scale and np.array_equal(x.ravel(), self.x_n):
-            self.K_data = data.copy()
-            n = len(assembler.indptr) - 1
-            self._upper = sp.csr_matrix((self.K_data, assembler.cols, assembler.indptr), shape=(n, n))
-            self._diag = np.zeros(n)
-            self._diag[assembler.rows[assembler.diagonal_slots]] = self.K_data[assembler.diagonal_slots]
+        """Take Kₙ from the first matrix Newton assembles in this step (and again from a
+        re-assembly at the same point, i.e. the SPD-projected matrix)."""
+        if not self.scale:
+            return
+        x = x.ravel()
+        if self.K_data is None or (self._captured_at is not None and np.array_equal(x, self._captured_at)):
+            self.set_matrix(assembler, data)
+            self._captured_at = x.copy()
+
+    def set_matrix(self, assembler, data):
+        self.K_data = data.copy()
+        n = len(assembler.indptr) - 1
+        self._upper = sp.csr_matrix((self.K_data, assembler.cols, assembler.indptr), shape=(n, n))
+        self._diag = np.zeros(n)
+        self._diag[assembler.rows[assembler.diagonal_slots]] = self.K_data[assembler.diagonal_slots]
 
     def _matvec(self, u):
         """Kₙ u from the upper triangle: U u + Uᵀ u − diag(U) u."""
@@ -198,6 +208,13 @@ class ImplicitEuler:
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
+        if self.rayleigh_stiffness and self._targets_moved(x_n):
+            # Newton's first iterate is not xₙ: assemble Kₙ at xₙ here (one extra Hessian).
+            terms, constraints, _ = self.newton._components()
+            assembler = self.newton._assembler_for(terms, constraints)
+            self.body.compute_element_hessians()
+            self._damping.set_matrix(assembler, assembler.element_data())
+            self._damping._captured_at = x_n.ravel().copy()
         try:
             result = self.newton.minimize(where)
         except SolverDivergedError as exc:
@@ -217,6 +234,10 @@ class ImplicitEuler:
         self.time += self.dt
         self.steps += 1
         return result
+
+    def _targets_moved(self, x_n):
+        return any(d.enabled and not np.array_equal(d.targets, x_n[d.vertices])
+                   for d in self.scene.components if isinstance(d, Dirichlet))
 
     def run(self, n_steps, callback=None):
         """Take ``n_steps`` steps; ``callback(integrator, result)`` after each. Returns the results."""

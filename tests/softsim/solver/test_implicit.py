@@ -77,3 +77,20 @@ def test_invalid_parameters_are_rejected():
         ImplicitEuler(scene, 0.0)
     with pytest.raises(ValueError, match="Rayleigh"):
         ImplicitEuler(scene, 0.01, rayleigh_mass=-1.0)
+
+
+def test_prescribed_motion_with_stiffness_damping():
+    """Moving a fixed region's targets between steps (a driven clamp) works with Rayleigh
+    stiffness damping, whose Kₙ must then be assembled at xₙ rather than at Newton's first iterate."""
+    scene = cantilever((10, 1, 1), youngs_modulus=E_BEAM, poisson_ratio=0.3, gravity=0.0)
+    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=1.0, rayleigh_stiffness=0.01, newton_iterations=5,
+                               tolerance=1e-8)
+    clamp = scene.clamp
+    start = clamp.targets.copy()
+    for k in range(1, 6):
+        clamp.set_targets(start + np.array([0.0, 0.0, 1e-3 * k]))   # raise the clamp 1 mm per step
+        result = integrator.step()
+        assert result.converged
+    assert np.allclose(scene.body.positions[clamp.vertices], start + [0.0, 0.0, 5e-3])
+    tip = np.isclose(scene.body.rest_positions[:, 0], 0.1)
+    assert 0 < scene.displacements[tip, 2].mean() < 5e-3     # the free end lags behind the clamp
