@@ -42,7 +42,7 @@ def run(args) -> int:
     from ..experiment.collect import TrajectorySpec, collect_many
     from ..experiment.config import load_config
     from ..experiment.executors import make_executor
-    from ..experiment.plan import lattice_settings, robot_settings
+    from ..experiment.plan import coverage_lattice_settings, robot_settings
 
     config = load_config(args.config)
     if args.robot:
@@ -56,7 +56,7 @@ def run(args) -> int:
             start = tuple(float(v) for v in args.start.split(","))
         except ValueError:
             raise ConfigError(f"--start must be Y1,Y2,THETA (mm, mm, deg), got {args.start!r}") from None
-    options = {"lattice": lattice_settings(config), **c.map_tracking} if args.policy == "map-tracking" else {}
+    options = {"lattice": coverage_lattice_settings(config), **c.map_tracking} if args.policy == "map-tracking" else {}
     specs = [TrajectorySpec(name=f"{args.policy}-seed{seed}", policy=args.policy, steps=args.steps, seed=seed,
                             start_pose=start, input_low_mm=c.input_low_mm, input_high_mm=c.input_high_mm,
                             robot=robot_settings(config), policy_options=options,

@@ -33,7 +33,10 @@ def run(args) -> int:
     trajectories = read_named(args.data)
     model, info = train_dl(trajectories, config.learning, low, high)
     path = save_model(model, args.out)
-    coverage = {n: coverage_of(model, t, config.learning.coverage_threshold) for n, t in trajectories.items()}
+    from ..experiment.plan import coverage_lattice
+
+    lattice = coverage_lattice(config)
+    coverage = {n: coverage_of(model, t, config.learning.coverage_threshold, lattice) for n, t in trajectories.items()}
     print(json.dumps({"model": str(path), "trajectories": info["pairs"], "nodes": info["nodes"],
                       "passes": config.learning.passes, "wall_s": round(info["wall_s"], 3),
                       "coverage_theta0": {n: round(c["slice"], 4) for n, c in coverage.items()}}))

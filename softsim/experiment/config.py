@@ -43,6 +43,9 @@ naming the valid keys.
     ``a``, ``alpha``, ``p``, ``ts`` (float) -- the constants of eqs 3-4 (0.5, 1.5, 10, 1).
     ``combination`` (str)     -- weight combination of eq 11: ``"max"`` (paper) or ``"sum"``.
     ``coverage_threshold`` (float) -- activation above which a node counts as excited.
+    ``coverage_lattice_spacing`` (float) -- spacing of the lattice on which excitation and coverage
+                                 are measured (the report, Figs 4-5) and which the map-tracking
+                                 policy fills; width = spacing (paper: 0.15, the model's lattice).
     ``estimator_b`` (float)   -- the estimator constant b of eq 12 (must satisfy -1/Ts < b < 0).
 ``[evaluation]``
     ``baselines`` (list of str) -- baselines to fit: any of ``tree, tree_ensemble, gpr,
@@ -121,6 +124,7 @@ class LearningSection:
     ts: float = 1.0
     combination: str = "max"
     coverage_threshold: float = 0.5
+    coverage_lattice_spacing: float = 0.15
     estimator_b: float = -0.8
 
 
@@ -338,6 +342,10 @@ def _check_values(cfg, source):
         fail("[learning] needs eta >= 0, passes >= 1, ts > 0, p > 0, alpha > 0")
     if not -1.0 / le.ts < le.estimator_b < 0.0:
         fail(f"[learning] estimator_b = {le.estimator_b} must satisfy -1/ts < b < 0 (eq 12)")
+    for key in ("lattice_spacing", "coverage_lattice_spacing"):
+        n = (le.lattice_high - le.lattice_low) / getattr(le, key)
+        if getattr(le, key) <= 0 or abs(n - round(n)) > 1e-9:
+            fail(f"[learning] {key} = {getattr(le, key)} must divide lattice_high - lattice_low")
     if le.combination not in ("max", "sum"):
         fail(f"[learning] combination = {le.combination!r}; valid: max, sum")
     if not 0.0 < le.coverage_threshold < 1.0:

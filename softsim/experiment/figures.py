@@ -155,10 +155,12 @@ def make_figures(model, train_trajectories: dict, test_trajectories: dict, confi
         trajectory: the first of each), ``increments`` (shortest test trajectory), ``rollout``
         (shortest test trajectory with at least 20 steps, else the shortest) and ``paths``.
     """
+    from .plan import coverage_lattice
     from .train import coverage_of, excitation_of
 
     out, dpi = Path(out_dir), config.figures.dpi
     threshold = config.learning.coverage_threshold
+    lattice = coverage_lattice(config)
     figures = {}
     by_policy = {}
     for name, traj in train_trajectories.items():
@@ -167,9 +169,9 @@ def make_figures(model, train_trajectories: dict, test_trajectories: dict, confi
         maps = []
         for policy, label in (("random", "random input"), ("map-tracking", "map-tracking input")):
             name, traj = by_policy[policy]
-            maps.append((f"{label}: {name}, {traj.n_steps} steps", excitation_of(model, traj),
-                         coverage_of(model, traj, threshold)))
-        figures["excitation"] = {"path": plot_excitation_maps(maps, model.lattice, threshold,
+            maps.append((f"{label}: {name}, {traj.n_steps} steps", excitation_of(model, traj, lattice),
+                         coverage_of(model, traj, threshold, lattice)))
+        figures["excitation"] = {"path": plot_excitation_maps(maps, lattice, threshold,
                                                               out / "excitation_theta0.png", dpi),
                                  "title": "Excitation of the RBF nodes at θ = 0 (paper Figs 4-5)"}
     if test_trajectories:

@@ -30,12 +30,25 @@ def lattice_settings(config: ExperimentConfig) -> dict:
             "width": le.eta if le.eta > 0 else None}
 
 
+def coverage_lattice_settings(config: ExperimentConfig) -> dict:
+    """The lattice of the excitation maps and of the map-tracking policy (``coverage_lattice_spacing``)."""
+    le = config.learning
+    return {"low": le.lattice_low, "high": le.lattice_high, "spacing": le.coverage_lattice_spacing, "width": None}
+
+
+def coverage_lattice(config: ExperimentConfig):
+    """:class:`learning.rbf.RBFLattice` of :func:`coverage_lattice_settings`."""
+    from learning.rbf import RBFLattice
+
+    return RBFLattice(**coverage_lattice_settings(config))
+
+
 def trajectory_plan(config: ExperimentConfig) -> dict:
     """``{"train": [TrajectorySpec, ...], "test": [TrajectorySpec, ...]}`` for ``config``."""
     c, seed = config.collection, config.experiment.seed
     common = dict(start_pose=tuple(c.start_pose), input_low_mm=c.input_low_mm, input_high_mm=c.input_high_mm,
                   robot=robot_settings(config), chunk_steps=c.chunk_steps, on_failure=c.on_failure)
-    map_options = {"lattice": lattice_settings(config), **c.map_tracking}
+    map_options = {"lattice": coverage_lattice_settings(config), **c.map_tracking}
     train = [TrajectorySpec(f"train-random-{i}", "random", c.train_steps, seed + i, **common)
              for i in range(1, c.train_random + 1)]
     train += [TrajectorySpec(f"train-map-{i}", "map-tracking", c.train_steps, seed + 100 + i,

@@ -79,8 +79,10 @@ def write_report(summary: dict, out_dir) -> Path:
         cov = s["coverage"].get(t["name"])
         cov_text = (f"{100 * cov['slice']:.1f}% | {100 * cov['whole']:.1f}%" if cov else " | ")
         lines.append(f"| {t['name']} | {t['role']} | {t['policy']} | {t['steps']} | {t['seed']} | {cov_text} |")
-    lines += ["", f"Coverage = fraction of RBF nodes whose maximum activation along the trajectory is at least "
-                  f"{s['coverage_threshold']:g}.", ""]
+    cl = s.get("coverage_lattice", {})
+    lines += ["", f"Coverage = fraction of the nodes of the {cl.get('nodes', '?')}-node lattice (spacing "
+                  f"{cl.get('spacing', '?')}, normalised units) whose maximum activation along the trajectory is "
+                  f"at least {s['coverage_threshold']:g}.", ""]
     lines += ["## Table I: error E of the one-step increment (normalised units)", "",
               table_markdown(s["table1"]), "",
               "E = sqrt(Σ (f̂(x) − (x[k+1] − x[k]))² / k) per state on data normalised to [−1.2, 1.2] "

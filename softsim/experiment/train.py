@@ -88,19 +88,24 @@ def load_model(path):
     return _load(path)
 
 
-def excitation_of(model, trajectory) -> np.ndarray:
-    """Each lattice node's maximum activation along ``trajectory`` (k_j of eq 11), shape (N,)."""
+def excitation_of(model, trajectory, lattice=None) -> np.ndarray:
+    """Each node's maximum activation along ``trajectory`` (k_j of eq 11), shape (N,).
+
+    ``lattice`` (default the model's) must span the same normalised box as the model's, whose
+    input normaliser maps the trajectory's Z into it.
+    """
     from learning.excitation import max_activation
 
     Z, _ = trajectory.pairs()
-    return max_activation(model.lattice, model.normalise_inputs(Z), model.cutoff)
+    return max_activation(lattice or model.lattice, model.normalise_inputs(Z), model.cutoff)
 
 
-def coverage_of(model, trajectory, threshold: float) -> dict:
+def coverage_of(model, trajectory, threshold: float, lattice=None) -> dict:
     """Coverage of the lattice (``whole``) and of its theta = 0 plane (``slice``) by ``trajectory``."""
     from learning.excitation import coverage
 
-    return coverage(excitation_of(model, trajectory), threshold, model.lattice, slice_axis=2, slice_value=0.0)
+    lattice = lattice or model.lattice
+    return coverage(excitation_of(model, trajectory, lattice), threshold, lattice, slice_axis=2, slice_value=0.0)
 
 
 def _named(trajectories) -> dict:
