@@ -6,9 +6,11 @@
 
 Beam 0.1 × 0.01 × 0.01 m as 88 × 6 × 6 hex cells = 19,008 tets (stable neo-Hookean, E = 5 MPa,
 ν = 0.3, ρ = 1100 kg/m³), clamped at x = 0, gravity, dt = 0.01 s, Rayleigh mass 0.1 /s and
-stiffness 0.01 s. Per step: one Newton iteration (SOFA's linearised EulerImplicitSolver) with the
-linear system solved by PARDISO (exact), splu (exact), or CG to relative residual 1e-5; and a
-"newton ≤ 3, tol 1e-5" variant that solves the nonlinear step. The first steps (pattern build,
+stiffness 0.01 s, plus a tip load of ±(beam weight) at 2 Hz so the beam keeps moving. Per step: exactly one Newton iteration (SOFA's linearised EulerImplicitSolver: one
+assembly, factorisation and solve per step, whatever the residual) with the linear system solved
+by PARDISO (exact), splu (exact), or CG to relative residual 1e-5; and a "newton ≤ 3, tol 1e-5"
+variant that solves the nonlinear step to a relative residual of 1e-5 (0 iterations once the beam
+is at rest). The first steps (pattern build,
 symbolic analysis, kernel compile) are excluded.
 """
 import sys
@@ -27,19 +29,27 @@ import numpy as np  # noqa: E402
 from _fem_common import PhaseTimer, cantilever_scene, load_average  # noqa: E402
 
 
-def bench(solver_name, steps, newton_iterations=1, tolerance=1e-5, cells=(88, 6, 6)):
+def bench(solver_name, steps, newton_iterations=1, tolerance=0.0, cells=(88, 6, 6)):
     from softsim.solver import ImplicitEuler
     scene = cantilever_scene(cells)
     integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
                                newton_iterations=newton_iterations, tolerance=tolerance, linear_solver=solver_name)
     if solver_name == "cg":
         integrator.newton.linear.tolerance = 1e-5
-    integrator.run(2)  # warm-up: pattern, symbolic analysis, kernels
+    from softsim.forces import PointLoad
+    tip_vertices = np.flatnonzero(np.isclose(scene.body.rest_positions[:, 0], 0.1))
+    weight = float(scene.body.masses.sum()) * 9.81
+    load = scene.add(PointLoad(tip_vertices, (0.0, 0.0, 0.0)))
+
+    def drive(integrator, result):  # tip load ±weight at 2 Hz: the beam never comes to rest
+        load.force[:, 2] = weight / len(tip_vertices) * np.sin(2 * np.pi * 2.0 * integrator.time)
+
+    integrator.run(2, drive)  # warm-up: pattern, symbolic analysis, kernels
     timer = PhaseTimer()
     timer.install(integrator.newton)
     its = 0
     t0 = time.perf_counter()
-    for r in integrator.run(steps):
+    for r in integrator.run(steps, drive):
         its += r.iterations
     wall = time.perf_counter() - t0
     tip = np.isclose(scene.body.rest_positions[:, 0], 0.1)
@@ -69,8 +79,8 @@ def main():
     for s in solvers:
         rows.append(bench(s, steps if s != "splu" else max(5, steps // 5)))
         print(f"  {s}: {rows[-1]['steps_per_s']:.1f} steps/s", flush=True)
-    rows.append(bench("pardiso", max(5, steps // 2), newton_iterations=3))
-    print("\nimplicit Euler, dt = 0.01 s, 19,008-tet beam")
+    rows.append(bench("pardiso", max(5, steps // 2), newton_iterations=3, tolerance=1e-5))
+    print("\nimplicit Euler, dt = 0.01 s, 19,008-tet beam (times per step in ms)")
     print(f"{'solver':8} {'newton≤':>7} {'steps':>5} {'steps/s':>8} {'ms/step':>8} {'newton/step':>11} "
           f"{'assembly':>9} {'factor':>7} {'solve':>7} {'eval':>7} {'tip mm':>8}")
     for r in rows:

@@ -28,6 +28,9 @@ from .newton import Newton
 from .result import SolveResult
 
 
+ROUNDOFF_RESIDUAL = 1e-9  #: relative residual below which a failed line search still accepts the step
+
+
 class _InertiaTerm:
     """1/(2h²)‖x − x̃‖²_M + α/(2h)‖x − xₙ‖²_M, with a diagonal Hessian (Newton ``extra_terms``)."""
 
@@ -218,11 +221,15 @@ class ImplicitEuler:
         try:
             result = self.newton.minimize(where)
         except SolverDivergedError as exc:
-            out_of_iterations = len(exc.residual_history) == self.newton.max_iterations + 1
-            if self.require_convergence or not out_of_iterations:
+            history = list(exc.residual_history)
+            out_of_iterations = len(history) == self.newton.max_iterations + 1
+            # A residual at round-off level cannot be reduced further, so the line search may fail
+            # there (e.g. a body at rest with tolerance 0): the step is as converged as it gets.
+            at_roundoff = bool(history) and history[-1] <= ROUNDOFF_RESIDUAL
+            if not at_roundoff and (self.require_convergence or not out_of_iterations):
                 raise
-            result = SolveResult(converged=False, iterations=self.newton.max_iterations,
-                                 residual_history=list(exc.residual_history))
+            result = SolveResult(converged=bool(history) and history[-1] <= self.newton.tolerance,
+                                 iterations=len(history) - 1, residual_history=history)
             result.energy = self._incremental_potential()
         x = self.body.positions
         if not np.all(np.isfinite(x)):
