@@ -213,8 +213,7 @@ class Inchworm:
                     self.scene.solve_static(f"warm-start library ({grid[i] / MM:.1f}, {grid[j] / MM:.1f}) mm: ")
                     shapes[i, j] = self.body.positions
             self._library = (grid, shapes)
-            self.reset()
-            self.body.positions = saved
+            self._restore(saved)  # positions and the fixed boxes' targets
         return self._library
 
     def _pull_guess(self, l1, l2):

@@ -85,6 +85,18 @@ def test_checkpoint_resumes_bit_for_bit(robot):
     assert np.array_equal(a, b)
 
 
+def test_first_step_after_a_checkpoint_restore_builds_its_warm_start_library_in_place():
+    """A fresh robot restored to a moved pose must pull from there (its warm-start library is built
+    lazily at the origin and must not leave the fixed boxes behind)."""
+    a = Inchworm(InchwormParams(target_tets=2000, warm_start_grid=3))
+    a.step(20 * MM, 25 * MM)
+    checkpoint = a.get_checkpoint()
+    expected = a.step(24 * MM, 20 * MM).state
+    b = Inchworm(InchwormParams(target_tets=2000, warm_start_grid=3))
+    b.set_checkpoint(checkpoint)
+    assert np.array_equal(b.step(24 * MM, 20 * MM).state, expected)
+
+
 def test_hundred_random_steps_stay_stable(robot):
     robot.reset()
     rng = np.random.default_rng(7)
