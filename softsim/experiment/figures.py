@@ -48,11 +48,11 @@ def plot_excitation_maps(maps, lattice, threshold, path, dpi=120):
     from learning.excitation import plot_excitation_slice
 
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(maps), figsize=(5.2 * len(maps), 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(maps), figsize=(6.0 * len(maps), 4.8), squeeze=False, layout="constrained")
     for ax, (label, k, cov) in zip(axes[0], maps):
         plot_excitation_slice(k, lattice, threshold=threshold, ax=ax,
-                              title=f"{label}\n{100 * cov['slice']:.0f}% of the θ = 0 map excited "
-                                    f"({100 * cov['whole']:.0f}% of the lattice)")
+                              title=f"{label}\n{100 * cov['slice']:.0f}% of the θ = 0 map excited\n"
+                                    f"({100 * cov['whole']:.0f}% of the whole lattice, k ≥ {threshold:g})")
         ax.set_xlabel("l1 (normalised)")
         ax.set_ylabel("l2 (normalised)")
     return _save(fig, path, dpi)

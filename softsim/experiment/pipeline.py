@@ -157,13 +157,18 @@ def qualitative_checks(coverage, table1, plan) -> dict:
       performance").
     """
     checks = {}
-    rnd = [coverage[s.name]["slice"] for s in plan["train"] if s.policy == "random"]
-    mt = [coverage[s.name]["slice"] for s in plan["train"] if s.policy == "map-tracking"]
-    if rnd and mt:
-        r, m = sum(rnd) / len(rnd), sum(mt) / len(mt)
-        checks["coverage"] = {"passed": m > r, "random": r, "map_tracking": m,
+    def mean(policy, key):
+        values = [coverage[s.name][key] for s in plan["train"] if s.policy == policy]
+        return sum(values) / len(values) if values else None
+
+    r, m = mean("random", "slice"), mean("map-tracking", "slice")
+    if r is not None and m is not None:
+        rw, mw = mean("random", "whole"), mean("map-tracking", "whole")
+        checks["coverage"] = {"passed": m > r, "random": r, "map_tracking": m, "random_whole": rw,
+                              "map_tracking_whole": mw,
                               "text": f"map-tracking input covers more of the θ = 0 map than random input "
-                                      f"({100 * m:.0f}% vs {100 * r:.0f}%, mean over training trajectories)"}
+                                      f"({100 * m:.0f}% vs {100 * r:.0f}%, mean over training trajectories; "
+                                      f"whole lattice {100 * mw:.0f}% vs {100 * rw:.0f}%)"}
     ranks, ratios = [], []
     for row in table1:
         values = {k: v for k, v in row.items() if k in PAPER_MODELS and v is not None}
