@@ -17,7 +17,9 @@ M (1/h² + α/h)) and the stiffness-damping term (Hessian β/h Kₙ, the matrix 
 iteration of the step). With ``newton_iterations=1`` and a step that starts at xₙ this is exactly
 SOFA's linearised Euler step; more iterations solve the nonlinear step to ``tolerance``.
 Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEuler.velocities` (also set as
-``scene.velocities``).
+``scene.velocities``). Prescribed (Dirichlet) positions are applied to xₙ at the start of a step,
+so a moved fixed region jumps to its new targets before the step and its vertices have zero
+velocity within that step.
 """
 import numpy as np
 import scipy.sparse as sp
@@ -211,13 +213,6 @@ class ImplicitEuler:
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
-        if self.rayleigh_stiffness and self._targets_moved(x_n):
-            # Newton's first iterate is not xₙ: assemble Kₙ at xₙ here (one extra Hessian).
-            terms, constraints, _ = self.newton._components()
-            assembler = self.newton._assembler_for(terms, constraints)
-            self.body.compute_element_hessians()
-            self._damping.set_matrix(assembler, assembler.element_data())
-            self._damping._captured_at = x_n.ravel().copy()
         try:
             result = self.newton.minimize(where)
         except SolverDivergedError as exc:
@@ -241,10 +236,6 @@ class ImplicitEuler:
         self.time += self.dt
         self.steps += 1
         return result
-
-    def _targets_moved(self, x_n):
-        return any(d.enabled and not np.array_equal(d.targets, x_n[d.vertices])
-                   for d in self.scene.components if isinstance(d, Dirichlet))
 
     def run(self, n_steps, callback=None):
         """Take ``n_steps`` steps; ``callback(integrator, result)`` after each. Returns the results."""

@@ -81,7 +81,7 @@ def test_invalid_parameters_are_rejected():
 
 def test_prescribed_motion_with_stiffness_damping():
     """Moving a fixed region's targets between steps (a driven clamp) works with Rayleigh
-    stiffness damping, whose Kₙ must then be assembled at xₙ rather than at Newton's first iterate."""
+    stiffness damping (the targets are applied at the start of the step, where Kₙ is taken)."""
     scene = cantilever((10, 1, 1), youngs_modulus=E_BEAM, poisson_ratio=0.3, gravity=0.0)
     integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=1.0, rayleigh_stiffness=0.01, newton_iterations=5,
                                tolerance=1e-8)
