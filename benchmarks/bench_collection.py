@@ -3,7 +3,8 @@
 Runs one random-input trajectory with the robot of a config (default: the quick preset) in this
 process, single-threaded by default (as each parallel worker runs), and reports the per-step
 median / mean / p90 wall time, then extrapolates the collection stage of the quick and paper
-presets as ``median step time x total steps / workers``.
+presets as ``median step time x total steps / workers`` (and with the mean step time, which
+long solves of hard steps pull above the median). The robot-step time excludes the policy.
 
     python benchmarks/bench_collection.py               # 500 steps
     python benchmarks/bench_collection.py --quick       # 30 steps (< 1 min)
@@ -55,14 +56,17 @@ def main(argv=None):
         c = load_config(preset).collection
         total = c.train_steps * (c.train_random + c.train_map_tracking) + sum(c.test_steps)
         row["extrapolated"][preset] = {"steps": total, "workers": c.workers,
-                                       "collection_s": row["median_step_s"] * total / c.workers}
+                                       "collection_s": row["median_step_s"] * total / c.workers,
+                                       "collection_s_from_mean": row["mean_step_s"] * total / c.workers}
     print(f"robot={row['robot']} target_tets={row['target_tets']} mode={row['mode']} threads={args.threads}")
     print(f"{'steps':>6} {'median ms':>10} {'mean ms':>9} {'p90 ms':>8} {'wall s':>8}")
     print(f"{steps:>6} {1e3 * row['median_step_s']:>10.2f} {1e3 * row['mean_step_s']:>9.2f} "
           f"{1e3 * row['p90_step_s']:>8.2f} {row['wall_s']:>8.1f}")
-    print(f"\n{'preset':>6} {'steps':>7} {'workers':>7} {'collection (extrapolated)':>26}")
+    print(f"\nextrapolated with this robot's median step ({row['robot']}, target_tets={row['target_tets']}):")
+    print(f"{'preset':>6} {'steps':>7} {'workers':>7} {'median x steps / workers':>25} {'mean x steps / workers':>23}")
     for preset, e in row["extrapolated"].items():
-        print(f"{preset:>6} {e['steps']:>7} {e['workers']:>7} {e['collection_s'] / 60:>22.1f} min")
+        print(f"{preset:>6} {e['steps']:>7} {e['workers']:>7} {e['collection_s'] / 60:>21.1f} min "
+              f"{e['collection_s_from_mean'] / 60:>19.1f} min")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(row, fh, indent=2)
