@@ -63,9 +63,9 @@ class PardisoSolver:
             # told where it is; remember the library found the first time.
             os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
             _set_mkl_threads(solver.libmkl)
+            solver.set_iparm(1, 1)        # use the settings below, not PARDISO's defaults (which
+            solver.set_iparm(2, 2)        # add 2 iterative-refinement steps to every solve); METIS
             if mtype == -2:
-                solver.set_iparm(1, 1)    # use the settings below, not PARDISO's defaults
-                solver.set_iparm(2, 2)    # nested-dissection ordering (METIS)
                 solver.set_iparm(10, 8)   # pivot perturbation 1e-8
                 solver.set_iparm(21, 1)   # Bunch-Kaufman 1x1 and 2x2 pivoting
             solver._check_A(K)
