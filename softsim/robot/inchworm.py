@@ -198,7 +198,10 @@ class Inchworm:
         by continuation along the grid. A step's pull phase starts from the bilinear
         interpolation of the four surrounding shapes (moved rigidly to the current pose), which
         leaves Newton a few iterations. The warm start depends only on (l1, l2), so a run that
-        resumes from a checkpoint repeats the uninterrupted one bit for bit."""
+        resumes from a checkpoint repeats the uninterrupted one bit for bit. The library is
+        cached on disk (see :meth:`_library_path`), so later robots start at once."""
+        if self._library is None:
+            self._library = self._load_library()
         if self._library is None:
             saved = self.body.positions
             n = max(2, int(self.params.warm_start_grid))
@@ -213,8 +216,49 @@ class Inchworm:
                     self.scene.solve_static(f"warm-start library ({grid[i] / MM:.1f}, {grid[j] / MM:.1f}) mm: ")
                     shapes[i, j] = self.body.positions
             self._library = (grid, shapes)
+            self._store_library()
             self._restore(saved)  # positions and the fixed boxes' targets
         return self._library
+
+    def _library_path(self):
+        """Cache file of the warm-start library: keyed by the mesh, the materials and the solver
+        settings, next to the mesh cache (``$SOFTSIM_CACHE_DIR``)."""
+        import hashlib
+
+        from .. import __version__
+        from ..mesh.cache import cache_dir
+        p = self.params
+        h = hashlib.sha256()
+        for a in (self.mesh.vertices, self.mesh.tets, self.mesh.regions):
+            h.update(np.ascontiguousarray(a).tobytes())
+        h.update(repr((__version__, p.grid_youngs_modulus, p.end_youngs_modulus, p.poisson_ratio, p.density,
+                       p.max_shortening_mm, p.warm_start_grid, p.tolerance, p.hessian, p.linear_solver,
+                       p.body)).encode())
+        return cache_dir() / "warm_start" / f"{h.hexdigest()}.npz"
+
+    def _load_library(self):
+        path = self._library_path()
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                grid, shapes = f["grid"], f["shapes"]
+            if shapes.shape[2:] == self.mesh.vertices.shape:
+                return grid, shapes
+        except (OSError, KeyError, ValueError):
+            pass
+        return None
+
+    def _store_library(self):
+        import os
+        import tempfile
+        path = self._library_path()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, grid=self._library[0], shapes=self._library[1])
+            os.replace(tmp, path)
+        except OSError:
+            pass  # a read-only cache only costs the start-up time
 
     def _pull_guess(self, l1, l2):
         """Bilinear interpolation of the library at (l1, l2), in the rest placement."""
