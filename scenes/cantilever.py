@@ -22,7 +22,6 @@ Linear tetrahedra are stiff in bending: the FEM deflection approaches beam theor
 the mesh is refined (about 7 % short at the default 80×8×8 cells, within 3 % at 120×12×12 with
 ν = 0; see tests/softsim/solver/test_cantilever.py).
 """
-import argparse
 import time
 from pathlib import Path
 
@@ -113,10 +112,5 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("out/cantilever"))
-    parser.add_argument("--steps", type=int, default=None)
-    args = parser.parse_args()
-    from tqdm import tqdm
-    from softsim.commands.run import format_summary
-    print(format_summary(run(args.out, steps=args.steps, progress=tqdm)))
+    from softsim.commands.run import script_main
+    script_main(run, "out/cantilever", __doc__)

@@ -17,7 +17,6 @@ StaticSolver                                   scene.solve_static()
 (default 10) up to 20 mm, writes a VTU per increment with a ParaView ``.pvd`` index, a PNG of
 the bent finger coloured by displacement, and prints the tip position and the cable tension.
 """
-import argparse
 import json
 from pathlib import Path
 
@@ -98,10 +97,5 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("out/finger"))
-    parser.add_argument("--steps", type=int, default=None)
-    args = parser.parse_args()
-    from tqdm import tqdm
-    from softsim.commands.run import format_summary
-    print(format_summary(run(args.out, steps=args.steps, progress=tqdm)))
+    from softsim.commands.run import script_main
+    script_main(run, "out/finger", __doc__)

@@ -15,7 +15,6 @@ the start of each step.
 The default inputs walk straight, turn left, walk, turn right (a fixed schedule); call
 ``run(out_dir, steps, inputs="random", seed=S)`` or pass an (N, 2) array of inputs in mm.
 """
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -96,14 +95,12 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
             "path_plot": str(out_dir / "path.png"), "animation": str(out_dir / "walk.gif")}
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("out/inchworm_walk"))
-    parser.add_argument("--steps", type=int, default=None)
-    parser.add_argument("--random", action="store_true", help="uniform random inputs in [0, 30] mm")
+def _arguments(parser):
+    parser.add_argument("--inputs", choices=("schedule", "random"), default="schedule",
+                        help="the walking/turning schedule or uniform random inputs in [0, 30] mm")
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
-    from tqdm import tqdm
-    from softsim.commands.run import format_summary
-    print(format_summary(run(args.out, steps=args.steps, progress=tqdm,
-                             inputs="random" if args.random else "schedule", seed=args.seed)))
+
+
+if __name__ == "__main__":
+    from softsim.commands.run import script_main
+    script_main(run, "out/inchworm_walk", __doc__, _arguments)

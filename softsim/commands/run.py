@@ -72,6 +72,24 @@ def format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def script_main(run_function, default_out, doc: str = "", extra_arguments=None) -> None:
+    """The ``if __name__ == "__main__":`` body of a scene script: parse ``--out`` and ``--steps``
+    (plus ``extra_arguments(parser)``), run with a progress bar, print the summary. Extra
+    arguments are passed to ``run_function`` as keyword arguments."""
+    import argparse
+
+    from tqdm import tqdm
+
+    parser = argparse.ArgumentParser(description=(doc or "").split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path(default_out))
+    parser.add_argument("--steps", type=int, default=None)
+    if extra_arguments:
+        extra_arguments(parser)
+    args = vars(parser.parse_args())
+    out, steps = args.pop("out"), args.pop("steps")
+    print(format_summary(run_function(out, steps=steps, progress=tqdm, **args)))
+
+
 def run(args) -> int:
     from .. import init
 
