@@ -83,7 +83,13 @@ class PardisoSolver:
         try:
             solver._call_pardiso(K_upper, np.zeros((K_upper.shape[0], 1)))
         except self._error as exc:
-            del self._solvers[(pattern_id, mtype)]  # PARDISO's handle is unusable after an error
+            # PARDISO's handle is unusable after an error: release its memory (else every failed
+            # Cholesky leaks a factorisation) and analyse afresh next time
+            del self._solvers[(pattern_id, mtype)]
+            try:
+                solver.free_memory(everything=True)
+            except self._error:
+                pass
             if mtype == 2 and "-4" in str(exc):
                 f.negative_eigenvalues = -1
                 f.solve = None
