@@ -46,10 +46,12 @@ class FixedRegion(Dirichlet):
             raise ValueError(f"{self.name}: the fixed region selects no vertex"
                              + (f" (box {self.box[0].tolist()}..{self.box[1].tolist()} m)" if self.box else ""))
         self.targets = body.positions[self.vertices]
+        self._committed = self._requested = self.targets.copy()
 
     def enable(self):
         """Fix the vertices where they are now."""
         self.targets = self.body.positions[self.vertices]
+        self._committed = self._requested = self.targets.copy()
         self.enabled = True
 
     def disable(self):
@@ -57,9 +59,19 @@ class FixedRegion(Dirichlet):
         self.enabled = False
 
     def set_targets(self, targets):
-        """Move the fixed vertices to prescribed positions (n_fixed, 3) at the next solve."""
+        """Move the fixed vertices to prescribed positions (n_fixed, 3) at the next solve. If that
+        solve needs load steps, the targets move there in increments from where the vertices
+        are now."""
         targets = np.asarray(targets, float).reshape(len(self.vertices), 3)
+        self._committed = self.body.positions[self.vertices]
+        self._requested = targets.copy()
         self.targets = targets.copy()
+
+    def set_load_fraction(self, fraction):
+        self.targets = self._committed + fraction * (self._requested - self._committed)
+
+    def commit(self):
+        self._committed = self._requested = self.targets.copy()
 
 
 def FixedBox(lo, hi, enabled=True, name="fixed_box") -> FixedRegion:

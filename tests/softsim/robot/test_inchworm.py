@@ -110,3 +110,13 @@ def test_hundred_random_steps_stay_stable(robot):
     steps = np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)
     assert steps.max() < 60 * MM, "no step moves the body more than half its length"
     assert np.allclose(robot.body.positions[:, 2], robot.mesh.vertices[:, 2], atol=1e-9), "stays on the floor"
+
+
+def test_warm_start_does_not_change_the_motion(robot):
+    """Without the warm-start library the release must cope with the foot being set down flat (a
+    prescribed jump of the fixed rear box, load-stepped) — and land in the same place."""
+    cold = Inchworm(InchwormParams(target_tets=2000, warm_start=False))
+    d_warm, _ = delta(robot, 24, 27)
+    d_cold, result = delta(cold, 24, 27)
+    assert np.allclose(d_warm, d_cold, atol=1e-4 * MM), (d_warm, d_cold)
+    assert result.info["rest_shape_error"] < 1e-9
