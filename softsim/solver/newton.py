@@ -215,11 +215,12 @@ class Newton:
                     vt, jt = constraint_state(xt)
                     rt, relt, cvt = residual(gt, vt, jt, Tt, active)
                     merit = et + float(np.sum(on * nu * np.abs(vt)))
-                    # near the solution, energy differences drown in round-off: accept any step
-                    # that reduces the residual there (small residual, or a predicted decrease
-                    # below the round-off of the energy itself)
+                    # near the solution (relative residual below 1e-4, where Newton converges
+                    # quadratically) energy differences drown in round-off: accept any step that
+                    # reduces the residual there, or where the predicted decrease is below the
+                    # round-off of the energy itself
                     roundoff = -alpha * dmerit <= 1e-10 * max(abs(merit0), abs(merit))
-                    if merit <= merit0 + 1e-4 * alpha * dmerit or ((max(rel, cviol) < 1e-6 or roundoff) and
+                    if merit <= merit0 + 1e-4 * alpha * dmerit or ((max(rel, cviol) < 1e-4 or roundoff) and
                                                                      max(relt, cvt) < max(rel, cviol)):
                         accepted = True
                         break
