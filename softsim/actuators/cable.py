@@ -28,17 +28,38 @@ from .embedding import embed_points
 class _CableGeometry:
     """Length of the embedded polyline and its first and second derivatives."""
 
-    def __init__(self, mesh, points, pull_point):
+    def __init__(self, mesh, points, pull_point, eyelet_radius=0.0):
         tets, w = embed_points(mesh, points, what="cable point")
-        verts = mesh.tets[tets]                     # (p, 4)
-        self.vertices, inv = np.unique(verts, return_inverse=True)
-        inv = inv.reshape(verts.shape)
         p = len(points)
+        rows = [np.repeat(np.arange(p), 4)]
+        cols = [mesh.tets[tets].ravel()]
+        vals = [w.ravel()]
+        radius = np.broadcast_to(np.asarray(eyelet_radius, float), (p,))
+        if np.any(radius > 0):
+            # spread each eyelet over the material within its radius (weights 1 - d/r, as much in
+            # total as the barycentric part), so its force does not concentrate on one tet
+            d = np.linalg.norm(mesh.vertices[None, :, :] - points[:, None, :], axis=2)   # (p, n)
+            j, v = np.nonzero(d < radius[:, None])
+            radial = 1.0 - d[j, v] / radius[j]
+            radial /= np.bincount(j, radial, minlength=p)[j]
+            rows.append(j), cols.append(v), vals.append(radial)
+        rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        self.vertices, inv = np.unique(cols, return_inverse=True)
         self.A = np.zeros((p, len(self.vertices)))  # points = A @ vertex positions
-        np.add.at(self.A, (np.repeat(np.arange(p), 4), inv.ravel()), w.ravel())
+        np.add.at(self.A, (rows, inv.ravel()), vals)
+        self.A /= self.A.sum(axis=1, keepdims=True)
+        if np.any(radius > 0):
+            # the smallest change of the weights that makes them reproduce linear fields
+            # (Σ w = 1, Σ w X = P), so the points follow rigid motions of the body exactly
+            X = mesh.vertices[self.vertices]
+            for j in range(p):
+                nz = np.flatnonzero(self.A[j])
+                M = np.vstack([np.ones(len(nz)), X[nz].T])              # (4, k)
+                b = np.concatenate([[1.0], points[j]])
+                self.A[j, nz] += M.T @ np.linalg.lstsq(M @ M.T, b - M @ self.A[j, nz], rcond=None)[0]
         self.dofs = (3 * self.vertices[:, None] + np.arange(3)).ravel()
         self.pull_point = None if pull_point is None else np.asarray(pull_point, float)
-        self._A3 = sp.csr_matrix(np.kron(self.A, np.eye(3)))  # (3p, 3k), 12 non-zeros a row
+        self._A3 = sp.csr_matrix(np.kron(self.A, np.eye(3)))  # (3p, 3k)
 
     def points(self, x):
         return self.A @ x[self.vertices]
@@ -158,16 +179,26 @@ class Cable(Component):
         outside the body). Default: none, ``points[0]`` is the pull point, fixed in the material.
     max_shortening : float, optional
         Largest shortening allowed, m (default: half the rest length).
+    eyelet_radius : float or (p,) array
+        0 (default, SoftRobots' semantics): each point moves with the tet that contains it. A
+        positive radius (m; one for all points or one per point) spreads a point over the
+        material within that radius (a cable channel, an anchor plate) rather than a point
+        eyelet, so the pull does not crush single elements of fine meshes.
     name : str
     """
 
-    def __init__(self, points, pull_point=None, max_shortening=None, name="cable"):
+    def __init__(self, points, pull_point=None, max_shortening=None, eyelet_radius=0.0, name="cable"):
         self._points = np.atleast_2d(np.asarray(points, float))
         if self._points.shape[0] < 2 - (pull_point is not None) or self._points.shape[1] != 3:
             raise ActuationError(f"{name}: a cable needs at least two points of 3 coordinates, got "
                                  f"shape {self._points.shape}")
         self._pull_point = pull_point
         self._max_shortening = max_shortening
+        radius = np.asarray(eyelet_radius, float)
+        if not (np.all(np.isfinite(radius)) and np.all(radius >= 0) and radius.ndim <= 1
+                and (radius.ndim == 0 or len(radius) == len(self._points))):
+            raise ActuationError(f"{name}: eyelet_radius must be a radius >= 0 m or one per cable point")
+        self.eyelet_radius = radius
         self.name = name
         self.mode = "displacement"
         self._shortening = self._committed_shortening = self._target_shortening = 0.0
@@ -175,7 +206,7 @@ class Cable(Component):
 
     def attach(self, body):
         super().attach(body)
-        self._geometry = _CableGeometry(body.mesh, self._points, self._pull_point)
+        self._geometry = _CableGeometry(body.mesh, self._points, self._pull_point, self.eyelet_radius)
         self.rest_length = self._geometry.length(body.mesh.vertices)
         self.max_shortening = (0.5 * self.rest_length if self._max_shortening is None
                                else float(self._max_shortening))

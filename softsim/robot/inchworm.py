@@ -63,6 +63,10 @@ class InchwormParams:
         Shared by both regions (ν, kg/m³).
     max_shortening_mm : float
         Largest cable shortening accepted (the paper's inputs are 0-30 mm).
+    eyelet_radius_mm, anchor_radius_mm : float
+        Each cable point acts on the material within this radius (a cable channel); the end
+        points, which carry the whole tension, act on the larger radius (the motor mount and the
+        anchor plate). Point eyelets crush single elements of fine meshes at large pulls.
     mode : {"quasi-static", "dynamic"}
         Quasi-static solves each phase to equilibrium; dynamic integrates each phase with
         implicit Euler for ``phase_duration`` seconds.
@@ -90,6 +94,8 @@ class InchwormParams:
     poisson_ratio: float = 0.45
     density: float = 1070.0
     max_shortening_mm: float = 30.0
+    eyelet_radius_mm: float = 3.0
+    anchor_radius_mm: float = 7.0
     mode: str = "quasi-static"
     tolerance: float = 1e-6
     warm_start: bool = True
@@ -141,8 +147,13 @@ class Inchworm:
         lo, hi = rear_box_mm(p.body)
         self.rear = self.scene.add(FixedBox(lo * MM, hi * MM, enabled=False, name="rear_box"))
         max_short = p.max_shortening_mm * MM
-        self.cables = [self.scene.add(Cable(cable_path_mm(p.body, side)[::-1] * MM, max_shortening=max_short,
-                                            name=f"{side}_cable")) for side in ("left", "right")]
+        self.cables = []
+        for side in ("left", "right"):
+            path = cable_path_mm(p.body, side)[::-1] * MM
+            radius = np.full(len(path), p.eyelet_radius_mm * MM)
+            radius[[0, -1]] = p.anchor_radius_mm * MM  # the motor mount and the anchor plate
+            self.cables.append(self.scene.add(Cable(path, max_shortening=max_short, eyelet_radius=radius,
+                                                    name=f"{side}_cable")))
         for c in self.cables:
             c.release()
         rest = self.mesh.vertices
@@ -232,7 +243,7 @@ class Inchworm:
         for a in (self.mesh.vertices, self.mesh.tets, self.mesh.regions):
             h.update(np.ascontiguousarray(a).tobytes())
         h.update(repr((__version__, p.grid_youngs_modulus, p.end_youngs_modulus, p.poisson_ratio, p.density,
-                       p.max_shortening_mm, p.warm_start_grid, p.tolerance, p.hessian, p.linear_solver,
+                       p.max_shortening_mm, p.eyelet_radius_mm, p.anchor_radius_mm, p.warm_start_grid, p.tolerance, p.hessian, p.linear_solver,
                        p.body)).encode())
         return cache_dir() / "warm_start" / f"{h.hexdigest()}.npz"
 

@@ -123,3 +123,18 @@ def test_impossible_pull_requests_raise_actuation_error(beam_cable):
         cable.set_shortening(-1e-3)
     with pytest.raises(ActuationError):
         cable.set_tension(float("nan"))
+
+
+def test_spread_eyelets_follow_rigid_motions_and_start_at_their_points():
+    mesh = beam_mesh(0.1, 0.02, 0.02, 10, 2)
+    scene = Scene(SoftBody(mesh, Material(1e5, 0.4)))
+    pts = np.column_stack([np.linspace(0.095, 0.005, 7), np.full(7, 0.006), np.full(7, -0.006)])
+    cable = scene.add(Cable(pts, eyelet_radius=0.008))
+    geo = cable._geometry
+    assert geo.A.shape[1] > 4 * 2, "a radius of 8 mm spreads each point over more than its tet"
+    assert np.allclose(geo.points(mesh.vertices), pts, atol=1e-12)
+    c, s = np.cos(0.7), np.sin(0.7)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    moved = mesh.vertices @ R.T + [0.3, -0.1, 0.2]
+    assert np.allclose(geo.points(moved), pts @ R.T + [0.3, -0.1, 0.2], atol=1e-12)
+    assert abs(geo.length(moved) - cable.rest_length) < 1e-12
