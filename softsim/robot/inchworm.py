@@ -348,7 +348,7 @@ class Inchworm:
             self.body.positions = self._pull_guess(l1, l2) @ R.T + t
         self.cables[0].set_shortening(l1)
         self.cables[1].set_shortening(l2)
-        pull = self._solve("pull", info)
+        self._solve("pull", info)
         info["tensions"] = [c.tension for c in self.cables]
         info["shortenings"] = [c.shortening for c in self.cables]
         # 3. move the fix to the rear: the rear legs set the rear foot down flat where it is
@@ -371,7 +371,6 @@ class Inchworm:
         self._solve("release", info)
         info["rest_shape_error"] = self._rest_shape_error()
         info["newton_iterations"] = sum(ph.get("iterations", 0) for ph in info["phases"].values())
-        del pull
 
     def _rest_shape_error(self) -> float:
         """Largest distance (m) of a vertex from the best rigid image of the rest shape."""
