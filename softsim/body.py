@@ -74,7 +74,9 @@ class SoftBody:
         fp = ti.f64 if settings()["precision"] == "float64" else ti.f32
         self.dtype = np.float64 if fp == ti.f64 else np.float32
         # Taichi ndarrays (not fields): kernels compile once per dtype, not once per body.
-        self.x = ti.Vector.ndarray(3, fp, shape=n)
+        # Kernels see displacements u = x − X, not positions: F = I + Σ_a u_a ⊗ B_a keeps its
+        # relative precision in float32 too (absolute positions would lose it to the offset).
+        self.u = ti.Vector.ndarray(3, fp, shape=n)
         self.tets = ti.Vector.ndarray(4, ti.i32, shape=m)
         self.B = ti.Matrix.ndarray(4, 3, fp, shape=m)
         self.vol = ti.ndarray(fp, shape=m)
@@ -91,7 +93,7 @@ class SoftBody:
         self.mu.from_numpy(mu.astype(self.dtype))
         self.lam.from_numpy(lam.astype(self.dtype))
         self._positions = mesh.vertices.copy()
-        self.x.from_numpy(self._positions.astype(self.dtype))
+        self.u.from_numpy(np.zeros((n, 3), dtype=self.dtype))
         self._kernels = _kernels_for(self.model_name)
 
         # Fixed-order gather of element gradients into vertex dofs.
@@ -113,7 +115,7 @@ class SoftBody:
         if not np.all(np.isfinite(value)):
             raise InvertedElementError("refusing to set non-finite vertex positions")
         self._positions = value.copy()
-        self.x.from_numpy(self._positions.astype(self.dtype))
+        self.u.from_numpy((self._positions - self.mesh.vertices).astype(self.dtype))
 
     @property
     def rest_positions(self) -> np.ndarray:
@@ -122,7 +124,7 @@ class SoftBody:
     # ------------------------------------------------------------------ physics
     def element_energies(self) -> np.ndarray:
         """Elastic energy of each element at the current positions, in J."""
-        self._kernels["energy"](self.x, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_energy)
+        self._kernels["energy"](self.u, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_energy)
         return self.elem_energy.to_numpy().astype(np.float64)
 
     def elastic_energy(self) -> float:
@@ -131,13 +133,13 @@ class SoftBody:
 
     def elastic_gradient(self) -> np.ndarray:
         """∂E/∂x, (n, 3) in N (the negative of the elastic forces)."""
-        self._kernels["gradient"](self.x, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_grad)
+        self._kernels["gradient"](self.u, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_grad)
         g = self.elem_grad.to_numpy().astype(np.float64)[self._grad_src]
         return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
 
     def compute_element_hessians(self):
         """Fill ``elem_hess`` with each element's 12×12 ∂²E/∂x² (local dof = 3 a + axis)."""
-        self._kernels["hessian"](self.x, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_hess)
+        self._kernels["hessian"](self.u, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_hess)
 
     def element_hessians(self) -> np.ndarray:
         """Compute the element Hessians and return them as an (m, 12, 12) array."""
@@ -191,7 +193,7 @@ class SoftBody:
 
     def element_determinants(self) -> np.ndarray:
         """det F of every element at the current positions."""
-        self._kernels["det"](self.x, self.tets, self.B, self.elem_det)
+        self._kernels["det"](self.u, self.tets, self.B, self.elem_det)
         return self.elem_det.to_numpy().astype(np.float64)
 
     def check_elements(self, where: str = ""):
@@ -220,14 +222,15 @@ def _kernels_for(model_name: str) -> dict:
     arr = ti.types.ndarray()
 
     @ti.func
-    def deformation_gradient(x: ti.template(), tets: ti.template(), B: ti.template(), e):
+    def deformation_gradient(u: ti.template(), tets: ti.template(), B: ti.template(), e):
+        # F = Σ_a x_a ⊗ B_a = I + Σ_a u_a ⊗ B_a  (Σ_a X_a ⊗ B_a = I, Σ_a B_a = 0)
         t = tets[e]
         Bm = B[e]
-        F = ti.Matrix.zero(float, 3, 3)
+        F = ti.Matrix.identity(float, 3)
         for a in ti.static(range(4)):
-            xa = x[t[a]]
+            ua = u[t[a]]
             for i, j in ti.static(ti.ndrange(3, 3)):
-                F[i, j] += xa[i] * Bm[a, j]
+                F[i, j] += ua[i] * Bm[a, j]
         return F
 
     @ti.kernel
