@@ -21,6 +21,7 @@ import numpy as np
 
 from softsim.io import VTUSeries
 from softsim.robot import PHASES, Inchworm, InchwormParams
+from softsim.robot.pose import rigid_fit
 from softsim.units import MM, m_to_mm, rad_to_deg
 
 SCHEDULE_MM = [(20.0, 20.0)] * 4 + [(8.0, 24.0)] * 3 + [(20.0, 20.0)] * 3 + [(24.0, 8.0)] * 3
@@ -83,7 +84,16 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
     from softsim.viz import plot_path, plot_states, render_gait_animation, render_surface
     plot_path(states, path=out_dir / "path.png", title=f"inchworm path, {steps} steps")
     plot_states(states, u_mm * MM, path=out_dir / "states.png")
-    render_gait_animation(robot.mesh, frames, out_dir / "walk.gif", view="top", fps=8)
+    # colour by deformation (distance from the best rigid placement of the rest shape), not by
+    # the displacement, which is mostly the walk itself
+    rest = robot.mesh.vertices
+    deformation = []
+    for x in frames:
+        R, t = rigid_fit(rest, x)
+        deformation.append(np.linalg.norm(x - (rest @ R.T + t), axis=1) / MM)
+    titles = [f"step {k // len(PHASES) + 1}: {PHASES[k % len(PHASES)].replace('_', ' ')}" for k in range(len(frames))]
+    render_gait_animation(robot.mesh, frames, out_dir / "walk.gif", view="top", fps=8, values=np.array(deformation),
+                          titles=titles, label="deformation [mm]")
     if pulled is not None:
         render_surface(robot.mesh, pulled, path=out_dir / "pulled.png", title="inchworm, cables pulled")
     final = states_mm_deg[-1]
