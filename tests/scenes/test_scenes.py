@@ -1,0 +1,41 @@
+"""The shipped scene scripts run as a user runs them and write what they promise."""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(f"scene_{name}", SCENES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_inchworm_walk_writes_states_series_and_pictures(tmp_path):
+    from learning.data import read_trajectory
+    summary = load("inchworm_walk").run(tmp_path, steps=3)
+    for name in ("states.csv", "states.json", "walk.pvd", "path.png", "states.png", "walk.gif", "pulled.png"):
+        assert (tmp_path / name).is_file() and (tmp_path / name).stat().st_size > 0, name
+    traj = read_trajectory(tmp_path / "states.csv")
+    assert traj.n_steps == 3
+    assert np.all(np.diff(traj.states[:, 0]) > 5.0), "equal 20 mm pulls walk forward several mm per step"
+    assert summary["final_y1_mm"] == pytest.approx(traj.states[-1, 0], abs=1e-3)
+    assert len(list(tmp_path.glob("walk_*.vtu"))) == 1 + 3 * 4  # rest + four phases per step
+
+
+def test_finger_scene_bends_and_reports_tension(tmp_path):
+    from softsim.assets import softrobots_asset
+    from softsim.errors import SoftsimError
+    try:
+        softrobots_asset("finger.vtk")
+    except SoftsimError as exc:
+        pytest.skip(str(exc))
+    summary = load("finger").run(tmp_path, steps=2)
+    table = np.loadtxt(tmp_path / "finger_pull.csv", delimiter=",", skiprows=1)
+    assert table.shape == (2, 6)
+    assert np.all(np.diff(table[:, 2]) > 0) and np.all(np.diff(table[:, 4]) > 0)
+    assert summary["final_tension_N"] > 0 and (tmp_path / "finger.pvd").is_file()
