@@ -348,7 +348,13 @@ class Inchworm:
             self.body.positions = self._pull_guess(l1, l2) @ R.T + t
         self.cables[0].set_shortening(l1)
         self.cables[1].set_shortening(l2)
-        self._solve("pull", info)
+        # the interpolated guess is off equilibrium and its Hessian (almost always) indefinite
+        newton = self.scene.static_solver.newton
+        newton.regularize_first_iteration = p.warm_start and p.mode == "quasi-static"
+        try:
+            self._solve("pull", info)
+        finally:
+            newton.regularize_first_iteration = False
         info["tensions"] = [c.tension for c in self.cables]
         info["shortenings"] = [c.shortening for c in self.cables]
         # 3. move the fix to the rear: the rear legs set the rear foot down flat where it is

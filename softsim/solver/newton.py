@@ -64,6 +64,10 @@ class Newton:
         # Terms added by time integrators (inertia): PotentialForce-like objects that may also
         # define hessian_diagonal(x) -> (dofs, values) for a diagonal Hessian (mass / h²).
         self.extra_terms = []
+        # Skip the exact Cholesky attempt in the first iteration and regularise at once (shift or
+        # projection): for warm starts known to be off equilibrium, whose Hessian is indefinite,
+        # it saves a failed factorisation and a symbolic re-analysis.
+        self.regularize_first_iteration = False
         mats = self.body.materials.values()
         lo, hi = self.body.mesh.bounding_box()
         # Smallest force scale of the relative test, 1e-6 E L² (E the stiffest material, L the
@@ -170,7 +174,7 @@ class Newton:
             data = assembler.element_data()
             self._add_blocks(assembler, data, x, terms, constraints, T, active)
             K = pattern.matrix(data)
-            exact_ok = self.hessian_mode != "projected"
+            exact_ok = self.hessian_mode != "projected" and not (it == 0 and self.regularize_first_iteration)
             fact = self.linear.factorize(K, pattern.id) if exact_ok else None
             if fact is None or fact.solve is None or (fact.negative_eigenvalues or 0) > 0:
                 if self.hessian_mode == "exact":
@@ -178,7 +182,7 @@ class Newton:
                 elif self.hessian_mode == "shift":  # Levenberg-Marquardt: K + τ diag(K)
                     diag = data[assembler.diagonal_slots]
                     tau = 1e-3
-                    while fact.solve is None or (fact.negative_eigenvalues or 0) > 0:
+                    while fact is None or fact.solve is None or (fact.negative_eigenvalues or 0) > 0:
                         shifted = data.copy()
                         shifted[assembler.diagonal_slots] += tau * np.abs(diag)
                         fact = self.linear.factorize(pattern.matrix(shifted), pattern.id)
