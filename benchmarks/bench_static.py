@@ -66,8 +66,6 @@ def mtype_comparison(cells, repeats=5):
     """Factorisation (phase 22) times of the first Newton matrix with PARDISO mtype 2 and −2."""
     from pypardiso.pardiso_wrapper import PyPardisoSolver
     scene = cantilever_scene(cells)
-    newton = scene.static_solver.newton
-    newton.minimize  # noqa: B018
     from softsim.solver.assembly import StiffnessAssembler
     body = scene.body
     assembler = StiffnessAssembler(body)

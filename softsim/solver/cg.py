@@ -137,7 +137,6 @@ class CGFactorization(Factorization):
     """Values of one matrix loaded into the workspace; ``solve`` runs PCG."""
 
     negative_eigenvalues = None
-    perturbed_pivots = 0
 
     def __init__(self, solver, ws, block):
         self._solver, self._ws, self._block = solver, ws, block

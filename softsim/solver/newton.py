@@ -24,12 +24,6 @@ from .linear import make_linear_solver
 from .result import SolveResult
 
 
-def project_spd(H: np.ndarray) -> np.ndarray:
-    """Clamp the negative eigenvalues of a stack of symmetric matrices (…, k, k) to zero."""
-    w, V = np.linalg.eigh(H)
-    return np.einsum("...ij,...j,...kj->...ik", V, np.maximum(w, 0.0), V)
-
-
 class Newton:
     """One Newton minimisation of a scene's potential energy at its current loads.
 
