@@ -2,7 +2,7 @@
 
 * :func:`render_surface` -- PNG of the deformed boundary surface coloured by displacement (or any
   per-vertex / per-face scalar, e.g. stress);
-* :func:`render_gait_animation` -- GIF (or MP4 with ffmpeg) of a motion, 3-D or top view;
+* :func:`render_gait_animation` -- GIF or MP4 (ffmpeg bundled by imageio-ffmpeg) of a motion, 3-D or top view;
 * :func:`plot_path` -- the robot's planar path with heading arrows;
 * :func:`plot_states` -- time series of (y1, y2, theta) and the cable inputs per gait step.
 

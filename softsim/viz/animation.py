@@ -2,15 +2,20 @@
 
 One figure is drawn once and its surface collection updated per frame, with axis limits and the
 colour scale fixed over the whole sequence so the motion is visible. GIFs use matplotlib's
-Pillow writer (always available); MP4 needs an ``ffmpeg`` executable on the PATH.
+Pillow writer; MP4 uses matplotlib's ffmpeg writer with the ffmpeg executable bundled by the
+``imageio-ffmpeg`` package (a dependency, so MP4 works right after ``pip install``), or an
+``ffmpeg`` on the PATH when that package is absent.
 """
 from __future__ import annotations
 
+import contextlib
+import shutil
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib import colormaps
-from matplotlib.animation import FFMpegWriter, PillowWriter, writers
+from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.cm import ScalarMappable
 from matplotlib.collections import PolyCollection
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -76,16 +81,32 @@ def display_bounds(frames_mm, bounds) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def ffmpeg_executable() -> str | None:
+    """Path of the ffmpeg executable MP4 output uses, or ``None`` if there is none.
+
+    The binary bundled with ``imageio-ffmpeg`` (which also honours ``$IMAGEIO_FFMPEG_EXE``), else
+    an ``ffmpeg`` on the PATH.
+    """
+    try:
+        import imageio_ffmpeg
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        return shutil.which("ffmpeg")
+
+
 def movie_writer(path: Path, fps: float):
-    """The matplotlib movie writer for ``path``'s extension (``.gif`` or ``.mp4``)."""
+    """``(writer, context)`` for ``path``'s extension (``.gif`` or ``.mp4``): the matplotlib movie
+    writer and the rcParams context to save under (it points matplotlib at the ffmpeg to use)."""
     suffix = path.suffix.lower()
     if suffix == ".gif":
-        return PillowWriter(fps=fps)
+        return PillowWriter(fps=fps), contextlib.nullcontext()
     if suffix == ".mp4":
-        if not writers.is_available("ffmpeg"):
-            raise ConfigError(f"cannot write {path}: MP4 needs an 'ffmpeg' executable on the PATH and none was "
-                              f"found; write a .gif instead (always available)")
-        return FFMpegWriter(fps=fps)
+        exe = ffmpeg_executable()
+        if exe is None:
+            raise ConfigError(f"cannot write {path}: MP4 needs ffmpeg and none was found (install the "
+                              f"'imageio-ffmpeg' package, a softsim dependency, or put ffmpeg on the PATH); "
+                              f"or write a .gif instead")
+        return FFMpegWriter(fps=fps), matplotlib.rc_context({"animation.ffmpeg_path": exe})
     raise ValueError(f"cannot write an animation to {path}: the extension must be .gif or .mp4")
 
 
@@ -150,8 +171,8 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
     frames : sequence of (n, 3) arrays or (T, n, 3) array
         Vertex positions in metres, one set per frame.
     path : str or Path
-        ``.gif`` (Pillow, always available) or ``.mp4`` (needs ``ffmpeg``; otherwise a
-        :class:`~softsim.errors.ConfigError` saying so).
+        ``.gif`` (Pillow) or ``.mp4`` (H.264 through the ffmpeg bundled by ``imageio-ffmpeg``; if
+        no ffmpeg can be found, a :class:`~softsim.errors.ConfigError` saying so).
     values : array, optional
         Colour scalars: (n,) / (f,) for all frames or (T, n) / (T, f) per frame, per vertex or per
         boundary face. Default: displacement from rest in mm (rigid motion included). The colour
@@ -175,7 +196,7 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
     path = Path(path)
-    writer = movie_writer(path, fps)
+    writer, context = movie_writer(path, fps)
     frames = checked_frames(mesh, frames)
     if titles is None:
         titles = [f"frame {i + 1} / {len(frames)}" for i in range(len(frames))]
@@ -196,7 +217,7 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
                  **(COLORBAR_3D if view == "3d" else {"shrink": 0.8}))
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    with writer.saving(fig, str(path), dpi=fig.dpi):
+    with context, writer.saving(fig, str(path), dpi=fig.dpi):
         for points_mm, face_vals, title in zip(frames_mm, per_face, titles):
             scene.update(points_mm, colormap(norm(face_vals)))
             scene.ax.set_title(title)

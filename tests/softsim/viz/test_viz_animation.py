@@ -1,10 +1,10 @@
 """render_gait_animation: a GIF (or MP4) with one frame per position set and fixed axes."""
+import imageio_ffmpeg
 import numpy as np
 import pytest
-from matplotlib import animation
 
 from softsim.errors import ConfigError
-from softsim.viz import render_gait_animation
+from softsim.viz import animation, render_gait_animation
 from softsim.viz.animation import display_bounds, frame_face_values
 
 
@@ -59,17 +59,25 @@ def test_rejects_unknown_view_and_extension(slab, tmp_path):
         render_gait_animation(slab, sliding(slab, 2), tmp_path / "a.avi")
 
 
-def test_mp4_without_ffmpeg_says_so(slab, tmp_path, monkeypatch):
-    monkeypatch.setattr(animation.writers, "is_available", lambda name: False)
-    with pytest.raises(ConfigError, match="ffmpeg"):
+def test_mp4_without_any_ffmpeg_says_so(slab, tmp_path, monkeypatch):
+    monkeypatch.setattr(animation, "ffmpeg_executable", lambda: None)
+    with pytest.raises(ConfigError, match="imageio-ffmpeg"):
         render_gait_animation(slab, sliding(slab, 2), tmp_path / "walk.mp4")
     assert not (tmp_path / "walk.mp4").exists()
 
 
-@pytest.mark.skipif(not animation.writers.is_available("ffmpeg"), reason="no ffmpeg executable on the PATH")
-def test_mp4_with_ffmpeg(slab, tmp_path):
-    out = render_gait_animation(slab, sliding(slab, 3), tmp_path / "walk.mp4")
-    assert out.stat().st_size > 0
+def test_mp4_is_a_real_h264_movie_without_a_system_ffmpeg(slab, tmp_path, monkeypatch, assert_not_blank):
+    """The ffmpeg bundled by imageio-ffmpeg (a dependency) is used: no ffmpeg on the PATH needed."""
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    out = render_gait_animation(slab, sliding(slab, 3), tmp_path / "walk.mp4", figsize=(4.0, 3.0), dpi=60)
+    data = out.read_bytes()
+    assert len(data) > 0 and data[4:8] == b"ftyp", "not an ISO base-media (MP4) file"
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3) for f in reader]
+    assert meta["codec"].startswith("h264") and tuple(meta["size"]) == (240, 180)
+    assert len(frames) == 3
+    assert_not_blank(frames[0])
 
 
 def test_default_values_are_displacement_in_mm_per_face(slab):
