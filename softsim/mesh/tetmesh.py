@@ -3,6 +3,8 @@
 Vertices are in metres (float64), tetrahedra are vertex-index quadruples with positive
 orientation: ``det[x1-x0, x2-x0, x3-x0] > 0``. Every tetrahedron carries an integer region
 label, used to assign per-region materials (e.g. the inchworm's stiff grid vs its soft ends).
+Named boundary face sets (``surfaces``, e.g. a sealed cavity's wall ``"cavity_0"``) mark parts
+of the boundary for loads such as a pressure.
 """
 from __future__ import annotations
 
@@ -38,6 +40,10 @@ class TetMesh:
         Region label of each tetrahedron (default all 0).
     region_names : dict[int, str], optional
         Human-readable names of the labels, e.g. ``{0: "ends", 1: "grid"}``.
+    surfaces : dict[str, (k, 3) int array], optional
+        Named sets of boundary triangles (vertex indices), oriented out of the solid; for a
+        cavity (``"cavity_<j>"``) that is *into* the cavity. Filled by
+        :func:`~softsim.mesh.tetrahedralize.tetrahedralize` for multi-shell surfaces.
 
     Raises
     ------
@@ -50,6 +56,7 @@ class TetMesh:
     tets: np.ndarray
     regions: np.ndarray | None = None
     region_names: dict = field(default_factory=dict)
+    surfaces: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64)
@@ -79,17 +86,26 @@ class TetMesh:
         if (vol < 0).any():
             raise MeshError(f"{int((vol < 0).sum())} inverted tetrahedra (negative volume), first: tet "
                             f"{int(np.flatnonzero(vol < 0)[0])}; load with fix_orientation=True to repair")
+        surfaces = {}
+        for name, tris in dict(self.surfaces or {}).items():
+            tris = np.ascontiguousarray(tris, dtype=np.int64).reshape(-1, 3)
+            if len(tris) and (tris.min() < 0 or tris.max() >= len(self.vertices)):
+                raise MeshError(f"surface {name!r} has vertex indices out of range [0, {len(self.vertices)})")
+            surfaces[str(name)] = tris
+        self.surfaces = surfaces
 
     @classmethod
     def from_arrays(cls, vertices, tets, regions=None, region_names=None, fix_orientation=False,
-                    drop_unused=False) -> "TetMesh":
-        """Build a mesh, optionally flipping inverted tets and dropping unreferenced vertices."""
+                    drop_unused=False, surfaces=None) -> "TetMesh":
+        """Build a mesh, optionally flipping inverted tets and dropping unreferenced vertices
+        (``surfaces`` are renumbered with the vertices; a surface vertex no tet uses is an error)."""
         vertices = np.asarray(vertices, dtype=np.float64)
         tets = np.array(tets, dtype=np.int64)
+        surfaces = {k: np.asarray(v, dtype=np.int64).reshape(-1, 3) for k, v in dict(surfaces or {}).items()}
         indices_valid = (tets.ndim == 2 and tets.shape[1] == 4 and len(tets) > 0 and vertices.ndim == 2
                          and vertices.shape[1:] == (3,) and 0 <= tets.min() and tets.max() < len(vertices))
         if not indices_valid:  # let the constructor name the problem
-            return cls(vertices, tets, regions, dict(region_names or {}))
+            return cls(vertices, tets, regions, dict(region_names or {}), surfaces)
         if fix_orientation:
             neg = signed_volumes(vertices, tets) < 0
             tets[neg] = tets[neg][:, [0, 2, 1, 3]]
@@ -97,8 +113,12 @@ class TetMesh:
             used = np.unique(tets)
             remap = -np.ones(len(vertices), dtype=np.int64)
             remap[used] = np.arange(len(used))
+            for name, tris in surfaces.items():
+                if len(tris) and (tris.min() < 0 or tris.max() >= len(vertices) or (remap[tris] < 0).any()):
+                    raise MeshError(f"surface {name!r} uses vertices that no tetrahedron uses")
+                surfaces[name] = remap[tris]
             vertices, tets = vertices[used], remap[tets]
-        return cls(vertices, tets, regions, dict(region_names or {}))
+        return cls(vertices, tets, regions, dict(region_names or {}), surfaces)
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -144,16 +164,44 @@ class TetMesh:
         inside = np.all((self.vertices >= lo) & (self.vertices <= hi), axis=1)
         return np.flatnonzero(inside)
 
+    def surface_area(self, name: str) -> float:
+        """Area of the named boundary face set, in m²."""
+        x = self.vertices[self._surface(name)]
+        return float(0.5 * np.linalg.norm(np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]), axis=1).sum())
+
+    def surface_enclosed_volume(self, name: str) -> float:
+        """Volume enclosed by a closed named face set, in m³, positive for a cavity wall (its
+        triangles point into the enclosed region) and negative for an outer shell."""
+        x = self.vertices[self._surface(name)]
+        return float(-np.einsum("ij,ij->i", x[:, 0], np.cross(x[:, 1], x[:, 2])).sum() / 6.0)
+
+    def _surface(self, name: str) -> np.ndarray:
+        if name not in self.surfaces:
+            raise MeshError(f"no surface named {name!r}; the mesh has {sorted(self.surfaces) or 'none'}")
+        return self.surfaces[name]
+
+    def dihedral_angles(self) -> np.ndarray:
+        """The six dihedral angles of every tet, degrees, shape (m, 6)."""
+        x = self.vertices[self.tets]
+        f = x[:, _TET_FACES]  # (m, 4, 3, 3); normals outward for positive tets
+        n = np.cross(f[:, :, 1] - f[:, :, 0], f[:, :, 2] - f[:, :, 0])
+        nu = n / np.maximum(np.linalg.norm(n, axis=2), 1e-300)[..., None]
+        ii, jj = np.triu_indices(4, 1)  # the edge shared by faces i, j: angle pi - angle(n_i, n_j)
+        cosang = np.clip(np.einsum("mkc,mkc->mk", nu[:, ii], nu[:, jj]), -1, 1)
+        return np.degrees(np.pi - np.arccos(cosang))
+
     def quality(self) -> "MeshQuality":
         """Quality report of the tetrahedra (see :class:`MeshQuality`)."""
         return MeshQuality.of(self)
 
     def copy(self) -> "TetMesh":
-        return TetMesh(self.vertices.copy(), self.tets.copy(), self.regions.copy(), dict(self.region_names))
+        return TetMesh(self.vertices.copy(), self.tets.copy(), self.regions.copy(), dict(self.region_names),
+                       {k: v.copy() for k, v in self.surfaces.items()})
 
     def scaled(self, factor: float) -> "TetMesh":
         """A copy with coordinates multiplied by ``factor``."""
-        return TetMesh(self.vertices * factor, self.tets.copy(), self.regions.copy(), dict(self.region_names))
+        return TetMesh(self.vertices * factor, self.tets.copy(), self.regions.copy(), dict(self.region_names),
+                       {k: v.copy() for k, v in self.surfaces.items()})
 
     def __repr__(self):
         lo, hi = self.bounding_box()
@@ -183,15 +231,9 @@ class MeshQuality:
     def of(cls, mesh: TetMesh) -> "MeshQuality":
         x = mesh.vertices[mesh.tets]
         vol = signed_volumes(mesh.vertices, mesh.tets)
-        # Face normals (area-weighted) of the 4 faces, outward for positive tets.
         f = x[:, _TET_FACES]  # (m, 4, 3, 3)
-        n = np.cross(f[:, :, 1] - f[:, :, 0], f[:, :, 2] - f[:, :, 0])
-        area2 = np.linalg.norm(n, axis=2)
-        nu = n / np.maximum(area2, 1e-300)[..., None]
-        # Dihedral angle at the edge shared by faces i, j is pi - angle(n_i, n_j).
-        ii, jj = np.triu_indices(4, 1)
-        cosang = np.clip(np.einsum("mkc,mkc->mk", nu[:, ii], nu[:, jj]), -1, 1)
-        dihedral = np.degrees(np.pi - np.arccos(cosang))
+        area2 = np.linalg.norm(np.cross(f[:, :, 1] - f[:, :, 0], f[:, :, 2] - f[:, :, 0]), axis=2)
+        dihedral = mesh.dihedral_angles()
         edges = x[:, _TET_EDGES[:, 1]] - x[:, _TET_EDGES[:, 0]]
         longest = np.linalg.norm(edges, axis=2).max(axis=1)
         altitude = 3.0 * np.abs(vol)[:, None] / np.maximum(area2 / 2.0, 1e-300)
