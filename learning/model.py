@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -149,10 +147,8 @@ class DynamicsModel:
         buf = io.BytesIO()
         np.savez(buf, weights=self.weights, settings=np.array(json.dumps(self.to_dict())))
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(buf.getvalue())
-        os.replace(tmp, path)
+        from ._atomic import atomic_write
+        atomic_write(path, buf.getvalue())
         return path
 
     @classmethod

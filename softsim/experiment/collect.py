@@ -19,18 +19,28 @@ of (settings, state, history), the finished file is byte-identical to an uninter
 When the last row is written, the JSON sidecar is written atomically and the part file is
 renamed to ``NAME.csv`` (the completion marker); the checkpoint is removed.
 
+One process at a time writes a trajectory: ``NAME.lock`` is held with an exclusive
+``fcntl.flock`` (and names the writer's pid) from the first check of the files to the last
+rename, so a second run that finds a trajectory being written refuses with a clear error instead
+of writing the same part file (orphaned workers of a killed run did exactly that). The kernel
+releases the lock when the holder dies, even by ``kill -9``; the file is removed when the
+trajectory is done.
+
 Row k of the CSV holds the state at the start of step k and the input applied during it; the
 robot works in SI units and the conversion happens here, via :mod:`softsim.units` only.
 """
 from __future__ import annotations
 
+import glob
 import hashlib
 import io
 import json
 import os
+import socket
 import statistics
 import time
 from concurrent.futures import as_completed
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -38,6 +48,8 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ConfigError, SoftsimError
+from ..io.atomic import atomic_write, fsync_dir
+from ..progress import progress_bar
 from ..units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
 from .policies import POLICIES, make_policy
 from .robots import make_robot
@@ -45,6 +57,7 @@ from .robots import make_robot
 PART_SUFFIX = ".csv.part"
 ON_FAILURE = ("error", "truncate")
 CKPT_SUFFIX = ".ckpt"
+LOCK_SUFFIX = ".lock"
 
 
 class CollectionError(SoftsimError, RuntimeError):
@@ -187,10 +200,108 @@ class CollectionResult:
 
 # ----------------------------------------------------------------------------------------------
 def paths_for(spec: TrajectorySpec, out_dir) -> dict:
-    """The files of a trajectory: ``csv``, ``json``, ``part``, ``ckpt``."""
+    """The files of a trajectory: ``csv``, ``json``, ``part``, ``ckpt``, ``lock``."""
     out = Path(out_dir)
     return {"csv": out / f"{spec.name}.csv", "json": out / f"{spec.name}.json",
-            "part": out / f"{spec.name}{PART_SUFFIX}", "ckpt": out / f"{spec.name}{CKPT_SUFFIX}"}
+            "part": out / f"{spec.name}{PART_SUFFIX}", "ckpt": out / f"{spec.name}{CKPT_SUFFIX}",
+            "lock": out / f"{spec.name}{LOCK_SUFFIX}"}
+
+
+def check_existing(specs, out_dirs) -> None:
+    """Refuse, before anything is written, trajectories whose files in ``out_dirs`` hold other settings.
+
+    A finished ``NAME.csv`` must have the sidecar fingerprint of its spec, and a partial
+    ``NAME.csv.part`` with a readable checkpoint the checkpoint fingerprint.
+
+    Raises
+    ------
+    ConfigError
+        Naming the first trajectory whose files belong to different settings.
+    """
+    if not isinstance(out_dirs, (list, tuple)):
+        out_dirs = [out_dirs] * len(specs)
+    for spec, out_dir in zip(specs, out_dirs):
+        files = paths_for(spec, out_dir)
+        if files["csv"].exists():
+            _check_finished(spec, files)
+        elif files["part"].exists() and files["ckpt"].exists():
+            try:
+                with np.load(files["ckpt"], allow_pickle=False) as z:
+                    fingerprint = str(z["meta__fingerprint"])
+            except (OSError, ValueError, KeyError, EOFError):
+                continue  # an unreadable checkpoint restarts that trajectory afresh (with a warning)
+            if fingerprint != spec.fingerprint():
+                raise ConfigError(f"{files['part']} was collected with different settings; delete it and "
+                                  f"{files['ckpt']} or choose another folder")
+
+
+@contextmanager
+def trajectory_lock(path, name):
+    """Hold an exclusive ``flock`` on ``path`` (``NAME.lock``) while one trajectory is written.
+
+    The lock file holds ``PID HOST`` of the holder; it is removed (still locked) on release. A
+    lock taken on a file that was removed meanwhile is retried on the new file, so two processes
+    can never both hold it. Without ``fcntl`` (Windows) this does nothing.
+
+    Raises
+    ------
+    ConfigError
+        Another process holds the lock: ``another softsim process (pid N) is writing NAME; wait
+        for it or kill it``.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    path = Path(path)
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = _lock_holder(fd)
+            os.close(fd)
+            raise ConfigError(f"another softsim process ({holder}) is writing {name}; wait for it or kill it") from None
+        try:
+            same = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the holder before us removed the file after we opened it: lock the new one
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
+        yield
+    finally:
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def _lock_holder(fd) -> str:
+    try:
+        text = os.pread(fd, 200, 0).decode(errors="replace").split()
+    except OSError:
+        text = []
+    if not text:
+        return "pid unknown"
+    host = f" on {text[1]}" if len(text) > 1 and text[1] != socket.gethostname() else ""
+    return f"pid {text[0]}{host}"
+
+
+def _remove_stale_temporaries(files):
+    """Temporary files of atomic writes interrupted by ``kill -9`` (only while holding the lock)."""
+    for key in ("csv", "json", "ckpt"):
+        target = files[key]
+        for stale in glob.glob(str(target.parent / f".{glob.escape(target.name)}.*.tmp")):
+            try:
+                os.unlink(stale)
+            except OSError:
+                pass
 
 
 def collect_trajectory(spec: TrajectorySpec, out_dir, progress: bool = True,
@@ -208,14 +319,16 @@ def collect_trajectory(spec: TrajectorySpec, out_dir, progress: bool = True,
     t0 = time.perf_counter()
     files = paths_for(spec, out_dir)
     files["csv"].parent.mkdir(parents=True, exist_ok=True)
-    if files["csv"].exists():
-        meta = _check_finished(spec, files)
-        for key in ("part", "ckpt"):
-            files[key].unlink(missing_ok=True)
-        steps = int(meta.get("steps", spec.steps))
-        return CollectionResult(spec.name, files["csv"], steps, steps, True, time.perf_counter() - t0,
-                                stopped_early=meta.get("stopped_early"))
-    return _Collector(spec, files, progress, position).run(t0)
+    with trajectory_lock(files["lock"], spec.name):
+        _remove_stale_temporaries(files)
+        if files["csv"].exists():
+            meta = _check_finished(spec, files)
+            for key in ("part", "ckpt"):
+                files[key].unlink(missing_ok=True)
+            steps = int(meta.get("steps", spec.steps))
+            return CollectionResult(spec.name, files["csv"], steps, steps, True, time.perf_counter() - t0,
+                                    stopped_early=meta.get("stopped_early"))
+        return _Collector(spec, files, progress, position).run(t0)
 
 
 def collect_many(specs, out_dir, executor=None, progress: bool = True) -> list[CollectionResult]:
@@ -250,7 +363,8 @@ def collect_many(specs, out_dir, executor=None, progress: bool = True) -> list[C
         return [collect_trajectory(s, d, progress) for s, d in zip(specs, out_dirs)]
     single = bool(getattr(executor, "single_threaded", True))
     slots = max(1, int(getattr(executor, "workers", 1) or 1))
-    futures = {executor.submit(_collect_task, s, d, progress, i % slots, single): i
+    watch_pid = getattr(executor, "watch_pid", None)
+    futures = {executor.submit(_collect_task, s, d, progress, i % slots, single, watch_pid): i
                for i, (s, d) in enumerate(zip(specs, out_dirs))}
     results, failures = [None] * len(specs), []
     for fut in as_completed(futures):
@@ -261,12 +375,30 @@ def collect_many(specs, out_dir, executor=None, progress: bool = True) -> list[C
             failures.append((specs[i].name, exc))
     if failures:
         lines = "; ".join(f"{name}: {exc}" for name, exc in failures)
-        raise CollectionError(f"{len(failures)} of {len(specs)} trajectories failed: {lines}") from failures[0][1]
+        hint = ""
+        if any(_is_worker_death(exc) for _, exc in failures):
+            hint = (" (a worker process died: killed or out of memory; run the same command again to resume "
+                    "from the last checkpoints)")
+        raise CollectionError(f"{len(failures)} of {len(specs)} trajectories failed{hint}: {lines}") from failures[0][1]
     return results
 
 
-def _collect_task(spec, out_dir, progress, position, single_threaded):
-    """Worker entry point (module level, so it pickles by reference)."""
+def _is_worker_death(exc) -> bool:
+    from concurrent.futures.process import BrokenProcessPool
+
+    return isinstance(exc, BrokenProcessPool) or type(exc).__name__ == "KilledWorker"
+
+
+def _collect_task(spec, out_dir, progress, position, single_threaded, watch_pid=None):
+    """Worker entry point (module level, so it pickles by reference).
+
+    ``watch_pid``: the pid of the process that submitted the task when it runs on this machine
+    (a Dask LocalCluster): this worker kills itself when that process dies, so that no orphan
+    keeps writing (see :func:`softsim.experiment.executors.die_with_parent`).
+    """
+    if watch_pid is not None:
+        from .executors import die_with_parent
+        die_with_parent(watch_pid, pdeathsig=False)
     if single_threaded:
         from .threads import limit_threads
         limit_threads()
@@ -446,7 +578,7 @@ class _Collector:
                       meta__state=self.states[rows].copy())
         buf = io.BytesIO()
         np.savez(buf, **arrays)
-        _atomic_write(self.files["ckpt"], buf.getvalue())
+        atomic_write(self.files["ckpt"], buf.getvalue())
 
     def _finish(self, steps, stopped):
         from learning.data import Trajectory, format_csv, read_trajectory
@@ -459,10 +591,10 @@ class _Collector:
         if stopped is not None:
             metadata.update(steps=steps, stopped_early=stopped)
         meta = json.dumps(metadata, indent=2, sort_keys=True, allow_nan=False) + "\n"
-        _atomic_write(files["json"], meta.encode())
+        atomic_write(files["json"], meta.encode())
         os.replace(files["part"], files["csv"])
         files["ckpt"].unlink(missing_ok=True)
-        _fsync_dir(files["csv"].parent)
+        fsync_dir(files["csv"].parent)
         read_trajectory(files["csv"])  # the finished pair must be readable by learning.data
 
     def _policy_input(self, policy, k, history):
@@ -501,32 +633,11 @@ def _state_mm_deg(state_si) -> np.ndarray:
     return np.array([m_to_mm(s[0]), m_to_mm(s[1]), wrap_degrees(rad_to_deg(s[2]))])
 
 
-def _atomic_write(path: Path, data: bytes):
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
-def _fsync_dir(path: Path):
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # pragma: no cover - not on all platforms
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _warn(message):
     import warnings
     warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
 def _progress_bar(spec, start, enabled, position):
-    from tqdm.auto import tqdm
-    return tqdm(total=spec.steps, initial=start, desc=spec.name, unit="step", disable=not enabled,
-                position=position, leave=True, dynamic_ncols=True, mininterval=0.5)
+    return progress_bar(total=spec.steps, initial=start, desc=spec.name, unit="step", enabled=enabled,
+                        position=position)

@@ -9,10 +9,10 @@ writes ``cantilever_000000.vtu``, ``cantilever_000001.vtu``, … and ``cantileve
 rewritten (atomically, via a temporary file) after every frame, so an interrupted run still leaves
 a valid ``.pvd`` listing the frames written so far.
 """
-import os
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from .atomic import atomic_write
 from .vtu import write_vtu
 
 
@@ -57,6 +57,4 @@ class VTUSeries:
                  "  <Collection>"]
         lines += [f'    <DataSet timestep="{t!r}" group="" part="0" file={quoteattr(f)}/>' for t, f in self.frames]
         lines += ["  </Collection>", "</VTKFile>", ""]
-        tmp = self.index_path.with_suffix(".pvd.tmp")
-        tmp.write_text("\n".join(lines))
-        os.replace(tmp, self.index_path)
+        atomic_write(self.index_path, "\n".join(lines), fsync=False)

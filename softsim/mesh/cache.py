@@ -9,7 +9,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -64,11 +63,10 @@ def store(key: str, mesh: TetMesh, directory: Path | None = None) -> Path | None
     path = entry_path(key, directory)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
-        with os.fdopen(fd, "wb") as f:
+        from ..io.atomic import atomic_writer
+        with atomic_writer(path, fsync=False) as f:
             np.savez(f, vertices=mesh.vertices, tets=mesh.tets, regions=mesh.regions,
                      region_names=json.dumps({str(k): v for k, v in mesh.region_names.items()}))
-        os.replace(tmp, path)
         return path
     except OSError:
         return None
