@@ -1,12 +1,14 @@
 """Compiled serial recursion of the deterministic-learning law (Taichi, CPU).
 
-Taichi is initialised here only if nobody (e.g. the simulator, through ``softsim.backend``) has
-initialised it in this process already; all arrays are explicit float64/int32/int64 Taichi
-ndarrays (NumPy arrays passed in place), so the kernel is independent of ``default_fp`` and keeps
-no Taichi fields that a later ``ti.init`` could invalidate.
+The Taichi runtime belongs to :mod:`tiruntime`, the neutral package that the simulator
+(:mod:`softsim.backend`) uses too: this module asks it for an initialised runtime
+(:func:`tiruntime.ensure_initialized`: the settings in force, or the defaults, CPU and float64)
+and never calls ``ti.init`` itself. All arrays are explicit float64/int32/int64 Taichi ndarrays
+(NumPy arrays passed in place), so the kernel is independent of ``default_fp`` and keeps no
+Taichi fields that a re-initialisation could invalidate.
 
-If Taichi was already initialised on a GPU, the kernel runs there, correctly but slowly (each
-recursion is serial): a warning says so; ``backend="numpy"`` or a CPU Taichi avoids it.
+If Taichi was initialised on a GPU, the kernel runs there, correctly but slowly (each recursion
+is serial): a warning says so; ``backend="numpy"`` or a CPU Taichi avoids it.
 """
 
 import numpy as np
@@ -18,18 +20,24 @@ TASK_STRIDE = 1024
 
 
 def taichi_ready(num_threads: int | None = None):
-    """Import Taichi and initialise it on the CPU unless already initialised; return the module."""
-    import taichi as ti
-    from taichi.lang import impl
+    """The Taichi module, initialised through :mod:`tiruntime` (CPU by default).
 
-    if impl.get_runtime().prog is None:
-        kwargs = dict(arch=ti.cpu, log_level=ti.WARN, offline_cache=True)
-        if num_threads:
-            kwargs["cpu_max_num_threads"] = int(num_threads)
-        ti.init(**kwargs)
-    elif impl.current_cfg().arch not in (ti.x64, ti.arm64):
+    Parameters
+    ----------
+    num_threads : int, optional
+        CPU threads, used if this call is the one that initialises Taichi (if it is already
+        initialised with another thread count, :class:`tiruntime.RuntimeConflictError`).
+    """
+    import taichi as ti
+    import tiruntime
+
+    if num_threads:
+        settings = tiruntime.init(num_threads=int(num_threads))
+    else:
+        settings = tiruntime.ensure_initialized()
+    if settings["arch"] != "cpu":
         import warnings
-        warnings.warn(f"Taichi is initialised on {impl.current_cfg().arch}; the deterministic-"
+        warnings.warn(f"Taichi is initialised on {settings['arch']}; the deterministic-"
                       "learning recursion is serial per trajectory and is fastest on the CPU",
                       RuntimeWarning, stacklevel=3)
     return ti

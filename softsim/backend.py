@@ -1,68 +1,73 @@
-"""Taichi initialisation: done once, by the library, with the architecture as a setting.
+"""Taichi initialisation: done once per process, with the architecture as a setting.
 
-Nothing in softsim calls ``ti.init`` at import time. The first object that needs Taichi calls
-:func:`ensure_initialized`, which uses the settings of an earlier :func:`init` call or the
-defaults (``arch="cpu"``, float64). The environment variable ``SOFTSIM_ARCH`` overrides the
-default architecture (``cpu``, ``cuda``, ``vulkan``, ``metal``, ``gpu``).
+The runtime has one owner, the neutral package :mod:`tiruntime`, shared with :mod:`learning`
+(neither package imports the other); this module re-exports it with softsim's error types.
+Nothing in softsim calls ``ti.init`` at import time: the first object that needs Taichi calls
+:func:`ensure_initialized`, which uses the settings of an earlier :func:`init` call (by softsim,
+by :mod:`learning` or by the application's own ``ti.init``) or the defaults (``arch="cpu"``,
+float64). The environment variable ``SOFTSIM_ARCH`` overrides the default architecture
+(``cpu``, ``cuda``, ``vulkan``, ``metal``, ``gpu``, ``auto``). A backend that is not available
+on this machine is an error (:class:`BackendError`), except with ``auto`` (the best available).
 """
-import os
+from __future__ import annotations
 
-_state = {"initialized": False, "arch": None, "precision": None}
+import tiruntime
+from tiruntime import ARCHES, PRECISIONS, settings
 
-_ARCHES = ("cpu", "cuda", "vulkan", "metal", "gpu")
+from .errors import ConfigError, SoftsimError
+
+__all__ = ["ARCHES", "PRECISIONS", "BackendError", "ensure_initialized", "init", "settings"]
 
 
-def init(arch: str | None = None, precision: str = "float64", num_threads: int | None = None,
-         debug: bool = False):
+class BackendError(SoftsimError, tiruntime.TaichiRuntimeError):
+    """Taichi cannot be initialised as asked: backend not available, or a conflicting re-init.
+
+    Also a :class:`tiruntime.TaichiRuntimeError` (and a ``RuntimeError``).
+    """
+
+
+def init(arch: str | None = None, precision: str | None = None, num_threads: int | None = None,
+         debug: bool | None = None) -> dict:
     """Initialise Taichi for softsim.
 
     Parameters
     ----------
-    arch : {"cpu", "cuda", "vulkan", "metal", "gpu"}, optional
-        Taichi backend. Default ``$SOFTSIM_ARCH`` or ``"cpu"``.
-    precision : {"float64", "float32"}
-        Default floating-point type of all fields and kernels.
+    arch : {"cpu", "cuda", "vulkan", "metal", "gpu", "auto"}, optional
+        Taichi backend. Default ``$SOFTSIM_ARCH`` or ``"cpu"``. ``"auto"``: the first available
+        of CUDA, Vulkan, Metal, else the CPU (reported by :func:`settings` as ``arch``).
+    precision : {"float64", "float32"}, optional
+        Default floating-point type of all fields and kernels (default float64).
     num_threads : int, optional
         CPU threads for Taichi's parallel loops (default: all cores).
-    debug : bool
+    debug : bool, optional
         Taichi debug mode (bounds checks); slow.
 
     Returns
     -------
     dict
-        The settings in force. Calling again with the same settings is a no-op; with different
-        settings it raises ``RuntimeError`` because Taichi fields cannot survive a re-init.
+        The settings in force (:func:`tiruntime.settings`). Calling again with the same
+        settings is a no-op.
+
+    Raises
+    ------
+    ConfigError
+        Unknown arch or precision.
+    BackendError
+        The backend is not available on this machine, or Taichi is already initialised with
+        other settings (Taichi fields cannot survive a re-init).
     """
-    import taichi as ti
-
-    arch = (arch or os.environ.get("SOFTSIM_ARCH", "cpu")).lower()
-    if arch not in _ARCHES:
-        raise ValueError(f"unknown Taichi arch {arch!r}; expected one of {_ARCHES}")
-    if precision not in ("float64", "float32"):
-        raise ValueError(f"precision must be 'float64' or 'float32', got {precision!r}")
-    if _state["initialized"]:
-        if (arch, precision) != (_state["arch"], _state["precision"]):
-            raise RuntimeError(
-                f"Taichi already initialised with arch={_state['arch']}, precision={_state['precision']}; "
-                "it cannot be re-initialised in the same process")
-        return settings()
-    fp = ti.f64 if precision == "float64" else ti.f32
-    kwargs = dict(arch=getattr(ti, arch), default_fp=fp, default_ip=ti.i32, debug=debug, unrolling_limit=0,
-                  log_level=ti.WARN, offline_cache=True)
-    if num_threads and arch == "cpu":
-        kwargs["cpu_max_num_threads"] = int(num_threads)
-    ti.init(**kwargs)
-    _state.update(initialized=True, arch=arch, precision=precision)
-    return settings()
+    return _call(tiruntime.init, arch=arch, precision=precision, num_threads=num_threads, debug=debug)
 
 
-def ensure_initialized():
-    """Initialise with the defaults unless :func:`init` was already called."""
-    if not _state["initialized"]:
-        init()
-    return settings()
+def ensure_initialized() -> dict:
+    """Initialise with the defaults unless Taichi was already initialised; the settings in force."""
+    return _call(tiruntime.ensure_initialized)
 
 
-def settings() -> dict:
-    """The Taichi settings in force (``initialized``, ``arch``, ``precision``)."""
-    return dict(_state)
+def _call(function, **kwargs):
+    try:
+        return function(**kwargs)
+    except tiruntime.TaichiRuntimeError as exc:
+        raise BackendError(str(exc)) from None
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None

@@ -34,8 +34,9 @@ def register(subparsers):
                               description=__doc__.split("\n\n")[0])
     p.add_argument("script", metavar="SCRIPT.py", help="scene script defining run(out_dir, steps, progress)")
     p.add_argument("--out", metavar="DIR", default=None, help="output folder (default out/<script name>)")
-    p.add_argument("--arch", choices=("cpu", "cuda", "vulkan", "metal"), default=None,
-                   help="Taichi backend (default $SOFTSIM_ARCH or cpu)")
+    p.add_argument("--arch", choices=("cpu", "cuda", "vulkan", "metal", "auto"), default=None,
+                   help="Taichi backend (default $SOFTSIM_ARCH or cpu); an unavailable one is an "
+                        "error, 'auto' takes the best available")
     p.add_argument("--steps", type=int, default=None, metavar="N", help="dynamic time steps (script default if omitted)")
     p.add_argument("--quiet", action="store_true", help="no progress bar; print only the summary")
     p.set_defaults(func=run)
