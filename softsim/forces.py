@@ -1,4 +1,10 @@
-"""External conservative forces: gravity and point loads."""
+"""External conservative forces: gravity and point loads.
+
+Both take part in load stepping like every component: a new force starts from no load (the
+committed state of a body that has not been solved under it), so ``set_load_fraction(s)``
+gives s × the full force on the first solve, and s × the change since the last converged solve
+after :meth:`Gravity.set` / :meth:`PointLoad.set`.
+"""
 import numpy as np
 
 from .constraints.base import PotentialForce
@@ -14,8 +20,8 @@ class Gravity(PotentialForce):
     """
 
     def __init__(self, acceleration=(0.0, 0.0, -9.81)):
-        self.acceleration = np.asarray(acceleration, float)
-        self._committed = self.acceleration.copy()
+        self.acceleration = _vector(acceleration, "gravity acceleration")
+        self._committed = np.zeros(3)  # no solve has been made under this gravity yet
         self._target = self.acceleration.copy()
 
     def attach(self, body):
@@ -40,7 +46,7 @@ class Gravity(PotentialForce):
 
     def set(self, acceleration):
         """Request a new gravity vector for the next solve."""
-        self._target = np.asarray(acceleration, float)
+        self._target = _vector(acceleration, "gravity acceleration")
         self.acceleration = self._target.copy()
 
 
@@ -55,10 +61,20 @@ class PointLoad(PotentialForce):
 
     def __init__(self, vertices, force):
         self.vertices = np.atleast_1d(np.asarray(vertices, dtype=np.int64))
-        f = np.asarray(force, float)
-        self.force = np.broadcast_to(f, (len(self.vertices), 3)).copy()
-        self._committed = self.force.copy()
+        self.force = self._forces(force)
+        self._committed = np.zeros_like(self.force)  # the body has not been solved under it yet
         self._target = self.force.copy()
+
+    def _forces(self, force):
+        f = np.asarray(force, float)
+        try:
+            f = np.broadcast_to(f, (len(self.vertices), 3)).copy()
+        except ValueError:
+            raise ValueError(f"point load: force must be (3,) or ({len(self.vertices)}, 3) N, got shape "
+                             f"{f.shape}") from None
+        if not np.all(np.isfinite(f)):
+            raise ValueError("point load: force must be finite")
+        return f
 
     def attach(self, body):
         super().attach(body)
@@ -76,3 +92,15 @@ class PointLoad(PotentialForce):
     def commit(self):
         self._committed = self.force.copy()
         self._target = self.force.copy()
+
+    def set(self, force):
+        """Request new forces ((3,) or (k, 3) N) for the next solve."""
+        self._target = self._forces(force)
+        self.force = self._target.copy()
+
+
+def _vector(value, what):
+    v = np.asarray(value, float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{what} must be 3 finite numbers (m/s²), got {value!r}")
+    return v

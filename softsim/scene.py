@@ -8,7 +8,7 @@ graph, flattened.
 """
 import numpy as np
 
-from .constraints.base import Component
+from .constraints.base import Component, Constraint, Dirichlet, PotentialForce
 from .forces import Gravity
 
 
@@ -43,6 +43,61 @@ class Scene:
 
     def remove(self, component: Component):
         self.components.remove(component)
+
+    # ------------------------------------------------------------------ the one walk
+    def parts(self):
+        """Every primitive component in effect now (:class:`PotentialForce`, :class:`Constraint`,
+        :class:`Dirichlet`), compound components (a cable) expanded to the part of their current
+        control mode, in the order they were added. This is the only walk over the scene's
+        components; the solvers and integrators use it and the filters below."""
+        return [p for c in self.components for p in c.parts()]
+
+    def energy_terms(self):
+        """Every component that adds to the potential energy: gravity, point loads, cables under
+        force control, ... (the :class:`PotentialForce` parts in effect)."""
+        return [p for p in self.parts() if isinstance(p, PotentialForce)]
+
+    def constraints(self):
+        """The Lagrange-multiplier constraints in effect (displacement-controlled cables)."""
+        return [p for p in self.parts() if isinstance(p, Constraint)]
+
+    def fixed_regions(self):
+        """The enabled Dirichlet parts (fixed regions)."""
+        return [p for p in self.parts() if isinstance(p, Dirichlet) and p.enabled]
+
+    def external_energy(self, x=None) -> float:
+        """Σ of the energies of :meth:`energy_terms` at positions ``x`` (default: current), J."""
+        x = self.body.positions if x is None else x
+        return float(sum(t.energy(x) for t in self.energy_terms()))
+
+    def potential_energy(self) -> float:
+        """Elastic plus external potential energy at the current positions, J: the objective the
+        static solver minimises (constraints add no energy at a feasible point)."""
+        return self.body.elastic_energy() + self.external_energy()
+
+    # ------------------------------------------------------------------ load stepping, state
+    def set_load_fraction(self, fraction: float):
+        """Apply ``fraction`` in [0, 1] of every change requested since the last commit."""
+        for c in self.components:
+            c.set_load_fraction(fraction)
+
+    def commit(self):
+        """Record every component's current settings as converged."""
+        for c in self.components:
+            c.commit()
+
+    def snapshot(self):
+        """Everything a solve changes: the positions and every component's solver state
+        (multipliers and active sets of the constraints, in both control modes of a cable).
+        :meth:`restore` puts it back."""
+        return self.body.positions, tuple((c, c.solver_state()) for c in self.components)
+
+    def restore(self, snapshot):
+        """Undo a solve attempt: restore a value returned by :meth:`snapshot`."""
+        positions, states = snapshot
+        self.body.positions = positions
+        for c, state in states:
+            c.set_solver_state(state)
 
     @property
     def static_solver(self):

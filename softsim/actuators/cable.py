@@ -215,6 +215,13 @@ class Cable(Component):
         self._constraint.attach(body)
         self._force.attach(body)
 
+    def solver_state(self):
+        """The length constraint's multiplier and active flag (kept in both control modes)."""
+        return self._constraint.solver_state()
+
+    def set_solver_state(self, state):
+        self._constraint.set_solver_state(state)
+
     def parts(self):
         """The primitive component in effect: the length constraint or the tension force."""
         return [self._constraint] if self.mode == "displacement" else [self._force]

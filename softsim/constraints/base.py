@@ -14,7 +14,14 @@ derivatives are returned as ``(dofs, values)`` with ``dofs = 3 * vertex + axis``
 Load stepping: when a solve fails, the solver retries in increments and calls
 ``set_load_fraction(s)`` with s in (0, 1] on every component, which interpolates between the
 state committed by the last converged solve (s = 0) and the requested one (s = 1). After a
-converged solve the solver calls ``commit()``.
+converged solve the solver calls ``commit()``. Loads (gravity, point loads, cable tensions) start
+from zero when a component is created, so the first solve ramps them from no load; prescribed
+quantities (cable shortening, fixed-region targets) ramp from their committed values.
+
+Solver state: what a solve writes into a component besides the positions (a constraint's
+multiplier and active flag) is returned by ``solver_state()`` and put back by
+``set_solver_state(state)``; :meth:`softsim.scene.Scene.snapshot` collects it for every component,
+so a failed solve attempt can be undone completely.
 """
 import numpy as np
 
@@ -33,6 +40,14 @@ class Component:
 
     def commit(self):
         """Record the current settings as converged."""
+
+    def solver_state(self):
+        """What a solve writes into this component (besides the positions), as a value that
+        :meth:`set_solver_state` accepts; None for components the solver does not write."""
+        return None
+
+    def set_solver_state(self, state):
+        """Put back a value returned by :meth:`solver_state`."""
 
     def parts(self):
         """The primitive components (PotentialForce / Constraint / Dirichlet) this one stands
@@ -73,6 +88,12 @@ class Constraint(Component):
     unilateral = False
     multiplier = 0.0
     active = True  #: whether the constraint was active at the last solution
+
+    def solver_state(self):
+        return (float(self.multiplier), bool(self.active))
+
+    def set_solver_state(self, state):
+        self.multiplier, self.active = state
 
     def value(self, x: np.ndarray) -> float:
         raise NotImplementedError

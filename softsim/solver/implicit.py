@@ -24,7 +24,6 @@ velocity within that step.
 import numpy as np
 import scipy.sparse as sp
 
-from ..constraints.base import Dirichlet, PotentialForce
 from ..errors import SolverDivergedError
 from .newton import Newton
 from .result import SolveResult
@@ -205,10 +204,8 @@ class ImplicitEuler:
         # Prescribed (Dirichlet) positions take effect at the start of the step, so the
         # damping matrix is captured at the configuration Newton starts from.
         x_n = self.body.positions
-        for d in self.scene.components:
-            for part in d.parts():
-                if isinstance(part, Dirichlet) and part.enabled:
-                    x_n[part.vertices] = part.targets
+        for part in self.scene.fixed_regions():
+            x_n[part.vertices] = part.targets
         self.body.positions = x_n
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
@@ -231,8 +228,7 @@ class ImplicitEuler:
             raise SolverDivergedError(f"{where}non-finite positions", result.residual_history)
         self.velocities = (x - x_n) / self.dt
         self.scene.velocities = self.velocities
-        for c in self.scene.components:
-            c.commit()
+        self.scene.commit()
         self.time += self.dt
         self.steps += 1
         return result
@@ -248,9 +244,9 @@ class ImplicitEuler:
         return results
 
     def _incremental_potential(self):
+        """Φ at the current positions: what a step's Newton loop minimises, J."""
         x = self.body.positions
-        e = self.body.elastic_energy() + self._inertia.energy(x) + self._damping.energy(x)
-        return e + sum(c.energy(x) for c in self.scene.components if isinstance(c, PotentialForce))
+        return self.potential_energy() + self._inertia.energy(x) + self._damping.energy(x)
 
     # ------------------------------------------------------------------ diagnostics
     def kinetic_energy(self) -> float:
@@ -258,10 +254,9 @@ class ImplicitEuler:
         return 0.5 * float(np.sum(self.body.masses[:, None] * self.velocities ** 2))
 
     def potential_energy(self) -> float:
-        """Elastic energy plus the energies of the scene's potential forces (gravity, loads), J."""
-        x = self.body.positions
-        return self.body.elastic_energy() + sum(
-            c.energy(x) for c in self.scene.components if isinstance(c, PotentialForce))
+        """Elastic energy plus the energies of every energy term of the scene (gravity, point
+        loads, force-controlled cables: :meth:`Scene.energy_terms`), J."""
+        return self.scene.potential_energy()
 
     def total_energy(self) -> float:
         """Kinetic plus potential energy, J."""

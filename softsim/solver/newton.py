@@ -17,7 +17,6 @@ import time
 
 import numpy as np
 
-from ..constraints.base import Constraint, Dirichlet, PotentialForce
 from ..errors import InvertedElementError, SolverDivergedError
 from .assembly import StiffnessAssembler
 from .linear import make_linear_solver
@@ -71,11 +70,8 @@ class Newton:
 
     # ------------------------------------------------------------------ structure
     def _components(self):
-        comps = [p for c in self.scene.components for p in c.parts()]
-        terms = [c for c in comps if isinstance(c, PotentialForce)] + list(self.extra_terms)
-        constraints = [c for c in comps if isinstance(c, Constraint)]
-        dirichlet = [c for c in comps if isinstance(c, Dirichlet) and c.enabled]
-        return terms, constraints, dirichlet
+        scene = self.scene
+        return scene.energy_terms() + list(self.extra_terms), scene.constraints(), scene.fixed_regions()
 
     def _assembler_for(self, terms, constraints):
         """The stiffness pattern for the components in effect (cached per combination, so

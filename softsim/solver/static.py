@@ -37,45 +37,37 @@ class StaticSolver:
     def solve(self, where: str = "") -> SolveResult:
         """Equilibrium at the components' current settings; commits them on success."""
         t0 = time.perf_counter()
-        comps = self.scene.components
-        start = self.scene.body.positions
-        start_multipliers = [(c, getattr(c, "multiplier", None), getattr(c, "active", None)) for c in comps]
+        start = self.scene.snapshot()
         try:
             result = self.newton.minimize(where)
         except (SolverDivergedError, InvertedElementError) as first_failure:
-            result = self._load_stepping(start, start_multipliers, where, first_failure)
-        for c in comps:
-            c.commit()
+            result = self._load_stepping(start, where, first_failure)
+        self.scene.commit()
         result.time = time.perf_counter() - t0
         return result
 
-    def _restore(self, positions, multipliers):
-        self.scene.body.positions = positions
-        for c, mult, active in multipliers:
-            if mult is not None:
-                c.multiplier, c.active = mult, active
-
-    def _load_stepping(self, start, start_multipliers, where, first_failure):
-        comps = self.scene.components
+    def _load_stepping(self, start, where, first_failure):
+        """Retry from ``start`` (a :meth:`Scene.snapshot`) in load increments: every component's
+        change since the last commit is applied in fractions, each increment warm-started from
+        the last converged one; a failed increment is undone (positions and multipliers) and
+        halved."""
+        scene = self.scene
         history = list(getattr(first_failure, "residual_history", []))
         total = SolveResult(load_steps=0)
         done, step, halvings = 0.0, 0.5, 0
-        self._restore(start, start_multipliers)
+        scene.restore(start)
         while done < 1.0:
             target = min(1.0, done + step)
-            for c in comps:
-                c.set_load_fraction(target)
-            saved = (self.scene.body.positions,
-                     [(c, getattr(c, "multiplier", None), getattr(c, "active", None)) for c in comps])
+            scene.set_load_fraction(target)
+            saved = scene.snapshot()
             try:
                 r = self.newton.minimize(where)
             except (SolverDivergedError, InvertedElementError) as exc:
                 history += list(getattr(exc, "residual_history", []))
-                self._restore(*saved)
+                scene.restore(saved)
                 halvings += 1
                 if halvings > self.max_load_halvings:
-                    for c in comps:
-                        c.set_load_fraction(done)
+                    scene.set_load_fraction(done)
                     raise SolverDivergedError(
                         f"{where}no convergence even with load increments of {step:.3g} "
                         f"(reached {done:.1%} of the load): {exc}", history) from exc

@@ -94,3 +94,21 @@ def test_prescribed_motion_with_stiffness_damping():
     assert np.allclose(scene.body.positions[clamp.vertices], start + [0.0, 0.0, 5e-3])
     tip = np.isclose(scene.body.rest_positions[:, 0], 0.1)
     assert 0 < scene.displacements[tip, 2].mean() < 5e-3     # the free end lags behind the clamp
+
+
+def test_potential_energy_counts_a_force_controlled_cable():
+    """The integrator's potential energy is that of every energy term of the scene: here the
+    elastic energy plus gravity plus T·L of a cable under force control (it once left the cable
+    out: 0.00058 J reported against the solve's 0.0444 J)."""
+    from softsim.actuators import Cable
+    scene = cantilever((10, 1, 1), youngs_modulus=E_BEAM, poisson_ratio=0.3)
+    pts = np.column_stack([np.linspace(0.095, 0.005, 5), np.zeros(5), np.full(5, 0.003)])
+    cable = scene.add(Cable(pts))
+    cable.set_tension(2.0)
+    integrator = ImplicitEuler(scene, 1e-3, newton_iterations=10, tolerance=1e-10)
+    integrator.step()
+    x = scene.positions
+    expected = scene.body.elastic_energy() + scene.gravity.energy(x) + 2.0 * cable.length
+    assert integrator.potential_energy() == pytest.approx(expected, rel=1e-12)
+    assert integrator.total_energy() == pytest.approx(expected + integrator.kinetic_energy(), rel=1e-12)
+    assert abs(2.0 * cable.length) > 10 * abs(expected - 2.0 * cable.length)   # the cable term dominates
