@@ -8,7 +8,7 @@ import importlib
 
 # Public names, imported lazily (PEP 562) so that ``import learning.errors`` stays cheap.
 _EXPORTS = {
-    "errors": ["DataError"],
+    "errors": ["DataError", "LatticeSizeError"],
     "data": ["CSV_COLUMNS", "CSV_HEADER", "Trajectory", "TrajectoryCSVWriter", "format_csv_row",
              "read_trajectories", "read_trajectory", "stack_pairs", "trajectory_files",
              "wrap_degrees", "write_trajectory"],

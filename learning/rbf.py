@@ -6,13 +6,42 @@ numbered in C order over the lattice axes: node (i0, i1, i2) has index ``(i0*n1 
 
 Sparse evaluation computes only the units within ``cutoff * eta`` of Z (at 4 eta the activation is
 exp(-16) ~ 1.1e-7, below every other error in the method); dense evaluation is the reference.
+
+Size limits: the node count grows as (points per axis)^q, so a lattice over many inputs quickly
+needs more memory than any machine has (17 points over 9 inputs: 1.2e11 nodes, 880 GiB per weight
+column). A lattice of more than :data:`MAX_NODES` nodes, and a sparse evaluation whose
+neighbourhood scan would need more than :data:`MAX_STENCIL_BYTES` for a single input row, raise
+:class:`~learning.errors.LatticeSizeError` before anything is allocated.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from .errors import LatticeSizeError
 
 #: Rows of Z evaluated at once in :meth:`RBFLattice.sparse_activations` (bounds temporary memory).
 CHUNK_ROWS = 2048
+
+#: Default limit on the node count of an :class:`RBFLattice` (override per lattice with
+#: ``max_nodes=``, or change this constant). 4e6 nodes: 31 MiB per float64 weight column.
+MAX_NODES = 4_000_000
+
+#: Limit on the temporary memory (bytes) of one chunk of the sparse evaluation; chunks shrink
+#: to fit it, and a neighbourhood that does not fit even for one row is an error.
+MAX_STENCIL_BYTES = 256 * 2 ** 20
+
+#: Temporary bytes per (input row, candidate neighbour) in the sparse evaluation (distances,
+#: indices and masks, with their gathered copies).
+_STENCIL_ENTRY_BYTES = 34
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
 
 
 class RBFLattice:
@@ -28,9 +57,17 @@ class RBFLattice:
         Gaussian width eta (default: the smallest spacing).
     dim : int
         Input dimension q when low, high and spacing are all scalars (ignored otherwise).
+    max_nodes : int, optional
+        Largest accepted node count (default :data:`MAX_NODES`, read at construction).
+
+    Raises
+    ------
+    LatticeSizeError
+        More than ``max_nodes`` nodes (the message gives the count and the memory per weight
+        column).
     """
 
-    def __init__(self, low=-1.2, high=1.2, spacing=0.15, width=None, dim=3):
+    def __init__(self, low=-1.2, high=1.2, spacing=0.15, width=None, dim=3, max_nodes=None):
         sizes = {np.size(v) for v in (low, high, spacing)} - {1}
         if len(sizes) > 1:
             raise ValueError(f"low, high and spacing have different lengths {sorted(sizes)}")
@@ -46,6 +83,15 @@ class RBFLattice:
         self.shape = tuple(int(c) for c in np.round(counts).astype(int) + 1)
         if not np.allclose(np.round(counts), counts, atol=1e-9):
             raise ValueError(f"(high - low) / spacing must be whole numbers, got {counts}")
+        limit = MAX_NODES if max_nodes is None else int(max_nodes)
+        n_nodes = math.prod(self.shape)
+        if n_nodes > limit:
+            axes = " x ".join(str(m) for m in self.shape)
+            raise LatticeSizeError(
+                f"RBF lattice of {axes} = {n_nodes:,} nodes over {q} inputs exceeds the limit of "
+                f"{limit:,} nodes: it would need {_bytes(8.0 * n_nodes)} per float64 weight column "
+                f"(limit {_bytes(8.0 * limit)}); use a coarser spacing or fewer inputs, or raise the "
+                "limit with RBFLattice(..., max_nodes=N) or learning.rbf.MAX_NODES")
         self.width = float(np.min(self.spacing) if width is None else width)
         if not self.width > 0:
             raise ValueError(f"RBF width must be positive, got {width}")
@@ -146,13 +192,27 @@ class RBFLattice:
         radius = float(cutoff) * self.width
         # the nearest lattice index is within half a spacing, so |offset| <= radius/h + 1/2
         reach = np.floor(radius / self.spacing + 0.5 + 1e-9).astype(int)
-        parts = [self._sparse_chunk(Z[s:s + CHUNK_ROWS], radius, reach)
-                 for s in range(0, Z.shape[0], CHUNK_ROWS)]
+        rows = self._chunk_rows(reach, cutoff)
+        parts = [self._sparse_chunk(Z[s:s + rows], radius, reach)
+                 for s in range(0, Z.shape[0], rows)]
         counts = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
         indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         indices = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0, np.int32)
         values = np.concatenate([p[2] for p in parts]) if parts else np.zeros(0)
         return indptr, indices, values
+
+    def _chunk_rows(self, reach, cutoff) -> int:
+        """Rows per chunk so that the neighbourhood scan stays within :data:`MAX_STENCIL_BYTES`."""
+        stencil = math.prod(int(2 * r + 1) for r in reach)
+        per_row = stencil * _STENCIL_ENTRY_BYTES
+        if per_row > MAX_STENCIL_BYTES:
+            sides = " x ".join(str(int(2 * r + 1)) for r in reach)
+            raise LatticeSizeError(
+                f"sparse RBF evaluation over {self.dim} inputs scans {sides} = {stencil:,} candidate "
+                f"nodes per input row (cutoff {cutoff} x width {self.width} / spacing), "
+                f"{_bytes(per_row)} per row, above the limit of {_bytes(MAX_STENCIL_BYTES)}; use fewer "
+                "inputs, a smaller cutoff or width, or raise learning.rbf.MAX_STENCIL_BYTES")
+        return max(1, min(CHUNK_ROWS, MAX_STENCIL_BYTES // per_row))
 
     def _sparse_chunk(self, Z, radius, reach):
         n, q = Z.shape

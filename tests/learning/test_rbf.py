@@ -80,3 +80,40 @@ def test_invalid_lattices_and_inputs_are_rejected():
         RBFLattice().activations(np.zeros((2, 2)))
     with pytest.raises(ValueError, match="non-finite"):
         RBFLattice().sparse_activations([[0, 0, np.nan]])
+
+
+def test_a_lattice_over_too_many_inputs_is_refused_before_allocating():
+    """17 points over 9 inputs is 1.2e11 nodes (880 GiB per weight column): a clear error."""
+    from learning.errors import LatticeSizeError
+    with pytest.raises(LatticeSizeError) as err:
+        RBFLattice(dim=9)
+    msg = str(err.value)
+    assert "118,587,876,497 nodes over 9 inputs" in msg
+    assert "883.5 GiB per float64 weight column" in msg
+    assert "limit of 4,000,000 nodes" in msg and "max_nodes=N" in msg and "learning.rbf.MAX_NODES" in msg
+    assert isinstance(err.value, ValueError)
+
+
+def test_the_node_limit_is_a_setting():
+    from learning import rbf
+    from learning.errors import LatticeSizeError
+    assert RBFLattice().n_nodes == 4913 <= rbf.MAX_NODES
+    with pytest.raises(LatticeSizeError, match="4,913 nodes over 3 inputs exceeds the limit of 4,000 nodes"):
+        RBFLattice(max_nodes=4000)
+    assert RBFLattice(dim=5, max_nodes=17 ** 5).n_nodes == 17 ** 5
+
+
+def test_a_sparse_evaluation_whose_neighbourhood_cannot_fit_is_refused_and_others_are_chunked(monkeypatch):
+    """Few nodes but 9 inputs: the 4-width neighbourhood scan is 9^9 candidates per row."""
+    from learning import rbf
+    from learning.errors import LatticeSizeError
+    lattice = RBFLattice(-1.2, 1.2, 1.2, dim=9)               # 3^9 = 19,683 nodes: accepted
+    with pytest.raises(LatticeSizeError, match=r"387,420,489 candidate nodes per input row.*12.3 GiB per row"):
+        lattice.sparse_csr(np.zeros((1, 9)))
+    # a tight memory limit only shrinks the chunks: same result
+    Z = np.random.default_rng(0).uniform(-1.3, 1.3, (300, 3))
+    full = RBFLattice().sparse_csr(Z)
+    monkeypatch.setattr(rbf, "MAX_STENCIL_BYTES", 729 * 34 * 7)   # 7 rows per chunk
+    assert RBFLattice()._chunk_rows(np.array([4, 4, 4]), 4.0) == 7
+    for a, b in zip(full, RBFLattice().sparse_csr(Z)):
+        assert np.array_equal(a, b)
