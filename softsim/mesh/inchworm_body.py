@@ -230,8 +230,14 @@ def rear_box_mm(params: InchwormBodyParams | None = None, margin_mm: float = 0.5
 
 def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: int | None = 4000, *,
                        max_volume_mm3: float | None = None, min_dihedral: float | None = None,
-                       radius_edge: float | None = None, cache: bool = True, symmetric: bool = True):
+                       radius_edge: float | None = None, cache: bool = True, symmetric: bool = True,
+                       shipped: bool = True):
     """Tetrahedral mesh of the inchworm body, in metres, with regions front/grid/rear.
+
+    The meshes of the default body at the sizes the presets, scenes, tests and benchmarks use
+    (:data:`softsim.mesh.shipped.SHIPPED_TARGETS`) are shipped with the package, so they do not
+    depend on the installed TetGen / trimesh / manifold3d; with the default arguments such a size
+    is read from the package (content hash verified), never regenerated.
 
     Parameters
     ----------
@@ -247,49 +253,100 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
         (below ~2,900 tets for the default body), :data:`COARSE_RADIUS_EDGE` is used instead.
     cache : bool
         Reuse a cached mesh for the same parameters and settings (see :mod:`softsim.mesh.cache`).
+        Shipped meshes never go through the cache.
     symmetric : bool
         Mesh the left half and mirror it (default), so the mesh is exactly symmetric about y = 0
         and equal cable pulls walk straight (see :mod:`softsim.mesh.symmetry`).
+    shipped : bool
+        Return the shipped mesh when one matches the parameters and settings (default). With
+        ``False`` the mesh is generated (or taken from the cache) with the installed mesher, and a
+        :class:`~softsim.mesh.shipped.ShippedMeshWarning` names the difference if it differs from
+        the shipped one.
 
     Returns
     -------
     TetMesh
-        ``regions`` labels 0 "front", 1 "grid", 2 "rear" by tet centroid.
+        ``regions`` labels 0 "front", 1 "grid", 2 "rear" by tet centroid; ``mesh.provenance`` is a
+        dict saying where it comes from (``source``: "shipped", "generated" or "cache"; generator
+        parameters, settings, mesher versions, ``sha256`` content hash, counts).
+
+    Raises
+    ------
+    MeshError
+        If the shipped file is corrupted (its content differs from the recorded hash).
     """
     from . import cache as mesh_cache
-    from .tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE, tetrahedralize
+    from . import shipped as shipped_meshes
+    from .tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE
 
     p = params or InchwormBodyParams()
+    settings = shipped_meshes.inchworm_settings(target_tets, max_volume_mm3, min_dihedral, radius_edge, symmetric)
+    entry = shipped_meshes.find_shipped(p, settings)
+    if shipped and entry is not None:
+        return shipped_meshes.load_shipped(entry)
     if max_volume_mm3 is not None:
         target_tets = None
-    settings = {"target_tets": target_tets, "max_volume": max_volume_mm3,
-                "min_dihedral": DEFAULT_MIN_DIHEDRAL_DEG if min_dihedral is None else float(min_dihedral),
-                "radius_edge": DEFAULT_RADIUS_EDGE if radius_edge is None else float(radius_edge)}
+    legacy = {"target_tets": target_tets, "max_volume": max_volume_mm3,
+              "min_dihedral": DEFAULT_MIN_DIHEDRAL_DEG if min_dihedral is None else float(min_dihedral),
+              "radius_edge": DEFAULT_RADIUS_EDGE if radius_edge is None else float(radius_edge)}
     key = mesh_cache.cache_key(repr(sorted(p.as_dict().items())).encode(),
-                               {"kind": "inchworm", "symmetric": bool(symmetric), **settings})
-    if cache:
-        hit = mesh_cache.load(key)
-        if hit is not None:
-            return hit
+                               {"kind": "inchworm", "symmetric": bool(symmetric), **legacy})
+    mesh = mesh_cache.load(key) if cache else None
+    if mesh is not None:
+        mesh.provenance = shipped_meshes.provenance(mesh, p, settings, source="cache")
+    else:
+        mesh = generate_inchworm_mesh(p, settings)
+        if cache:
+            mesh_cache.store(key, mesh)
+    if entry is not None:
+        shipped_meshes.warn_if_differs(mesh, entry)
+    return mesh
+
+
+def generate_inchworm_mesh(params: InchwormBodyParams, settings: dict):
+    """Tetrahedralise the body with the installed mesher (no shipped file, no cache).
+
+    Parameters
+    ----------
+    params : InchwormBodyParams
+    settings : dict
+        As made by :func:`softsim.mesh.shipped.inchworm_settings`.
+
+    Returns
+    -------
+    TetMesh
+        With ``mesh.provenance`` (``source`` "generated").
+    """
+    from . import shipped as shipped_meshes
+    from .tetrahedralize import DEFAULT_RADIUS_EDGE, tetrahedralize
+
+    p = params
+    symmetric = settings["symmetric"]
+    target_tets = settings["target_tets"]
+    tet = {"target_tets": target_tets, "max_volume": settings["max_volume_mm3"],
+           "min_dihedral": settings["min_dihedral_deg"],
+           "radius_edge": DEFAULT_RADIUS_EDGE if settings["radius_edge"] is None else settings["radius_edge"]}
     surface = make_inchworm_surface(p, half=symmetric)
     if symmetric and target_tets is not None:
-        settings["target_tets"] = max(1, target_tets // 2)
+        tet["target_tets"] = max(1, target_tets // 2)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        mesh = tetrahedralize(surface, units="mm", **settings)
-    if radius_edge is None and any("not reached" in str(w.message) for w in caught):
+        mesh = tetrahedralize(surface, units="mm", **tet)
+    if settings["radius_edge"] is None and any("not reached" in str(w.message) for w in caught):
         # The default radius-edge bound floors the count (~2,900 tets for the default body); a
         # coarser target needs the looser bound (min dihedral stays ~5 deg for the default body).
-        mesh = tetrahedralize(surface, units="mm", **{**settings, "radius_edge": COARSE_RADIUS_EDGE})
-    else:
-        for w in caught:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        tet["radius_edge"] = COARSE_RADIUS_EDGE
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            mesh = tetrahedralize(surface, units="mm", **tet)
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if symmetric:
         from .symmetry import mirror_merge
         mesh = mirror_merge(mesh, axis=1, plane=0.0)
     centroids = mesh.vertices[mesh.tets].mean(axis=1)
     mesh.regions = inchworm_region_labels(p, centroids)
     mesh.region_names = dict(REGION_NAMES)
-    if cache:
-        mesh_cache.store(key, mesh)
+    mesh.provenance = shipped_meshes.provenance(mesh, p, settings, radius_edge_used=tet["radius_edge"])
+    mesh.provenance["mesher_warnings"] = [str(w.message) for w in caught]
     return mesh

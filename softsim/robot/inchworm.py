@@ -165,7 +165,23 @@ class Inchworm:
             self._weights[self.rear.vertices].sum()
         self._dynamics = None
         self._library = None
+        #: Where the warm-start library came from: a file path, "built", or None (not yet needed).
+        self.library_source = None
         self.reset()
+
+    @property
+    def mesh_info(self) -> dict:
+        """Which mesh the robot runs on: ``source`` ("shipped" with softsim, "generated" by the
+        installed mesher, "cache", or "user" for a mesh passed in), ``file`` (the shipped file),
+        ``sha256`` (content hash, :func:`softsim.mesh.shipped.content_hash`), ``n_tets``,
+        ``n_vertices``, ``target_tets`` and the mesher ``versions`` that made it. The full record
+        is ``robot.mesh.provenance``."""
+        from ..mesh.shipped import mesh_hash
+        prov = getattr(self.mesh, "provenance", None) or {}
+        info = {"source": prov.get("source", "user"), "file": prov.get("file"), "sha256": mesh_hash(self.mesh),
+                "n_tets": int(self.mesh.n_tets), "n_vertices": int(self.mesh.n_vertices),
+                "target_tets": (prov.get("settings") or {}).get("target_tets"), "versions": prov.get("versions")}
+        return info
 
     # ------------------------------------------------------------------ pose
     def reset(self, y1: float = 0.0, y2: float = 0.0, theta: float = 0.0):
@@ -210,34 +226,39 @@ class Inchworm:
         interpolation of the four surrounding shapes (moved rigidly to the current pose), which
         leaves Newton a few iterations. The warm start depends only on (l1, l2), so a run that
         resumes from a checkpoint repeats the uninterrupted one bit for bit. The library is
-        cached on disk (see :meth:`_library_path`), so later robots start at once."""
+        looked up by its key (:meth:`_library_key`) in the package (the default robot's ships
+        with softsim, next to its mesh), then in the disk cache (:meth:`_library_path`); only if
+        both miss is it built (and cached), so later robots and every worker start at once."""
         if self._library is None:
             self._library = self._load_library()
         if self._library is None:
-            saved = self.body.positions
-            n = max(2, int(self.params.warm_start_grid))
-            grid = np.linspace(0.0, self.params.max_shortening_mm * MM, n)
-            shapes = np.zeros((n, n) + self.mesh.vertices.shape)
-            self.reset()
-            for i in range(n):
-                row = range(n) if i % 2 == 0 else range(n - 1, -1, -1)  # serpentine continuation
-                for j in row:
-                    self.cables[0].set_shortening(grid[i])
-                    self.cables[1].set_shortening(grid[j])
-                    self.scene.solve_static(f"warm-start library ({grid[i] / MM:.1f}, {grid[j] / MM:.1f}) mm: ")
-                    shapes[i, j] = self.body.positions
-            self._library = (grid, shapes)
+            self._library = self._build_library()
             self._store_library()
-            self._restore(saved)  # positions and the fixed boxes' targets
         return self._library
 
-    def _library_path(self):
-        """Cache file of the warm-start library: keyed by the mesh, the materials and the solver
-        settings, next to the mesh cache (``$SOFTSIM_CACHE_DIR``)."""
+    def _build_library(self):
+        """Solve the library's ``warm_start_grid``² pulled shapes; returns ``(grid m, shapes m)``."""
+        saved = self.body.positions
+        n = max(2, int(self.params.warm_start_grid))
+        grid = np.linspace(0.0, self.params.max_shortening_mm * MM, n)
+        shapes = np.zeros((n, n) + self.mesh.vertices.shape)
+        self.reset()
+        for i in range(n):
+            row = range(n) if i % 2 == 0 else range(n - 1, -1, -1)  # serpentine continuation
+            for j in row:
+                self.cables[0].set_shortening(grid[i])
+                self.cables[1].set_shortening(grid[j])
+                self.scene.solve_static(f"warm-start library ({grid[i] / MM:.1f}, {grid[j] / MM:.1f}) mm: ")
+                shapes[i, j] = self.body.positions
+        self._restore(saved)  # positions and the fixed boxes' targets
+        return grid, shapes
+
+    def _library_key(self) -> str:
+        """Hex SHA-256 that identifies the warm-start library: the mesh, the materials and the
+        solver settings (and the softsim version)."""
         import hashlib
 
         from .. import __version__
-        from ..mesh.cache import cache_dir
         p = self.params
         h = hashlib.sha256()
         for a in (self.mesh.vertices, self.mesh.tets, self.mesh.regions):
@@ -245,26 +266,39 @@ class Inchworm:
         h.update(repr((__version__, p.grid_youngs_modulus, p.end_youngs_modulus, p.poisson_ratio, p.density,
                        p.max_shortening_mm, p.eyelet_radius_mm, p.anchor_radius_mm, p.warm_start_grid, p.tolerance, p.hessian, p.linear_solver,
                        p.body)).encode())
-        return cache_dir() / "warm_start" / f"{h.hexdigest()}.npz"
+        return h.hexdigest()
+
+    def _library_path(self):
+        """Cache file of the warm-start library, next to the mesh cache (``$SOFTSIM_CACHE_DIR``)."""
+        from ..mesh.cache import cache_dir
+        return cache_dir() / "warm_start" / f"{self._library_key()}.npz"
 
     def _load_library(self):
-        path = self._library_path()
-        try:
-            with np.load(path, allow_pickle=False) as f:
-                grid, shapes = f["grid"], f["shapes"]
-            if shapes.shape[2:] == self.mesh.vertices.shape:
-                return grid, shapes
-        except (OSError, KeyError, ValueError):
-            pass
+        """The library from the package, else from the disk cache, else ``None``."""
+        from ..mesh.shipped import shipped_library_path
+        key = self._library_key()
+        for path in (shipped_library_path(key), self._library_path()):
+            try:
+                with np.load(path, allow_pickle=False) as f:
+                    grid, shapes = f["grid"], f["shapes"]
+                if shapes.shape[2:] == self.mesh.vertices.shape:
+                    self.library_source = str(path)
+                    return grid, shapes
+            except (OSError, KeyError, ValueError):
+                pass
         return None
 
     def _store_library(self):
-        from ..io.atomic import atomic_writer
+        import os
+        import tempfile
         path = self._library_path()
+        self.library_source = "built"
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            with atomic_writer(path, fsync=False) as f:
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+            with os.fdopen(fd, "wb") as f:
                 np.savez(f, grid=self._library[0], shapes=self._library[1])
+            os.replace(tmp, path)
         except OSError:
             pass  # a read-only cache only costs the start-up time
 

@@ -44,10 +44,12 @@ INCHWORM_INPUTS_MM = [(10.0, 10.0), (30.0, 30.0), (25.0, 5.0), (5.0, 25.0), (18.
 
 
 def inchworm() -> dict:
-    """(Δy1 mm, Δy2 mm, Δθ deg) of one gait step from rest for five inputs (default robot)."""
+    """(Δy1 mm, Δy2 mm, Δθ deg) of one gait step from rest for five inputs (default robot, on the
+    mesh shipped in softsim/data/meshes: its tet count is pinned too, so a different mesh is named
+    as the cause)."""
     from softsim.robot import Inchworm
     robot = Inchworm()
-    out = {}
+    out = {"mesh_n_tets": float(robot.mesh.n_tets)}
     for l1, l2 in INCHWORM_INPUTS_MM:
         robot.reset()
         s0 = robot.state()

@@ -13,13 +13,6 @@ REFERENCES = json.loads((Path(__file__).resolve().parent / "references.json").re
 
 @pytest.mark.parametrize("name", sorted(cases.CASES))
 def test_scene_outputs_match_references(name):
-    if name == "finger":
-        from softsim.assets import softrobots_asset
-        from softsim.errors import SoftsimError
-        try:
-            softrobots_asset("finger.vtk")
-        except SoftsimError as exc:
-            pytest.skip(str(exc))
     reference = REFERENCES[name]
     rows = cases.compare(reference["values"], cases.CASES[name](), reference["rtol"])
     bad = [f"{k}: reference {r}, now {v} (rel {rel:.2e})" for k, r, v, rel, ok in rows if not ok]

@@ -28,12 +28,6 @@ def test_inchworm_walk_writes_states_series_and_pictures(tmp_path):
 
 
 def test_finger_scene_bends_and_reports_tension(tmp_path):
-    from softsim.assets import softrobots_asset
-    from softsim.errors import SoftsimError
-    try:
-        softrobots_asset("finger.vtk")
-    except SoftsimError as exc:
-        pytest.skip(str(exc))
     summary = load("finger").run(tmp_path, steps=2)
     table = np.loadtxt(tmp_path / "finger_pull.csv", delimiter=",", skiprows=1)
     assert table.shape == (2, 6)

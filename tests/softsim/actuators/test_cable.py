@@ -10,7 +10,7 @@ from softsim.actuators import Cable, embed_points
 from softsim.assets import softrobots_asset
 from softsim.body import SoftBody
 from softsim.constraints import FixedBox
-from softsim.errors import ActuationError, SoftsimError
+from softsim.errors import ActuationError
 from softsim.forces import PointLoad
 from softsim.material import Material
 from softsim.mesh import beam_mesh, load_mesh
@@ -19,10 +19,7 @@ from softsim.units import MM
 
 
 def _asset(name):
-    try:
-        return softrobots_asset(name)
-    except SoftsimError as exc:
-        pytest.skip(str(exc))
+    return softrobots_asset(name)  # shipped with the package: never skipped
 
 
 def finger_scene():

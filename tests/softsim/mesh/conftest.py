@@ -1,10 +1,8 @@
-"""Fixtures of the mesh tests: an isolated mesh cache and the shared SoftRobots assets."""
-from pathlib import Path
-
+"""Fixtures of the mesh tests: an isolated mesh cache and the SoftRobots assets shipped in the package."""
 import pytest
 import trimesh
 
-ASSETS = Path(__file__).resolve().parents[3] / ".." / "shared" / "assets" / "softrobots"
+from softsim.assets import softrobots_asset
 
 
 @pytest.fixture(autouse=True)
@@ -17,13 +15,8 @@ def isolated_cache(tmp_path, monkeypatch):
 
 @pytest.fixture
 def asset():
-    """Path of a file in ../shared/assets/softrobots, or skip the test if it is absent."""
-    def get(name):
-        path = ASSETS / name
-        if not path.is_file():
-            pytest.skip(f"shared asset {name} not found at {ASSETS.resolve()} (SoftRobots meshes not checked out)")
-        return path
-    return get
+    """Path of a SoftRobots file shipped in softsim/data/softrobots (never skipped)."""
+    return softrobots_asset
 
 
 @pytest.fixture

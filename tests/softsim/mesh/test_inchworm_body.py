@@ -123,19 +123,25 @@ def test_default_mesh_has_labelled_regions_and_clean_tets():
 
 @pytest.mark.parametrize("target", [2000, 20000])
 def test_mesh_reaches_the_2k_to_20k_range(target, recwarn):
-    mesh = make_inchworm_mesh(target_tets=target, cache=False)
+    mesh = make_inchworm_mesh(target_tets=target, cache=False, shipped=False)  # the installed mesher
     assert abs(mesh.n_tets / target - 1) <= 0.2
     assert mesh.quality().min_dihedral_deg > 2.0
     assert not [w for w in recwarn if "not reached" in str(w.message)]
 
 
 def test_mesh_is_cached_per_parameters(isolated_cache):
-    first = make_inchworm_mesh(target_tets=2000)
-    assert len(list(isolated_cache.glob("*.npz"))) == 1
-    again = make_inchworm_mesh(target_tets=2000)
+    first = make_inchworm_mesh(target_tets=3500)  # a size that is not shipped
+    assert len(list(isolated_cache.glob("*.npz"))) == 1 and first.provenance["source"] == "generated"
+    again = make_inchworm_mesh(target_tets=3500)
     assert np.array_equal(first.tets, again.tets) and again.region_names == first.region_names
-    make_inchworm_mesh(InchwormBodyParams(n_cells=6), target_tets=2000)
+    assert again.provenance["source"] == "cache" and again.provenance["sha256"] == first.provenance["sha256"]
+    make_inchworm_mesh(InchwormBodyParams(n_cells=6), target_tets=3500)
     assert len(list(isolated_cache.glob("*.npz"))) == 2
+
+
+def test_shipped_sizes_do_not_touch_the_cache(isolated_cache):
+    mesh = make_inchworm_mesh(target_tets=2000)
+    assert mesh.provenance["source"] == "shipped" and not list(isolated_cache.glob("*.npz"))
 
 
 @pytest.mark.parametrize("change, message", [

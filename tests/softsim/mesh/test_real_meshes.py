@@ -1,4 +1,4 @@
-"""Real SoftRobots meshes (../shared/assets/softrobots; skipped if absent) load and tetrahedralise."""
+"""Real SoftRobots meshes (shipped in softsim/data/softrobots) load and tetrahedralise."""
 import numpy as np
 import pytest
 
