@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 
+from ._args import MAX_PASSES, check_output_dir, int_in
+
 
 def register(subparsers):
     p = subparsers.add_parser("evaluate", help="score DL and the baselines on test trajectories (Table I)",
@@ -19,7 +21,7 @@ def register(subparsers):
     p.add_argument("--model", default=None, metavar="MODEL.npz", help="a trained DL model (default: train one)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--config", default="paper", help="preset or TOML for [learning]/[evaluation] (default paper)")
-    p.add_argument("--passes", type=int, default=None, help="override [learning] passes (when training)")
+    p.add_argument("--passes", type=int_in(1, MAX_PASSES), default=None, help="override [learning] passes (when training)")
     p.add_argument("--baselines", default=None, metavar="NAMES",
                    help="comma-separated baselines (default: the config's; 'none' for DL only)")
     p.add_argument("--figures", action="store_true", help="also draw the increments and rollout figures")
@@ -33,9 +35,10 @@ def run(args) -> int:
     from ..experiment.config import BASELINE_NAMES
     from ..experiment.evaluate import evaluate, write_tables
     from ..experiment.report import write_summary
-    from ..experiment.train import load_model, train_dl
+    from ..experiment.train import train_dl
     from ..experiment.datasets import learning_config, read_named
 
+    out = check_output_dir(args.out)
     config = learning_config(args)
     baselines = list(config.evaluation.baselines)
     if args.baselines is not None:
@@ -45,11 +48,10 @@ def run(args) -> int:
             raise ConfigError(f"unknown baselines {unknown}; valid baselines: {', '.join(BASELINE_NAMES)}")
     train, test = read_named(args.train), read_named(args.test)
     if args.model:
-        model = load_model(args.model)
+        model = load_model_file(args.model)
     else:
-        model, _ = train_dl(train, config.learning, config.collection.input_low_mm, config.collection.input_high_mm)
+        model, _ = train_dl(train, config)
     result = evaluate(model, train, test, baselines, config.evaluation.gpr_max_samples)
-    out = Path(args.out)
     paths = write_tables(result, out)
     figures = {}
     if args.figures:
@@ -60,3 +62,24 @@ def run(args) -> int:
     write_summary(summary, out).rename(out / "evaluation.json")
     print(paths["table1"]["md"].read_text(), end="")
     return 0
+
+
+def load_model_file(path):
+    """:func:`learning.model.load_model`, with any unreadable file (missing, truncated, not a model)
+    turned into one :class:`~softsim.errors.ConfigError` naming it."""
+    import zipfile
+    from pathlib import Path
+
+    from ..errors import ConfigError
+    from ..experiment.train import load_model
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"--model {path}: no such file")
+    try:
+        return load_model(path)
+    except ConfigError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(f"--model {path}: not a readable softsim model file ({message})") from None

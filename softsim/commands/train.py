@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 
+from ._args import MAX_PASSES, check_output_file, int_in
+
 
 def register(subparsers):
     p = subparsers.add_parser("train", help="train the deterministic-learning model on trajectories",
@@ -16,7 +18,7 @@ def register(subparsers):
     p.add_argument("--data", required=True, nargs="+", metavar="FILE_OR_DIR", help="training trajectories")
     p.add_argument("--out", required=True, metavar="MODEL.npz", help="model file to write")
     p.add_argument("--config", default="paper", help="preset or TOML whose [learning] table is used (default paper)")
-    p.add_argument("--passes", type=int, default=None, help="override [learning] passes")
+    p.add_argument("--passes", type=int_in(1, MAX_PASSES), default=None, help="override [learning] passes")
     p.add_argument("--input-range", default=None, metavar="LOW,HIGH",
                    help="cable-pull range in mm used to normalise l1, l2 (default: the config's, 0,30)")
     p.set_defaults(func=run)
@@ -26,12 +28,13 @@ def run(args) -> int:
     from ..experiment.train import coverage_of, save_model, train_dl
     from ..experiment.datasets import learning_config, parse_range, read_named
 
+    check_output_file(args.out)
     config = learning_config(args)
-    low, high = (config.collection.input_low_mm, config.collection.input_high_mm)
     if args.input_range:
         low, high = parse_range(args.input_range, "--input-range")
+        config = config.replace(collection={"input_low_mm": low, "input_high_mm": high})
     trajectories = read_named(args.data)
-    model, info = train_dl(trajectories, config.learning, low, high)
+    model, info = train_dl(trajectories, config)
     path = save_model(model, args.out)
     from ..experiment.plan import coverage_lattice
 

@@ -21,7 +21,8 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import ConfigError
-from .collect import collect_many
+from ..io.atomic import atomic_write
+from .collect import check_existing, collect_many
 from .config import ExperimentConfig, dump_toml, load_config
 from .executors import make_executor
 from .plan import coverage_lattice, trajectory_plan
@@ -57,8 +58,9 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     if not isinstance(config, ExperimentConfig):
         config = load_config(config)
     out = Path(out_dir)
+    check_run_folder(config, out)  # before anything is written
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.toml").write_text(dump_toml(config))
+    atomic_write(out / "config.toml", dump_toml(config))
     progress = config.collection.progress if progress is None else progress
     plan = trajectory_plan(config)
     wall = {}
@@ -77,7 +79,7 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     test_trajs = _read(out / "data" / "test", plan["test"])
 
     with stage("train"):
-        model, train_info = train_dl(train_trajs, config.learning)
+        model, train_info = train_dl(train_trajs, config)
         save_model(model, out / "model.npz")
     with stage("evaluate"):
         evaluation = evaluate(model, train_trajs, test_trajs, config.evaluation.baselines,
@@ -188,8 +190,46 @@ def qualitative_checks(coverage, table1, plan) -> dict:
 
 
 def check_out_dir(out_dir):
-    """Refuse an output path that is an existing file."""
+    """Refuse an output path that is an existing file or cannot be created (creates nothing)."""
+    from ..commands._args import check_output_dir
+
+    return check_output_dir(out_dir, "--out")
+
+
+#: ``[collection]`` keys that decide how a run executes, not what it computes: a re-run of an
+#: existing run folder may change them.
+EXECUTION_KEYS = ("workers", "scheduler", "dask_local", "progress", "chunk_steps")
+
+
+def check_run_folder(config: ExperimentConfig, out_dir) -> None:
+    """Refuse, before anything is written, to run ``config`` into a folder that holds another run.
+
+    The folder's ``config.toml`` (if any) must equal ``config`` except for :data:`EXECUTION_KEYS`,
+    and every trajectory file already in ``data/`` must belong to this configuration's plan.
+
+    Raises
+    ------
+    ConfigError
+        Naming the folder and the first settings that differ.
+    """
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out} exists and is not a folder")
-    return out
+    existing = out / "config.toml"
+    if existing.exists():
+        try:
+            previous = load_config(existing)
+        except ConfigError as exc:
+            raise ConfigError(f"{out} holds a run whose config.toml is unreadable ({exc}); "
+                              "choose another --out folder") from None
+        old, new = previous.to_dict(), config.to_dict()
+        for d in (old, new):
+            for key in EXECUTION_KEYS:
+                d["collection"].pop(key, None)
+        diffs = [f"[{t}] {k}: {old[t].get(k)!r} -> {new[t].get(k)!r}"
+                 for t in new for k in sorted(set(old.get(t, {})) | set(new[t])) if old.get(t, {}).get(k) != new[t].get(k)]
+        if diffs:
+            raise ConfigError(f"{out} holds a run with another configuration ({'; '.join(diffs[:3])}"
+                              f"{'; ...' if len(diffs) > 3 else ''}); choose another --out folder, or resume it "
+                              f"with --config {existing}")
+    plan = trajectory_plan(config)
+    check_existing(plan["train"] + plan["test"],
+                   [out / "data" / "train"] * len(plan["train"]) + [out / "data" / "test"] * len(plan["test"]))

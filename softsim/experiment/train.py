@@ -3,7 +3,8 @@
 Normalisation (paper VI-B: all data to [-1.2, 1.2]):
 
 * inputs Z = (l1, l2, theta) with fixed physical bounds: l1, l2 in ``[input_low_mm,
-  input_high_mm]`` (the cable range, default 0-30 mm), theta in [-180, 180] deg;
+  input_high_mm]`` of the configuration's ``[collection]`` table (the cable range, default
+  0-30 mm), theta in [-180, 180] deg;
 * states x = (y1, y2, theta): y1, y2 with the training data's min/max, theta in [-180, 180] deg
   (:func:`learning.normalization.fit_state_normalizer`); the increments dx are learned in these
   normalised units, which is where the paper's error E (Table I) is measured.
@@ -17,8 +18,6 @@ import time
 
 import numpy as np
 
-from .config import LearningSection
-
 
 def training_pairs(trajectories, state_normalizer):
     """Per trajectory: physical inputs Z (K, 3) and normalised increments dx (K, 3)."""
@@ -29,29 +28,43 @@ def training_pairs(trajectories, state_normalizer):
     return pairs
 
 
-def make_regressor(settings: LearningSection, input_low_mm: float = 0.0, input_high_mm: float = 30.0):
-    """The DL estimator with the ``[learning]`` settings and the fixed input bounds."""
+def make_dl_estimator(config):
+    """The DL estimator of an experiment configuration: the one place it is built.
+
+    The pipeline (``softsim experiment``), ``softsim train`` and ``softsim evaluate`` all train
+    this estimator, so the same configuration gives the same model on every path.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        ``[learning]`` gives the constants of eqs 3-4, the lattice and the combination of eq 11;
+        ``[collection] input_low_mm, input_high_mm`` give the fixed bounds (mm) that normalise
+        the cable pulls l1, l2 (theta: [-180, 180] deg).
+
+    Returns
+    -------
+    learning.deterministic.DeterministicLearningRegressor
+        Unfitted.
+    """
     from learning.deterministic import DeterministicLearningRegressor
 
+    le, c = config.learning, config.collection
     return DeterministicLearningRegressor(
-        a=settings.a, alpha=settings.alpha, p=settings.p, ts=settings.ts, passes=settings.passes,
-        lattice_low=settings.lattice_low, lattice_high=settings.lattice_high,
-        lattice_spacing=settings.lattice_spacing, width=settings.eta if settings.eta > 0 else None,
-        input_low=[input_low_mm, input_low_mm, -180.0], input_high=[input_high_mm, input_high_mm, 180.0],
-        combine=settings.combination)
+        a=le.a, alpha=le.alpha, p=le.p, ts=le.ts, passes=le.passes,
+        lattice_low=le.lattice_low, lattice_high=le.lattice_high,
+        lattice_spacing=le.lattice_spacing, width=le.eta if le.eta > 0 else None,
+        input_low=[c.input_low_mm, c.input_low_mm, -180.0], input_high=[c.input_high_mm, c.input_high_mm, 180.0],
+        combine=le.combination)
 
 
-def train_dl(trajectories, settings: LearningSection, input_low_mm: float = 0.0,
-             input_high_mm: float = 30.0):
-    """Train the combined DL model.
+def train_dl(trajectories, config):
+    """Train the combined DL model of ``config`` (:func:`make_dl_estimator`).
 
     Parameters
     ----------
     trajectories : dict name -> learning.data.Trajectory, or a sequence of them
-    settings : LearningSection
-        ``[learning]`` of the experiment configuration.
-    input_low_mm, input_high_mm : float
-        Bounds of the cable pulls used to normalise l1, l2.
+    config : ExperimentConfig
+        Its ``[learning]`` table and ``[collection]`` input bounds (see :func:`make_dl_estimator`).
 
     Returns
     -------
@@ -65,7 +78,7 @@ def train_dl(trajectories, settings: LearningSection, input_low_mm: float = 0.0,
     named = _named(trajectories)
     t0 = time.perf_counter()
     state_normalizer = fit_state_normalizer(list(named.values()))
-    regressor = make_regressor(settings, input_low_mm, input_high_mm)
+    regressor = make_dl_estimator(config)
     regressor.fit_trajectories(training_pairs(named.values(), state_normalizer))
     model = regressor.to_model(state_normalizer)
     model.settings["trajectories"] = list(named)
