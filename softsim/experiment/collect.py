@@ -417,6 +417,7 @@ class _Collector:
     def run(self, t0) -> CollectionResult:
         spec = self.spec
         robot = make_robot(spec.robot)
+        self.mesh_info = getattr(robot, "mesh_info", None)  # which mesh the robot runs on (FEM robots)
         policy = make_policy(spec)
         start = self._resume(robot, policy)
         if start is None:
@@ -588,6 +589,8 @@ class _Collector:
         if files["part"].read_bytes() != expected:  # the incremental file must equal a one-shot write
             raise CollectionError(f"{files['part']}: the incremental file differs from the collected data")
         metadata = self.spec.metadata()
+        if getattr(self, "mesh_info", None):
+            metadata["mesh"] = self.mesh_info
         if stopped is not None:
             metadata.update(steps=steps, stopped_early=stopped)
         meta = json.dumps(metadata, indent=2, sort_keys=True, allow_nan=False) + "\n"

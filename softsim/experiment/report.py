@@ -51,7 +51,7 @@ def write_report(summary: dict, out_dir) -> Path:
     s = summary
     lines = [f"# softsim experiment `{s['name']}`", ""]
     lines += [f"Configuration: `{s['config_source']}` (full settings in [`config.toml`](config.toml)). "
-              f"Robot: `{s['robot']['factory']}` ({_robot_text(s['robot'])}). Total wall time "
+              f"Robot: `{s['robot']['factory']}` ({_robot_text(s['robot'])}){_mesh_text(out)}. Total wall time "
               f"{_duration(sum(s['wall_s'].values()))}.", ""]
     checks = s.get("checks", {})
     if checks:
@@ -112,6 +112,21 @@ def _robot_text(robot):
     if robot.get("factory") == "fake":
         return "analytic stand-in, no FEM"
     return f"~{robot.get('target_tets')} tetrahedra, {robot.get('mode')}"
+
+
+def _mesh_text(out):
+    """Which mesh(es) the trajectories ran on, from the ``mesh`` field of their JSON sidecars."""
+    meshes = {}
+    for sidecar in sorted(Path(out).glob("data/*/*.json")):
+        try:
+            m = json.loads(sidecar.read_text()).get("mesh")
+        except (OSError, ValueError):
+            continue
+        if m:
+            meshes[m["sha256"]] = m
+    return "".join(f"; mesh {('`' + m['file'] + '` ') if m.get('file') else ''}({m['source']}, {m['n_tets']:,} tets, "
+                   f"sha256 {m['sha256'][:12]}…, tetgen {(m.get('versions') or {}).get('tetgen', '?')})"
+                   for m in meshes.values())
 
 
 def _duration(seconds):
