@@ -13,8 +13,9 @@ start of the step. This is the stationarity condition of the incremental potenti
 
 which :class:`~softsim.solver.newton.Newton` minimises with the scene's components (fixed boxes,
 cables, gravity) plus two extra terms: the inertia/mass-damping term (diagonal Hessian
-M (1/h² + α/h)) and the stiffness-damping term (Hessian β/h Kₙ, the matrix of the first Newton
-iteration of the step). With ``newton_iterations=1`` and a step that starts at xₙ this is exactly
+M (1/h² + α/h)) and the stiffness-damping term (Hessian β/h Kₙ, Kₙ the elastic stiffness at xₙ with every
+element block projected to positive semi-definite, so damping never feeds energy into a mode,
+whatever Hessian regularisation Newton uses). With ``newton_iterations=1`` and a step that starts at xₙ this is exactly
 SOFA's linearised Euler step; more iterations solve the nonlinear step to ``tolerance``.
 Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEuler.velocities` (also set as
 ``scene.velocities``). Prescribed (Dirichlet) positions are applied to xₙ at the start of a step,
@@ -62,30 +63,35 @@ class _InertiaTerm:
 
 
 class _StiffnessDampingTerm:
-    """β/(2h) (x − xₙ)ᵀ Kₙ (x − xₙ). Kₙ is captured from the first matrix Newton assembles at xₙ
-    (so it is the SPD-projected one when Newton had to project)."""
+    """β/(2h) (x − xₙ)ᵀ Kₙ (x − xₙ) with Kₙ the elastic stiffness at xₙ, every element block
+    projected to positive semi-definite (negative eigenvalues clamped to zero).
+
+    The projection makes the damping matrix positive semi-definite whatever Newton does with its
+    own matrix (exact, projected or shifted Hessian): an indefinite Kₙ — elements in
+    compression or large rotation, e.g. under a pulled cable — would *add* energy to its
+    negative modes (anti-damping). Blocks that are already PSD are unchanged (for the stable
+    neo-Hookean model only the indefinite elements are decomposed at all).
+    """
 
     def __init__(self):
         self.scale = 0.0
         self.x_n = None
         self.K_data = None
-        self._upper = self._diag = self._captured_at = None
+        self._upper = self._diag = None
 
     def set_step(self, x_n, scale):
         self.x_n = x_n.ravel().copy()
         self.scale = float(scale)
         self.K_data = None
-        self._captured_at = None
 
     def capture(self, assembler, data, x):
-        """Take Kₙ from the first matrix Newton assembles in this step (and again from a
-        re-assembly at the same point, i.e. the SPD-projected matrix)."""
-        if not self.scale:
+        """Take Kₙ at the first matrix Newton assembles in this step (at xₙ, the element
+        Hessians just computed there), from the PSD-projected element blocks."""
+        if not self.scale or self.K_data is not None:
             return
-        x = x.ravel()
-        if self.K_data is None or (self._captured_at is not None and np.array_equal(x, self._captured_at)):
-            self.set_matrix(assembler, data)
-            self._captured_at = x.copy()
+        if not np.array_equal(x.ravel(), self.x_n):
+            raise RuntimeError("stiffness damping: the first assembly of a step is not at x_n")
+        self.set_matrix(assembler, assembler.element_data(assembler.body.projected_element_hessians()))
 
     def set_matrix(self, assembler, data):
         self.K_data = data.copy()

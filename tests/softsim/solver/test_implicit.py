@@ -112,3 +112,33 @@ def test_potential_energy_counts_a_force_controlled_cable():
     assert integrator.potential_energy() == pytest.approx(expected, rel=1e-12)
     assert integrator.total_energy() == pytest.approx(expected + integrator.kinetic_energy(), rel=1e-12)
     assert abs(2.0 * cable.length) > 10 * abs(expected - 2.0 * cable.length)   # the cable term dominates
+
+
+@pytest.mark.parametrize("hessian", ["shift", "auto", "exact"])
+def test_the_stiffness_damping_matrix_is_positive_semidefinite(hessian):
+    """On a bar bent by a pulled cable some elements are indefinite; the Rayleigh damping matrix
+    β Kₙ must still be PSD (no anti-damped modes), whatever Newton's Hessian regularisation
+    (with ``hessian="shift"`` it once had 2-4 negative eigenvalues, the lowest −6 N/m)."""
+    from softsim.actuators import Cable
+    from softsim.body import SoftBody
+    from softsim.constraints import FixedBox
+    from softsim.material import Material
+    from softsim.mesh import beam_mesh
+    from softsim.scene import Scene
+    scene = Scene(SoftBody(beam_mesh(0.1, 0.02, 0.02, 10, 2), Material(1e5, 0.4)))
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    pts = np.column_stack([np.linspace(0.095, 0.005, 7), np.full(7, 0.006), np.full(7, -0.006)])
+    cable = scene.add(Cable(pts))
+    cable.set_shortening(0.02)
+    scene.solve_static()
+    body = scene.body
+    exact = np.linalg.eigvalsh(body.element_hessians()).min(axis=1)
+    assert (exact < -1e-6 * np.abs(exact).max()).sum() > 0, "the test needs indefinite elements"
+    integrator = ImplicitEuler(scene, 1e-3, rayleigh_stiffness=0.05, newton_iterations=3, hessian=hessian)
+    cable.set_shortening(0.025)
+    integrator.step()
+    damping = integrator._damping
+    U = damping._upper.toarray()
+    K = U + U.T - np.diag(np.diag(U))
+    w = np.linalg.eigvalsh(K)
+    assert w.min() >= -1e-12 * w.max()
