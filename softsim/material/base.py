@@ -19,7 +19,8 @@ class Material:
         Mass density ρ in kg/m³ (silicone ≈ 1070).
     model : str
         Constitutive model: ``"stable_neo_hookean"`` (default, survives inversion) or
-        ``"corotational"`` (SOFA's TetrahedronFEMForceField, method="large").
+        ``"corotational"`` (SOFA's TetrahedronFEMForceField with ``method="polar"``:
+        the polar rotation of F, not the first-edge frame of ``method="large"``).
     """
 
     youngs_modulus: float

@@ -1,4 +1,9 @@
-"""Corotational linear elasticity (SOFA's TetrahedronFEMForceField, method="large").
+"""Corotational linear elasticity (SOFA's TetrahedronFEMForceField, method="polar").
+
+The rotation is the polar one, R of F = R S, as in SOFA's ``method="polar"``; SOFA's
+``method="large"`` instead takes the rotation from the element's first edges (a QR-like frame of
+its first three nodes), which depends on the vertex order and differs from this model under
+shear. Both coincide with linear elasticity for small strain and any rigid rotation.
 
     Ψ(F) = μ ‖F − R‖² + λ/2 tr(Rᵀ F − I)²,   F = R S (polar decomposition)
     P    = 2 μ (F − R) + λ tr(Rᵀ F − I) R
