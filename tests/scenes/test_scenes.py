@@ -33,3 +33,38 @@ def test_finger_scene_bends_and_reports_tension(tmp_path):
     assert table.shape == (2, 6)
     assert np.all(np.diff(table[:, 2]) > 0) and np.all(np.diff(table[:, 4]) > 0)
     assert summary["final_tension_N"] > 0 and (tmp_path / "finger.pvd").is_file()
+
+
+FINGER_FROM_ELSEWHERE = """
+import os, sys
+from pathlib import Path
+
+forbidden = str(Path(sys.argv[1]).resolve())          # the checkout's ../shared: a pip user has none
+def audit(event, args):
+    if event in ("open", "os.listdir", "os.scandir") and args and isinstance(args[0], (str, bytes, os.PathLike)):
+        path = os.fsdecode(args[0])
+        if os.path.abspath(path).startswith(forbidden):
+            raise RuntimeError(f"read {path} outside the package")
+sys.addaudithook(audit)
+from softsim.cli import main
+sys.exit(main(["run", "finger.py", "--out", "out", "--steps", "2", "--quiet"]))
+"""
+
+
+def test_finger_scene_runs_from_the_installed_package_alone(tmp_path):
+    """`softsim run finger.py` from another folder, without SOFTSIM_SOFTROBOTS_ASSETS and with
+    every read of the checkout's ../shared refused: the assets come from the package."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    shutil.copy(SCENES / "finger.py", tmp_path / "finger.py")
+    env = {k: v for k, v in os.environ.items() if k != "SOFTSIM_SOFTROBOTS_ASSETS"}
+    env["SOFTSIM_CACHE_DIR"] = str(tmp_path / "cache")
+    shared = SCENES.parents[1] / "shared"
+    proc = subprocess.run([sys.executable, "-c", FINGER_FROM_ELSEWHERE, str(shared)], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    table = np.loadtxt(tmp_path / "out" / "finger_pull.csv", delimiter=",", skiprows=1)
+    assert table.shape == (2, 6) and np.all(np.diff(table[:, 4]) > 0)

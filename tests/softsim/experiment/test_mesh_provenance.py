@@ -25,3 +25,21 @@ def test_the_fake_robot_has_no_mesh_field(tmp_path):
     collect_trajectory(spec, tmp_path / "data" / "train", progress=False)
     assert "mesh" not in json.loads((tmp_path / "data" / "train" / "fake.json").read_text())
     assert _mesh_text(tmp_path) == ""
+
+
+def test_pool_workers_start_from_the_shipped_mesh_and_library(tmp_path, monkeypatch):
+    """A worker of the collection's process pool, with an empty cache, neither meshes nor solves
+    the warm-start library: both come from the package."""
+    from softsim.experiment.collect import collect_many
+    from softsim.experiment.executors import make_executor
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("SOFTSIM_CACHE_DIR", str(cache))  # inherited by the workers
+    spec = TrajectorySpec("worm", "random", steps=1, seed=1, robot={"factory": "inchworm"})
+    executor = make_executor(workers=1)
+    try:
+        collect_many([spec], tmp_path / "data", executor=executor, progress=False)
+    finally:
+        executor.shutdown()
+    assert json.loads((tmp_path / "data" / "worm.json").read_text())["mesh"]["file"] == "inchworm_3000.vtu"
+    assert not cache.exists() or not list(cache.rglob("*.npz")), "the worker built and cached something"
