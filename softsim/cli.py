@@ -2,7 +2,8 @@
 
 Each sub-command lives in its own module of :mod:`softsim.commands` that defines
 ``register(subparsers)`` (adds its parser and sets ``func``). Errors that softsim raises on
-purpose (``SoftsimError``, ``learning.DataError``) print one line and exit with code 2.
+purpose (``SoftsimError``, ``learning.DataError``), invalid options and file-system errors
+(``OSError``: a folder that cannot be created, a full disk) print one line and exit with code 2.
 """
 import argparse
 import importlib
@@ -23,8 +24,15 @@ def _expected_errors():
     return tuple(errors)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line on stderr (exit code 2), no usage block."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="softsim", description="Soft-robot FEM simulation and learning.")
+    parser = _Parser(prog="softsim", description="Soft-robot FEM simulation and learning.")
     parser.add_argument("--version", action="version", version=f"softsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     from . import commands
@@ -45,11 +53,21 @@ def main(argv=None) -> int:
     try:
         return int(args.func(args) or 0)
     except _expected_errors() as exc:
-        print(f"softsim {args.command}: error: {exc}", file=sys.stderr)
+        print(f"softsim {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"softsim {args.command}: error: out of memory (reduce the problem size)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"softsim {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"softsim {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":

@@ -5,8 +5,12 @@
     softsim experiment --config mine.toml --dask-local 8 --out results/
 
 Re-running the same command after an interruption resumes the collection where it stopped.
+A folder that holds a run of another configuration is refused before anything is written. A
+collection estimated to take more than a minute prints its size first; a huge one needs ``--yes``.
 """
 from __future__ import annotations
+
+from ._args import MAX_WORKERS, int_in, scheduler_address
 
 
 def register(subparsers):
@@ -14,11 +18,16 @@ def register(subparsers):
                               description=__doc__.split("\n\n")[0])
     p.add_argument("--config", default="quick", help="preset (quick, paper) or a TOML file (default quick)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--workers", type=int, default=None, help="override [collection] workers")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="collect on a Dask cluster")
-    p.add_argument("--dask-local", type=int, default=None, metavar="N", help="collect on a Dask LocalCluster of N workers")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=None, help="override [collection] workers")
+    where.add_argument("--scheduler", type=scheduler_address, default=None, metavar="tcp://HOST:PORT",
+                       help="collect on a Dask cluster")
+    where.add_argument("--dask-local", type=int_in(1, MAX_WORKERS), default=None, metavar="N",
+                       help="collect on a Dask LocalCluster of N workers")
     p.add_argument("--robot", default=None, choices=("inchworm", "fake"), help="override [robot] factory")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress display (when stderr is not a terminal it is one line per 10%% anyway)")
+    p.add_argument("--yes", action="store_true", help="run a collection estimated to be huge (> 12 h or > half the memory)")
     p.set_defaults(func=run)
 
 
@@ -26,8 +35,10 @@ def run(args) -> int:
     import warnings
 
     from ..experiment.config import load_config
-    from ..experiment.pipeline import check_out_dir, run_experiment
+    from ..experiment.pipeline import check_out_dir, check_run_folder, run_experiment
+    from ..experiment.plan import check_collection_size, estimate_collection, trajectory_plan
 
+    out = check_out_dir(args.out)
     config = load_config(args.config)
     collection = {}
     if args.workers is not None:
@@ -42,7 +53,11 @@ def run(args) -> int:
         config = config.replace(collection=collection)
     if args.robot:
         config = config.replace(robot={"factory": args.robot})
-    out = check_out_dir(args.out)
+    check_run_folder(config, out)
+    plan = trajectory_plan(config)
+    c = config.collection
+    check_collection_size(estimate_collection(plan["train"] + plan["test"], c.dask_local or c.workers), out,
+                          yes=args.yes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", category=UserWarning)
         summary = run_experiment(config, out)

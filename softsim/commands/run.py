@@ -27,6 +27,10 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
+from ._args import check_output_dir, int_in
+
+#: Largest ``--steps`` accepted (dynamic time steps of one scene run).
+MAX_SCENE_STEPS = 10**7
 
 
 def register(subparsers):
@@ -37,7 +41,8 @@ def register(subparsers):
     p.add_argument("--arch", choices=("cpu", "cuda", "vulkan", "metal", "auto"), default=None,
                    help="Taichi backend (default $SOFTSIM_ARCH or cpu); an unavailable one is an "
                         "error, 'auto' takes the best available")
-    p.add_argument("--steps", type=int, default=None, metavar="N", help="dynamic time steps (script default if omitted)")
+    p.add_argument("--steps", type=int_in(0, MAX_SCENE_STEPS), default=None, metavar="N",
+                   help="dynamic time steps (script default if omitted)")
     p.add_argument("--quiet", action="store_true", help="no progress bar; print only the summary")
     p.set_defaults(func=run)
 
@@ -79,31 +84,32 @@ def script_main(run_function, default_out, doc: str = "", extra_arguments=None) 
     arguments are passed to ``run_function`` as keyword arguments."""
     import argparse
 
-    from tqdm import tqdm
+    from ..progress import progress_factory
 
     parser = argparse.ArgumentParser(description=(doc or "").split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path(default_out))
-    parser.add_argument("--steps", type=int, default=None)
+    parser.add_argument("--steps", type=int_in(0, MAX_SCENE_STEPS), default=None)
     if extra_arguments:
         extra_arguments(parser)
     args = vars(parser.parse_args())
     out, steps = args.pop("out"), args.pop("steps")
-    print(format_summary(run_function(out, steps=steps, progress=tqdm, **args)))
+    print(format_summary(run_function(out, steps=steps, progress=progress_factory(), **args)))
 
 
 def run(args) -> int:
     from .. import init
 
-    if args.steps is not None and args.steps < 0:
-        raise ConfigError(f"--steps must be >= 0, got {args.steps}")
+    out_dir = check_output_dir(Path(args.out) if args.out else Path("out") / Path(args.script).stem)
+    script = Path(args.script)
+    if not script.is_file():
+        raise ConfigError(f"scene script {str(script)!r} not found")
     init(arch=args.arch)
     module = load_scene_script(args.script)
-    out_dir = Path(args.out) if args.out else Path("out") / Path(args.script).stem
     out_dir.mkdir(parents=True, exist_ok=True)
     progress = None
     if not args.quiet:
-        from tqdm import tqdm
-        progress = tqdm
+        from ..progress import progress_factory
+        progress = progress_factory()
     summary = module.run(out_dir, steps=args.steps, progress=progress)
     if not isinstance(summary, dict):
         raise ConfigError(f"{Path(args.script).name}: run() must return a dict, got {type(summary).__name__}")

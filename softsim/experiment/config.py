@@ -199,6 +199,9 @@ def parse_config(text: str, source: str = "<string>") -> ExperimentConfig:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    if not any(raw.values()):
+        raise ConfigError(f"{source}: the configuration is empty (it would run the paper-scale defaults, hours); "
+                          "start it with [experiment] base = \"quick\" (or \"paper\") and override keys")
     _check_tables(raw, source)
     base = raw.get("experiment", {}).get("base", "")
     if base:

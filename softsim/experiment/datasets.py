@@ -35,6 +35,6 @@ def learning_config(args):
     from .config import load_config
 
     config = load_config(args.config)
-    if getattr(args, "passes", None):
+    if getattr(args, "passes", None) is not None:
         config = config.replace(learning={"passes": args.passes})
     return config

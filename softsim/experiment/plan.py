@@ -13,6 +13,9 @@ j-th test (random input)  ``test-j``            s + 1000 + j
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from .collect import TrajectorySpec
 from .config import ExperimentConfig
 
@@ -57,3 +60,110 @@ def trajectory_plan(config: ExperimentConfig) -> dict:
     test = [TrajectorySpec(f"test-{j}", "random", steps, seed + 1000 + j, **common)
             for j, steps in enumerate(c.test_steps, start=1)]
     return {"train": train, "test": test}
+
+
+# ----------------------------------------------------------------------------------------------
+#: Wall time of one gait step of one worker (s): the FEM inchworm at 3,000 target tets (measured
+#: 52-58 ms on a 2-core laptop, README), scaled linearly with ``target_tets``; the analytic fake
+#: robot costs its ``step_delay_s`` plus the collector's bookkeeping.
+INCHWORM_STEP_S_PER_3000_TETS = 0.055
+FAKE_STEP_OVERHEAD_S = 5e-5
+#: Peak memory of a collection per gait step of the longest trajectory in a worker (bytes): the
+#: input/state arrays (40 B) and the CSV text read back and compared at the end (~3 x 55 B).
+MEMORY_BYTES_PER_STEP = 200
+#: Memory of one worker process besides the trajectory (bytes): Python, NumPy, Taichi, the mesh.
+WORKER_MEMORY_BYTES = {"inchworm": 400e6, "fake": 150e6}
+#: Bytes of one CSV row on disk.
+DISK_BYTES_PER_STEP = 60
+#: Above this estimated wall time (s) a collection is refused without ``--yes``.
+HUGE_WALL_S = 12 * 3600.0
+#: Above this estimated wall time (s) the estimate is printed before the work starts.
+ANNOUNCE_WALL_S = 60.0
+
+
+def step_time_s(robot: dict) -> float:
+    """Estimated wall time (s) of one gait step of one worker for the ``[robot]`` settings."""
+    if robot.get("factory") == "fake":
+        return float(robot.get("params", {}).get("step_delay_s", 0.0)) + FAKE_STEP_OVERHEAD_S
+    return INCHWORM_STEP_S_PER_3000_TETS * max(1.0, float(robot.get("target_tets", 3000))) / 3000.0
+
+
+def estimate_collection(specs, workers: int) -> dict:
+    """Size and duration of collecting ``specs`` on ``workers`` parallel workers.
+
+    Returns
+    -------
+    dict
+        ``steps`` (total gait steps), ``wall_s`` (estimated wall time, s: the larger of the longest
+        trajectory and the total spread over the workers), ``memory_bytes`` (peak, all workers),
+        ``disk_bytes`` (the CSV files), ``workers``.
+    """
+    specs = list(specs)
+    workers = max(1, min(int(workers), len(specs)))
+    times = sorted((s.steps * step_time_s(s.robot) for s in specs), reverse=True)
+    steps = sorted((s.steps for s in specs), reverse=True)
+    factory = specs[0].robot.get("factory", "inchworm")
+    memory = sum(steps[:workers]) * MEMORY_BYTES_PER_STEP + workers * WORKER_MEMORY_BYTES.get(factory, 400e6)
+    return {"steps": sum(steps), "wall_s": max(times[0], sum(times) / workers), "memory_bytes": memory,
+            "disk_bytes": sum(steps) * DISK_BYTES_PER_STEP, "workers": workers}
+
+
+def check_collection_size(estimate: dict, out_dir, yes: bool = False, log=None) -> None:
+    """Refuse a collection that cannot fit, or that is huge unless ``yes``; announce a long one.
+
+    Raises
+    ------
+    ConfigError
+        The estimated memory exceeds this machine's, or the CSV files the free disk space of
+        ``out_dir``; or, without ``yes``, the estimated wall time exceeds :data:`HUGE_WALL_S` or the
+        memory half of this machine's.
+    """
+    import shutil
+    import sys
+
+    from ..errors import ConfigError
+
+    text = (f"{estimate['steps']:,} gait steps on {estimate['workers']} worker(s): about "
+            f"{format_duration(estimate['wall_s'])}, {format_bytes(estimate['memory_bytes'])} of memory, "
+            f"{format_bytes(estimate['disk_bytes'])} of files")
+    try:
+        ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        ram = None
+    if ram and estimate["memory_bytes"] > ram:
+        raise ConfigError(f"this collection needs more memory than the machine has ({format_bytes(ram)}): {text}")
+    probe = Path(out_dir).absolute()
+    while not probe.exists() and probe.parent != probe:
+        probe = probe.parent
+    try:
+        free = shutil.disk_usage(probe).free
+    except OSError:
+        free = None
+    if free is not None and estimate["disk_bytes"] > free:
+        raise ConfigError(f"this collection needs more disk space than {probe} has free ({format_bytes(free)}): {text}")
+    huge = estimate["wall_s"] > HUGE_WALL_S or (ram and estimate["memory_bytes"] > 0.5 * ram)
+    if huge and not yes:
+        raise ConfigError(f"refusing a huge collection without --yes: {text}")
+    if estimate["wall_s"] > ANNOUNCE_WALL_S:
+        (log or (lambda line: print(line, file=sys.stderr, flush=True)))(f"collection: {text}")
+
+
+def format_duration(seconds: float) -> str:
+    """``95 s``, ``21 min``, ``3.4 h``, ``12 days``, ``3.1 years``."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 2 * 3600:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 3 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    if seconds < 2 * 365 * 86400:
+        return f"{seconds / 86400:.0f} days"
+    return f"{seconds / (365 * 86400):.1f} years"
+
+
+def format_bytes(n: float) -> str:
+    """``512 B``, ``3.2 MB``, ``149 GB`` (powers of 1000)."""
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
