@@ -8,10 +8,17 @@
   corners. The file format is sniffed from the content, so an XML VTU named ``.vtk`` still loads.
 * :func:`save_mesh` writes VTU/VTK/MSH with the region labels as cell data ``region`` (VTU, VTK)
   or Gmsh physical tags (MSH 2.2); region names are kept in VTU field data and MSH physical names.
+  A VTU also keeps the mesh's named boundary surfaces (e.g. a cavity wall ``cavity_0``) as a
+  ``triangle`` cell block with cell data ``surface`` (the surface's index; -1 on tets,
+  ``region`` is -1 on triangles) and field data ``surface_name:<name>``.
 
-Length units: files are in ``units`` ("mm" by default, as CAD files are); :class:`TetMesh` is
-always in metres. VTU files written by :func:`save_mesh` record their unit (field data
-``softsim_metres_per_unit``), which :func:`load_mesh` honours when ``units`` is not given.
+Length units: every file softsim writes is in metres by default (SI, as the simulator's own
+VTU output); ``units="mm"`` (``softsim mesh --out-units mm``) is the explicit choice. VTU files
+carry their unit as field data, visible in ParaView's Information panel: ``length_unit:<unit>``
+and ``softsim_metres_per_unit`` (the scale), which :func:`load_mesh` honours when ``units`` is
+not given; MSH files carry ``length_unit:<unit>`` as an empty dimension-0 physical name. Legacy
+VTK files carry no unit; untagged volume files and surfaces (CAD files) are read as ``units``,
+"mm" by default. :class:`TetMesh` is always in metres.
 """
 from __future__ import annotations
 
@@ -32,8 +39,14 @@ VOLUME_SUFFIXES = {".vtk": "vtk", ".vtu": "vtu", ".msh": "gmsh", ".xdmf": "xdmf"
                    ".mesh": "medit"}
 WRITE_FORMATS = {".vtu": "vtu", ".vtk": "vtk", ".msh": "gmsh"}
 DEFAULT_UNITS = "mm"
+#: Length unit of the files softsim writes unless told otherwise.
+WRITE_UNITS = "m"
 #: Field-data key recording metres per file unit in files written by :func:`save_mesh`.
 UNIT_FIELD = "softsim_metres_per_unit"
+#: Field-data key prefix naming the length unit (``length_unit:m``), for people and ParaView.
+UNIT_NAME_PREFIX = "length_unit:"
+#: Field-data key prefix naming boundary surfaces (``surface_name:cavity_0``) in VTU files.
+SURFACE_NAME_PREFIX = "surface_name:"
 #: Field-data key prefix naming region labels in VTU/VTK files written by :func:`save_mesh`.
 REGION_NAME_PREFIX = "region_name:"
 #: Cell-data keys read as region labels, in order of preference.
@@ -87,13 +100,41 @@ def load_surface(path):
     kind, fmt = detect_format(path)
     if kind != "surface":
         raise MeshError(f"{path.name} is a volume mesh ({fmt}), not a surface")
+    if fmt == "stl":
+        _check_stl(path)
     try:
         loaded = trimesh.load(path, file_type=fmt, force="mesh", process=False)
     except Exception as exc:
-        raise MeshError(f"could not read {path.name} as {fmt.upper()}: {exc}") from exc
+        raise MeshError(f"could not read {path.name} as {fmt.upper()}: the file is malformed or truncated "
+                        f"({type(exc).__name__}: {exc})") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise MeshError(f"{path.name} contains no triangles")
     return loaded
+
+
+def _check_stl(path: Path):
+    """Check an STL's framing before parsing: a binary STL must be exactly 84 + 50·n bytes for
+    the n triangles its header announces, an ASCII STL must end with ``endsolid``."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(84)
+    if len(head) == 84:
+        n = int(np.frombuffer(head[80:84], dtype="<u4")[0])
+        if size == 84 + 50 * n:
+            if n == 0:
+                raise MeshError(f"{path.name}: binary STL with 0 triangles")
+            return
+    with open(path, "rb") as f:
+        f.seek(max(0, size - 1024))
+        tail = f.read()
+    if head.lstrip().lower().startswith(b"solid"):
+        if b"endsolid" in tail.lower():
+            return
+        raise MeshError(f"{path.name}: ASCII STL ends without 'endsolid' ({size} bytes): the file is truncated")
+    if len(head) == 84:
+        raise MeshError(f"{path.name}: binary STL header announces {n} triangles ({84 + 50 * n} bytes) but the "
+                        f"file has {size} bytes: the file is truncated or not an STL")
+    raise MeshError(f"{path.name}: {size} bytes is too short for an STL: the file is truncated")
 
 
 def load_mesh(path, *, units: str | None = None, max_volume: float | None = None,
@@ -226,7 +267,7 @@ def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral,
                               radius_edge=radius_edge, units=units, engine=engine)
     except MeshError as exc:
         raise MeshError(f"{path.name}: {exc}") from exc
-    if use_cache:
+    if use_cache and not mesh.surfaces:  # the cache keeps no named surfaces: multi-shell meshes are redone
         mesh_cache.store(key, mesh)
     return mesh
 
@@ -238,8 +279,10 @@ def _read_volume(path, fmt, units, fix_orientation):
         data = meshio.read(path, file_format=fmt)
     except (Exception, SystemExit) as exc:  # meshio's legacy VTK reader calls sys.exit on bad headers
         raise MeshError(f"could not read {path.name} as {fmt.upper()}: {exc or type(exc).__name__}") from None
-    blocks, labels = [], []
+    blocks, labels, triangles = [], [], []
     for i, block in enumerate(data.cells):
+        if block.type == "triangle" and "surface" in data.cell_data:
+            triangles.append((np.asarray(block.data), np.asarray(data.cell_data["surface"][i]).ravel()))
         if block.type not in ("tetra", "tetra10"):
             continue
         tets = np.asarray(block.data)[:, :4]
@@ -249,16 +292,30 @@ def _read_volume(path, fmt, units, fix_orientation):
         types = sorted({b.type for b in data.cells}) or ["none"]
         raise MeshError(f"{path.name} contains no tetrahedra (cell types: {', '.join(types)})")
     recorded = data.field_data.get(UNIT_FIELD)
+    tagged = [k[len(UNIT_NAME_PREFIX):] for k in data.field_data if k.startswith(UNIT_NAME_PREFIX)]
     if units is None and recorded is not None:
         scale, file_units = float(np.ravel(recorded)[0]), _unit_name(float(np.ravel(recorded)[0]))
+    elif units is None and tagged:
+        file_units = tagged[0]
+        try:
+            scale = length_scale(file_units)
+        except (ValueError, KeyError) as exc:
+            raise MeshError(f"{path.name}: unknown length unit tag {file_units!r}: {exc}") from None
     else:
         file_units = units or DEFAULT_UNITS
         scale = length_scale(file_units)
     names = _region_names(data.field_data)
+    surface_names = {int(np.ravel(v)[0]): k[len(SURFACE_NAME_PREFIX):] for k, v in data.field_data.items()
+                     if k.startswith(SURFACE_NAME_PREFIX)}
+    surfaces = {}
+    for tris, ids in triangles:
+        for sid in np.unique(ids[ids >= 0]):
+            name = surface_names.get(int(sid), f"surface_{int(sid)}")
+            surfaces[name] = np.vstack([surfaces[name], tris[ids == sid]]) if name in surfaces else tris[ids == sid]
     try:
         mesh = TetMesh.from_arrays(np.asarray(data.points, dtype=np.float64)[:, :3] * scale, np.vstack(blocks),
                                    np.concatenate(labels), names, fix_orientation=fix_orientation,
-                                   drop_unused=True)
+                                   drop_unused=True, surfaces=surfaces)
     except MeshError as exc:
         raise MeshError(f"{path.name}: {exc}") from exc
     return mesh, file_units
@@ -278,6 +335,8 @@ def _region_names(field_data) -> dict:
         value = np.ravel(value)
         if key.startswith(REGION_NAME_PREFIX) and len(value):
             names[int(value[0])] = key[len(REGION_NAME_PREFIX):]
+        elif key.startswith((UNIT_NAME_PREFIX, SURFACE_NAME_PREFIX)):
+            continue
         elif key != UNIT_FIELD and len(value) == 2 and int(value[1]) == 3:  # gmsh physical volume
             names[int(value[0])] = key
     return names
@@ -298,7 +357,12 @@ def _warn_if_implausible(mesh: TetMesh, path: Path, units: str):
                       f"(pass units='mm' or units='m')", UserWarning, stacklevel=3)
 
 
-def save_mesh(mesh: TetMesh, path, *, units: str = DEFAULT_UNITS) -> Path:
+def unit_field_data(units: str) -> dict:
+    """The VTU field data that tags a file's length unit (see the module notes)."""
+    return {UNIT_FIELD: np.array([length_scale(units)]), f"{UNIT_NAME_PREFIX}{units}": np.array([1], dtype=np.int32)}
+
+
+def save_mesh(mesh: TetMesh, path, *, units: str = WRITE_UNITS) -> Path:
     """Write ``mesh`` to VTU, VTK (legacy) or MSH (Gmsh 2.2), with the regions as cell data.
 
     Parameters
@@ -306,9 +370,12 @@ def save_mesh(mesh: TetMesh, path, *, units: str = DEFAULT_UNITS) -> Path:
     mesh : TetMesh
     path : str or Path
         Output file; the suffix picks the format.
-    units : {"mm", "m", "cm"}
-        Length unit of the written coordinates (default mm, for CAD tools and ParaView). VTU files
-        record it in field data so that :func:`load_mesh` reads the file back in metres.
+    units : {"m", "mm", "cm"}
+        Length unit of the written coordinates (default metres, as every file softsim writes).
+        VTU files are tagged with it (field data ``length_unit:<unit>`` and
+        ``softsim_metres_per_unit``), MSH files with an empty dimension-0 physical name
+        ``length_unit:<unit>``, so that :func:`load_mesh` reads them back in metres; legacy VTK
+        files are not (read them back with ``units=``).
 
     Returns
     -------
@@ -324,18 +391,27 @@ def save_mesh(mesh: TetMesh, path, *, units: str = DEFAULT_UNITS) -> Path:
     scale = length_scale(units)
     points = mesh.vertices / scale
     regions = mesh.regions.astype(np.int32)
+    cells = [("tetra", mesh.tets.astype(np.int64))]
     if fmt == "gmsh":
         cell_data = {"gmsh:physical": [regions], "gmsh:geometrical": [regions]}
         field_data = {name: np.array([label, 3]) for label, name in mesh.region_names.items()}
+        field_data[f"{UNIT_NAME_PREFIX}{units}"] = np.array([0, 0])  # an empty dimension-0 physical name
     else:
         cell_data = {"region": [regions]}
-        field_data = {UNIT_FIELD: np.array([scale])}
+        field_data = unit_field_data(units)
         field_data.update({f"{REGION_NAME_PREFIX}{name}": np.array([label], dtype=np.int32)
                            for label, name in mesh.region_names.items()})
-    out = meshio.Mesh(points, [("tetra", mesh.tets.astype(np.int64))], cell_data=cell_data,
-                      field_data=field_data if fmt == "gmsh" else {})
-    path.parent.mkdir(parents=True, exist_ok=True)
+        if fmt == "vtu" and mesh.surfaces:
+            names = list(mesh.surfaces)
+            tris = np.vstack([mesh.surfaces[n] for n in names]).astype(np.int64)
+            ids = np.concatenate([np.full(len(mesh.surfaces[n]), i, dtype=np.int32) for i, n in enumerate(names)])
+            cells.append(("triangle", tris))
+            cell_data = {"region": [regions, np.full(len(tris), -1, dtype=np.int32)],
+                         "surface": [np.full(len(regions), -1, dtype=np.int32), ids]}
+            field_data.update({f"{SURFACE_NAME_PREFIX}{n}": np.array([i], dtype=np.int32) for i, n in enumerate(names)})
+    out = meshio.Mesh(points, cells, cell_data=cell_data, field_data=field_data if fmt == "gmsh" else {})
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         meshio.write(path, out, file_format="gmsh22" if fmt == "gmsh" else fmt)
         if fmt == "vtu":  # meshio reads VTU field data but does not write it
             _insert_vtu_field_data(path, field_data)

@@ -150,7 +150,12 @@ class TetMesh:
         """Boundary triangles (faces used by exactly one tet), outward oriented, shape (f, 3)."""
         faces = self.tets[:, _TET_FACES].reshape(-1, 3)
         key = np.sort(faces, axis=1)
-        _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        n = np.int64(max(self.n_vertices, 1))
+        if n < 2 ** 21:  # one int64 per face: a 1-D unique, much faster than unique(axis=0)
+            key = (key[:, 0] * n + key[:, 1]) * n + key[:, 2]
+            _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+        else:
+            _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
         return faces[counts[inverse.ravel()] == 1]
 
     def boundary_vertices(self) -> np.ndarray:

@@ -68,9 +68,10 @@ _TETWILD_HINT = " (or pass engine='tetwild' to mesh a dirty surface, if pytetwil
 VOLUME_TOLERANCE = 1e-6
 #: Dihedral angles this far (degrees) below the requested bound are not reported as a shortfall.
 DIHEDRAL_SLACK_DEG = 0.5
-#: Measured cost of TetGen with this module's switches (one core): seconds and bytes per tet.
-SECONDS_PER_TET = 2.0e-5
-BYTES_PER_TET = 1.0e3
+#: Measured cost of TetGen with this module's switches, one core of a shared 2-core machine: a
+#: sphere to 172k tets took 13.8 s (80 us/tet) and ~330 B/tet of extra resident memory.
+SECONDS_PER_TET = 8.0e-5
+BYTES_PER_TET = 500.0
 
 
 @dataclass(frozen=True)
@@ -470,6 +471,12 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
         nodes, tets, attributes = _mesh_to_target(vertices, faces, expected_volume, settings, seeds)
     else:
         nodes, tets, attributes = _run_with_retry(vertices, faces, settings.max_volume, settings, seeds)
+    got = float(np.abs(signed_volumes(nodes, tets)).sum())
+    if abs(got - expected_volume) > VOLUME_TOLERANCE * abs(expected_volume):
+        n_cav = sum(s.is_cavity for s in shells or [])
+        raise MeshError(f"tet volume {got:.9g} differs from the surface's enclosed volume {expected_volume:.9g} "
+                        f"(outer shells minus {n_cav} cavities; unit^3) by "
+                        f"{100 * (got / expected_volume - 1):+.3g} %: the mesh does not fill exactly the solid")
     scale = length_scale(units)
     if multi:
         n_bodies = sum(not s.is_cavity for s in shells)
@@ -481,12 +488,6 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
                                      fix_orientation=True, drop_unused=True)
     else:
         result = TetMesh.from_arrays(nodes * scale, tets, fix_orientation=True, drop_unused=True)
-    got = result.total_volume() / scale ** 3
-    if abs(got - expected_volume) > VOLUME_TOLERANCE * abs(expected_volume):
-        n_cav = sum(s.is_cavity for s in shells or [])
-        raise MeshError(f"tet volume {got:.9g} differs from the surface's enclosed volume {expected_volume:.9g} "
-                        f"(outer shells minus {n_cav} cavities; unit^3) by "
-                        f"{100 * (got / expected_volume - 1):+.3g} %: the mesh does not fill the solid")
     if multi:
         result.surfaces = _label_boundary(result, shells, scale)
     return result
