@@ -46,10 +46,9 @@ def run(args) -> int:
         unknown = [b for b in baselines if b not in BASELINE_NAMES]
         if unknown:
             raise ConfigError(f"unknown baselines {unknown}; valid baselines: {', '.join(BASELINE_NAMES)}")
+    model = load_model_file(args.model) if args.model else None  # a bad file fails before any work
     train, test = read_named(args.train), read_named(args.test)
-    if args.model:
-        model = load_model_file(args.model)
-    else:
+    if model is None:
         model, _ = train_dl(train, config)
     result = evaluate(model, train, test, baselines, config.evaluation.gpr_max_samples)
     paths = write_tables(result, out)
