@@ -8,24 +8,33 @@ long solves of hard steps pull above the median). The robot-step time excludes t
 
     python benchmarks/bench_collection.py               # 500 steps
     python benchmarks/bench_collection.py --quick       # 30 steps (< 1 min)
+    python benchmarks/bench_collection.py --smoke       # 3 steps of the fake robot (a few seconds)
+
+``--smoke`` proves the script and the collection machinery run: it drives the analytic ``fake``
+robot (no FEM; ``bench_gait.py --smoke`` covers the inchworm) unless ``--robot`` says otherwise.
     python benchmarks/bench_collection.py --json out.json --threads 2
 """
 import argparse
-import json
 import os
 import sys
 import tempfile
 
+from _common import add_mode_arguments, mode_of, write_json
+
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--steps", type=int, default=500, help="steps to measure (default 500)")
-    parser.add_argument("--quick", action="store_true", help="30 steps")
+    parser.add_argument("--steps", type=int, default=None, help="steps to measure (default 500; quick 30, smoke 3)")
+    add_mode_arguments(parser, quick_help="30 steps, < 1 min", smoke_help="3 steps, a few seconds")
     parser.add_argument("--config", default="quick", help="preset or TOML whose [robot] is measured")
-    parser.add_argument("--robot", default=None, choices=("inchworm", "fake"))
+    parser.add_argument("--robot", default=None, choices=("inchworm", "fake"),
+                        help="robot factory (default: the config's; smoke: fake)")
     parser.add_argument("--threads", type=int, default=1, help="BLAS/MKL/Taichi threads (default 1, as a worker)")
-    parser.add_argument("--json", default=None, metavar="PATH", help="write the numbers as JSON")
     args = parser.parse_args(argv)
+    mode = mode_of(args)
+    steps = args.steps or {"smoke": 3, "quick": 30, "full": 500}[mode]
+    if steps < 1 or args.threads < 1:
+        parser.error(f"--steps and --threads must be at least 1, got {steps} and {args.threads}")
     if args.threads == 1:
         from softsim.experiment.threads import limit_threads
         limit_threads()  # before the robot (Taichi, PARDISO) starts
@@ -39,9 +48,9 @@ def main(argv=None):
     from softsim.experiment.plan import robot_settings
 
     config = load_config(args.config)
-    if args.robot:
-        config = config.replace(robot={"factory": args.robot})
-    steps = 30 if args.quick else args.steps
+    robot = args.robot or ("fake" if mode == "smoke" else None)
+    if robot:
+        config = config.replace(robot={"factory": robot})
     spec = TrajectorySpec("bench", "random", steps, seed=0, robot=robot_settings(config),
                           input_low_mm=config.collection.input_low_mm,
                           input_high_mm=config.collection.input_high_mm, chunk_steps=50)
@@ -67,9 +76,8 @@ def main(argv=None):
     for preset, e in row["extrapolated"].items():
         print(f"{preset:>6} {e['steps']:>7} {e['workers']:>7} {e['collection_s'] / 60:>21.1f} min "
               f"{e['collection_s_from_mean'] / 60:>19.1f} min")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(row, fh, indent=2)
+    extra = {("robot_mode" if k == "mode" else k): v for k, v in row.items()}  # "mode" is the benchmark's
+    write_json(args.json, "bench_collection", mode, [row], **extra)
     return 0
 
 

@@ -1,7 +1,7 @@
 """Implicit-Euler dynamics: steps per second on a ~19k-tet beam (SOFA's 18,954-tet beam benchmark:
 ~30 steps/s on CPU, ~300 on GPU).
 
-    python benchmarks/bench_dynamics.py [--quick] [--json PATH] [--solvers pardiso,cg,splu]
+    python benchmarks/bench_dynamics.py [--smoke | --quick] [--json PATH] [--solvers pardiso,cg,splu]
                                         [--steps N] [--mkl-threads N] [--taichi-threads N]
 
 Beam 0.1 × 0.01 × 0.01 m as 88 × 6 × 6 hex cells = 19,008 tets (stable neo-Hookean, E = 5 MPa,
@@ -11,17 +11,18 @@ assembly, factorisation and solve per step, whatever the residual) with the line
 by PARDISO (exact), splu (exact), or CG to relative residual 1e-5; and a "newton ≤ 3, tol 1e-5"
 variant that solves the nonlinear step to a relative residual of 1e-5 (0 iterations once the beam
 is at rest). The first steps (pattern build,
-symbolic analysis, kernel compile) are excluded.
+symbolic analysis, kernel compile) are excluded. ``--quick``: 20 steps, PARDISO and CG;
+``--smoke``: a 288-tet beam, 3 steps, PARDISO only (a few seconds; proves the script runs).
 """
 import sys
 
 sys.path.insert(0, __import__("os").path.dirname(__file__))
+from _common import add_mode_arguments, mode_of, write_json  # noqa: E402
 from _fem_common import add_thread_arguments, apply_thread_settings  # noqa: E402
 
 THREADS = apply_thread_settings()
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -61,26 +62,30 @@ def bench(solver_name, steps, newton_iterations=1, tolerance=0.0, cells=(88, 6, 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="20 steps, pardiso and cg (< 1 min)")
-    parser.add_argument("--json", metavar="PATH")
-    parser.add_argument("--solvers", default="pardiso,cg,splu")
+    add_mode_arguments(parser, quick_help="20 steps, pardiso and cg, < 1 min",
+                       smoke_help="288-tet beam, 3 steps, pardiso, a few seconds")
+    parser.add_argument("--solvers", default=None, help="comma list (default pardiso,cg,splu; quick: "
+                                                        "pardiso,cg; smoke: pardiso)")
     parser.add_argument("--steps", type=int, default=None)
     add_thread_arguments(parser)
     args = parser.parse_args()
+    mode = mode_of(args)
     import softsim
     softsim.init(num_threads=THREADS["taichi_cpu_max_num_threads"])
-    steps = args.steps or (20 if args.quick else 100)
-    solvers = args.solvers.split(",")
-    if args.quick:
-        solvers = [s for s in solvers if s != "splu"]
+    steps = args.steps or {"smoke": 3, "quick": 20, "full": 100}[mode]
+    cells = (12, 2, 2) if mode == "smoke" else (88, 6, 6)
+    default_solvers = {"smoke": "pardiso", "quick": "pardiso,cg", "full": "pardiso,cg,splu"}[mode]
+    solvers = (args.solvers or default_solvers).split(",")
     print(f"threads: {THREADS}, load average at start {load_average():.2f}")
-    bench("pardiso", 1, cells=(6, 1, 1))  # compile kernels
+    if mode != "smoke":
+        bench("pardiso", 1, cells=(6, 1, 1))  # compile kernels
     rows = []
     for s in solvers:
-        rows.append(bench(s, steps if s != "splu" else max(5, steps // 5)))
+        rows.append(bench(s, steps if s != "splu" else max(5, steps // 5), cells=cells))
         print(f"  {s}: {rows[-1]['steps_per_s']:.1f} steps/s", flush=True)
-    rows.append(bench("pardiso", max(5, steps // 2), newton_iterations=3, tolerance=1e-5))
-    print("\nimplicit Euler, dt = 0.01 s, 19,008-tet beam (times per step in ms)")
+    rows.append(bench("pardiso", steps if mode == "smoke" else max(5, steps // 2), newton_iterations=3,
+                      tolerance=1e-5, cells=cells))
+    print(f"\nimplicit Euler, dt = 0.01 s, {rows[0]['tets']:,}-tet beam (times per step in ms)")
     print(f"{'solver':8} {'newton≤':>7} {'steps':>5} {'steps/s':>8} {'ms/step':>8} {'newton/step':>11} "
           f"{'assembly':>9} {'factor':>7} {'solve':>7} {'eval':>7} {'tip mm':>8}")
     for r in rows:
@@ -88,9 +93,7 @@ def main():
               f"{r['newton_per_step']:>11.2f} {r['assembly_ms_per_step']:>9.1f} {r['factorization_ms_per_step']:>7.1f} "
               f"{r['solve_ms_per_step']:>7.1f} {r['evaluation_ms_per_step']:>7.1f} {r['tip_mm']:>8.4f}")
     print(f"load average at end {load_average():.2f}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"threads": THREADS, "rows": rows}, fh, indent=1)
+    write_json(args.json, "bench_dynamics", mode, rows, threads=THREADS)
 
 
 if __name__ == "__main__":

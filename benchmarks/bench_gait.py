@@ -6,21 +6,28 @@ iterations per phase, and the start-up cost (mesh + warm-start library). Then th
 default (quick) setting against a refined reference (finer mesh, tighter tolerance) on
 (Δy1, Δy2, Δθ) for a few inputs.
 
-    python benchmarks/bench_gait.py [--quick] [--json PATH] [--steps N]
+    python benchmarks/bench_gait.py [--smoke | --quick] [--json PATH] [--steps N]
+
+``--quick``: 15 steps, two configurations, a 6k-tet reference (< 1 min on an idle machine);
+``--smoke``: the default configuration only, 2 steps, and the accuracy check for one input
+against the same mesh solved to a tighter tolerance (proves the script runs; the numbers then
+mean little).
 
 Thread settings: Taichi uses all cores (2 here) for its kernels; PARDISO runs on
 ``$SOFTSIM_MKL_THREADS`` threads (default 1). Both are printed with the results.
 """
 import argparse
-import json
 import os
 import platform
 import time
 
 import numpy as np
 
+from _common import add_mode_arguments, mode_of, write_json
 from softsim.robot import Inchworm, InchwormParams
 from softsim.units import MM
+
+DEFAULT = "default (3k tets, shifted Hessian)"
 
 
 def measure(params, steps, seed=0):
@@ -56,17 +63,23 @@ def deltas(params, inputs_mm):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--quick", action="store_true", help="fewer steps, coarser reference (< 1 min)")
-    ap.add_argument("--json", metavar="PATH", help="write the figures as JSON")
-    ap.add_argument("--steps", type=int, default=None)
+    add_mode_arguments(ap, quick_help="fewer steps, coarser reference, < 1 min",
+                       smoke_help="default configuration, 2 steps, one accuracy input")
+    ap.add_argument("--steps", type=int, default=None, help="random steps per configuration (default 100; "
+                                                            "quick 15, smoke 2)")
     args = ap.parse_args()
-    steps = args.steps or (15 if args.quick else 100)
+    mode = mode_of(args)
+    steps = args.steps or {"smoke": 2, "quick": 15, "full": 100}[mode]
+    if steps < 1:
+        ap.error(f"--steps must be at least 1, got {steps}")
     threads = {"taichi_cpu_threads": os.cpu_count(), "mkl_threads": int(os.environ.get("SOFTSIM_MKL_THREADS", "1"))}
-    configs = {"default (3k tets, shifted Hessian)": InchwormParams(),
+    configs = {DEFAULT: InchwormParams(),
                "projected Hessian": InchwormParams(hessian="auto"),
                "no warm start": InchwormParams(warm_start=False)}
-    if args.quick:
+    if mode != "full":
         configs.pop("no warm start")
+    if mode == "smoke":
+        configs.pop("projected Hessian")
     results = {name: measure(p, steps) for name, p in configs.items()}
 
     print(f"gait step, {steps} random steps per configuration, {platform.processor() or platform.machine()}, "
@@ -78,25 +91,29 @@ def main():
         print(f"{name:38s} {r['tets']:5d} {r['median_step_ms']:10.1f} {r['p90_step_ms']:8.1f} "
               f"{ph['pull']['median_ms']:8.1f} {ph['pull']['mean_iterations']:8.2f} "
               f"{ph['release']['median_ms']:10.1f} {ph['release']['mean_iterations']:10.2f} {r['startup_s']:9.1f}")
-    base = results["default (3k tets, shifted Hessian)"]["median_step_ms"]
+    base = results[DEFAULT]["median_step_ms"]
     for name, r in results.items():
         print(f"  ratio {name} / default: {r['median_step_ms'] / base:.2f}")
 
-    inputs = [(10, 10), (30, 30), (25, 5), (5, 25), (18, 27)]
-    ref_params = InchwormParams(target_tets=6000 if args.quick else 20000, tolerance=1e-9, warm_start_grid=4)
+    inputs = [(10, 10)] if mode == "smoke" else [(10, 10), (30, 30), (25, 5), (5, 25), (18, 27)]
+    if mode == "smoke":  # same mesh, tighter tolerance: exercises the code, not the discretisation error
+        ref_params = InchwormParams(tolerance=1e-9, warm_start=False)
+    else:
+        ref_params = InchwormParams(target_tets=6000 if mode == "quick" else 20000, tolerance=1e-9,
+                                    warm_start_grid=4)
     quick = deltas(InchwormParams(), inputs)
     ref = deltas(ref_params, inputs)
     err = quick - ref
-    print(f"\nquick setting (3k tets, tol 1e-6) vs reference ({ref_params.target_tets} tets, tol 1e-9):")
+    print(f"\nquick setting ({InchwormParams().target_tets} target tets, tol 1e-6) vs reference "
+          f"({ref_params.target_tets} target tets, tol 1e-9):")
     print(f"{'l1,l2 mm':>10s} {'dy1 mm':>8s} {'ref':>8s} {'dy2 mm':>8s} {'ref':>8s} {'dth deg':>8s} {'ref':>8s}")
     for (l1, l2), q, r in zip(inputs, quick, ref):
         print(f"{l1:4.0f},{l2:4.0f}  {q[0]:8.3f} {r[0]:8.3f} {q[1]:8.3f} {r[1]:8.3f} {q[2]:8.3f} {r[2]:8.3f}")
     print(f"max |error|: dy {np.abs(err[:, :2]).max():.3f} mm, dtheta {np.abs(err[:, 2]).max():.3f} deg")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"steps": steps, "threads": threads, "configurations": results,
-                       "accuracy": {"inputs_mm": inputs, "quick": quick.tolist(), "reference": ref.tolist(),
-                                    "reference_tets": ref_params.target_tets}}, f, indent=2)
+    write_json(args.json, "bench_gait", mode, [{"configuration": name, **r} for name, r in results.items()],
+               steps=steps, threads=threads, configurations=results,
+               accuracy={"inputs_mm": inputs, "quick": quick.tolist(), "reference": ref.tolist(),
+                         "reference_tets": ref_params.target_tets})
 
 
 if __name__ == "__main__":

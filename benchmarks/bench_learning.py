@@ -11,15 +11,15 @@ Rows:
 * ``sparse numpy``: the same recursion step by step on sparse S(Z) in Python;
 * ``taichi (short)``: the fast path on the same short trajectory (checks weights vs dense);
 * ``taichi (workload)``: the fast path on the whole workload (``--quick``: 30 passes instead of
-  300), split into the sparse-activation precompute and the compiled recursion.
+  300; ``--smoke``: 2 trajectories x 200 steps x 1 pass, a few seconds), split into the
+  sparse-activation precompute and the compiled recursion.
 
 Threads: Taichi's CPU backend uses ``--threads`` threads (default: all cores); trajectories run
 in parallel, one serial recursion each. NumPy/BLAS threads are left at their defaults.
 
-Usage: ``python benchmarks/bench_learning.py [--quick] [--json PATH] [--threads N]``
+Usage: ``python benchmarks/bench_learning.py [--smoke | --quick] [--json PATH] [--threads N]``
 """
 import argparse
-import json
 import os
 import platform
 import sys
@@ -29,6 +29,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from _common import add_mode_arguments, mode_of, write_json              # noqa: E402
 from learning import _kernels                                         # noqa: E402
 from learning.data import Trajectory, wrap_degrees                    # noqa: E402
 from learning.deterministic import (DLSettings, train_trajectories,    # noqa: E402
@@ -61,14 +62,20 @@ def normalised_pairs(trajs):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="30 passes instead of 300 (< 1 min)")
-    ap.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    add_mode_arguments(ap, quick_help="30 passes instead of 300, < 1 min",
+                       smoke_help="2 trajectories x 200 steps x 1 pass, a few seconds")
     ap.add_argument("--threads", type=int, default=None, help="Taichi CPU threads (default: all)")
-    ap.add_argument("--trajectories", type=int, default=8)
-    ap.add_argument("--steps", type=int, default=4000)
+    ap.add_argument("--trajectories", type=int, default=None, help="default 8 (smoke: 2)")
+    ap.add_argument("--steps", type=int, default=None, help="steps per trajectory, default 4000 (smoke: 200)")
     args = ap.parse_args(argv)
+    mode = mode_of(args)
+    smoke = mode == "smoke"
+    args.trajectories = args.trajectories or (2 if smoke else 8)
+    args.steps = args.steps or (200 if smoke else 4000)
+    if args.trajectories < 1 or args.steps < 2:
+        ap.error(f"--trajectories must be >= 1 and --steps >= 2, got {args.trajectories} and {args.steps}")
 
-    passes = 30 if args.quick else 300
+    passes = {"smoke": 1, "quick": 30, "full": 300}[mode]
     _kernels.taichi_ready(args.threads)
     from taichi.lang import impl
     threads = impl.current_cfg().cpu_max_num_threads
@@ -78,8 +85,9 @@ def main(argv=None):
     rows = []
 
     # dense reference and the fast path on a short trajectory
-    Zs, dXs = pairs[0][0][:150], pairs[0][1][:150]
-    short = DLSettings(passes=2)
+    n_steps_short = 50 if smoke else 150
+    Zs, dXs = pairs[0][0][:n_steps_short], pairs[0][1][:n_steps_short]
+    short = DLSettings(passes=1 if smoke else 2)
     n_short = short.passes * len(Zs)
     t0 = time.perf_counter()
     W_dense = train_trajectory_dense(Zs, dXs, lattice, short)
@@ -127,10 +135,13 @@ def main(argv=None):
           "(other processes on the machine slow the wall time)")
     print(f"sparse-activation precompute (all trajectories): {t_csr:.3f} s; kernel compile/cache "
           f"load: {t_compile:.2f} s")
-    print(f"speed-up over dense: {us_dense / us_fast:.0f}x; full workload (300 passes) "
-          f"{'measured' if not args.quick else 'extrapolated'}: {full_estimate:.1f} s "
-          f"(dense would take {us_dense * 1e-6 * 300 * args.trajectories * args.steps / 60:.0f} min); "
-          f"weights vs dense: max|dW| = {diff_short:.1e} (max|W| = {np.abs(W_dense).max():.2f})")
+    if smoke:
+        print("smoke run: sizes too small for a speed-up or an extrapolation to the paper's workload")
+    else:
+        print(f"speed-up over dense: {us_dense / us_fast:.0f}x; full workload (300 passes) "
+              f"{'measured' if mode == 'full' else 'extrapolated'}: {full_estimate:.1f} s "
+              f"(dense would take {us_dense * 1e-6 * 300 * args.trajectories * args.steps / 60:.0f} min); "
+              f"weights vs dense: max|dW| = {diff_short:.1e} (max|W| = {np.abs(W_dense).max():.2f})")
     result = {
         "nodes": lattice.n_nodes, "trajectories": args.trajectories, "steps": args.steps,
         "passes": passes, "threads": threads, "updates": n_updates,
@@ -140,9 +151,9 @@ def main(argv=None):
         "max_abs_weight_dense": float(np.abs(W_dense).max()), "full_workload_s_estimate": full_estimate,
         "quick": args.quick,
     }
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(result, fh, indent=2)
+    write_json(args.json, "bench_learning", mode,
+               [{"row": name, "updates": n, "wall_s": t, "us_per_update": t / n * 1e6, "max_abs_dw_vs_dense": d}
+                for name, n, t, d in rows], **result)
     return result
 
 

@@ -2,24 +2,25 @@
 iteration split into assembly / factorisation / solve, scaling exponent, peak memory, and a
 PARDISO mtype 2 (SPD Cholesky) vs −2 (Bunch–Kaufman) factorisation comparison.
 
-    python benchmarks/bench_static.py [--quick] [--json PATH] [--solvers pardiso,splu,cg]
+    python benchmarks/bench_static.py [--smoke | --quick] [--json PATH] [--solvers pardiso,splu,cg]
                                       [--mkl-threads N] [--taichi-threads N] [--blas-threads N]
 
 Scene: 0.1 × 0.01 × 0.01 m beam, E = 5 MPa, ν = 0.3, ρ = 1100 kg/m³, clamped at x = 0, gravity;
 stable neo-Hookean; tip sag ≈ 3 % of the length (3 Newton iterations from rest). Meshes of
-6·nx·ny·nz tets: 2k, 10k, 50k, 100k (``--quick``: 2k, 10k). "cold" is the first solve of a
+6·nx·ny·nz tets: 2k, 10k, 50k, 100k (``--quick``: 2k, 10k; ``--smoke``: 288 tets, PARDISO only,
+one repeat, a few seconds). "cold" is the first solve of a
 fresh scene (pattern build and PARDISO symbolic analysis included, Taichi kernels already
 compiled by a warm-up solve), "warm" a repeated solve from rest with the same solver.
 """
 import sys
 
 sys.path.insert(0, __import__("os").path.dirname(__file__))
+from _common import add_mode_arguments, mode_of, write_json  # noqa: E402
 from _fem_common import add_thread_arguments, apply_thread_settings  # noqa: E402
 
 THREADS = apply_thread_settings()
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import resource  # noqa: E402
 import time  # noqa: E402
 
@@ -27,7 +28,7 @@ import numpy as np  # noqa: E402
 
 from _fem_common import PhaseTimer, cantilever_scene, load_average  # noqa: E402
 
-SIZES = {"2k": (24, 4, 4), "10k": (46, 6, 6), "50k": (84, 10, 10), "100k": (116, 12, 12)}
+SIZES = {"smoke": (12, 2, 2), "2k": (24, 4, 4), "10k": (46, 6, 6), "50k": (84, 10, 10), "100k": (116, 12, 12)}
 
 
 def peak_rss_mb():
@@ -106,28 +107,34 @@ def mtype_comparison(cells, repeats=5):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="2k and 10k tets only (< 1 min)")
-    parser.add_argument("--json", metavar="PATH")
+    add_mode_arguments(parser, quick_help="2k and 10k tets only, < 1 min",
+                       smoke_help="288 tets, PARDISO, one repeat, a few seconds")
     parser.add_argument("--solvers", default=None, help="comma list of pardiso, splu, cg (default: all at <= 10k "
                                                         "tets, pardiso above)")
     parser.add_argument("--sizes", default=None, help="comma list of 2k,10k,50k,100k")
     add_thread_arguments(parser)
     args = parser.parse_args()
+    mode = mode_of(args)
     import softsim
     softsim.init(num_threads=THREADS["taichi_cpu_max_num_threads"])
-    sizes = args.sizes.split(",") if args.sizes else (["2k", "10k"] if args.quick else list(SIZES))
+    default_sizes = {"smoke": ["smoke"], "quick": ["2k", "10k"], "full": ["2k", "10k", "50k", "100k"]}[mode]
+    sizes = args.sizes.split(",") if args.sizes else default_sizes
+    unknown = sorted(set(sizes) - set(SIZES))
+    if unknown:
+        parser.error(f"unknown --sizes {', '.join(unknown)}; choose from {', '.join(SIZES)}")
     print(f"threads: {THREADS}, load average at start {load_average():.2f}")
     t0 = time.perf_counter()
-    bench_size((6, 1, 1), "pardiso", repeats=1)          # compile the Taichi kernels
-    if not args.solvers or "cg" in args.solvers:
-        bench_size((6, 1, 1), "cg", repeats=1)
-    print(f"warm-up (Taichi kernel compile / cache load): {time.perf_counter() - t0:.1f} s")
+    if mode != "smoke":
+        bench_size((6, 1, 1), "pardiso", repeats=1)          # compile the Taichi kernels
+        if not args.solvers or "cg" in args.solvers:
+            bench_size((6, 1, 1), "cg", repeats=1)
+        print(f"warm-up (Taichi kernel compile / cache load): {time.perf_counter() - t0:.1f} s")
     rows = []
     for size in sizes:
         solvers = args.solvers.split(",") if args.solvers else (
-            ["pardiso", "splu", "cg"] if size in ("2k", "10k") else ["pardiso"])
+            ["pardiso"] if mode == "smoke" or size not in ("2k", "10k") else ["pardiso", "splu", "cg"])
         for s in solvers:
-            row = bench_size(SIZES[size], s)
+            row = bench_size(SIZES[size], s, repeats=1 if mode == "smoke" else 2)
             rows.append(row)
             print(f"  {row['tets']:>7} tets {s:8s}: warm {row['warm_s']:.3f} s ({row['iterations']} it), cold "
                   f"{row['cold_s']:.3f} s", flush=True)
@@ -141,7 +148,7 @@ def main():
               f"{r['factorization_ms_per_it']:>8.1f} {r['solve_ms_per_it']:>7.1f} {r['evaluation_ms_per_it']:>7.1f} "
               f"{r['peak_rss_mb']:>8.0f} {r['cg_iterations_per_newton'] or '':>12}")
     pard = [r for r in rows if r["solver"] == "pardiso"]
-    summary = {"threads": THREADS, "rows": rows}
+    summary = {}
     if len(pard) >= 2:
         n = np.log([r["tets"] for r in pard])
         exponent = float(np.polyfit(n, np.log([r["per_iteration_s"] for r in pard]), 1)[0])
@@ -149,7 +156,7 @@ def main():
         print(f"fitted scaling exponent of time per Newton iteration (pardiso, {pard[0]['tets']}..{pard[-1]['tets']} "
               f"tets): {exponent:.2f}  (assembly alone: {exp_asm:.2f})")
         summary.update(scaling_exponent=exponent, assembly_scaling_exponent=exp_asm)
-    mt = [mtype_comparison(SIZES[s]) for s in sizes[:2 if args.quick else 4]]
+    mt = [mtype_comparison(SIZES[s], repeats=1 if mode == "smoke" else 5) for s in sizes[:4]]
     print("\nPARDISO factorisation of the first Newton matrix, mtype 2 (Cholesky) vs -2 (Bunch-Kaufman), ms")
     print(f"{'tets':>7} {'analysis 2':>11} {'factor 2':>9} {'solve 2':>8} {'analysis -2':>12} {'factor -2':>10} "
           f"{'solve -2':>9}")
@@ -160,9 +167,7 @@ def main():
     summary["pardiso_mtype"] = mt
     print(f"peak resident memory {peak_rss_mb():.0f} MB; load average at end {load_average():.2f}")
     summary["peak_rss_mb"] = peak_rss_mb()
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(summary, fh, indent=1, default=float)
+    write_json(args.json, "bench_static", mode, rows, threads=THREADS, **summary)
 
 
 if __name__ == "__main__":
