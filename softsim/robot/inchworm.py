@@ -131,7 +131,11 @@ class Inchworm:
     ----------
     params : InchwormParams, optional
     mesh : TetMesh, optional
-        Use this mesh instead of generating one (its regions must be 0 front, 1 grid, 2 rear).
+        Use this mesh instead of the default one (its regions must be 0 front, 1 grid, 2 rear).
+        By default the mesh comes from :func:`~softsim.mesh.inchworm_body.make_inchworm_mesh`:
+        the file shipped with softsim for the default body at the shipped sizes (3,000 tets and
+        others, see :mod:`softsim.mesh.shipped`), so the robot is the same on every machine;
+        :attr:`mesh_info` says which mesh it runs on.
     """
 
     def __init__(self, params: InchwormParams = None, mesh=None, **overrides):
