@@ -120,3 +120,39 @@ def test_evaluate_rejects_unknown_baselines(tiny_run, tmp_path, capsys):
     code = main(["evaluate", "--train", str(out / "data" / "train"), "--test", str(out / "data" / "test"),
                  "--out", str(tmp_path), "--config", str(config), "--baselines", "tree,forest"])
     assert code == 2 and "valid baselines" in capsys.readouterr().err
+
+
+def _snapshot(root):
+    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None, p.stat().st_mtime_ns)
+            for p in sorted(root.rglob("*"))}
+
+
+def test_a_run_folder_of_another_configuration_is_refused_before_anything_is_written(tiny_run, tmp_path, capsys):
+    out, config = tiny_run
+    other = tmp_path / "other.toml"
+    other.write_text(config.read_text().replace("passes = 5", "passes = 6"))
+    before = _snapshot(out)
+    assert main(["experiment", "--config", str(other), "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "holds a run with another configuration ([learning] passes: 5 -> 6)" in lines[0]
+    assert _snapshot(out) == before  # config.toml included
+
+
+def test_execution_settings_may_change_between_runs_of_one_folder(tiny_run):
+    from softsim.experiment.config import load_config
+    from softsim.experiment.pipeline import check_run_folder
+
+    out, config = tiny_run
+    check_run_folder(load_config(config).replace(collection={"workers": 1, "progress": True, "chunk_steps": 7}), out)
+
+
+def test_every_file_of_a_run_has_the_mode_open_gives(tiny_run):
+    import stat
+
+    from softsim.io.atomic import default_file_mode
+
+    out, _ = tiny_run
+    modes = {str(p.relative_to(out)): oct(stat.S_IMODE(p.stat().st_mode)) for p in out.rglob("*") if p.is_file()}
+    assert "model.npz" in modes and "data/train/train-map-1.csv" in modes
+    assert modes == {name: oct(default_file_mode()) for name in modes}
+    assert not [p for p in out.rglob("*.lock")] and not [p for p in out.rglob(".*.tmp")]
