@@ -17,7 +17,10 @@ ridge_rbf        ridge regression on the same 17^3 Gaussian RBF features as DL (
 ===============  =========================================================================
 
 Inputs are expected normalised (as in the paper, to [-1.2, 1.2]); all estimators follow
-scikit-learn's conventions (``fit``, ``predict``, ``get_params``, ``set_params``, ``clone``).
+scikit-learn's conventions (``fit``, ``predict``, ``get_params``, ``set_params``, ``clone``) and
+pass its ``check_estimator`` (``tests/learning/test_sklearn_conventions.py``): parameters are
+only stored by ``__init__``, inputs are validated as scikit-learn does, ``predict`` before
+``fit`` raises ``NotFittedError``.
 """
 from __future__ import annotations
 
@@ -32,10 +35,16 @@ from sklearn.multioutput import MultiOutputRegressor
 from sklearn.svm import SVR
 from sklearn.tree import DecisionTreeRegressor
 
+from ._sklearn import check_is_fitted, set_regressor_tags, validate_data
+from .errors import LatticeSizeError
 from .normalization import Normalizer
-from .rbf import RBFLattice
+from .rbf import RBFLattice, _bytes
 
 BASELINE_NAMES = ("tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear", "ridge_rbf")
+
+#: Most RBF features :class:`RBFRidgeRegressor` accepts: its normal matrix is dense N x N
+#: (20,000 features: 3.0 GiB). Raise it here if the machine has the memory.
+RIDGE_MAX_FEATURES = 20_000
 
 
 class IQRScaledSVR(RegressorMixin, BaseEstimator):
@@ -51,6 +60,15 @@ class IQRScaledSVR(RegressorMixin, BaseEstimator):
         Gaussian kernel exp(-gamma ||x - x'||^2); Matlab's KernelScale 1 is gamma = 1.
     max_iter : int
         Solver iteration cap (-1: none).
+    cache_size : float
+        Kernel cache of libsvm, in MB.
+
+    Attributes
+    ----------
+    C_, epsilon_ : float
+    svr_ : sklearn.svm.SVR
+    n_iter_ : int
+        Solver iterations of the fit.
     """
 
     def __init__(self, kernel="rbf", gamma=1.0, max_iter=-1, cache_size=500):
@@ -59,42 +77,61 @@ class IQRScaledSVR(RegressorMixin, BaseEstimator):
         self.max_iter = max_iter
         self.cache_size = cache_size
 
+    def __sklearn_tags__(self):
+        return set_regressor_tags(super().__sklearn_tags__(), multi_output=False)
+
     def fit(self, X, y):
-        y = np.asarray(y, dtype=float).ravel()
+        X, y = validate_data(self, X, y, y_numeric=True, dtype=np.float64)
         q75, q25 = np.percentile(y, [75, 25])
         iqr = q75 - q25
         self.C_ = iqr / 1.349 if iqr > 0 else 1.0
         self.epsilon_ = iqr / 13.49 if iqr > 0 else 0.1
         self.svr_ = SVR(kernel=self.kernel, gamma=self.gamma, C=self.C_, epsilon=self.epsilon_,
                         max_iter=self.max_iter, cache_size=self.cache_size).fit(X, y)
-        self.n_features_in_ = self.svr_.n_features_in_
+        self.n_iter_ = int(np.max(self.svr_.n_iter_))
         return self
 
     def predict(self, X):
-        return self.svr_.predict(X)
+        check_is_fitted(self, "svr_")
+        return self.svr_.predict(validate_data(self, X, reset=False, dtype=np.float64))
 
 
 class SubsampledRegressor(RegressorMixin, BaseEstimator):
-    """Fit ``estimator`` on at most ``max_samples`` rows drawn without replacement (seeded)."""
+    """Fit ``estimator`` on at most ``max_samples`` rows drawn without replacement (seeded).
+
+    Parameters
+    ----------
+    estimator : regressor
+        Cloned and fitted on the subset.
+    max_samples : int or None
+        Largest number of rows used (None: all).
+    random_state : int, numpy Generator or None
+        Seed of the subset (``numpy.random.default_rng(random_state)``); an int gives the same
+        subset on every fit.
+    """
 
     def __init__(self, estimator=None, max_samples=2000, random_state=0):
         self.estimator = estimator
         self.max_samples = max_samples
         self.random_state = random_state
 
+    def __sklearn_tags__(self):
+        return set_regressor_tags(super().__sklearn_tags__(), multi_output=True)
+
     def fit(self, X, y):
-        X = np.asarray(X, dtype=float)
-        y = np.asarray(y, dtype=float)
+        if self.estimator is None:
+            raise ValueError("SubsampledRegressor needs an estimator, got estimator=None")
+        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         if self.max_samples is not None and X.shape[0] > self.max_samples:
             rows = np.sort(np.random.default_rng(self.random_state).choice(
                 X.shape[0], int(self.max_samples), replace=False))
             X, y = X[rows], y[rows]
         self.estimator_ = clone(self.estimator).fit(X, y)
-        self.n_features_in_ = X.shape[1]
         return self
 
     def predict(self, X):
-        return self.estimator_.predict(X)
+        check_is_fitted(self, "estimator_")
+        return self.estimator_.predict(validate_data(self, X, reset=False, dtype=np.float64))
 
 
 class RBFRidgeRegressor(RegressorMixin, BaseEstimator):
@@ -104,6 +141,21 @@ class RBFRidgeRegressor(RegressorMixin, BaseEstimator):
     of the N x N matrix: ~1 s for N = 4913); nodes no sample
     excites get W = 0. Inputs are normalised like DL's (fitted min/max to the lattice box) unless
     ``normalize=False``.
+
+    Parameters
+    ----------
+    ridge : float
+        Regularisation weight (> 0).
+    lattice_low, lattice_high, lattice_spacing, width, cutoff
+        The RBF lattice and its sparse evaluation radius (:class:`~learning.rbf.RBFLattice`).
+    normalize : bool
+        Normalise X to the lattice box with the training data's min/max.
+
+    Raises
+    ------
+    LatticeSizeError
+        In fit, when the lattice has more than :data:`RIDGE_MAX_FEATURES` nodes (the dense
+        normal matrix would not fit in memory).
     """
 
     def __init__(self, ridge=1e-3, lattice_low=-1.2, lattice_high=1.2, lattice_spacing=0.15,
@@ -121,15 +173,27 @@ class RBFRidgeRegressor(RegressorMixin, BaseEstimator):
         indptr, indices, values = self.lattice_.sparse_csr(Zn, self.cutoff)
         return sp.csr_matrix((values, indices, indptr), shape=(X.shape[0], self.lattice_.n_nodes))
 
+    def __sklearn_tags__(self):
+        return set_regressor_tags(super().__sklearn_tags__(), multi_output=True, poor_score=True)
+
+    def _more_tags(self):  # scikit-learn < 1.6
+        return {"multioutput": True, "poor_score": True}
+
     def fit(self, X, y):
         if not self.ridge > 0:
             raise ValueError(f"ridge must be positive, got {self.ridge}")
-        X = np.asarray(X, dtype=float)
-        y = np.asarray(y, dtype=float)
+        X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
         self._y_1d = y.ndim == 1
         Y = y.reshape(len(y), -1)
         self.lattice_ = RBFLattice(self.lattice_low, self.lattice_high, self.lattice_spacing,
                                    self.width, dim=X.shape[1])
+        N = self.lattice_.n_nodes
+        if N > RIDGE_MAX_FEATURES:
+            raise LatticeSizeError(
+                f"ridge on {N:,} RBF features needs a dense {N:,} x {N:,} normal matrix "
+                f"({_bytes(8.0 * N * N)}), above the limit of {RIDGE_MAX_FEATURES:,} features "
+                f"({_bytes(8.0 * RIDGE_MAX_FEATURES ** 2)}); use a coarser lattice or fewer inputs, "
+                "or raise learning.baselines.RIDGE_MAX_FEATURES")
         rng = (float(np.min(self.lattice_.low)), float(np.max(self.lattice_.high)))
         self.normalizer_ = Normalizer(rng).fit(X) if self.normalize else None
         S = self._features(X)
@@ -138,11 +202,11 @@ class RBFRidgeRegressor(RegressorMixin, BaseEstimator):
         # dense Cholesky: the 3-D lattice's normal matrix fills in badly under sparse LU
         self.weights_ = sla.cho_solve(sla.cho_factor(A, check_finite=False), np.asarray(S.T @ Y),
                                       check_finite=False)
-        self.n_features_in_ = X.shape[1]
         return self
 
     def predict(self, X):
-        out = self._features(np.asarray(X, dtype=float)) @ self.weights_
+        check_is_fitted(self, "weights_")
+        out = self._features(validate_data(self, X, reset=False, dtype=np.float64)) @ self.weights_
         return out[:, 0] if self._y_1d else out
 
 

@@ -316,6 +316,8 @@ class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
 
     Attributes
     ----------
+    n_features_in_ : int
+        Number of inputs q seen in fit.
     weights_ : ndarray (N, p)
     lattice_ : RBFLattice
     normalizer_ : Normalizer or None
@@ -323,6 +325,16 @@ class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
         Node excitation (max activation) over all training data.
     weights_list_, excitations_list_ : lists
         Per-trajectory results of :meth:`fit_trajectories`.
+
+    Notes
+    -----
+    The estimator passes scikit-learn's ``check_estimator`` (see
+    ``tests/learning/test_sklearn_conventions.py``) with two declared properties, no skipped
+    check: its tags say it is multi-output (y may be (K, p)) and ``poor_score``, because a
+    Gaussian lattice over the checks' 10 generic inputs must be so coarse (2 nodes per axis to
+    stay within :data:`learning.rbf.MAX_NODES`) that their R^2 > 0.5 threshold means nothing
+    for it. Inputs are validated as scikit-learn does (finite, real, dense, 2-D, the fitted
+    feature count at predict time); ``predict`` before ``fit`` raises ``NotFittedError``.
     """
 
     def __init__(self, a=0.5, alpha=1.5, p=10.0, ts=1.0, passes=300, average_window=None,
@@ -364,6 +376,14 @@ class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
     def _norm(self, X):
         return X if self.normalizer_ is None else self.normalizer_.transform(X)
 
+    def __sklearn_tags__(self):
+        from ._sklearn import set_regressor_tags
+
+        return set_regressor_tags(super().__sklearn_tags__(), multi_output=True, poor_score=True)
+
+    def _more_tags(self):  # scikit-learn < 1.6
+        return {"multioutput": True, "poor_score": True}
+
     def fit(self, X, y):
         """Learn from one trajectory: X (K, q) inputs Z, y (K,) or (K, p) increments."""
         return self.fit_trajectories([(X, y)])
@@ -375,17 +395,22 @@ class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
         ----------
         trajectories : sequence of (X, y)
             Per trajectory: inputs (K_l, q) and increments (K_l,) or (K_l, p), physical units.
+            All trajectories must have the same q and p.
         """
+        from ._sklearn import check_X_y, validate_data
         from .combination import combine_weights, trajectory_excitation
 
         if self.combine not in ("max", "sum"):
             raise ValueError(f"combine must be 'max' or 'sum', got {self.combine!r}")
         data = []
-        for X, y in trajectories:
-            X = np.asarray(X, dtype=float)
-            y = np.asarray(y, dtype=float)
-            if X.ndim != 2:
-                raise ValueError(f"X must be 2-D (n_samples, n_features), got shape {X.shape}")
+        for i, (X, y) in enumerate(trajectories):
+            if i == 0:   # sets n_features_in_ (and feature_names_in_ for a DataFrame)
+                X, y = validate_data(self, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+            else:
+                X, y = check_X_y(X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+                if X.shape[1] != data[0][0].shape[1] or y.shape[1:] != data[0][1].shape[1:]:
+                    raise ValueError(f"trajectory {i + 1} has X {X.shape} and y {y.shape}; trajectory 1 "
+                                     f"has X {data[0][0].shape} and y {data[0][1].shape}")
             data.append((X, y))
         if not data:
             raise ValueError("no trajectories given")
@@ -406,12 +431,10 @@ class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
 
     def predict(self, X):
         """One-step increments Ts W^T S(X), shape (n,) or (n, p) like the training y."""
-        if not hasattr(self, "weights_"):
-            from sklearn.exceptions import NotFittedError
-            raise NotFittedError("DeterministicLearningRegressor is not fitted yet; call fit()")
-        X = np.asarray(X, dtype=float)
-        if X.ndim != 2 or X.shape[1] != self.n_features_in_:
-            raise ValueError(f"X must have shape (n, {self.n_features_in_}), got {X.shape}")
+        from ._sklearn import check_is_fitted, validate_data
+
+        check_is_fitted(self, "weights_")
+        X = validate_data(self, X, reset=False, dtype=np.float64)
         out = self.ts * self.lattice_.evaluate(self.weights_, self._norm(X), self.cutoff)
         return out[:, 0] if self._y_1d else out
 

@@ -10,7 +10,8 @@ exp(-16) ~ 1.1e-7, below every other error in the method); dense evaluation is t
 Size limits: the node count grows as (points per axis)^q, so a lattice over many inputs quickly
 needs more memory than any machine has (17 points over 9 inputs: 1.2e11 nodes, 880 GiB per weight
 column). A lattice of more than :data:`MAX_NODES` nodes, and a sparse evaluation whose
-neighbourhood scan would need more than :data:`MAX_STENCIL_BYTES` for a single input row, raise
+neighbourhood scan (at most ``min(2 reach + 1, points)`` candidates per axis, so never more than
+the node count) would need more than :data:`MAX_STENCIL_BYTES` for a single input row, raise
 :class:`~learning.errors.LatticeSizeError` before anything is allocated.
 """
 from __future__ import annotations
@@ -203,10 +204,11 @@ class RBFLattice:
 
     def _chunk_rows(self, reach, cutoff) -> int:
         """Rows per chunk so that the neighbourhood scan stays within :data:`MAX_STENCIL_BYTES`."""
-        stencil = math.prod(int(2 * r + 1) for r in reach)
+        window = self._window(reach)
+        stencil = math.prod(window)
         per_row = stencil * _STENCIL_ENTRY_BYTES
         if per_row > MAX_STENCIL_BYTES:
-            sides = " x ".join(str(int(2 * r + 1)) for r in reach)
+            sides = " x ".join(str(m) for m in window)
             raise LatticeSizeError(
                 f"sparse RBF evaluation over {self.dim} inputs scans {sides} = {stencil:,} candidate "
                 f"nodes per input row (cutoff {cutoff} x width {self.width} / spacing), "
@@ -214,26 +216,32 @@ class RBFLattice:
                 "inputs, a smaller cutoff or width, or raise learning.rbf.MAX_STENCIL_BYTES")
         return max(1, min(CHUNK_ROWS, MAX_STENCIL_BYTES // per_row))
 
+    def _window(self, reach):
+        """Candidate lattice indices per axis: ``min(2 reach + 1, points on the axis)``."""
+        return tuple(min(int(2 * r + 1), m) for r, m in zip(reach, self.shape))
+
     def _sparse_chunk(self, Z, radius, reach):
+        # Per axis, the units within the radius have indices within ``reach`` of the nearest
+        # lattice index; scan a window of that width moved inside the lattice (so a coarse axis
+        # costs only its own points), then keep the candidates within the radius.
         n, q = Z.shape
-        full = (n,) + tuple(int(2 * r + 1) for r in reach)
+        window = self._window(reach)
+        full = (n,) + window
         d2 = np.zeros((n,) + (1,) * q)
         flat = np.zeros((n,) + (1,) * q, dtype=np.int64)
-        ok = np.ones((n,) + (1,) * q, dtype=bool)
         for d in range(q):
-            offs = np.arange(-reach[d], reach[d] + 1)
             # clip far-away points (no unit is in range of them either way): no overflow below
             margin = (reach[d] + 1) * self.spacing[d]
             z = np.clip(Z[:, d], self.low[d] - margin, self.high[d] + margin)
             near = np.round((z - self.low[d]) / self.spacing[d]).astype(np.int64)
-            i_d = near[:, None] + offs[None, :]                       # (n, m_d)
+            start = np.clip(near - reach[d], 0, self.shape[d] - window[d])
+            i_d = start[:, None] + np.arange(window[d])[None, :]     # (n, m_d), all on the lattice
             mu = self.low[d] + i_d * self.spacing[d]
             shape = [n] + [1] * q
-            shape[d + 1] = offs.size
+            shape[d + 1] = window[d]
             d2 = d2 + ((z[:, None] - mu) ** 2).reshape(shape)
-            flat = flat + (np.clip(i_d, 0, self.shape[d] - 1) * self._strides[d]).reshape(shape)
-            ok = ok & ((i_d >= 0) & (i_d < self.shape[d])).reshape(shape)
-        mask = (np.broadcast_to(ok, full) & (d2 <= radius * radius)).reshape(n, -1)
+            flat = flat + (i_d * self._strides[d]).reshape(shape)
+        mask = (d2 <= radius * radius).reshape(n, -1)
         rows, cols = np.nonzero(mask)
         d2 = np.broadcast_to(d2, full).reshape(n, -1)[rows, cols]
         flat = np.broadcast_to(flat, full).reshape(n, -1)[rows, cols]

@@ -104,12 +104,14 @@ def test_the_node_limit_is_a_setting():
 
 
 def test_a_sparse_evaluation_whose_neighbourhood_cannot_fit_is_refused_and_others_are_chunked(monkeypatch):
-    """Few nodes but 9 inputs: the 4-width neighbourhood scan is 9^9 candidates per row."""
+    """The neighbourhood scan is at most the node count per row, so it only outgrows its memory
+    limit on a lattice whose node limit was raised: 9^8 = 43M nodes over 8 inputs."""
     from learning import rbf
     from learning.errors import LatticeSizeError
-    lattice = RBFLattice(-1.2, 1.2, 1.2, dim=9)               # 3^9 = 19,683 nodes: accepted
-    with pytest.raises(LatticeSizeError, match=r"387,420,489 candidate nodes per input row.*12.3 GiB per row"):
-        lattice.sparse_csr(np.zeros((1, 9)))
+    big = RBFLattice(-1.2, 1.2, 0.3, dim=8, max_nodes=10 ** 8)
+    with pytest.raises(LatticeSizeError, match=r"9 x 9 x 9 x 9 x 9 x 9 x 9 x 9 = 43,046,721 candidate nodes "
+                                               r"per input row.*1.4 GiB per row, above the limit of 256.0 MiB"):
+        big.sparse_csr(np.zeros((1, 8)))
     # a tight memory limit only shrinks the chunks: same result
     Z = np.random.default_rng(0).uniform(-1.3, 1.3, (300, 3))
     full = RBFLattice().sparse_csr(Z)
@@ -117,3 +119,15 @@ def test_a_sparse_evaluation_whose_neighbourhood_cannot_fit_is_refused_and_other
     assert RBFLattice()._chunk_rows(np.array([4, 4, 4]), 4.0) == 7
     for a, b in zip(full, RBFLattice().sparse_csr(Z)):
         assert np.array_equal(a, b)
+
+
+def test_a_coarse_axis_is_scanned_only_over_its_own_points():
+    """2 points per axis over 10 inputs: 2^10 candidates per row, not (2 reach + 1)^10."""
+    lattice = RBFLattice(-1.2, 1.2, 2.4, width=1.2, dim=10)
+    reach = np.floor(2.0 * 1.2 / lattice.spacing + 0.5 + 1e-9).astype(int)
+    assert lattice._window(reach) == (2,) * 10
+    Z = np.random.default_rng(3).uniform(-1.5, 1.5, (50, 10))
+    idx, val = lattice.sparse_activations(Z, cutoff=2.0)
+    S = lattice.activations(Z)
+    S[S < np.exp(-4.0)] = 0.0                                     # outside 2 widths
+    assert np.allclose(dense_from_sparse(lattice, idx, val), S, rtol=0, atol=1e-15)
