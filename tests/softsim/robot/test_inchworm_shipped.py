@@ -65,7 +65,9 @@ def test_the_shipped_library_holds_equilibria_of_todays_physics(default_robot, i
     robot.cables[1].set_shortening(grid[j])
     robot.scene.solve_static()
     moved = np.linalg.norm(robot.body.positions - shapes[i, j], axis=1).max()
-    assert moved < 1e-3 * MM, f"the shipped shape ({grid[i] / MM:g}, {grid[j] / MM:g}) mm is {moved / MM:.3g} mm off"
+    assert moved < 1e-3 * MM, (f"the shipped shape ({grid[i] / MM:g}, {grid[j] / MM:g}) mm is {moved / MM:.3g} mm off "
+                               f"today's equilibrium; after a physics change rebuild it with "
+                               f"`python -m softsim.mesh.shipped --regenerate`")
     robot.reset()
 
 
