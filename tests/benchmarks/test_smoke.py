@@ -40,11 +40,14 @@ def _run(script: Path, out: Path) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def smoke_runs(tmp_path_factory):
-    """``{name: (CompletedProcess, json path)}``, all scripts started together, two at a time."""
+def smoke_runs(request, tmp_path_factory):
+    """``{name: (future of the CompletedProcess, json path)}``: the selected scripts, all started
+    at once, two at a time."""
+    selected = {item.callspec.params["script"] for item in request.session.items
+                if getattr(item, "originalname", None) == "test_smoke_run_exits_0_prints_a_table_and_writes_json"}
     pool = ThreadPoolExecutor(max_workers=2)
     futures = {}
-    for script in BENCHMARKS:
+    for script in sorted(selected):
         out = tmp_path_factory.mktemp(script.stem) / f"{script.stem}.json"
         futures[script.stem] = (pool.submit(_run, script, out), out)
     yield futures
