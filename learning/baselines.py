@@ -156,6 +156,12 @@ class RBFRidgeRegressor(RegressorMixin, BaseEstimator):
     LatticeSizeError
         In fit, when the lattice has more than :data:`RIDGE_MAX_FEATURES` nodes (the dense
         normal matrix would not fit in memory).
+
+    Notes
+    -----
+    Passes scikit-learn's ``check_estimator`` with no skipped check; its tags declare
+    ``multi_output`` and ``poor_score`` (a lattice coarse enough for the checks' 10 generic
+    inputs cannot reach their R^2 > 0.5; see ``tests/learning/test_sklearn_conventions.py``).
     """
 
     def __init__(self, ridge=1e-3, lattice_low=-1.2, lattice_high=1.2, lattice_spacing=0.15,

@@ -60,3 +60,26 @@ def test_deterministic_learning_approaches_ridge_on_the_same_features():
     gap = lambda m: np.sqrt(np.mean((m.predict(X) - ridge.predict(X)) ** 2))   # noqa: E731
     assert gap(dl) < 0.5 * gap(few)
     assert np.sqrt(np.mean((ridge.predict(X) - y) ** 2)) < 0.02
+
+
+def test_rbf_ridge_refuses_a_normal_matrix_that_cannot_fit_in_memory():
+    """17^4 = 83,521 features would need a dense 52 GiB normal matrix: a clear error, no allocation."""
+    from learning.errors import LatticeSizeError
+    X, y = smooth_data(30, seed=4)
+    X4 = np.column_stack([X, X[:, 0]])
+    with pytest.raises(LatticeSizeError, match=r"ridge on 83,521 RBF features needs a dense 83,521 x 83,521 "
+                                               r"normal matrix \(52.0 GiB\), above the limit of 20,000 features"):
+        RBFRidgeRegressor().fit(X4, y)
+    from learning.baselines import RIDGE_MAX_FEATURES
+    assert 17 ** 3 <= RIDGE_MAX_FEATURES                                   # the paper's lattice fits
+
+
+def test_baselines_refuse_prediction_before_fit_and_a_wrong_feature_count():
+    from sklearn.exceptions import NotFittedError
+    X, y = smooth_data(40, seed=5)
+    for est in (RBFRidgeRegressor(lattice_spacing=0.6), IQRScaledSVR()):
+        with pytest.raises(NotFittedError):
+            est.predict(X)
+        est.fit(X, y[:, 0])
+        with pytest.raises(ValueError, match="X has 2 features, but .* is expecting 3 features"):
+            est.predict(X[:, :2])

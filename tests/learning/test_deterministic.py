@@ -231,3 +231,12 @@ def test_trajectories_of_different_lengths_keep_their_own_results():
         batched = train_trajectories(pairs, COARSE, settings, split_dims=split)
         for (Z, dX), W in zip(pairs, batched):
             assert np.abs(train_trajectory_dense(Z, dX, COARSE, settings) - W).max() < 1e-6
+
+
+def test_trajectories_must_agree_on_inputs_and_outputs():
+    (Z1, d1), (Z2, d2) = random_pairs(30, seed=1), random_pairs(30, seed=2)
+    reg = DeterministicLearningRegressor(passes=1, lattice_spacing=0.6, normalize=False)
+    with pytest.raises(ValueError, match=r"trajectory 2 has X \(30, 2\) and y \(30, 3\); trajectory 1 has X \(30, 3\)"):
+        reg.fit_trajectories([(Z1, d1), (Z2[:, :2], d2)])
+    with pytest.raises(ValueError, match="Input X contains NaN"):
+        reg.fit_trajectories([(Z1, d1), (np.full_like(Z2, np.nan), d2)])
