@@ -153,7 +153,7 @@ def load_shipped(info: dict, directory: Path | None = None):
                         f"recorded {info['sha256'][:12]}...; {fix}")
     names = {int(k): v for k, v in info["region_names"].items()}
     mesh = TetMesh(m.points, tets, regions, names)
-    mesh.provenance = {**info, "source": "shipped"}
+    mesh.provenance = {**json.loads(json.dumps(info)), "source": "shipped"}  # a copy: the index stays intact
     return mesh
 
 
