@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-CONFIG = "[experiment]\nbase = 'quick'\n[robot]\nfactory = 'fake'\nparams = {step_delay_s = 0.02}\n"
+CONFIG = "[experiment]\nbase = 'quick'\n[robot]\nfactory = 'fake'\nparams = {step_delay_s = 0.05}\n"
 NAMES = ("random-seed1", "random-seed2")
 EXECUTORS = {"pool": ("--workers", "2"), "dask": ("--dask-local", "2")}
 
@@ -103,6 +103,7 @@ def test_kill_9_leaves_no_orphan_and_the_rerun_equals_an_uninterrupted_run(setup
         pytest.importorskip("dask.distributed")
     proc = subprocess.Popen(_cmd(out, config, *EXECUTORS[executor]), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
+    family = []
     try:
         parts = [out / f"{n}.csv.part" for n in NAMES]
         locks = [out / f"{n}.lock" for n in NAMES]
@@ -127,11 +128,15 @@ def test_kill_9_leaves_no_orphan_and_the_rerun_equals_an_uninterrupted_run(setup
             stderr = proc.stderr.read().decode()
             assert proc.returncode in (0, 2), stderr
             assert proc.returncode == 0 or "a worker process died" in stderr, stderr
-        _wait_for(lambda: not any(_alive(pid) for pid in family), 10, "the killed run's processes to exit")
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        # at 50 ms a step, a worker that outlived its parent would still be writing for seconds
+        _wait_for(lambda: not any(_alive(pid) for pid in family), 2.0, "the killed run's processes to exit")
+    finally:  # never leave a process behind, even when the test fails
+        for pid in [proc.pid] + family:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        proc.wait()
     rerun = subprocess.run(_cmd(out, config, *EXECUTORS[executor]), capture_output=True, timeout=120)
     assert rerun.returncode == 0, rerun.stderr.decode()[-2000:]
     assert _files(out) == expected
@@ -139,7 +144,7 @@ def test_kill_9_leaves_no_orphan_and_the_rerun_equals_an_uninterrupted_run(setup
 
 def test_a_second_run_refuses_while_the_first_is_writing(tmp_path):
     config = tmp_path / "slow-fake.toml"
-    config.write_text(CONFIG.replace("0.02", "0.05"))
+    config.write_text(CONFIG)
     cmd = [sys.executable, "-m", "softsim.cli", "collect", "--policy", "random", "--steps", "400", "--seed", "1",
            "--config", str(config), "--chunk-steps", "10", "--no-progress", "--out", str(tmp_path / "out")]
     first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
