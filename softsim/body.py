@@ -93,6 +93,7 @@ class SoftBody:
         self.mu.from_numpy(mu.astype(self.dtype))
         self.lam.from_numpy(lam.astype(self.dtype))
         self._positions = mesh.vertices.copy()
+        self._displacements = np.zeros((n, 3))
         self.u.from_numpy(np.zeros((n, 3), dtype=self.dtype))
         self._kernels = _kernels_for(self.model_name)
 
@@ -115,7 +116,27 @@ class SoftBody:
         if not np.all(np.isfinite(value)):
             raise InvertedElementError("refusing to set non-finite vertex positions")
         self._positions = value.copy()
-        self.u.from_numpy((self._positions - self.mesh.vertices).astype(self.dtype))
+        self._displacements = self._positions - self.mesh.vertices
+        self.u.from_numpy(self._displacements.astype(self.dtype))
+
+    @property
+    def displacements(self) -> np.ndarray:
+        """Current displacements from the rest positions, (n, 3) metres (a copy).
+
+        The kernels work on displacements, and setting them (rather than positions) keeps their
+        full precision: a position of magnitude |x| is only resolved to ε|x| (2e-17 m at 0.1 m),
+        a displacement u to ε|u|. The Newton solver iterates on displacements so that its
+        residual can fall below the force of one position ulp (‖K‖ ε |x|)."""
+        return self._displacements.copy()
+
+    @displacements.setter
+    def displacements(self, value):
+        value = np.asarray(value, dtype=np.float64).reshape(self.n_vertices, 3)
+        if not np.all(np.isfinite(value)):
+            raise InvertedElementError("refusing to set non-finite vertex displacements")
+        self._displacements = value.copy()
+        self._positions = self.mesh.vertices + self._displacements
+        self.u.from_numpy(self._displacements.astype(self.dtype))
 
     @property
     def rest_positions(self) -> np.ndarray:

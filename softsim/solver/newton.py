@@ -32,7 +32,13 @@ class Newton:
         Body and components.
     tolerance : float
         Relative residual ‖free residual‖ / force scale at which to stop (and |c| / scale for
-        constraints).
+        constraints). The force scale is the largest of the elastic force norm, the external
+        force norm, the constraint force norm and 1e-6 E L² (E the stiffest Young's modulus, L
+        the bounding-box diagonal). Any tolerance is reachable: a residual at the round-off floor
+        of the elastic forces, ‖r‖ ≤ :func:`roundoff_force` (about 1e-10 of 1e-6 E L² on coarse
+        meshes, less on fine ones), also counts as converged. In float64 the relative residual
+        itself reaches 1e-11 to 1e-12 on small loads (measured on SoftRobots' finger), so
+        tolerances down to 1e-10 are met by the relative test alone.
     max_iterations : int
     linear_solver : {"auto", "pardiso", "splu"}
     hessian : {"auto", "exact", "projected", "shift"}
@@ -64,9 +70,9 @@ class Newton:
         mats = self.body.materials.values()
         lo, hi = self.body.mesh.bounding_box()
         # Smallest force scale of the relative test, 1e-6 E L² (E the stiffest material, L the
-        # bounding-box diagonal): round-off in the elastic forces is ~1e-16 E L², so the test
-        # stays meaningful down to tolerance 1e-10 when the loads are zero.
+        # bounding-box diagonal), so that a tiny load does not demand a tiny absolute residual.
         self._force_floor = 1e-6 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
+        self._roundoff_force = roundoff_force(self.body)
 
     # ------------------------------------------------------------------ structure
     def _components(self):
@@ -87,8 +93,15 @@ class Newton:
 
     # ------------------------------------------------------------------ evaluation
     def _energy_gradient(self, x, terms):
+        """Energy, gradient, elastic force norm and external force norm at positions x."""
+        return self._evaluate(np.asarray(x, float) - self.body.rest_positions, terms)[:4]
+
+    def _evaluate(self, u, terms):
+        """As :meth:`_energy_gradient` at displacements u (set on the body at full precision),
+        plus the positions x = X + u the terms were evaluated at."""
         body = self.body
-        body.positions = x
+        body.displacements = u
+        x = body.positions
         energy = body.elastic_energy()
         g_el = body.elastic_gradient().ravel()
         g = g_el.copy()
@@ -98,7 +111,7 @@ class Newton:
             d, v = t.gradient(x)
             g[d] += v
             f_ext += float(np.dot(v, v))
-        return energy, g, float(np.linalg.norm(g_el)), np.sqrt(f_ext)
+        return energy, g, float(np.linalg.norm(g_el)), np.sqrt(f_ext), x
 
     def _inverted(self):
         if self.body.allows_inversion:
@@ -111,10 +124,13 @@ class Newton:
         body = self.body
         terms, constraints, dirichlet = self._components()
         assembler = self._assembler_for(terms, constraints)
-        x = body.positions
+        # The unknowns are the displacements u = x − X: positions would quantise the solution to
+        # ε|x| and the residual to ‖K‖ ε |x| (above tolerance 1e-10 on small loads).
+        X = body.rest_positions
+        u = body.displacements
         fixed = np.zeros(body.n_dofs, dtype=bool)
         for d in dirichlet:
-            x[d.vertices] = d.targets
+            u[d.vertices] = d.targets - X[d.vertices]
             fixed[(3 * d.vertices[:, None] + np.arange(3)).ravel()] = True
         free = ~fixed
         pattern = assembler.reduced(free)
@@ -124,7 +140,7 @@ class Newton:
         active = np.array([c.active or not c.unilateral for c in constraints], dtype=bool)
         result = SolveResult()
 
-        energy, g, g_el_norm, f_ext = self._energy_gradient(x, terms)
+        energy, g, g_el_norm, f_ext, x = self._evaluate(u, terms)
         if not np.isfinite(energy):
             raise InvertedElementError(f"{where}energy is not finite at the start of the solve")
         body.check_elements(where)  # e.g. prescribed targets that invert a corotational element
@@ -143,6 +159,7 @@ class Newton:
                     f_c += abs(T[i]) * float(np.linalg.norm(v))
             scale = max(g_el_norm, f_ext, f_c, self._force_floor)
             rel = float(np.linalg.norm(r[free])) / scale
+            self._roundoff_rel = self._roundoff_force / scale   # the round-off floor, relative
             cviol = max([abs(vals[i]) / constraints[i].scale() for i in range(len(vals)) if active[i]], default=0.0)
             return r, rel, cviol
 
@@ -154,7 +171,7 @@ class Newton:
         result.residual_history.append(max(rel, cviol))
 
         for it in range(self.max_iterations + 1):
-            if rel <= self.tolerance and cviol <= self.tolerance:
+            if rel <= max(self.tolerance, self._roundoff_rel) and cviol <= max(self.tolerance, 64 * np.finfo(float).eps):
                 result.converged = True
                 break
             if it == self.max_iterations:
@@ -201,9 +218,9 @@ class Newton:
             dmerit = float(np.dot(g, dx)) - float(np.sum(on * nu * np.abs(vals)))
             alpha, accepted = 1.0, False
             for _ in range(self.max_backtracks):
-                xt = x + alpha * dx.reshape(-1, 3)
+                ut = u + alpha * dx.reshape(-1, 3)
                 Tt = T + alpha * dT
-                et, gt, g_el_norm_t, f_ext_t = self._energy_gradient(xt, terms)
+                et, gt, g_el_norm_t, f_ext_t, xt = self._evaluate(ut, terms)
                 if np.isfinite(et) and not self._inverted():
                     g_el_norm, f_ext = g_el_norm_t, f_ext_t
                     vt, jt = constraint_state(xt)
@@ -220,10 +237,10 @@ class Newton:
                         break
                 alpha *= 0.5
             if not accepted:
-                body.positions = x
+                body.displacements = u
                 raise SolverDivergedError(f"{where}line search failed at Newton iteration {it} "
                                           f"(relative residual {rel:.3e})", result.residual_history)
-            x, T, energy, g = xt, Tt, et, gt
+            u, x, T, energy, g = ut, xt, Tt, et, gt
             vals, jacs, r, rel, cviol = vt, jt, rt, relt, cvt
             for i, c in enumerate(constraints):  # slack constraints that became violated
                 if c.unilateral and not active[i] and vals[i] > 0:
@@ -232,7 +249,7 @@ class Newton:
             result.iterations += 1
             result.residual_history.append(max(rel, cviol))
 
-        body.positions = x
+        body.displacements = u
         result.energy = float(energy)
         result.time = time.perf_counter() - t0
         for i, c in enumerate(constraints):
@@ -287,3 +304,20 @@ class Newton:
         dx = np.zeros(len(g))
         dx[free] = u - Y @ T
         return dx, T, active
+
+
+def roundoff_force(body) -> float:
+    """Round-off floor of the elastic force residual of ``body``, N.
+
+    The elastic force at a vertex is a sum of element terms V_e P_e B_e, and the stress P is
+    itself a difference of terms of size μ + λ' (λ' = λ + μ) that cancel at small strain, so
+    float64 round-off leaves ε V_e (μ_e + λ'_e) |B_e,a| per element and vertex. The floor is
+    ε ‖Σ_e V_e (μ_e + λ'_e) |B_e,a|‖ over the vertices a (ε machine epsilon of float64, or of
+    float32 when the kernels run in single precision): measured residuals of converged solves
+    stall at 0.2-0.3 of it.
+    """
+    B = body.B.to_numpy().astype(np.float64)                      # (m, 4, 3), 1/m
+    weight = body.rest_volumes * (2.0 * body._mu + body._lam)     # V (μ + λ'), N·m
+    per_vertex = np.bincount(body.mesh.tets.ravel(), (weight[:, None] * np.linalg.norm(B, axis=2)).ravel(),
+                             minlength=body.n_vertices)
+    return float(np.finfo(body.dtype).eps * np.linalg.norm(per_vertex))

@@ -16,7 +16,11 @@ class StaticSolver:
     ----------
     scene : Scene
     tolerance : float
-        Relative residual of the equilibrium equations (default 1e-8).
+        Relative residual of the equilibrium equations (default 1e-8); see
+        :class:`~softsim.solver.newton.Newton` for the force scale it is relative to. Tolerances
+        down to 1e-10 are met by the relative residual itself on small and large loads; a smaller
+        one is met at the round-off floor of the elastic forces
+        (:func:`~softsim.solver.newton.roundoff_force`).
     max_iterations : int
         Newton iterations per load step before the step counts as failed.
     linear_solver : {"auto", "pardiso", "splu"}
