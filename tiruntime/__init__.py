@@ -180,7 +180,8 @@ def init(arch: str | None = None, precision: str | None = None, num_threads: int
 
 
 def _unavailable(requested: str, fallback: str = "cpu") -> ArchUnavailableError:
-    what = "no GPU backend (cuda, vulkan, metal)" if requested == "gpu" else f"Taichi arch {requested!r}"
+    what = ("Taichi arch 'gpu': none of cuda, vulkan, metal" if requested == "gpu"
+            else f"Taichi arch {requested!r}")
     return ArchUnavailableError(
         f"{what} is not available on this machine (available: {fallback}); "
         f"use arch 'cpu', or 'auto' for the best available backend")

@@ -13,8 +13,11 @@ import textwrap
 import pytest
 
 
-def cuda_available() -> bool:
-    code = "import taichi as ti\nfrom taichi.lang.misc import is_arch_supported\nprint(is_arch_supported(ti.cuda))"
+def cuda_available(arches=("cuda",)) -> bool:
+    """Whether Taichi finds one of ``arches`` here (probed in a subprocess; never OpenGL, whose
+    probe crashes on machines without a GL driver)."""
+    code = ("import taichi as ti\nfrom taichi.lang.misc import is_arch_supported\n"
+            f"print(any(is_arch_supported(getattr(ti, a)) for a in {tuple(arches)!r}))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     return out.stdout.strip().splitlines()[-1:] == ["True"]
 
@@ -50,6 +53,14 @@ def test_an_unavailable_arch_is_an_error_naming_the_requested_and_the_available_
                             "use arch 'cpu', or 'auto' for the best available backend")
     assert res["softsim_error"]
     assert not res["settings"]["initialized"] and res["taichi_left_uninitialised"]
+
+
+def test_gpu_without_any_gpu_backend_is_an_error_too():
+    if cuda_available(("cuda", "vulkan", "metal")):
+        pytest.skip("this machine has a GPU backend")
+    res = run_python(INIT_CUDA.format(call='softsim.init(arch="gpu")'))
+    assert res["error"].startswith("Taichi arch 'gpu': none of cuda, vulkan, metal is not available on this "
+                                   "machine (available: cpu)")
 
 
 @needs_no_cuda
