@@ -44,6 +44,15 @@ def _alive(pid):
     return fields is not None and fields[0] not in ("Z", "X")
 
 
+def _ours(pid, marker):
+    """``pid`` is still a process started by this test (its environment carries ``marker``)."""
+    try:
+        with open(f"/proc/{pid}/environ", "rb") as fh:
+            return f"SOFTSIM_KILL_TEST={marker}".encode() in fh.read().split(b"\0")
+    except OSError:
+        return False
+
+
 def _descendants(pid):
     children = {}
     for entry in os.listdir("/proc"):
@@ -101,8 +110,9 @@ def test_kill_9_leaves_no_orphan_and_the_rerun_equals_an_uninterrupted_run(setup
     out = root / f"{executor}-{victim}"
     if executor == "dask":
         pytest.importorskip("dask.distributed")
+    marker = f"{os.getpid()}-{executor}-{victim}-{time.monotonic_ns()}"
     proc = subprocess.Popen(_cmd(out, config, *EXECUTORS[executor]), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+                            stderr=subprocess.PIPE, env={**os.environ, "SOFTSIM_KILL_TEST": marker})
     family = []
     try:
         parts = [out / f"{n}.csv.part" for n in NAMES]
@@ -131,12 +141,11 @@ def test_kill_9_leaves_no_orphan_and_the_rerun_equals_an_uninterrupted_run(setup
         # at 50 ms a step, a worker that outlived its parent would still be writing for seconds
         _wait_for(lambda: not any(_alive(pid) for pid in family), 2.0, "the killed run's processes to exit")
     finally:  # never leave a process behind, even when the test fails
-        for pid in [proc.pid] + family:
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        proc.kill()
         proc.wait()
+        for pid in family:
+            if _ours(pid, marker):
+                os.kill(pid, signal.SIGKILL)
     rerun = subprocess.run(_cmd(out, config, *EXECUTORS[executor]), capture_output=True, timeout=120)
     assert rerun.returncode == 0, rerun.stderr.decode()[-2000:]
     assert _files(out) == expected
