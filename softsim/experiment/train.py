@@ -48,6 +48,9 @@ def make_dl_estimator(config):
     """
     from learning.deterministic import DeterministicLearningRegressor
 
+    if not (hasattr(config, "learning") and hasattr(config, "collection")):
+        raise TypeError("the DL estimator is built from the whole ExperimentConfig (its [learning] and "
+                        f"[collection] tables), got {type(config).__name__}")
     le, c = config.learning, config.collection
     return DeterministicLearningRegressor(
         a=le.a, alpha=le.alpha, p=le.p, ts=le.ts, passes=le.passes,

@@ -93,3 +93,8 @@ def test_train_input_range_option_overrides_the_config(run_0_20, capsys):
                  "--config", str(config), "--input-range", "0,30"]) == 0
     json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert load_model(root / "wide.npz").input_normalizer.high.tolist() == [30.0, 30.0, 180.0]
+
+
+def test_a_learning_table_alone_is_refused_with_a_clear_message():
+    with pytest.raises(TypeError, match=r"whole ExperimentConfig .* got LearningSection"):
+        make_dl_estimator(load_config("quick").learning)
