@@ -4,10 +4,20 @@ Example::
 
     softsim mesh meshes/inchworm_body.stl -o body.vtu --target-tets 5000
 
-prints the vertex/tet counts, the regions and the quality report, and writes ``body.vtu``
-(coordinates in mm, cell data ``region``).
+prints the vertex/tet counts, the shells (bodies and sealed cavities), the regions and the quality
+report, and writes ``body.vtu`` (coordinates in metres, tagged ``length_unit:m``; cell data
+``region``; cavity walls as a ``triangle`` block with cell data ``surface``).
 """
 from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+#: Estimated tet count above which ``softsim mesh`` refuses to start without ``--yes``.
+MAX_TETS_UNCONFIRMED = 5_000_000
+#: Estimated meshing time (s) above which the estimate is printed before meshing.
+ANNOUNCE_SECONDS = 60.0
 
 
 def register(subparsers):
@@ -16,47 +26,140 @@ def register(subparsers):
     p.add_argument("input", metavar="IN", help="STL/OBJ/PLY/OFF surface or VTK/VTU/MSH/XDMF volume mesh")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="output .vtu, .vtk or .msh")
     size = p.add_mutually_exclusive_group()
-    size.add_argument("--max-volume", type=float, metavar="MM3", help="largest tet volume in mm^3")
-    size.add_argument("--target-tets", type=int, metavar="N", help="approximate number of tets")
+    size.add_argument("--max-volume", type=_positive_float, metavar="MM3", help="largest tet volume in mm^3")
+    size.add_argument("--target-tets", type=_positive_int, metavar="N", help="approximate number of tets")
     p.add_argument("--min-dihedral", type=float, default=None, metavar="DEG",
-                   help="minimum dihedral angle bound in degrees (default 10)")
+                   help="minimum dihedral angle TetGen aims at, degrees (default 10; a target of its "
+                        "optimisation, not a guarantee: the reached minimum is printed, with a warning "
+                        "when it is below)")
     p.add_argument("--radius-edge", type=float, default=None, metavar="R",
-                   help="radius-edge ratio bound (default 1.5)")
+                   help="radius-edge ratio bound, enforced (default 1.5)")
     p.add_argument("--units", choices=("mm", "cm", "m"), default=None,
                    help="length unit of IN (default: recorded in the file, else mm)")
-    p.add_argument("--out-units", choices=("mm", "cm", "m"), default="mm", help="length unit of OUT (default mm)")
+    p.add_argument("--out-units", choices=("m", "mm", "cm"), default="m",
+                   help="length unit of OUT (default m, as every file softsim writes; VTU and MSH files are tagged "
+                        "with it)")
     p.add_argument("--engine", choices=("tetgen", "tetwild"), default="tetgen",
                    help="tetgen (default, needs a clean surface) or tetwild (optional pytetwild; dirty surfaces)")
     p.add_argument("--fix-orientation", action="store_true", help="flip inverted tets of a volume mesh")
     p.add_argument("--no-cache", action="store_true", help="do not use the mesh cache")
+    p.add_argument("--yes", action="store_true",
+                   help=f"mesh even when the estimate exceeds {MAX_TETS_UNCONFIRMED:,} tets")
     p.set_defaults(func=run)
+
+
+def _positive_float(text):
+    import argparse
+    import math
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text}")
+    return value
+
+
+def _positive_int(text):
+    import argparse
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
+def _check_output(path: Path):
+    """Refuse an output that cannot be written, before any meshing work."""
+    from ..errors import MeshError
+    from ..mesh.io import WRITE_FORMATS
+
+    if path.suffix.lower() not in WRITE_FORMATS:
+        raise MeshError(f"cannot write {path.name}: use one of {sorted(WRITE_FORMATS)}")
+    if path.is_dir():
+        raise MeshError(f"output {path} is a directory")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise MeshError(f"cannot create {path}: {parent} is not a writable directory")
+
+
+def _fmt_bytes(n):
+    for unit in ("B", "KB", "MB", "GB", "TB"):
+        if n < 1024 or unit == "TB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+
+
+def _estimate(args, max_volume, file_units):
+    """Estimate the tet count, memory and time of meshing a surface input; refuse huge jobs."""
+    from ..errors import MeshError
+    from ..mesh.io import detect_format, load_surface
+    from ..mesh.tetrahedralize import estimate_cost
+
+    kind, _ = detect_format(args.input)
+    if kind != "surface" or (max_volume is None and args.target_tets is None):
+        return
+    surface = load_surface(args.input)
+    volume = abs(float(surface.volume)) if surface.is_watertight else float(surface.convex_hull.volume)
+    cost = estimate_cost(volume, max_volume=max_volume, target_tets=args.target_tets, n_faces=len(surface.faces))
+    text = (f"estimate: ~{cost['tets']:,.0f} tets, ~{_fmt_bytes(cost['memory_bytes'])} of memory, "
+            f"~{cost['seconds']:,.0f} s on one core")
+    if cost["tets"] > MAX_TETS_UNCONFIRMED and not args.yes:
+        raise MeshError(f"{text}: more than {MAX_TETS_UNCONFIRMED:,} tets; pass --yes to mesh anyway")
+    if cost["seconds"] > ANNOUNCE_SECONDS or cost["tets"] > MAX_TETS_UNCONFIRMED:
+        print(text, flush=True)
 
 
 def run(args) -> int:
     import time
+    import warnings
 
-    from ..mesh.io import DEFAULT_UNITS, load_mesh, save_mesh
-    from ..mesh.tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE
+    import numpy as np
+
+    from ..mesh.io import DEFAULT_UNITS, detect_format, load_mesh, save_mesh
+    from ..mesh.tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE, dihedral_shortfall
     from ..units import length_scale
 
+    output = Path(args.output)
+    _check_output(output)
+    file_units = args.units or DEFAULT_UNITS
     max_volume = None
     if args.max_volume is not None:  # mm^3 -> (input unit)^3
-        max_volume = args.max_volume * (1e-3 / length_scale(args.units or DEFAULT_UNITS)) ** 3
+        max_volume = args.max_volume * (1e-3 / length_scale(file_units)) ** 3
+    _estimate(args, max_volume, file_units)
+    min_dihedral = DEFAULT_MIN_DIHEDRAL_DEG if args.min_dihedral is None else args.min_dihedral
     start = time.perf_counter()
     mesh = load_mesh(args.input, units=args.units, max_volume=max_volume, target_tets=args.target_tets,
-                     min_dihedral=DEFAULT_MIN_DIHEDRAL_DEG if args.min_dihedral is None else args.min_dihedral,
+                     min_dihedral=min_dihedral,
                      radius_edge=DEFAULT_RADIUS_EDGE if args.radius_edge is None else args.radius_edge,
                      fix_orientation=args.fix_orientation, cache=not args.no_cache, engine=args.engine)
     elapsed = time.perf_counter() - start
-    out = save_mesh(mesh, args.output, units=args.out_units)
+    out = save_mesh(mesh, output, units=args.out_units)
     lo, hi = mesh.bounding_box()
     print(f"{args.input}: {mesh.n_vertices} vertices, {mesh.n_tets} tets, "
           f"{len(mesh.boundary_faces())} boundary triangles ({elapsed:.2f} s)")
     print(f"bounding box: {(lo * 1e3).round(3).tolist()} .. {(hi * 1e3).round(3).tolist()} mm, "
           f"volume {mesh.total_volume() * 1e9:.6g} mm^3")
-    labels, counts = (list(x) for x in __import__("numpy").unique(mesh.regions, return_counts=True))
+    cavities = sorted(n for n in mesh.surfaces if n.startswith("cavity_"))
+    n_bodies = len(set(mesh.regions.tolist())) if mesh.surfaces else 1
+    if mesh.surfaces:
+        print(f"shells: {len(mesh.surfaces)} ({n_bodies} bodies, {len(cavities)} sealed cavities, kept empty)")
+        for name in cavities:
+            print(f"  {name}: volume {mesh.surface_enclosed_volume(name) * 1e9:.6g} mm^3, "
+                  f"wall {mesh.surface_area(name) * 1e6:.6g} mm^2 ({len(mesh.surfaces[name])} triangles)")
+    labels, counts = np.unique(mesh.regions, return_counts=True)
     print("regions: " + ", ".join(f"{int(k)} {mesh.region_names.get(int(k), '')}".rstrip() + f": {int(n)} tets"
                                   for k, n in zip(labels, counts)))
     print(mesh.quality().summary("mm"))
-    print(f"wrote {out} (coordinates in {args.out_units})")
+    meshed = detect_format(args.input)[0] == "surface" and args.engine == "tetgen"
+    shortfall = dihedral_shortfall(mesh, min_dihedral) if meshed else None
+    if shortfall:
+        print(f"softsim mesh: warning: {shortfall}", file=sys.stderr)
+    tag = "tagged in the file" if out.suffix.lower() in (".vtu", ".msh") else \
+        f"not recorded in {out.suffix} files: read it back with --units {args.out_units}"
+    print(f"wrote {out} (coordinates in {args.out_units}, {tag})")
     return 0

@@ -3,7 +3,9 @@
 Points are the *current* vertex positions in metres, cells the tetrahedra. Point data:
 ``displacement`` (m, current − rest) and, when given, ``velocity`` (m/s). Cell data: ``region``
 (int), ``von_mises`` (Pa, Cauchy stress; Kirchhoff stress for inverted elements) and
-``piola_norm`` (Pa, Frobenius norm of the first Piola–Kirchhoff stress).
+``piola_norm`` (Pa, Frobenius norm of the first Piola–Kirchhoff stress). Field data tags the
+length unit as every VTU softsim writes does (``length_unit:m``, ``softsim_metres_per_unit`` = 1),
+so the file overlays a ``softsim mesh`` output in ParaView and :func:`softsim.load_mesh` reads it.
 """
 from pathlib import Path
 
@@ -101,4 +103,6 @@ def write_vtu(body, path, velocities=None, stress=True, extra_point_data=None) -
     path.parent.mkdir(parents=True, exist_ok=True)
     mesh = meshio.Mesh(x, [("tetra", body.mesh.tets.astype(np.int64))], point_data=point_data, cell_data=cell_data)
     meshio.write(path, mesh, file_format="vtu")
+    from ..mesh.io import _insert_vtu_field_data, unit_field_data
+    _insert_vtu_field_data(path, unit_field_data("m"))
     return path

@@ -33,6 +33,18 @@ def test_vtu_round_trip(tmp_path, stretched_body):
     assert np.all(m.cell_data["von_mises"][0] > 0)
 
 
+def test_vtu_is_tagged_as_metres_like_every_softsim_file(tmp_path, stretched_body):
+    """The simulator's snapshot and ``softsim mesh`` output carry the same unit tag, so they
+    overlay in ParaView, and load_mesh reads a snapshot back in metres without being told."""
+    body = stretched_body
+    path = write_vtu(body, tmp_path / "state.vtu")
+    m = meshio.read(path)
+    assert "length_unit:m" in m.field_data and m.field_data["softsim_metres_per_unit"][0] == 1.0
+    back = softsim.load_mesh(path)
+    np.testing.assert_allclose(back.vertices, body.positions, rtol=0, atol=1e-15)
+    assert np.all(back.regions == 3)
+
+
 def test_uniaxial_stress_values(stretched_body):
     """x stretched by 1.1 with the sides held: Cauchy σ = P Fᵀ / J from the neo-Hookean P."""
     body = stretched_body

@@ -49,7 +49,7 @@ def test_other_surface_formats(tmp_path, fmt):
 def test_volume_round_trip_preserves_vertices_tets_and_labels(tmp_path, suffix, units):
     mesh = labelled_box()
     path = save_mesh(mesh, tmp_path / f"box{suffix}", units=units)
-    back = load_mesh(path, units=None if suffix == ".vtu" else units)
+    back = load_mesh(path, units=None if suffix in (".vtu", ".msh") else units)  # VTU and MSH carry a unit tag
     np.testing.assert_allclose(back.vertices, mesh.vertices, rtol=0, atol=1e-15)
     assert np.array_equal(back.tets, mesh.tets)
     assert np.array_equal(back.regions, mesh.regions)
@@ -63,6 +63,61 @@ def test_vtu_records_its_unit_and_region_cell_data(tmp_path):
     assert np.ptp(raw.points[:, 0]) == pytest.approx(40.0)  # written in mm
     assert np.array_equal(raw.cell_data["region"][0], labelled_box().regions)
     assert load_mesh(path).total_volume() == pytest.approx(labelled_box().total_volume())
+
+
+@pytest.mark.parametrize("suffix", [".vtu", ".msh"])
+def test_files_are_written_in_metres_by_default_and_tagged(tmp_path, suffix):
+    mesh = labelled_box()
+    path = save_mesh(mesh, tmp_path / f"box{suffix}")
+    raw = meshio.read(path)
+    np.testing.assert_allclose(raw.points, mesh.vertices, rtol=0, atol=0)  # SI, as the simulator's output
+    assert "length_unit:m" in raw.field_data
+    if suffix == ".vtu":
+        assert raw.field_data["softsim_metres_per_unit"][0] == 1.0
+        assert b'Name="length_unit:m"' in path.read_bytes()  # plain field data, shown by ParaView
+    back = load_mesh(path)
+    np.testing.assert_allclose(back.vertices, mesh.vertices, rtol=0, atol=1e-15)
+    assert back.region_names == mesh.region_names  # the tag is not mistaken for a region name
+
+
+def test_unit_name_tag_alone_decides_the_scale(tmp_path):
+    from softsim.mesh.io import _insert_vtu_field_data
+    mesh = box_mesh((0, 0, 0), (0.02, 0.01, 0.01))
+    path = tmp_path / "cm.vtu"
+    meshio.write(path, meshio.Mesh(mesh.vertices * 100, [("tetra", mesh.tets)]))
+    _insert_vtu_field_data(path, {"length_unit:cm": np.array([1], dtype=np.int32)})
+    assert load_mesh(path).total_volume() == pytest.approx(mesh.total_volume())
+    assert load_mesh(path, units="mm").total_volume() == pytest.approx(mesh.total_volume() * 1e-3)  # explicit wins
+
+
+def test_unknown_unit_tag_is_an_error(tmp_path):
+    from softsim.mesh.io import _insert_vtu_field_data
+    mesh = box_mesh()
+    path = tmp_path / "furlong.vtu"
+    meshio.write(path, meshio.Mesh(mesh.vertices, [("tetra", mesh.tets)]))
+    _insert_vtu_field_data(path, {"length_unit:furlong": np.array([1], dtype=np.int32)})
+    with pytest.raises(MeshError, match="furlong.vtu: unknown length unit tag 'furlong'"):
+        load_mesh(path)
+
+
+def test_untagged_volume_files_keep_the_millimetre_rule(tmp_path):
+    mesh = box_mesh((0, 0, 0), (0.02, 0.01, 0.01))
+    path = tmp_path / "plain.vtu"
+    meshio.write(path, meshio.Mesh(mesh.vertices * 1e3, [("tetra", mesh.tets)]))
+    assert load_mesh(path).total_volume() == pytest.approx(mesh.total_volume())
+
+
+def test_unwritable_output_is_a_mesh_error(tmp_path):
+    (tmp_path / "blocker").write_text("a file")
+    with pytest.raises(MeshError, match="could not write"):
+        save_mesh(box_mesh(), tmp_path / "blocker" / "out.vtu")
+
+
+def test_surfaces_that_no_tet_uses_are_refused():
+    mesh = box_mesh()
+    with pytest.raises(MeshError, match="surface 'lid' uses vertices that no tetrahedron uses"):
+        type(mesh).from_arrays(np.vstack([mesh.vertices, [[5.0, 5.0, 5.0]]]), mesh.tets, drop_unused=True,
+                               surfaces={"lid": [[0, 1, 8]]})
 
 
 def test_stl_to_tets_to_vtu_round_trip(cube_stl, tmp_path):
