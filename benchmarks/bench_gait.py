@@ -9,9 +9,8 @@ default (quick) setting against a refined reference (finer mesh, tighter toleran
     python benchmarks/bench_gait.py [--smoke | --quick] [--json PATH] [--steps N]
 
 ``--quick``: 15 steps, two configurations, a 6k-tet reference (< 1 min on an idle machine);
-``--smoke``: the default configuration only, 2 steps, and the accuracy check for one input
-against the same mesh solved to a tighter tolerance (proves the script runs; the numbers then
-mean little).
+``--smoke``: the default configuration only, 2 steps, and the increments of one input without
+the refined reference (proves the script runs in a few seconds; the numbers then mean little).
 
 Thread settings: Taichi uses all cores (2 here) for its kernels; PARDISO runs on
 ``$SOFTSIM_MKL_THREADS`` threads (default 1). Both are printed with the results.
@@ -95,12 +94,17 @@ def main():
     for name, r in results.items():
         print(f"  ratio {name} / default: {r['median_step_ms'] / base:.2f}")
 
-    inputs = [(10, 10)] if mode == "smoke" else [(10, 10), (30, 30), (25, 5), (5, 25), (18, 27)]
-    if mode == "smoke":  # same mesh, tighter tolerance: exercises the code, not the discretisation error
-        ref_params = InchwormParams(tolerance=1e-9, warm_start=False)
-    else:
-        ref_params = InchwormParams(target_tets=6000 if mode == "quick" else 20000, tolerance=1e-9,
-                                    warm_start_grid=4)
+    if mode == "smoke":
+        inputs = [(10, 10)]
+        quick = deltas(InchwormParams(), inputs)
+        print(f"\nsmoke run: increments at {inputs[0]} mm (dy1, dy2 mm, dtheta deg) {np.round(quick[0], 3).tolist()}; "
+              f"no refined reference")
+        write_json(args.json, "bench_gait", mode, [{"configuration": name, **r} for name, r in results.items()],
+                   steps=steps, threads=threads, configurations=results,
+                   accuracy={"inputs_mm": inputs, "quick": quick.tolist(), "reference": None, "reference_tets": None})
+        return
+    inputs = [(10, 10), (30, 30), (25, 5), (5, 25), (18, 27)]
+    ref_params = InchwormParams(target_tets=6000 if mode == "quick" else 20000, tolerance=1e-9, warm_start_grid=4)
     quick = deltas(InchwormParams(), inputs)
     ref = deltas(ref_params, inputs)
     err = quick - ref

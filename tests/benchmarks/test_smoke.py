@@ -4,8 +4,9 @@ subprocess; it must exit 0, print a table, and write JSON with the shared envelo
 ``{"benchmark": NAME, "mode": "smoke", "rows": [...]}`` plus the figures it exists to report.
 
 The scripts are discovered by globbing, so a new benchmark without ``--smoke`` (or whose smoke
-run crashes, or that forgets ``--json``) fails here. They run two at a time (the whole module
-takes about 20-40 s of wall time on two cores).
+run crashes, or that forgets ``--json``) fails here. They run two at a time. Cost: about 45 s of
+CPU for the seven scripts, most of it the start of each process (imports ~2 s, Taichi's kernel
+compilation ~3-6 s per FEM script), so ~25 s of wall time on two idle cores.
 """
 import json
 import os
