@@ -120,8 +120,8 @@ def run(args) -> int:
 
     import numpy as np
 
-    from ..mesh.io import DEFAULT_UNITS, detect_format, load_mesh, save_mesh
-    from ..mesh.tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE, dihedral_shortfall
+    from ..mesh.io import DEFAULT_UNITS, detect_format, load_mesh, load_surface, save_mesh
+    from ..mesh.tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE, analyse_shells, dihedral_shortfall
     from ..units import length_scale
 
     output = Path(args.output)
@@ -148,9 +148,15 @@ def run(args) -> int:
     n_bodies = len(set(mesh.regions.tolist())) if mesh.surfaces else 1
     if mesh.surfaces:
         print(f"shells: {len(mesh.surfaces)} ({n_bodies} bodies, {len(cavities)} sealed cavities, kept empty)")
+        flipped = set()
+        if detect_format(args.input)[0] == "surface" and args.engine == "tetgen":
+            flipped = {s.name for s in analyse_shells(load_surface(args.input)) if s.reoriented and s.depth > 0}
         for name in cavities:
+            note = "; its triangles pointed into the solid: flipped" if name in flipped else ""
             print(f"  {name}: volume {mesh.surface_enclosed_volume(name) * 1e9:.6g} mm^3, "
-                  f"wall {mesh.surface_area(name) * 1e6:.6g} mm^2 ({len(mesh.surfaces[name])} triangles)")
+                  f"wall {mesh.surface_area(name) * 1e6:.6g} mm^2 ({len(mesh.surfaces[name])} triangles{note})")
+        if output.suffix.lower() != ".vtu":
+            print(f"note: the named boundary surfaces ({', '.join(mesh.surfaces)}) are kept in .vtu output only")
     labels, counts = np.unique(mesh.regions, return_counts=True)
     print("regions: " + ", ".join(f"{int(k)} {mesh.region_names.get(int(k), '')}".rstrip() + f": {int(n)} tets"
                                   for k, n in zip(labels, counts)))

@@ -89,9 +89,10 @@ def test_console_script_exit_code_without_traceback(tmp_path):
     assert "Traceback" not in result.stderr and "not found" in result.stderr
 
 
-def box_with_void_stl(path):
+def box_with_void_stl(path, inner_points_into_solid=False):
     outer, inner = trimesh.creation.box((30, 20, 20)), trimesh.creation.box((10, 8, 6))
-    inner.invert()
+    if not inner_points_into_solid:
+        inner.invert()  # the conventional orientation: into the cavity
     trimesh.util.concatenate([outer, inner]).export(path)
     return path
 
@@ -101,9 +102,18 @@ def test_cavities_and_bodies_are_printed_and_kept_empty(tmp_path, capsys):
     assert main(["mesh", str(box_with_void_stl(tmp_path / "chamber.stl")), "-o", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "shells: 2 (1 bodies, 1 sealed cavities, kept empty)" in printed
-    assert "cavity_0: volume 480 mm^3, wall 376 mm^2" in printed
+    assert "cavity_0: volume 480 mm^3, wall 376 mm^2 (" in printed and "flipped" not in printed
     assert "volume 11520 mm^3" in printed
     assert load_mesh(out).surface_enclosed_volume("cavity_0") == pytest.approx(480e-9)
+
+
+def test_a_cavity_wound_the_wrong_way_is_flipped_and_said_so(tmp_path, capsys):
+    stl = box_with_void_stl(tmp_path / "chamber.stl", inner_points_into_solid=True)
+    assert main(["mesh", str(stl), "-o", str(tmp_path / "chamber.msh")]) == 0
+    printed = capsys.readouterr().out
+    assert "volume 11520 mm^3" in printed
+    assert re.search(r"cavity_0: volume 480 mm\^3, .*its triangles pointed into the solid: flipped", printed)
+    assert "kept in .vtu output only" in printed
 
 
 @pytest.mark.parametrize("out_units, extent", [("m", 0.03), ("mm", 30.0), ("cm", 3.0)])
