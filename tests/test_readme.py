@@ -104,12 +104,33 @@ def test_python_block_runs(line, code, tmp_path):
     assert not missing, f"README.md line {line}: the block names {missing} but did not write them"
 
 
-def test_scripts_in_the_bash_blocks_exist():
-    scripts = [(n, w) for n, code in fenced_blocks(TEXT, "bash") for w in code.split()
-               if w.endswith(".py") and "/" in w]
-    assert scripts, "no script path found in the bash blocks"
-    missing = [(n, w) for n, w in scripts if not (ROOT / w).is_file()]
+def script_lines(text: str) -> list[tuple[int, str, str]]:
+    """``(line number, script path, rest of the line)`` of every ``python3 PATH.py ...`` in the bash blocks."""
+    out = []
+    for start, code in fenced_blocks(text, "bash"):
+        for i, line in enumerate(code.splitlines()):
+            for part in re.split(r"&&|\|\||;|\|", line.split(" #")[0]):
+                m = re.match(r"\s*python3?\s+(\S+\.py)\b(.*)", part)
+                if m:
+                    out.append((start + 1 + i, m.group(1), m.group(2)))
+    return out
+
+
+def test_scripts_in_the_bash_blocks_exist_with_the_options_quoted():
+    lines = script_lines(TEXT)
+    assert lines, "no `python3 SCRIPT.py` line found in the bash blocks"
+    missing = [(n, path) for n, path, _ in lines if not (ROOT / path).is_file()]
     assert not missing, f"README.md runs scripts that are not in the repository: {missing}"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+    absent = []
+    for path in sorted({path for _, path, _ in lines}):
+        proc = subprocess.run([sys.executable, path, "--help"], cwd=ROOT, env=env, capture_output=True, text=True,
+                              timeout=120)
+        assert proc.returncode == 0, f"{path} --help failed:\n{proc.stderr[-2000:]}"
+        offered = set(OPTION.findall(proc.stdout))
+        absent += [f"line {n}: {path} {o}" for n, p, rest in lines if p == path
+                   for o in OPTION.findall(rest) if o not in offered]
+    assert not absent, "README.md quotes script options that the script's --help does not offer:\n" + "\n".join(absent)
 
 
 def test_command_lines_name_real_subcommands():
