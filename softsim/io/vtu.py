@@ -103,6 +103,6 @@ def write_vtu(body, path, velocities=None, stress=True, extra_point_data=None) -
     path.parent.mkdir(parents=True, exist_ok=True)
     mesh = meshio.Mesh(x, [("tetra", body.mesh.tets.astype(np.int64))], point_data=point_data, cell_data=cell_data)
     meshio.write(path, mesh, file_format="vtu")
-    from ..mesh.io import _insert_vtu_field_data, unit_field_data
-    _insert_vtu_field_data(path, unit_field_data("m"))
+    from ..mesh.io import add_vtu_field_data, unit_field_data
+    add_vtu_field_data(path, unit_field_data("m"))
     return path

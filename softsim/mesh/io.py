@@ -414,14 +414,17 @@ def save_mesh(mesh: TetMesh, path, *, units: str = WRITE_UNITS) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         meshio.write(path, out, file_format="gmsh22" if fmt == "gmsh" else fmt)
         if fmt == "vtu":  # meshio reads VTU field data but does not write it
-            _insert_vtu_field_data(path, field_data)
+            add_vtu_field_data(path, field_data)
     except Exception as exc:
         raise MeshError(f"could not write {path}: {exc}") from exc
     return path
 
 
-def _insert_vtu_field_data(path: Path, field_data: dict):
-    """Add a ``<FieldData>`` block (ASCII arrays) right after ``<UnstructuredGrid>``."""
+def add_vtu_field_data(path, field_data: dict):
+    """Add a ``<FieldData>`` block (ASCII arrays) right after ``<UnstructuredGrid>`` of a VTU
+    file, e.g. ``add_vtu_field_data(path, unit_field_data("m"))`` to tag a VTU that meshio wrote
+    (meshio reads VTU field data but does not write it)."""
+    path = Path(path)
     from xml.sax.saxutils import quoteattr
 
     arrays = []
@@ -438,3 +441,4 @@ def _insert_vtu_field_data(path: Path, field_data: dict):
     if at < 0:
         raise MeshError(f"unexpected VTU layout in {path.name}: no <UnstructuredGrid> element")
     path.write_bytes(raw[:at + len(tag)] + block + raw[at + len(tag):])
+

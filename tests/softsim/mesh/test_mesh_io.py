@@ -81,21 +81,21 @@ def test_files_are_written_in_metres_by_default_and_tagged(tmp_path, suffix):
 
 
 def test_unit_name_tag_alone_decides_the_scale(tmp_path):
-    from softsim.mesh.io import _insert_vtu_field_data
+    from softsim.mesh.io import add_vtu_field_data
     mesh = box_mesh((0, 0, 0), (0.02, 0.01, 0.01))
     path = tmp_path / "cm.vtu"
     meshio.write(path, meshio.Mesh(mesh.vertices * 100, [("tetra", mesh.tets)]))
-    _insert_vtu_field_data(path, {"length_unit:cm": np.array([1], dtype=np.int32)})
+    add_vtu_field_data(path, {"length_unit:cm": np.array([1], dtype=np.int32)})
     assert load_mesh(path).total_volume() == pytest.approx(mesh.total_volume())
     assert load_mesh(path, units="mm").total_volume() == pytest.approx(mesh.total_volume() * 1e-3)  # explicit wins
 
 
 def test_unknown_unit_tag_is_an_error(tmp_path):
-    from softsim.mesh.io import _insert_vtu_field_data
+    from softsim.mesh.io import add_vtu_field_data
     mesh = box_mesh()
     path = tmp_path / "furlong.vtu"
     meshio.write(path, meshio.Mesh(mesh.vertices, [("tetra", mesh.tets)]))
-    _insert_vtu_field_data(path, {"length_unit:furlong": np.array([1], dtype=np.int32)})
+    add_vtu_field_data(path, {"length_unit:furlong": np.array([1], dtype=np.int32)})
     with pytest.raises(MeshError, match="furlong.vtu: unknown length unit tag 'furlong'"):
         load_mesh(path)
 
