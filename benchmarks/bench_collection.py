@@ -25,7 +25,7 @@ from _common import add_mode_arguments, mode_of, write_json
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=None, help="steps to measure (default 500; quick 30, smoke 3)")
-    add_mode_arguments(parser, quick_help="30 steps, < 1 min", smoke_help="3 steps, a few seconds")
+    add_mode_arguments(parser, quick_help="30 steps, < 1 min", smoke_help="3 steps of the fake robot, a few seconds")
     parser.add_argument("--config", default="quick", help="preset or TOML whose [robot] is measured")
     parser.add_argument("--robot", default=None, choices=("inchworm", "fake"),
                         help="robot factory (default: the config's; smoke: fake)")
