@@ -18,13 +18,17 @@ def read_named(paths_or_dirs) -> dict:
 
 
 def parse_range(text, option):
-    """``"LOW,HIGH"`` -> (low, high) floats."""
+    """``"LOW,HIGH"`` -> (low, high) finite floats with low < high."""
+    import math
+
     from ..errors import ConfigError
 
     try:
         low, high = (float(v) for v in text.split(","))
     except ValueError:
         raise ConfigError(f"{option} must be LOW,HIGH in mm, got {text!r}") from None
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise ConfigError(f"{option} needs finite LOW,HIGH in mm, got {text!r}")
     if not low < high:
         raise ConfigError(f"{option} needs LOW < HIGH, got {text!r}")
     return low, high

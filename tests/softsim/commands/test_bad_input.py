@@ -38,6 +38,7 @@ TABLE = [
     ("train --data data --out afile/m.npz",                                    2, "--out afile/m.npz: cannot be created"),
     ("train --data data --out existing",                                       2, "--out existing: is a folder"),
     ("train --data data --out m.npz --input-range 5,1",                        2, "--input-range needs LOW < HIGH"),
+    ("train --data data --out m.npz --input-range 0,inf",                      2, "--input-range needs finite LOW,HIGH"),
     ("train --data data --out m.npz --config empty.toml",                      2, "the configuration is empty"),
     ("train --data nothing-here --out m.npz",                                  2, "nothing-here"),
     ("evaluate --train data --test data --model garbage.npz --out r",          2, "--model garbage.npz: not a readable softsim model file"),
