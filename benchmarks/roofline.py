@@ -5,9 +5,10 @@
 
 Sizes: full 100k tets, ``--quick`` 50k, ``--smoke`` 288 (a few seconds; the numbers then only
 prove the script runs). Bytes per element are the compulsory traffic of each kernel (float64):
-reads of the 4 vertex displacements (4·3·8 B, gathered; the kernels work on u = x − X), the connectivity (16 B), B = ∂F/∂x (4·3·8 B), volume and two Lamé
-parameters (24 B), plus the writes (energy 8 B, gradient 12·8 B, Hessian 144·8 B). Flops are
-counted from the kernels' arithmetic (F = Σ x Bᵀ: 72; neo-Hookean P: ~60; ∂P/∂F: ~250; the
+reads of the 4 vertex displacements (4·3·8 B, gathered; the kernels work on u = x − X), the
+connectivity (16 B), B = ∂F/∂x (4·3·8 B), volume and two Lamé parameters (24 B), plus the writes
+(energy 8 B, gradient 12·8 B, Hessian 144·8 B). Flops are counted from the kernels' arithmetic
+(F = I + Σ u Bᵀ: 72; neo-Hookean P: ~60; ∂P/∂F: ~250; the
 12×12 product Bᵀ D B written as 12 · (9·3 + 12·3) multiply-adds: ~1500).
 """
 import sys
@@ -91,7 +92,8 @@ def main():
         t = best_time(fn, repeats)
         written, flops = KERNELS[name]
         nbytes = bytes_read(itemsize) + written * itemsize
-        row = dict(kernel=name, tets=m, dtype=np.dtype(body.dtype).name, ms=1e3 * t, melem_per_s=m / t / 1e6, bytes_per_elem=nbytes,
+        row = dict(kernel=name, tets=m, dtype=np.dtype(body.dtype).name, ms=1e3 * t, melem_per_s=m / t / 1e6,
+                   bytes_per_elem=nbytes,
                    gb_per_s=m * nbytes / t / 1e9, fraction_of_bandwidth=m * nbytes / t / bw,
                    gflop_per_s=m * flops / t / 1e9, intensity=flops / nbytes)
         rows.append(row)
