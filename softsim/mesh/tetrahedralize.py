@@ -405,7 +405,7 @@ def dihedral_shortfall(mesh: TetMesh, min_dihedral: float) -> str | None:
     return (f"minimum dihedral angle {quality.min_dihedral_deg:.2f} deg is below the requested "
             f"{float(min_dihedral):g} deg in {n_below} of {mesh.n_tets} tets (TetGen enforces the "
             f"radius-edge bound; the dihedral bound is only a target of its optimisation, and slivers on "
-            f"the boundary or sharp surface edges can stay below it; refine with --target-tets/--max-volume)")
+            f"the boundary or sharp edges of the surface can stay below it)")
 
 
 def tetrahedralize(surface, *, max_volume=None, target_tets=None,
