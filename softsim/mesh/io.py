@@ -148,7 +148,8 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
     path : str or Path
         STL/OBJ/PLY/OFF surface, or VTK/VTU/MSH/XDMF/MESH volume mesh.
     units : {"mm", "m", "cm"}, optional
-        Length unit of the file. Default: the unit recorded by :func:`save_mesh`, else ``"mm"``.
+        Length unit of the file. Default: the unit tagged in the file (VTU/MSH written by softsim),
+        else ``"mm"``.
     max_volume : float, optional
         Surfaces only: largest tet volume in ``units``³ (e.g. mm³).
     target_tets : int, optional
@@ -158,7 +159,8 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
     fix_orientation : bool
         Volume meshes only: flip inverted tets instead of raising.
     cache : bool
-        Surfaces only: reuse / store the result in the mesh cache.
+        Surfaces only: reuse / store the result in the mesh cache (multi-shell surfaces, whose
+        meshes carry named ``surfaces``, are always meshed afresh: the cache keeps none).
     engine : {"tetgen", "tetwild"}
         Surfaces only: mesher; ``"tetwild"`` (optional pytetwild) copes with dirty surfaces.
     region_map : dict, str, Path or False, optional

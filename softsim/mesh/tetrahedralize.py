@@ -85,7 +85,8 @@ class TetSettings:
     target_tets : int, optional
         Approximate number of tets wanted (within :data:`TARGET_TOLERANCE` when reachable).
     min_dihedral_deg : float
-        Lower bound on dihedral angles TetGen tries to enforce, degrees (0 – 25).
+        Minimum dihedral angle TetGen aims at, degrees (0 – 25); a target of its optimisation,
+        not a guarantee (see :func:`dihedral_shortfall`).
     radius_edge : float
         Upper bound on the circumradius / shortest-edge ratio (>= 1.0; 1.5 – 2 are robust).
     engine : {"tetgen", "tetwild"}
