@@ -98,3 +98,45 @@ def test_unreachable_scheduler_is_a_clear_error():
     pytest.importorskip("dask.distributed")
     with pytest.raises(ConfigError, match="cannot connect to the Dask scheduler"):
         make_executor(scheduler="tcp://127.0.0.1:9", connect_timeout_s=1.0)
+
+
+def test_the_watchdog_kills_a_worker_when_the_watched_process_dies(tmp_path):
+    """The Dask path: a worker watches the client's pid (not its parent) and dies with it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    watched = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    code = ("import sys, time\n"
+            "from softsim.experiment.executors import die_with_parent\n"
+            f"die_with_parent({watched.pid}, pdeathsig=False, poll_s=0.05)\n"
+            "print('watching', flush=True)\n"
+            "time.sleep(60)\n")
+    worker = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE)
+    try:
+        while worker.stdout.readline().strip() != b"watching":  # (Taichi prints its banner first)
+            assert worker.poll() is None
+        assert worker.poll() is None
+        watched.kill()
+        watched.wait()
+        worker.wait(timeout=5)
+        assert worker.returncode == -signal.SIGKILL
+    finally:
+        for p in (watched, worker):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
+def test_a_worker_whose_parent_is_already_gone_dies_at_once():
+    import subprocess
+    import sys
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    code = ("from softsim.experiment.executors import die_with_parent\n"
+            f"die_with_parent({dead.pid}, pdeathsig=False)\n"
+            "print('survived')\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60)
+    assert result.returncode == -9 and b"survived" not in result.stdout
