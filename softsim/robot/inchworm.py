@@ -45,6 +45,8 @@ from ..units import MM, wrap_radians
 from .pose import rigid_fit, yaw_of, yaw_rotation
 
 PHASES = ("fix_front", "pull", "switch", "release")
+#: Largest cable shortening (mm) accepted with the corotational model (see ``material_model``).
+COROTATIONAL_MAX_SHORTENING_MM = 15.0
 
 
 @dataclass
@@ -81,6 +83,13 @@ class InchwormParams:
         See :func:`softsim.solver.make_linear_solver`.
     hessian : str
         Treatment of indefinite Hessians, see :class:`softsim.solver.Newton`.
+    material_model : str
+        Constitutive model of both regions (default ``"stable_neo_hookean"``, which reaches the
+        full 0-30 mm input range). ``"corotational"`` is refused with ``max_shortening_mm`` above
+        :data:`COROTATIONAL_MAX_SHORTENING_MM`: it has no volume barrier, so elements at the cable
+        eyelets collapse (det F = 0.13 at 22.7 mm on the default 3,344-tet mesh, against 0.64 for
+        the stable neo-Hookean model) and larger pulls would need inverted elements, which it
+        cannot represent (the solves stall at 63-91 % of 25-30 mm pulls).
     gravity : bool
         Gravity along −z. Off by default: without floor contact it would make the free end hang.
     dt, phase_duration, rayleigh_mass, rayleigh_stiffness : float
@@ -102,6 +111,7 @@ class InchwormParams:
     warm_start_grid: int = 7
     linear_solver: str = "auto"
     hessian: str = "shift"
+    material_model: str = "stable_neo_hookean"
     gravity: bool = False
     dt: float = 0.01
     phase_duration: float = 0.3
@@ -111,6 +121,13 @@ class InchwormParams:
     def __post_init__(self):
         if self.mode not in ("quasi-static", "dynamic"):
             raise ValueError(f"mode must be 'quasi-static' or 'dynamic', got {self.mode!r}")
+        if self.material_model == "corotational" and self.max_shortening_mm > COROTATIONAL_MAX_SHORTENING_MM:
+            raise ValueError(
+                f"the corotational model cannot reach the inchworm's input range 0-{self.max_shortening_mm:g} mm: "
+                "without a volume barrier the elements at the cable eyelets collapse and pulls beyond about "
+                "19-23 mm would need inverted elements, which it cannot represent; use "
+                "material_model='stable_neo_hookean' (reaches 0-30 mm) or max_shortening_mm <= "
+                f"{COROTATIONAL_MAX_SHORTENING_MM:g}")
 
     def replace(self, **overrides) -> "InchwormParams":
         return dataclasses.replace(self, **overrides)
@@ -141,8 +158,8 @@ class Inchworm:
     def __init__(self, params: InchwormParams = None, mesh=None, **overrides):
         self.params = p = (params or InchwormParams()).replace(**overrides) if overrides else (params or InchwormParams())
         self.mesh = mesh if mesh is not None else make_inchworm_mesh(p.body, target_tets=p.target_tets)
-        end = Material(p.end_youngs_modulus, p.poisson_ratio, p.density)
-        grid = Material(p.grid_youngs_modulus, p.poisson_ratio, p.density)
+        end = Material(p.end_youngs_modulus, p.poisson_ratio, p.density, model=p.material_model)
+        grid = Material(p.grid_youngs_modulus, p.poisson_ratio, p.density, model=p.material_model)
         self.body = SoftBody(self.mesh, {0: end, 1: grid, 2: end})
         self.scene = Scene(self.body, gravity=(0.0, 0.0, -9.81) if p.gravity else None,
                            tolerance=p.tolerance, linear_solver=p.linear_solver, hessian=p.hessian)
@@ -270,6 +287,8 @@ class Inchworm:
         h.update(repr((__version__, p.grid_youngs_modulus, p.end_youngs_modulus, p.poisson_ratio, p.density,
                        p.max_shortening_mm, p.eyelet_radius_mm, p.anchor_radius_mm, p.warm_start_grid, p.tolerance, p.hessian, p.linear_solver,
                        p.body)).encode())
+        if p.material_model != "stable_neo_hookean":  # (keeps the shipped default library's key)
+            h.update(p.material_model.encode())
         return h.hexdigest()
 
     def _library_path(self):
@@ -293,16 +312,13 @@ class Inchworm:
         return None
 
     def _store_library(self):
-        import os
-        import tempfile
+        from ..io.atomic import atomic_writer  # mode 0o666 & ~umask, not mkstemp's 0o600
         path = self._library_path()
         self.library_source = "built"
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-            with os.fdopen(fd, "wb") as f:
+            with atomic_writer(path, fsync=False) as f:
                 np.savez(f, grid=self._library[0], shapes=self._library[1])
-            os.replace(tmp, path)
         except OSError:
             pass  # a read-only cache only costs the start-up time
 

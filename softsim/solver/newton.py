@@ -216,12 +216,14 @@ class Newton:
             on = active.astype(float)
             merit0 = energy + float(np.sum(on * nu * np.abs(vals)))
             dmerit = float(np.dot(g, dx)) - float(np.sum(on * nu * np.abs(vals)))
-            alpha, accepted = 1.0, False
+            alpha, accepted, inverted_trials = 1.0, False, 0
             for _ in range(self.max_backtracks):
                 ut = u + alpha * dx.reshape(-1, 3)
                 Tt = T + alpha * dT
                 et, gt, g_el_norm_t, f_ext_t, xt = self._evaluate(ut, terms)
-                if np.isfinite(et) and not self._inverted():
+                inverted = np.isfinite(et) and self._inverted()
+                inverted_trials += bool(inverted)
+                if np.isfinite(et) and not inverted:
                     g_el_norm, f_ext = g_el_norm_t, f_ext_t
                     vt, jt = constraint_state(xt)
                     rt, relt, cvt = residual(gt, vt, jt, Tt, active)
@@ -238,8 +240,15 @@ class Newton:
                 alpha *= 0.5
             if not accepted:
                 body.displacements = u
+                why = ""
+                if inverted_trials:
+                    J = body.element_determinants()
+                    why = (f"; {inverted_trials} of {self.max_backtracks} trial steps inverted an element, which "
+                           f"the {body.model_name} model cannot represent (smallest det F now {J.min():.3g}, "
+                           f"element {int(np.argmin(J))}): elements are collapsing; the stable_neo_hookean "
+                           "model resists collapse and survives inversion")
                 raise SolverDivergedError(f"{where}line search failed at Newton iteration {it} "
-                                          f"(relative residual {rel:.3e})", result.residual_history)
+                                          f"(relative residual {rel:.3e}){why}", result.residual_history)
             u, x, T, energy, g = ut, xt, Tt, et, gt
             vals, jacs, r, rel, cviol = vt, jt, rt, relt, cvt
             for i, c in enumerate(constraints):  # slack constraints that became violated

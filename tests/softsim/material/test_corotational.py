@@ -46,3 +46,34 @@ def test_inverted_element_raises():
     body.positions = x
     with pytest.raises(InvertedElementError, match="element 0 inverted"):
         body.check_elements()
+
+
+def test_the_inchworm_refuses_the_corotational_model_at_its_full_input_range():
+    """Without a volume barrier the corotational elements at the cable eyelets collapse (det F
+    0.13 at 22.7 mm) and the solves stall at 63-91 % of 25-30 mm pulls: the robot says so and
+    names the model that works, instead of failing pull by pull."""
+    from softsim.robot.inchworm import COROTATIONAL_MAX_SHORTENING_MM, InchwormParams
+    with pytest.raises(ValueError, match="corotational model cannot reach .* 0-30 mm.*stable_neo_hookean"):
+        InchwormParams(material_model="corotational")
+    ok = InchwormParams(material_model="corotational", max_shortening_mm=COROTATIONAL_MAX_SHORTENING_MM)
+    assert ok.material_model == "corotational"
+
+
+def test_a_line_search_stopped_by_inversion_names_the_cause(monkeypatch):
+    """When every trial step of the line search inverts an element (the inchworm's pulls beyond
+    ~23 mm with the corotational model: 20 of 20), the error says so and names the model that
+    survives inversion, instead of a bare 'line search failed'."""
+    from softsim.constraints import FixedBox
+    from softsim.errors import SolverDivergedError
+    from softsim.forces import PointLoad
+    from softsim.mesh import beam_mesh
+    from softsim.scene import Scene
+    scene = Scene(SoftBody(beam_mesh(0.1, 0.02, 0.02, 4, 1), Material(1e5, 0.45, model="corotational")),
+                  max_load_halvings=0)
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    scene.add(PointLoad([scene.body.n_vertices - 1], (0.0, 0.0, -1.0)))
+    newton = scene.static_solver.newton
+    monkeypatch.setattr(newton, "_inverted", lambda: True)      # every trial point "inverts"
+    with pytest.raises(SolverDivergedError, match="20 of 20 trial steps inverted an element, which the "
+                                                  "corotational model cannot represent.*stable_neo_hookean"):
+        scene.solve_static()
