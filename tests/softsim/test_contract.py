@@ -380,3 +380,21 @@ def test_every_component_honours_the_load_fraction(entry):
         else:
             raise AssertionError(f"no load-fraction rule for {type(comp).__name__}: add one here")
         comp.set_load_fraction(1.0)
+
+
+@pytest.mark.parametrize("entry", [e for e in REGISTRY if e.setup is static_setup], ids=[e.name for e in REGISTRY
+                                                                                         if e.setup is static_setup])
+def test_the_static_solve_reports_the_energy_it_minimised(entry):
+    """After a converged static solve (clamped so that it has a unique equilibrium), the energy
+    in the result is the scene's potential energy at the solution (a force-controlled cable
+    once went missing from one of the two)."""
+    scene = entry.scene()
+    if not any(isinstance(p, Dirichlet) for p in scene.parts()):
+        scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    for c in scene.components:
+        if isinstance(c, Cable) and c.mode == "displacement":
+            c._constraint.multiplier = 0.0
+    result = scene.solve_static()
+    assert result.converged
+    assert result.energy == pytest.approx(scene.potential_energy(), rel=1e-12, abs=1e-15)
+    assert scene.potential_energy() != 0.0 or not scene.energy_terms()
