@@ -13,6 +13,7 @@ import taichi as ti
 from .backend import ensure_initialized, settings
 from .errors import InvertedElementError
 from .material import MODELS, Material
+from .material.tensor import polar_rotation
 from .mesh.tetmesh import TetMesh
 
 
@@ -167,6 +168,33 @@ class SoftBody:
         self.compute_element_hessians()
         return self.element_hessians_array()
 
+    def _rest_hessians_ndarray(self):
+        if getattr(self, "_rest_hess", None) is None:
+            zero = ti.Vector.ndarray(3, self.u.dtype, shape=self.n_vertices)
+            zero.fill(0)
+            self._rest_hess = ti.ndarray(self.elem_hess.dtype, shape=self.n_tets * 144)
+            self._kernels["hessian"](zero, self.tets, self.B, self.vol, self.mu, self.lam, self._rest_hess)
+            self._corot_hess = ti.ndarray(self.elem_hess.dtype, shape=self.n_tets * 144)
+        return self._rest_hess
+
+    def rest_element_hessians(self) -> np.ndarray:
+        """Each element's 12×12 stiffness at the rest state (linear elasticity; positive
+        semi-definite), (m, 12, 12) N/m. Leaves the current state and ``elem_hess`` untouched."""
+        return self._rest_hessians_ndarray().to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
+
+    def corotated_rest_hessians(self) -> np.ndarray:
+        """The rest stiffness of each element turned by its polar rotation R at the current
+        positions, Q K⁰ Qᵀ with Q = diag(R, R, R, R) (SOFA's corotational stiffness; positive
+        semi-definite like K⁰), (m, 12, 12) N/m."""
+        return self.compute_corotated_rest_hessians().to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
+
+    def compute_corotated_rest_hessians(self):
+        """As :meth:`corotated_rest_hessians`, left in a Taichi ndarray of m·144 values (laid out
+        as ``elem_hess``, which stays untouched) for :meth:`StiffnessAssembler.element_data`."""
+        rest = self._rest_hessians_ndarray()
+        self._kernels["corotate"](self.u, self.tets, self.B, rest, self._corot_hess)
+        return self._corot_hess
+
     def element_hessians_array(self) -> np.ndarray:
         """The element Hessians last computed, as an (m, 12, 12) array."""
         return self.elem_hess.to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
@@ -297,6 +325,23 @@ def _kernels_for(model_name: str) -> dict:
                         h += G[k, l] * Bm[b, l]
                     out[e * 144 + (3 * a + i) * 12 + 3 * b + k] = V * h
 
-    kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian)
+    @ti.kernel
+    def corotate(x: arr, tets: arr, B: arr, rest: arr, out: arr):
+        # out_e = Q K⁰_e Qᵀ, Q = diag(R, R, R, R), R the polar rotation of F (identity if F is
+        # near singular): (a i, b k) entry Σ_jl R_ij K⁰_(a j),(b l) R_kl
+        for e in range(tets.shape[0]):
+            F = deformation_gradient(x, tets, B, e)
+            R = ti.Matrix.identity(float, 3)
+            if ti.abs(F.determinant()) > 1e-8:
+                R = polar_rotation(F)
+            for a, b in ti.ndrange(4, 4):
+                base = e * 144 + 3 * a * 12 + 3 * b
+                for i, k in ti.static(ti.ndrange(3, 3)):
+                    acc = 0.0
+                    for j, l in ti.static(ti.ndrange(3, 3)):
+                        acc += R[i, j] * rest[base + j * 12 + l] * R[k, l]
+                    out[base + i * 12 + k] = acc
+
+    kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate)
     _KERNEL_CACHE[model_name] = kernels
     return kernels

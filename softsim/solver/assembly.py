@@ -99,12 +99,14 @@ class StiffnessAssembler:
         self._reduced = {}
         self.diagonal_slots = np.flatnonzero(self.rows == self.cols)
 
-    def element_data(self, element_hessians=None) -> np.ndarray:
+    def element_data(self, element_hessians=None, source=None) -> np.ndarray:
         """CSR values of the elastic stiffness (upper triangle), from the body's ``elem_hess``
-        field (already computed) or from an explicit (m, 12, 12) array."""
+        field (already computed), from an explicit (m, 12, 12) array (written into
+        ``elem_hess``), or from ``source``, a Taichi ndarray laid out as ``elem_hess`` (which then
+        stays untouched)."""
         if element_hessians is not None:
             self.body.elem_hess.from_numpy(np.ascontiguousarray(element_hessians, dtype=self.body.dtype).ravel())
-        _gather(self._data, self._src, self._ptr, self.body.elem_hess)
+        _gather(self._data, self._src, self._ptr, self.body.elem_hess if source is None else source)
         return self._data.to_numpy().astype(np.float64)
 
     def add_block(self, data, block_index, H):

@@ -13,9 +13,9 @@ start of the step. This is the stationarity condition of the incremental potenti
 
 which :class:`~softsim.solver.newton.Newton` minimises with the scene's components (fixed boxes,
 cables, gravity) plus two extra terms: the inertia/mass-damping term (diagonal Hessian
-M (1/h² + α/h)) and the stiffness-damping term (Hessian β/h Kₙ, Kₙ the elastic stiffness at xₙ with every
-element block projected to positive semi-definite, so damping never feeds energy into a mode,
-whatever Hessian regularisation Newton uses). With ``newton_iterations=1`` and a step that starts at xₙ this is exactly
+M (1/h² + α/h)) and the stiffness-damping term (Hessian β/h Kₙ, Kₙ the rest stiffness of every element turned
+by its rotation at xₙ, as in SOFA's corotational force field: positive semi-definite, so damping
+never feeds energy into a mode, whatever Hessian regularisation Newton uses). With ``newton_iterations=1`` and a step that starts at xₙ this is exactly
 SOFA's linearised Euler step; more iterations solve the nonlinear step to ``tolerance``.
 Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEuler.velocities` (also set as
 ``scene.velocities``). Prescribed (Dirichlet) positions are applied to xₙ at the start of a step,
@@ -63,17 +63,21 @@ class _InertiaTerm:
 
 
 class _StiffnessDampingTerm:
-    """β/(2h) (x − xₙ)ᵀ Kₙ (x − xₙ) with Kₙ the elastic stiffness at xₙ, every element block
-    projected to positive semi-definite (negative eigenvalues clamped to zero).
+    """β/(2h) (x − xₙ)ᵀ Kₙ (x − xₙ) with Kₙ the corotated rest stiffness at xₙ: each element's
+    rest-state stiffness K⁰ₑ (linear elasticity, positive semi-definite) turned by the element's
+    polar rotation Rₑ at xₙ, Kₙ = Σₑ Qₑ K⁰ₑ Qₑᵀ with Qₑ = diag(Rₑ, Rₑ, Rₑ, Rₑ) — the matrix SOFA's
+    corotational force field hands its Rayleigh damping.
 
-    The projection makes the damping matrix positive semi-definite whatever Newton does with its
-    own matrix (exact, projected or shifted Hessian): an indefinite Kₙ — elements in
-    compression or large rotation, e.g. under a pulled cable — would *add* energy to its
-    negative modes (anti-damping). Blocks that are already PSD are unchanged (for the stable
-    neo-Hookean model only the indefinite elements are decomposed at all).
+    Kₙ is positive semi-definite whatever Newton does with its own matrix (exact, projected or
+    shifted Hessian): the tangent stiffness at xₙ is indefinite where elements are compressed
+    or buckle (under a pulled cable), and as a damping matrix it would *add* energy to those
+    modes (anti-damping). Turning K⁰ with the rotations keeps rigid motions of the current
+    configuration undamped to first order, and costs one Taichi kernel per step (a per-element
+    eigen-projection of the tangent stiffness cost 120 ms per step on the inchworm under pull).
     """
 
-    def __init__(self):
+    def __init__(self, body):
+        self.body = body
         self.scale = 0.0
         self.x_n = None
         self.K_data = None
@@ -84,14 +88,17 @@ class _StiffnessDampingTerm:
         self.scale = float(scale)
         self.K_data = None
 
+    def corotated_stiffness(self):
+        """Element blocks Qₑ K⁰ₑ Qₑᵀ at the body's current positions, (m, 12, 12) N/m."""
+        return self.body.corotated_rest_hessians()
+
     def capture(self, assembler, data, x):
-        """Take Kₙ at the first matrix Newton assembles in this step (at xₙ, the element
-        Hessians just computed there), from the PSD-projected element blocks."""
+        """Take Kₙ at the first matrix Newton assembles in this step (at xₙ)."""
         if not self.scale or self.K_data is not None:
             return
-        if not np.array_equal(x.ravel(), self.x_n):
-            raise RuntimeError("stiffness damping: the first assembly of a step is not at x_n")
-        self.set_matrix(assembler, assembler.element_data(assembler.body.projected_element_hessians()))
+        # gathered from the body's own buffer: the exact element Hessians in ``elem_hess`` stay
+        # in place for Newton's projection fallback of this iteration
+        self.set_matrix(assembler, assembler.element_data(source=self.body.compute_corotated_rest_hessians()))
 
     def set_matrix(self, assembler, data):
         self.K_data = data.copy()
@@ -189,7 +196,7 @@ class ImplicitEuler:
         self.newton = _DampedNewton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
                                     linear_solver=linear_solver, hessian=hessian)
         self._inertia = _InertiaTerm(self.body.masses)
-        self._damping = _StiffnessDampingTerm()
+        self._damping = _StiffnessDampingTerm(self.body)
         self.newton.damping = self._damping
         self.newton.extra_terms = [self._inertia, self._damping]
         self.velocities = np.zeros((self.body.n_vertices, 3))

@@ -70,3 +70,30 @@ def test_rigid_motion_is_free_of_energy_and_force(model):
     assert np.abs(body.elastic_gradient()).max() < 1e-10 * scale
     body.positions = X * 1.01                            # not rigid: energy and forces appear
     assert body.elastic_energy() > 1e-8 * scale * 0.02
+
+
+@pytest.mark.parametrize("model", ["stable_neo_hookean", "corotational"])
+def test_corotated_rest_stiffness_is_the_rotated_rest_stiffness_and_psd(model):
+    """Q K⁰ Qᵀ (Q = diag(R, R, R, R), R the polar rotation of F): the damping stiffness of the
+    integrator. Under a rigid rotation it is the exact Hessian; under any deformation it is PSD
+    (the exact Hessian of a compressed element is not)."""
+    from scipy.spatial.transform import Rotation
+    body = random_body(model)
+    R = Rotation.from_rotvec([0.3, -0.5, 0.9]).as_matrix()
+    body.positions = body.rest_positions @ R.T + [0.01, 0.02, -0.03]
+    assert np.allclose(body.corotated_rest_hessians(), body.element_hessians(), rtol=0,
+                       atol=1e-9 * np.abs(body.rest_element_hessians()).max())
+    rng = np.random.default_rng(3)
+    x = body.rest_positions * [0.6, 1.0, 1.0] + 2e-3 * rng.standard_normal(body.rest_positions.shape)
+    body.positions = x
+    K = body.corotated_rest_hessians()
+    U, _, Vt = np.linalg.svd(body.deformation_gradients())
+    Re = U @ Vt
+    Q = np.zeros((body.n_tets, 12, 12))
+    for a in range(4):
+        Q[:, 3 * a:3 * a + 3, 3 * a:3 * a + 3] = Re
+    K0 = body.rest_element_hessians()
+    assert np.allclose(K, Q @ K0 @ Q.transpose(0, 2, 1), rtol=0, atol=1e-9 * np.abs(K0).max())
+    w = np.linalg.eigvalsh(K)
+    assert w.min() >= -1e-10 * w.max()
+    assert np.linalg.eigvalsh(body.element_hessians()).min() < -1e-6 * w.max()   # the tangent is not PSD
