@@ -36,16 +36,16 @@ def main(argv=None):
     if steps < 1 or args.threads < 1:
         parser.error(f"--steps and --threads must be at least 1, got {steps} and {args.threads}")
     if args.threads == 1:
-        from softsim.experiment.threads import limit_threads
+        from softsim.apps.experiment.threads import limit_threads
         limit_threads()  # before the robot (Taichi, PARDISO) starts
     else:
         os.environ.update({k: str(args.threads) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")})
 
     import numpy as np
 
-    from softsim.experiment.collect import TrajectorySpec, collect_trajectory
-    from softsim.experiment.config import load_config
-    from softsim.experiment.plan import robot_settings
+    from softsim.apps.experiment.collect import TrajectorySpec, collect_trajectory
+    from softsim.apps.experiment.config import load_config
+    from softsim.apps.experiment.plan import robot_settings
 
     config = load_config(args.config)
     robot = args.robot or ("fake" if mode == "smoke" else None)

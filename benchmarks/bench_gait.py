@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from _common import add_mode_arguments, mode_of, write_json
-from softsim.robot import Inchworm, InchwormParams
+from softsim.apps.inchworm import Inchworm, InchwormParams
 from softsim.units import MM
 
 DEFAULT = "default (3k tets, shifted Hessian)"

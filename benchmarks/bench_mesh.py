@@ -15,7 +15,8 @@ import time
 from _common import add_mode_arguments, mode_of, write_json
 from softsim.assets import softrobots_asset
 from softsim.errors import SoftsimError
-from softsim.mesh import load_mesh, make_inchworm_mesh
+from softsim.apps.inchworm import make_inchworm_mesh
+from softsim.mesh import load_mesh
 
 
 def best_of(repeat, fn):

@@ -20,8 +20,8 @@ import tempfile
 CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
-from softsim.robot import Inchworm
-from softsim.mesh import shipped
+from softsim.apps.inchworm import Inchworm
+from softsim.apps.inchworm import shipped
 t1 = time.perf_counter()
 if sys.argv[1] == "generated":
     shipped.find_shipped = lambda *a, **k: None

@@ -2,14 +2,14 @@
 ``meshes/inchworm_body.json``.
 
 Usage: ``python meshes/make_inchworm_body.py [--out-dir DIR] [--PARAM VALUE ...]`` where PARAM is
-any field of :class:`softsim.mesh.inchworm_body.InchwormBodyParams` (e.g. ``--length_mm 120``).
+any field of :class:`softsim.apps.inchworm.body.InchwormBodyParams` (e.g. ``--length_mm 120``).
 The JSON also records the region map (x ranges of front / grid / rear, mm, and the ``region_map``
 boxes that ``softsim mesh`` / ``load_mesh`` apply automatically), the cable paths and the foot boxes.
 
 ``python meshes/make_inchworm_body.py --ship`` instead rebuilds the tetrahedral meshes shipped in
 the package (``softsim/data/meshes``) and the default robot's warm-start library with the installed
 mesher, warning about every difference; ``--check-shipped`` only compares. Both are the same as
-``python -m softsim.mesh.shipped --regenerate`` / ``--check`` (see :mod:`softsim.mesh.shipped`).
+``python -m softsim.apps.inchworm.shipped --regenerate`` / ``--check`` (see :mod:`softsim.apps.inchworm.shipped`).
 """
 import argparse
 import dataclasses
@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from softsim.mesh.inchworm_body import (FRONT, GRID, REAR, REGION_NAMES, InchwormBodyParams, cable_path_mm, front_box_mm,
+from softsim.apps.inchworm.body import (FRONT, GRID, REAR, REGION_NAMES, InchwormBodyParams, cable_path_mm, front_box_mm,
                                         make_inchworm_surface, rear_box_mm)
 
 
@@ -39,14 +39,14 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out-dir", type=Path, default=Path(__file__).resolve().parent)
     parser.add_argument("--ship", action="store_true",
-                        help="rebuild the meshes shipped in softsim/data/meshes (python -m softsim.mesh.shipped --regenerate)")
+                        help="rebuild the meshes shipped in softsim/data/meshes (python -m softsim.apps.inchworm.shipped --regenerate)")
     parser.add_argument("--check-shipped", action="store_true",
-                        help="compare the shipped meshes with the installed mesher (python -m softsim.mesh.shipped --check)")
+                        help="compare the shipped meshes with the installed mesher (python -m softsim.apps.inchworm.shipped --check)")
     for f in dataclasses.fields(InchwormBodyParams):
         parser.add_argument(f"--{f.name}", type=type(f.default), default=f.default)
     args = parser.parse_args(argv)
     if args.ship or args.check_shipped:
-        from softsim.mesh.shipped import main as shipped_main
+        from softsim.apps.inchworm.shipped import main as shipped_main
         return shipped_main(["--regenerate" if args.ship else "--check"])
     params = InchwormBodyParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(InchwormBodyParams)})
     surface = make_inchworm_surface(params)

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from softsim.io import VTUSeries
-from softsim.robot import PHASES, Inchworm, InchwormParams
-from softsim.robot.pose import rigid_fit
+from softsim.apps.inchworm import PHASES, Inchworm, InchwormParams
+from softsim.apps.inchworm.pose import rigid_fit
 from softsim.units import MM, m_to_mm, rad_to_deg
 
 SCHEDULE_MM = [(20.0, 20.0)] * 4 + [(8.0, 24.0)] * 3 + [(20.0, 20.0)] * 3 + [(24.0, 8.0)] * 3

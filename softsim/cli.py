@@ -1,7 +1,8 @@
 """The ``softsim`` command line.
 
-Each sub-command lives in its own module of :mod:`softsim.commands` that defines
-``register(subparsers)`` (adds its parser and sets ``func``). Errors that softsim raises on
+Each sub-command lives in its own module that defines ``register(subparsers)`` (adds its parser
+and sets ``func``): the core's (``mesh``, ``run``) in :mod:`softsim.commands`, the applications'
+(``collect``, ``train``, ``evaluate``, ``experiment``) in :mod:`softsim.apps.commands`. Errors that softsim raises on
 purpose (``SoftsimError``, ``learning.DataError``), invalid options and file-system errors
 (``OSError``: a folder that cannot be created, a full disk) print one line and exit with code 2.
 """
@@ -35,13 +36,25 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="softsim", description="Soft-robot FEM simulation and learning.")
     parser.add_argument("--version", action="version", version=f"softsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from . import commands
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+    for module in _command_modules():
         module.register(sub)
     return parser
+
+
+def _command_modules():
+    """The sub-command modules of the core and of the applications, sorted by command name."""
+    from . import commands
+    from .apps import commands as app_commands
+    found = {}
+    for package in (commands, app_commands):
+        for info in pkgutil.iter_modules(package.__path__):
+            if info.name.startswith("_"):
+                continue
+            if info.name in found:
+                raise RuntimeError(f"sub-command {info.name!r} is defined twice "
+                                   f"({found[info.name]} and {package.__name__}.{info.name})")
+            found[info.name] = f"{package.__name__}.{info.name}"
+    return [importlib.import_module(found[name]) for name in sorted(found)]
 
 
 def main(argv=None) -> int:

@@ -47,7 +47,7 @@ def inchworm() -> dict:
     """(Δy1 mm, Δy2 mm, Δθ deg) of one gait step from rest for five inputs (default robot, on the
     mesh shipped in softsim/data/meshes: its tet count is pinned too, so a different mesh is named
     as the cause)."""
-    from softsim.robot import Inchworm
+    from softsim.apps.inchworm import Inchworm
     robot = Inchworm()
     out = {"mesh_n_tets": float(robot.mesh.n_tets)}
     for l1, l2 in INCHWORM_INPUTS_MM:

@@ -249,7 +249,7 @@ def setup(request):
 # ---------------------------------------------------------------------------- coverage
 def _softsim_classes(base):
     for info in pkgutil.walk_packages(softsim.__path__, "softsim."):
-        if info.name.startswith(("softsim.experiment", "softsim.commands", "softsim.viz")):
+        if info.name.startswith(("softsim.apps.experiment", "softsim.commands", "softsim.viz")):
             continue
         try:
             importlib.import_module(info.name)

@@ -1,7 +1,7 @@
 """Progress display: a tqdm bar on a terminal, a few plain lines in a log (no cursor codes)."""
 import io
 
-from softsim.experiment.collect import TrajectorySpec, collect_trajectory
+from softsim.apps.experiment.collect import TrajectorySpec, collect_trajectory
 from softsim.progress import LineProgress, progress_bar, progress_factory
 
 

@@ -1,7 +1,7 @@
 """Shared helpers of the experiment tests: specs on the analytic fake robot (fast)."""
 import pytest
 
-from softsim.experiment.collect import TrajectorySpec
+from softsim.apps.experiment.collect import TrajectorySpec
 
 
 def fake_spec(name="traj", policy="random", steps=60, seed=3, chunk_steps=7, on_failure="error", **robot_params):

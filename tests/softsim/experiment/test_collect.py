@@ -11,8 +11,8 @@ import pytest
 from learning.data import read_trajectory
 
 from softsim.errors import ConfigError
-from softsim.experiment.collect import CollectionError, collect_trajectory, paths_for
-from softsim.experiment.fake_robot import FakeInchworm, FakeInchwormParams
+from softsim.apps.experiment.collect import CollectionError, collect_trajectory, paths_for
+from softsim.apps.experiment.fake_robot import FakeInchworm, FakeInchwormParams
 from softsim.units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
 
 

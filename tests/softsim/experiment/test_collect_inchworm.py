@@ -1,7 +1,7 @@
 """Collection with the real FEM inchworm (coarse mesh): an interrupted run resumes byte-identically.
 
 Runs in a subprocess so that this process's Taichi state stays untouched. Skipped while
-``softsim.robot`` is not importable.
+``softsim.apps.inchworm`` is not importable.
 """
 import json
 import subprocess
@@ -13,10 +13,10 @@ import pytest
 SCRIPT = textwrap.dedent("""
     import json, sys
     from pathlib import Path
-    from softsim.experiment.threads import limit_threads
+    from softsim.apps.experiment.threads import limit_threads
     limit_threads()
-    from softsim.robot import Inchworm
-    from softsim.experiment.collect import TrajectorySpec, collect_trajectory
+    from softsim.apps.inchworm import Inchworm
+    from softsim.apps.experiment.collect import TrajectorySpec, collect_trajectory
 
     out = Path(sys.argv[1])
     spec = TrajectorySpec("worm", "random", steps=10, seed=2, chunk_steps=3,
@@ -47,7 +47,7 @@ SCRIPT = textwrap.dedent("""
 
 
 def test_interrupted_inchworm_collection_resumes_to_identical_files(tmp_path):
-    pytest.importorskip("softsim.robot")
+    pytest.importorskip("softsim.apps.inchworm")
     proc = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     result = json.loads(proc.stdout.strip().splitlines()[-1])

@@ -5,9 +5,9 @@ import os
 import pytest
 
 from softsim.errors import ConfigError
-from softsim.experiment.collect import collect_many
-from softsim.experiment.executors import LocalProcessExecutor, make_executor
-from softsim.experiment.threads import SINGLE_THREAD_ENV
+from softsim.apps.experiment.collect import collect_many
+from softsim.apps.experiment.executors import LocalProcessExecutor, make_executor
+from softsim.apps.experiment.threads import SINGLE_THREAD_ENV
 
 
 def _specs(make_spec):
@@ -109,7 +109,7 @@ def test_the_watchdog_kills_a_worker_when_the_watched_process_dies(tmp_path):
 
     watched = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     code = ("import sys, time\n"
-            "from softsim.experiment.executors import die_with_parent\n"
+            "from softsim.apps.experiment.executors import die_with_parent\n"
             f"die_with_parent({watched.pid}, pdeathsig=False, poll_s=0.05)\n"
             "print('watching', flush=True)\n"
             "time.sleep(60)\n")
@@ -135,7 +135,7 @@ def test_a_worker_whose_parent_is_already_gone_dies_at_once():
 
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    code = ("from softsim.experiment.executors import die_with_parent\n"
+    code = ("from softsim.apps.experiment.executors import die_with_parent\n"
             f"die_with_parent({dead.pid}, pdeathsig=False)\n"
             "print('survived')\n")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60)

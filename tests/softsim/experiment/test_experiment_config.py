@@ -2,7 +2,7 @@
 import pytest
 
 from softsim.errors import ConfigError
-from softsim.experiment.config import (PRESETS, SECTIONS, ExperimentConfig, dump_toml, load_config,
+from softsim.apps.experiment.config import (PRESETS, SECTIONS, ExperimentConfig, dump_toml, load_config,
                                        parse_config)
 
 

@@ -1,9 +1,9 @@
 """The collection's JSON sidecars and the experiment report say which mesh the robot ran on."""
 import json
 
-from softsim.experiment.collect import TrajectorySpec, collect_trajectory
-from softsim.experiment.report import _mesh_text
-from softsim.mesh import shipped
+from softsim.apps.experiment.collect import TrajectorySpec, collect_trajectory
+from softsim.apps.experiment.report import _mesh_text
+from softsim.apps.inchworm import shipped
 
 
 def test_sidecar_and_report_name_the_shipped_mesh(tmp_path):
@@ -30,8 +30,8 @@ def test_the_fake_robot_has_no_mesh_field(tmp_path):
 def test_pool_workers_start_from_the_shipped_mesh_and_library(tmp_path, monkeypatch):
     """A worker of the collection's process pool, with an empty cache, neither meshes nor solves
     the warm-start library: both come from the package."""
-    from softsim.experiment.collect import collect_many
-    from softsim.experiment.executors import make_executor
+    from softsim.apps.experiment.collect import collect_many
+    from softsim.apps.experiment.executors import make_executor
 
     cache = tmp_path / "cache"
     monkeypatch.setenv("SOFTSIM_CACHE_DIR", str(cache))  # inherited by the workers

@@ -6,7 +6,7 @@ import re
 import pytest
 
 from softsim.cli import main
-from softsim.experiment.table import TABLE_COLUMNS
+from softsim.apps.experiment.table import TABLE_COLUMNS
 
 TINY = """
 [experiment]
@@ -139,8 +139,8 @@ def test_a_run_folder_of_another_configuration_is_refused_before_anything_is_wri
 
 
 def test_execution_settings_may_change_between_runs_of_one_folder(tiny_run):
-    from softsim.experiment.config import load_config
-    from softsim.experiment.pipeline import check_run_folder
+    from softsim.apps.experiment.config import load_config
+    from softsim.apps.experiment.pipeline import check_run_folder
 
     out, config = tiny_run
     check_run_folder(load_config(config).replace(collection={"workers": 1, "progress": True, "chunk_steps": 7}), out)

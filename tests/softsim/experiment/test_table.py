@@ -1,7 +1,7 @@
 """Table I files: exact CSV round trip, the lowest value of each row in bold."""
 import pytest
 
-from softsim.experiment.table import TABLE_COLUMNS, best_model, read_table_csv, table_markdown, write_table
+from softsim.apps.experiment.table import TABLE_COLUMNS, best_model, read_table_csv, table_markdown, write_table
 
 ROWS = [
     {"trajectory": "test-1", "steps": 80, "state": "theta", "DL": 0.03464, "tree": 0.0572, "svr_rbf": 0.0322},

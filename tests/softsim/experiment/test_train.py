@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from softsim.cli import main
-from softsim.experiment.config import load_config, parse_config
-from softsim.experiment.train import make_dl_estimator
+from softsim.apps.experiment.config import load_config, parse_config
+from softsim.apps.experiment.train import make_dl_estimator
 
 CONFIG_0_20 = """
 [experiment]

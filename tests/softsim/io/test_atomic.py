@@ -47,7 +47,7 @@ def test_model_data_and_mesh_cache_files_honour_the_umask(tmp_path, umask):
     from learning.data import Trajectory, write_trajectory
     from learning.model import DynamicsModel
     from learning.rbf import RBFLattice
-    from softsim.experiment.collect import TrajectorySpec, collect_trajectory
+    from softsim.apps.experiment.collect import TrajectorySpec, collect_trajectory
     from softsim.mesh import cache
     from softsim.mesh.tetmesh import TetMesh
 

@@ -52,7 +52,7 @@ def test_the_inchworm_refuses_the_corotational_model_at_its_full_input_range():
     """Without a volume barrier the corotational elements at the cable eyelets collapse (det F
     0.13 at 22.7 mm) and the solves stall at 63-91 % of 25-30 mm pulls: the robot says so and
     names the model that works, instead of failing pull by pull."""
-    from softsim.robot.inchworm import COROTATIONAL_MAX_SHORTENING_MM, InchwormParams
+    from softsim.apps.inchworm.robot import COROTATIONAL_MAX_SHORTENING_MM, InchwormParams
     with pytest.raises(ValueError, match="corotational model cannot reach .* 0-30 mm.*stable_neo_hookean"):
         InchwormParams(material_model="corotational")
     ok = InchwormParams(material_model="corotational", max_shortening_mm=COROTATIONAL_MAX_SHORTENING_MM)

@@ -11,7 +11,7 @@ import pytest
 import trimesh
 
 from softsim.errors import MeshError
-from softsim.mesh.inchworm_body import (FRONT, GRID, REAR, InchwormBodyParams, cable_path_mm, front_box_mm,
+from softsim.apps.inchworm.body import (FRONT, GRID, REAR, InchwormBodyParams, cable_path_mm, front_box_mm,
                                         inchworm_region_labels, make_inchworm_mesh, make_inchworm_surface,
                                         rear_box_mm)
 from softsim.units import MM

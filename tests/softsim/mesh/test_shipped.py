@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from softsim.errors import MeshError
-from softsim.mesh import InchwormBodyParams, make_inchworm_mesh
+from softsim.apps.inchworm import InchwormBodyParams, make_inchworm_mesh
 from softsim.mesh import cache as mesh_cache
-from softsim.mesh import shipped
+from softsim.apps.inchworm import shipped
 
 # the module (the package re-exports its function under the same name)
 tetrahedralize_module = importlib.import_module("softsim.mesh.tetrahedralize")

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from softsim.errors import ActuationError
-from softsim.robot import Inchworm, InchwormParams
+from softsim.apps.inchworm import Inchworm, InchwormParams
 from softsim.units import MM
 
 

@@ -2,21 +2,21 @@
 
 ``make_robot(settings)`` builds a robot from the plain ``[robot]`` table (``factory``,
 ``target_tets``, ``mode``, ``params``), so a worker process can build its own robot from
-picklable settings. ``"inchworm"`` is the FEM robot of :mod:`softsim.robot`; ``"fake"`` the analytic
-stand-in of :mod:`softsim.experiment.fake_robot`.
+picklable settings. ``"inchworm"`` is the FEM robot of :mod:`softsim.apps.inchworm`; ``"fake"`` the analytic
+stand-in of :mod:`softsim.apps.experiment.fake_robot`.
 """
 from __future__ import annotations
 
 import dataclasses
 
-from ..errors import ConfigError
+from ...errors import ConfigError
 from .fake_robot import make_fake_robot
 
 
 def make_inchworm(settings: dict):
-    """Build :class:`softsim.robot.Inchworm` from ``target_tets``, ``mode`` and ``params``."""
+    """Build :class:`softsim.apps.inchworm.Inchworm` from ``target_tets``, ``mode`` and ``params``."""
     from .threads import apply_taichi_thread_limit
-    from ..robot import Inchworm, InchwormParams
+    from ..inchworm import Inchworm, InchwormParams
 
     apply_taichi_thread_limit()
     overrides = dict(settings.get("params", {}))

@@ -22,8 +22,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import trimesh
 
-from ..errors import MeshError
-from ..units import MM
+from ...errors import MeshError
+from ...units import MM
 
 FRONT, GRID, REAR = 0, 1, 2
 REGION_NAMES = {FRONT: "front", GRID: "grid", REAR: "rear"}
@@ -235,7 +235,7 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
     """Tetrahedral mesh of the inchworm body, in metres, with regions front/grid/rear.
 
     The meshes of the default body at the sizes the presets, scenes, tests and benchmarks use
-    (:data:`softsim.mesh.shipped.SHIPPED_TARGETS`) are shipped with the package, so they do not
+    (:data:`softsim.apps.inchworm.shipped.SHIPPED_TARGETS`) are shipped with the package, so they do not
     depend on the installed TetGen / trimesh / manifold3d; with the default arguments such a size
     is read from the package (content hash verified), never regenerated.
 
@@ -260,7 +260,7 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
     shipped : bool
         Return the shipped mesh when one matches the parameters and settings (default). With
         ``False`` the mesh is generated (or taken from the cache) with the installed mesher, and a
-        :class:`~softsim.mesh.shipped.ShippedMeshWarning` names the difference if it differs from
+        :class:`~softsim.apps.inchworm.shipped.ShippedMeshWarning` names the difference if it differs from
         the shipped one.
 
     Returns
@@ -275,9 +275,9 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
     MeshError
         If the shipped file is corrupted (its content differs from the recorded hash).
     """
-    from . import cache as mesh_cache
+    from ...mesh import cache as mesh_cache
     from . import shipped as shipped_meshes
-    from .tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE
+    from ...mesh.tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE
 
     p = params or InchwormBodyParams()
     settings = shipped_meshes.inchworm_settings(target_tets, max_volume_mm3, min_dihedral, radius_edge, symmetric)
@@ -310,7 +310,7 @@ def generate_inchworm_mesh(params: InchwormBodyParams, settings: dict):
     ----------
     params : InchwormBodyParams
     settings : dict
-        As made by :func:`softsim.mesh.shipped.inchworm_settings`.
+        As made by :func:`softsim.apps.inchworm.shipped.inchworm_settings`.
 
     Returns
     -------
@@ -318,7 +318,7 @@ def generate_inchworm_mesh(params: InchwormBodyParams, settings: dict):
         With ``mesh.provenance`` (``source`` "generated").
     """
     from . import shipped as shipped_meshes
-    from .tetrahedralize import DEFAULT_RADIUS_EDGE, tetrahedralize
+    from ...mesh.tetrahedralize import DEFAULT_RADIUS_EDGE, tetrahedralize
 
     p = params
     symmetric = settings["symmetric"]
@@ -342,7 +342,7 @@ def generate_inchworm_mesh(params: InchwormBodyParams, settings: dict):
     for w in caught:
         warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if symmetric:
-        from .symmetry import mirror_merge
+        from ...mesh.symmetry import mirror_merge
         mesh = mirror_merge(mesh, axis=1, plane=0.0)
     centroids = mesh.vertices[mesh.tets].mean(axis=1)
     mesh.regions = inchworm_region_labels(p, centroids)

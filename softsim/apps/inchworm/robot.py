@@ -2,7 +2,7 @@
 
 Model (SI inside; millimetres only in :class:`InchwormBodyParams`):
 
-- body: the procedural mesh of :mod:`softsim.mesh.inchworm_body` with two materials, a stiffer
+- body: the procedural mesh of :mod:`softsim.apps.inchworm.body` with two materials, a stiffer
   diamond grid (E = 600 kPa) and softer end blocks (E = 150 kPa); ν = 0.45 and ρ = 1070 kg/m³
   (platinum-cure silicones such as Ecoflex 00-50 / Dragon Skin 10 span 0.1-0.6 MPa; the paper
   only says the ends are softer than the grid);
@@ -33,15 +33,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..actuators import Cable
-from ..body import SoftBody
-from ..constraints import FixedBox
-from ..errors import ActuationError, SolverDivergedError
-from ..material import Material
-from ..mesh.inchworm_body import (InchwormBodyParams, cable_path_mm, front_box_mm, make_inchworm_mesh,
+from ...actuators import Cable
+from ...body import SoftBody
+from ...constraints import FixedBox
+from ...errors import ActuationError, SolverDivergedError
+from ...material import Material
+from .body import (InchwormBodyParams, cable_path_mm, front_box_mm, make_inchworm_mesh,
                                   rear_box_mm)
-from ..scene import Scene
-from ..units import MM, wrap_radians
+from ...scene import Scene
+from ...units import MM, wrap_radians
 from .pose import rigid_fit, yaw_of, yaw_rotation
 
 PHASES = ("fix_front", "pull", "switch", "release")
@@ -149,9 +149,9 @@ class Inchworm:
     params : InchwormParams, optional
     mesh : TetMesh, optional
         Use this mesh instead of the default one (its regions must be 0 front, 1 grid, 2 rear).
-        By default the mesh comes from :func:`~softsim.mesh.inchworm_body.make_inchworm_mesh`:
+        By default the mesh comes from :func:`~softsim.apps.inchworm.body.make_inchworm_mesh`:
         the file shipped with softsim for the default body at the shipped sizes (3,000 tets and
-        others, see :mod:`softsim.mesh.shipped`), so the robot is the same on every machine;
+        others, see :mod:`softsim.apps.inchworm.shipped`), so the robot is the same on every machine;
         :attr:`mesh_info` says which mesh it runs on.
     """
 
@@ -194,10 +194,10 @@ class Inchworm:
     def mesh_info(self) -> dict:
         """Which mesh the robot runs on: ``source`` ("shipped" with softsim, "generated" by the
         installed mesher, "cache", or "user" for a mesh passed in), ``file`` (the shipped file),
-        ``sha256`` (content hash, :func:`softsim.mesh.shipped.content_hash`), ``n_tets``,
+        ``sha256`` (content hash, :func:`softsim.apps.inchworm.shipped.content_hash`), ``n_tets``,
         ``n_vertices``, ``target_tets`` and the mesher ``versions`` that made it. The full record
         is ``robot.mesh.provenance``."""
-        from ..mesh.shipped import mesh_hash
+        from .shipped import mesh_hash
         prov = getattr(self.mesh, "provenance", None) or {}
         info = {"source": prov.get("source", "user"), "file": prov.get("file"), "sha256": mesh_hash(self.mesh),
                 "n_tets": int(self.mesh.n_tets), "n_vertices": int(self.mesh.n_vertices),
@@ -279,7 +279,7 @@ class Inchworm:
         solver settings (and the softsim version)."""
         import hashlib
 
-        from .. import __version__
+        from ... import __version__
         p = self.params
         h = hashlib.sha256()
         for a in (self.mesh.vertices, self.mesh.tets, self.mesh.regions):
@@ -293,12 +293,12 @@ class Inchworm:
 
     def _library_path(self):
         """Cache file of the warm-start library, next to the mesh cache (``$SOFTSIM_CACHE_DIR``)."""
-        from ..mesh.cache import cache_dir
+        from ...mesh.cache import cache_dir
         return cache_dir() / "warm_start" / f"{self._library_key()}.npz"
 
     def _load_library(self):
         """The library from the package, else from the disk cache, else ``None``."""
-        from ..mesh.shipped import shipped_library_path
+        from .shipped import shipped_library_path
         key = self._library_key()
         for path in (shipped_library_path(key), self._library_path()):
             try:
@@ -312,7 +312,7 @@ class Inchworm:
         return None
 
     def _store_library(self):
-        from ..io.atomic import atomic_writer  # mode 0o666 & ~umask, not mkstemp's 0o600
+        from ...io.atomic import atomic_writer  # mode 0o666 & ~umask, not mkstemp's 0o600
         path = self._library_path()
         self.library_source = "built"
         try:
@@ -437,7 +437,7 @@ class Inchworm:
 
     def _integrator(self):
         if self._dynamics is None:
-            from ..solver.implicit import ImplicitEuler
+            from ...solver.implicit import ImplicitEuler
             p = self.params
             self._dynamics = ImplicitEuler(self.scene, dt=p.dt, rayleigh_mass=p.rayleigh_mass,
                                            rayleigh_stiffness=p.rayleigh_stiffness, newton_iterations=5,

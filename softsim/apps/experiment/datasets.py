@@ -21,7 +21,7 @@ def parse_range(text, option):
     """``"LOW,HIGH"`` -> (low, high) finite floats with low < high."""
     import math
 
-    from ..errors import ConfigError
+    from ...errors import ConfigError
 
     try:
         low, high = (float(v) for v in text.split(","))

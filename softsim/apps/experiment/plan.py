@@ -121,7 +121,7 @@ def check_collection_size(estimate: dict, out_dir, yes: bool = False, log=None) 
     import shutil
     import sys
 
-    from ..errors import ConfigError
+    from ...errors import ConfigError
 
     text = (f"{estimate['steps']:,} gait steps on {estimate['workers']} worker(s): about "
             f"{format_duration(estimate['wall_s'])}, {format_bytes(estimate['memory_bytes'])} of memory, "

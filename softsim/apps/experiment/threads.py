@@ -38,7 +38,7 @@ def apply_taichi_thread_limit() -> None:
     """Initialise Taichi with one CPU thread if this process was limited and Taichi is not yet up."""
     if os.environ.get("SOFTSIM_NUM_THREADS") != "1":
         return
-    from .. import backend
+    from ... import backend
 
     if not backend.settings()["initialized"]:
         backend.init(num_threads=1)

@@ -11,7 +11,7 @@ benchmarks use are therefore stored as files in ``softsim/data/meshes/``:
   the tetrahedralisation settings, the versions of tetgen / trimesh / manifold3d / numpy / meshio
   that made it, a content hash (:func:`content_hash`) and the tet / vertex counts.
 
-:func:`softsim.mesh.inchworm_body.make_inchworm_mesh` returns the shipped mesh when the
+:func:`softsim.apps.inchworm.body.make_inchworm_mesh` returns the shipped mesh when the
 parameters and settings match one (the hash is verified on every load: a corrupted file is a
 :class:`~softsim.errors.MeshError`). Regenerating a shipped size with the installed mesher
 (``shipped=False``) warns when the result differs from the shipped file.
@@ -19,8 +19,8 @@ parameters and settings match one (the hash is verified on every load: a corrupt
 Rebuild every shipped mesh (and the default robot's warm-start library) with the installed
 mesher, or only compare::
 
-    python -m softsim.mesh.shipped --regenerate     # rewrites the files, warns on every difference
-    python -m softsim.mesh.shipped --check          # compares only; exit status 1 if any differs
+    python -m softsim.apps.inchworm.shipped --regenerate     # rewrites the files, warns on every difference
+    python -m softsim.apps.inchworm.shipped --check          # compares only; exit status 1 if any differs
 """
 from __future__ import annotations
 
@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshError
+from ...errors import MeshError
 
 #: Folder of the shipped meshes (package data).
-DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "meshes"
+DATA_DIR = Path(__file__).resolve().parents[2] / "data" / "meshes"  # softsim/data/meshes
 #: Folder of the shipped warm-start libraries (package data, next to the meshes).
 WARM_START_DIR = DATA_DIR / "warm_start"
 #: ``target_tets`` of the shipped default-body meshes: 3,000 is the robot's default (presets,
@@ -84,9 +84,9 @@ def inchworm_settings(target_tets, max_volume_mm3=None, min_dihedral=None, radiu
                       symmetric=True) -> dict:
     """The tetrahedralisation settings of :func:`make_inchworm_mesh`, normalised as they are
     matched against the shipped files (``radius_edge=None`` is "automatic": the default bound,
-    or :data:`~softsim.mesh.inchworm_body.COARSE_RADIUS_EDGE` if the default cannot get as coarse
+    or :data:`~softsim.apps.inchworm.body.COARSE_RADIUS_EDGE` if the default cannot get as coarse
     as ``target_tets``)."""
-    from .tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG
+    from ...mesh.tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG
     if max_volume_mm3 is not None:
         target_tets = None
     return {"target_tets": None if target_tets is None else int(target_tets),
@@ -110,7 +110,7 @@ def _entries(directory: str) -> tuple:
             info = json.loads(path.read_text())
         except (OSError, ValueError) as exc:
             raise MeshError(f"shipped mesh provenance {path} is unreadable ({exc}); reinstall softsim or run "
-                            f"`python -m softsim.mesh.shipped --regenerate`") from None
+                            f"`python -m softsim.apps.inchworm.shipped --regenerate`") from None
         if info.get("format") == FORMAT:
             out.append((path, info))
     return tuple(out)
@@ -138,9 +138,9 @@ def load_shipped(info: dict, directory: Path | None = None):
     """
     from meshio import vtu  # the reader itself: meshio.read() exits the process on a bad file
 
-    from .tetmesh import TetMesh
+    from ...mesh.tetmesh import TetMesh
     path = Path(directory or DATA_DIR) / info["file"]
-    fix = "reinstall softsim, or rebuild the shipped meshes with `python -m softsim.mesh.shipped --regenerate`"
+    fix = "reinstall softsim, or rebuild the shipped meshes with `python -m softsim.apps.inchworm.shipped --regenerate`"
     try:
         m = vtu.read(str(path))
         tets = np.concatenate([c.data for c in m.cells if c.type == "tetra"])
@@ -225,7 +225,7 @@ def shipped_library_path(key: str) -> Path:
 def ship_default_library(directory: Path | None = None) -> Path:
     """Build the default robot's warm-start library from scratch and write it into the package
     (``npz``, compressed) under its cache key; returns the path."""
-    from ..robot.inchworm import Inchworm
+    from .robot import Inchworm
     robot = Inchworm()
     grid, shapes = robot._build_library()  # from scratch: neither the package nor the cache
     key = robot._library_key()
@@ -257,7 +257,7 @@ def regenerate(targets=SHIPPED_TARGETS, write: bool = True, directory: Path | No
         Number of meshes that differ from the shipped ones (a :class:`ShippedMeshWarning` is
         issued for each, naming the difference).
     """
-    from .inchworm_body import InchwormBodyParams, generate_inchworm_mesh
+    from .body import InchwormBodyParams, generate_inchworm_mesh
     directory = Path(directory or DATA_DIR)
     params = InchwormBodyParams()
     differ = 0
@@ -280,7 +280,7 @@ def regenerate(targets=SHIPPED_TARGETS, write: bool = True, directory: Path | No
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m softsim.mesh.shipped",
+    ap = argparse.ArgumentParser(prog="python -m softsim.apps.inchworm.shipped",
                                  description="Rebuild (or check) the inchworm meshes shipped in softsim/data/meshes "
                                              "with the installed mesher.")
     mode = ap.add_mutually_exclusive_group(required=True)

@@ -19,8 +19,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..errors import ActuationError, ConfigError, SolverDivergedError
-from ..units import wrap_radians
+from ...errors import ActuationError, ConfigError, SolverDivergedError
+from ...units import wrap_radians
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class FakeInchwormParams:
 
 
 class FakeInchworm:
-    """Analytic inchworm: same interface as :class:`softsim.robot.Inchworm` (state in m, m, rad)."""
+    """Analytic inchworm: same interface as :class:`softsim.apps.inchworm.Inchworm` (state in m, m, rad)."""
 
     def __init__(self, params: FakeInchwormParams | None = None):
         self.params = params or FakeInchwormParams()

@@ -1,4 +1,4 @@
-"""Input policies by name, built from a :class:`~softsim.experiment.collect.TrajectorySpec`.
+"""Input policies by name, built from a :class:`~softsim.apps.experiment.collect.TrajectorySpec`.
 
 Both come from :mod:`learning.policy` and are plain callables
 ``policy(state_mm_deg, history) -> (l1_mm, l2_mm)``, pure functions of their settings, the
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import inspect
 
-from ..errors import ConfigError
+from ...errors import ConfigError
 
 POLICIES = ("random", "map-tracking")
 

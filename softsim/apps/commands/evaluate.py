@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 
-from ._args import MAX_PASSES, check_output_dir, int_in
+from ...commands._args import MAX_PASSES, check_output_dir, int_in
 
 
 def register(subparsers):
@@ -31,7 +31,7 @@ def register(subparsers):
 def run(args) -> int:
     from pathlib import Path
 
-    from ..errors import ConfigError
+    from ...errors import ConfigError
     from ..experiment.config import BASELINE_NAMES
     from ..experiment.evaluate import evaluate, write_tables
     from ..experiment.report import write_summary
@@ -69,7 +69,7 @@ def load_model_file(path):
     import zipfile
     from pathlib import Path
 
-    from ..errors import ConfigError
+    from ...errors import ConfigError
     from ..experiment.train import load_model
 
     path = Path(path)

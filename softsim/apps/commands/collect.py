@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 
-from ._args import (MAX_SEED, MAX_STEPS, MAX_TRAJECTORIES, MAX_WORKERS, check_output_dir, int_in,
+from ...commands._args import (MAX_SEED, MAX_STEPS, MAX_TRAJECTORIES, MAX_WORKERS, check_output_dir, int_in,
                     scheduler_address)
 
 
@@ -47,7 +47,7 @@ def register(subparsers):
 
 
 def run(args) -> int:
-    from ..errors import ConfigError
+    from ...errors import ConfigError
     from ..experiment.collect import TrajectorySpec, collect_many
     from ..experiment.config import load_config
     from ..experiment.executors import make_executor

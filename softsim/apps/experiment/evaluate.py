@@ -69,7 +69,7 @@ def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines
     Returns
     -------
     dict
-        ``table1`` and ``table1_physical`` (rows, see :mod:`softsim.experiment.table`),
+        ``table1`` and ``table1_physical`` (rows, see :mod:`softsim.apps.experiment.table`),
         ``rollout`` (per test trajectory), ``wall_s`` (fit time per baseline),
         ``predictions`` (name -> (K, 3) physical DL increments, for the figures).
     """

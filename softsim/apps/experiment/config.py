@@ -10,11 +10,11 @@ naming the valid keys.
     ``name`` (str)            -- label used in the report.
     ``base`` (str)            -- preset to inherit from: ``"quick"``, ``"paper"`` or ``""`` (none).
     ``seed`` (int)            -- base seed; trajectory seeds are derived from it (see
-                                 :func:`softsim.experiment.plan.trajectory_plan`).
+                                 :func:`softsim.apps.experiment.plan.trajectory_plan`).
 ``[robot]``
     ``factory`` (str)         -- ``"inchworm"`` (the FEM robot) or ``"fake"`` (an analytic
                                  stand-in for tests and demos, see
-                                 :mod:`softsim.experiment.fake_robot`).
+                                 :mod:`softsim.apps.experiment.fake_robot`).
     ``target_tets`` (int)     -- approximate tetrahedron count of the body mesh.
     ``mode`` (str)            -- simulation mode of the gait step, e.g. ``"quasi-static"``.
     ``params`` (table)        -- any further robot parameters, passed verbatim to the robot
@@ -71,7 +71,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from ..errors import ConfigError
+from ...errors import ConfigError
 
 PRESETS = ("quick", "paper")
 ROBOT_FACTORIES = ("inchworm", "fake")

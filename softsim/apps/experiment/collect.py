@@ -46,11 +46,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..errors import ConfigError, SoftsimError
-from ..io.atomic import atomic_write, fsync_dir
-from ..progress import progress_bar
-from ..units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
+from ... import __version__
+from ...errors import ConfigError, SoftsimError
+from ...io.atomic import atomic_write, fsync_dir
+from ...progress import progress_bar
+from ...units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
 from .policies import POLICIES, make_policy
 from .robots import make_robot
 
@@ -342,7 +342,7 @@ def collect_many(specs, out_dir, executor=None, progress: bool = True) -> list[C
     out_dir : path-like or list of path-like
         Output folder (on a file system all workers share), or one folder per spec.
     executor : concurrent.futures.Executor, optional
-        From :func:`softsim.experiment.executors.make_executor`; ``None`` runs in this process.
+        From :func:`softsim.apps.experiment.executors.make_executor`; ``None`` runs in this process.
 
     Returns
     -------
@@ -394,7 +394,7 @@ def _collect_task(spec, out_dir, progress, position, single_threaded, watch_pid=
 
     ``watch_pid``: the pid of the process that submitted the task when it runs on this machine
     (a Dask LocalCluster): this worker kills itself when that process dies, so that no orphan
-    keeps writing (see :func:`softsim.experiment.executors.die_with_parent`).
+    keeps writing (see :func:`softsim.apps.experiment.executors.die_with_parent`).
     """
     if watch_pid is not None:
         from .executors import die_with_parent

@@ -11,7 +11,7 @@ The output folder::
     OUT/figures/*.png          excitation maps (Figs 4-5), increments (Fig 6), rollout, paths
     OUT/report.md              the report; OUT/summary.json the key numbers for scripts
 
-Every stage is restartable: collection resumes (see :mod:`softsim.experiment.collect`), so
+Every stage is restartable: collection resumes (see :mod:`softsim.apps.experiment.collect`), so
 re-running an interrupted experiment with the same settings continues where it stopped.
 """
 from __future__ import annotations
@@ -20,8 +20,8 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import ConfigError
-from ..io.atomic import atomic_write
+from ...errors import ConfigError
+from ...io.atomic import atomic_write
 from .collect import check_existing, collect_many
 from .config import ExperimentConfig, dump_toml, load_config
 from .executors import make_executor
@@ -191,7 +191,7 @@ def qualitative_checks(coverage, table1, plan) -> dict:
 
 def check_out_dir(out_dir):
     """Refuse an output path that is an existing file or cannot be created (creates nothing)."""
-    from ..commands._args import check_output_dir
+    from ...commands._args import check_output_dir
 
     return check_output_dir(out_dir, "--out")
 

@@ -12,14 +12,14 @@
 
 Dask is an optional extra (``pip install softsim[cluster]``) and is imported only when asked for.
 When more than one worker computes at once, the workers are made single-threaded (see
-:mod:`softsim.experiment.threads`).
+:mod:`softsim.apps.experiment.threads`).
 
 Workers on this machine die with the process that started them (:func:`die_with_parent`): a
 ``kill -9`` of ``softsim experiment``/``collect`` must not leave orphans that go on writing the
 trajectories a re-run resumes. Pool workers get ``PR_SET_PDEATHSIG = SIGKILL`` (Linux) and a
 watchdog thread on the parent's pid; the workers of a Dask ``LocalCluster`` get the watchdog on
 the client's pid with each task. (Workers of a remote Dask cluster are the cluster's business;
-the per-trajectory lock of :mod:`softsim.experiment.collect` keeps a second writer out.)
+the per-trajectory lock of :mod:`softsim.apps.experiment.collect` keeps a second writer out.)
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ import sys
 import threading
 from concurrent.futures import Executor, ProcessPoolExecutor
 
-from ..errors import ConfigError
+from ...errors import ConfigError
 from .threads import SINGLE_THREAD_ENV, limit_threads
 
 

@@ -1,6 +1,6 @@
 """``report.md`` and ``summary.json``: what was run, how long it took, what came out.
 
-:func:`write_report` takes the summary dict assembled by :func:`softsim.experiment.pipeline.run_experiment`
+:func:`write_report` takes the summary dict assembled by :func:`softsim.apps.experiment.pipeline.run_experiment`
 (settings, seeds, coverage, wall times, tables, figure paths, checks) and writes
 
 * ``summary.json`` -- the summary itself, for scripts;
@@ -25,7 +25,7 @@ def software_versions() -> dict:
 
     import learning
 
-    from .. import __version__
+    from ... import __version__
 
     versions = {"python": sys.version.split()[0], "platform": platform.platform(), "softsim": __version__,
                 "learning": getattr(learning, "__version__", "?"), "cpu_count": os.cpu_count()}
