@@ -1,0 +1,12 @@
+"""Deprecated alias of :mod:`softsim.apps.experiment` (moved after softsim 0.1.0; this path goes in the next release).
+
+Its sub-modules (``softsim.experiment.<name>``) are deprecated aliases too.
+"""
+import warnings
+
+import softsim.apps.experiment as _moved
+
+warnings.warn("softsim.experiment moved to softsim.apps.experiment; import it from there (the old path will be removed in the next release)",
+              DeprecationWarning, stacklevel=2)
+globals().update({name: value for name, value in vars(_moved).items() if not name.startswith("__")})
+__all__ = list(getattr(_moved, "__all__", []))
