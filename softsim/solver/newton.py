@@ -1,7 +1,8 @@
 """Newton's method on the total potential energy, with exact Lagrange-multiplier constraints.
 
 Unknowns are the free vertex positions x (Dirichlet vertices are held at their targets) and
-the multipliers T of the active constraints. Each iteration solves the KKT system
+the multipliers T of the active constraints; x is iterated as displacements u = x − X from the
+rest positions X, which keeps their full precision (see :attr:`SoftBody.displacements`). Each iteration solves the KKT system
 
     [ K   Jᵀ ] [dx]     [ g + Jᵀ T ]        K = ∇²E + Σ T_i ∇²c_i
     [ J   0  ] [dT] = − [ c         ]

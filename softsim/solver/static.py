@@ -24,7 +24,7 @@ class StaticSolver:
     max_iterations : int
         Newton iterations per load step before the step counts as failed.
     linear_solver : {"auto", "pardiso", "splu"}
-    hessian : {"auto", "exact", "projected"}
+    hessian : {"auto", "exact", "projected", "shift"}
         See :class:`~softsim.solver.newton.Newton`.
     max_load_halvings : int
         How often a failed load increment may be halved before
