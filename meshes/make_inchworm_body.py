@@ -9,7 +9,7 @@ boxes that ``softsim mesh`` / ``load_mesh`` apply automatically), the cable path
 ``python meshes/make_inchworm_body.py --ship`` instead rebuilds the tetrahedral meshes shipped in
 the package (``softsim/data/meshes``) and the default robot's warm-start library with the installed
 mesher, warning about every difference; ``--check-shipped`` only compares. Both are the same as
-``python -m softsim.apps.inchworm.shipped --regenerate`` / ``--check`` (see :mod:`softsim.apps.inchworm.shipped`).
+``python -m softsim.apps.inchworm.rebuild --regenerate`` / ``--check`` (see :mod:`softsim.apps.inchworm.rebuild`).
 """
 import argparse
 import dataclasses
@@ -39,14 +39,14 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out-dir", type=Path, default=Path(__file__).resolve().parent)
     parser.add_argument("--ship", action="store_true",
-                        help="rebuild the meshes shipped in softsim/data/meshes (python -m softsim.apps.inchworm.shipped --regenerate)")
+                        help="rebuild the meshes shipped in softsim/data/meshes (python -m softsim.apps.inchworm.rebuild --regenerate)")
     parser.add_argument("--check-shipped", action="store_true",
-                        help="compare the shipped meshes with the installed mesher (python -m softsim.apps.inchworm.shipped --check)")
+                        help="compare the shipped meshes with the installed mesher (python -m softsim.apps.inchworm.rebuild --check)")
     for f in dataclasses.fields(InchwormBodyParams):
         parser.add_argument(f"--{f.name}", type=type(f.default), default=f.default)
     args = parser.parse_args(argv)
     if args.ship or args.check_shipped:
-        from softsim.apps.inchworm.shipped import main as shipped_main
+        from softsim.apps.inchworm.rebuild import main as shipped_main
         return shipped_main(["--regenerate" if args.ship else "--check"])
     params = InchwormBodyParams(**{f.name: getattr(args, f.name) for f in dataclasses.fields(InchwormBodyParams)})
     surface = make_inchworm_surface(params)

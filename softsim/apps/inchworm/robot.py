@@ -151,7 +151,7 @@ class Inchworm:
         Use this mesh instead of the default one (its regions must be 0 front, 1 grid, 2 rear).
         By default the mesh comes from :func:`~softsim.apps.inchworm.body.make_inchworm_mesh`:
         the file shipped with softsim for the default body at the shipped sizes (3,000 tets and
-        others, see :mod:`softsim.apps.inchworm.shipped`), so the robot is the same on every machine;
+        others, see :mod:`softsim.apps.inchworm.rebuild`), so the robot is the same on every machine;
         :attr:`mesh_info` says which mesh it runs on.
     """
 

@@ -17,18 +17,16 @@ parameters and settings match one (the hash is verified on every load: a corrupt
 (``shipped=False``) warns when the result differs from the shipped file.
 
 Rebuild every shipped mesh (and the default robot's warm-start library) with the installed
-mesher, or only compare::
+mesher, or only compare: :mod:`softsim.apps.inchworm.rebuild`::
 
-    python -m softsim.apps.inchworm.shipped --regenerate     # rewrites the files, warns on every difference
-    python -m softsim.apps.inchworm.shipped --check          # compares only; exit status 1 if any differs
+    python -m softsim.apps.inchworm.rebuild --regenerate     # rewrites the files, warns on every difference
+    python -m softsim.apps.inchworm.rebuild --check          # compares only; exit status 1 if any differs
 """
 from __future__ import annotations
 
-import argparse
 import functools
 import hashlib
 import json
-import sys
 import warnings
 from pathlib import Path
 
@@ -110,7 +108,7 @@ def _entries(directory: str) -> tuple:
             info = json.loads(path.read_text())
         except (OSError, ValueError) as exc:
             raise MeshError(f"shipped mesh provenance {path} is unreadable ({exc}); reinstall softsim or run "
-                            f"`python -m softsim.apps.inchworm.shipped --regenerate`") from None
+                            f"`python -m softsim.apps.inchworm.rebuild --regenerate`") from None
         if info.get("format") == FORMAT:
             out.append((path, info))
     return tuple(out)
@@ -140,7 +138,7 @@ def load_shipped(info: dict, directory: Path | None = None):
 
     from ...mesh.tetmesh import TetMesh
     path = Path(directory or DATA_DIR) / info["file"]
-    fix = "reinstall softsim, or rebuild the shipped meshes with `python -m softsim.apps.inchworm.shipped --regenerate`"
+    fix = "reinstall softsim, or rebuild the shipped meshes with `python -m softsim.apps.inchworm.rebuild --regenerate`"
     try:
         m = vtu.read(str(path))
         tets = np.concatenate([c.data for c in m.cells if c.type == "tetra"])
@@ -220,86 +218,3 @@ def write_shipped(mesh, info: dict, directory: Path | None = None) -> Path:
 def shipped_library_path(key: str) -> Path:
     """Path of the shipped warm-start library with cache key ``key`` (it may not exist)."""
     return WARM_START_DIR / f"{key}.npz"
-
-
-def ship_default_library(directory: Path | None = None) -> Path:
-    """Build the default robot's warm-start library from scratch and write it into the package
-    (``npz``, compressed) under its cache key; returns the path."""
-    from .robot import Inchworm
-    robot = Inchworm()
-    grid, shapes = robot._build_library()  # from scratch: neither the package nor the cache
-    key = robot._library_key()
-    folder = Path(directory) if directory else WARM_START_DIR
-    folder.mkdir(parents=True, exist_ok=True)
-    for stale in folder.glob("*.npz"):
-        stale.unlink()
-    path = folder / f"{key}.npz"
-    np.savez_compressed(path, grid=grid, shapes=shapes)
-    return path
-
-
-# ---------------------------------------------------------------------- regeneration command
-def regenerate(targets=SHIPPED_TARGETS, write: bool = True, directory: Path | None = None, out=print) -> int:
-    """Mesh every shipped size with the installed mesher and compare with the shipped file.
-
-    Parameters
-    ----------
-    targets : sequence of int
-        ``target_tets`` to rebuild (default :data:`SHIPPED_TARGETS`).
-    write : bool
-        Write the new files (and provenance) into ``directory``; ``False`` only compares.
-    directory : Path, optional
-        Folder of the shipped meshes (default :data:`DATA_DIR`).
-
-    Returns
-    -------
-    int
-        Number of meshes that differ from the shipped ones (a :class:`ShippedMeshWarning` is
-        issued for each, naming the difference).
-    """
-    from .body import InchwormBodyParams, generate_inchworm_mesh
-    directory = Path(directory or DATA_DIR)
-    params = InchwormBodyParams()
-    differ = 0
-    for target in targets:
-        settings = inchworm_settings(target)
-        mesh = generate_inchworm_mesh(params, settings)
-        old = find_shipped(params, settings, directory)
-        if old is None:
-            out(f"inchworm_{target}: {mesh.n_tets} tets, {mesh.n_vertices} vertices (not shipped before)")
-            differ += 1
-        else:
-            message = warn_if_differs(mesh, old, stacklevel=2)
-            differ += message is not None
-            out(f"inchworm_{target}: {mesh.n_tets} tets, sha256 {mesh_hash(mesh)[:12]}... "
-                + ("equal to the shipped file" if message is None else "DIFFERS: " + message))
-        if write:
-            info = {**mesh.provenance, "file": f"inchworm_{target}.vtu"}
-            write_shipped(mesh, info, directory)
-    return differ
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m softsim.apps.inchworm.shipped",
-                                 description="Rebuild (or check) the inchworm meshes shipped in softsim/data/meshes "
-                                             "with the installed mesher.")
-    mode = ap.add_mutually_exclusive_group(required=True)
-    mode.add_argument("--regenerate", action="store_true",
-                      help="rewrite every shipped mesh and the default robot's warm-start library")
-    mode.add_argument("--check", action="store_true", help="only compare; exit status 1 if any mesh differs")
-    ap.add_argument("--targets", type=lambda s: [int(v) for v in s.split(",")], default=list(SHIPPED_TARGETS),
-                    help="comma-separated target_tets (default: %(default)s)")
-    ap.add_argument("--no-library", action="store_true", help="with --regenerate: keep the warm-start library")
-    args = ap.parse_args(argv)
-    warnings.simplefilter("always", ShippedMeshWarning)
-    differ = regenerate(args.targets, write=args.regenerate)
-    if args.regenerate and not args.no_library:
-        path = ship_default_library()
-        print(f"warm-start library of the default robot: {path}")
-    print(f"{differ} of {len(args.targets)} meshes differ from the shipped files"
-          + (" (rewritten)" if args.regenerate and differ else ""))
-    return 1 if (args.check and differ) else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

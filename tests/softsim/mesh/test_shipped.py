@@ -11,7 +11,7 @@ import pytest
 from softsim.errors import MeshError
 from softsim.apps.inchworm import InchwormBodyParams, make_inchworm_mesh
 from softsim.mesh import cache as mesh_cache
-from softsim.apps.inchworm import shipped
+from softsim.apps.inchworm import rebuild, shipped
 
 # the module (the package re-exports its function under the same name)
 tetrahedralize_module = importlib.import_module("softsim.mesh.tetrahedralize")
@@ -132,7 +132,7 @@ def test_regenerating_warns_exactly_when_the_mesh_differs(recwarn):
 def test_check_mode_reports_the_difference_and_writes_nothing(package_copy, different_mesher, capsys):
     before = {p.name: p.read_bytes() for p in package_copy.iterdir()}
     with pytest.warns(shipped.ShippedMeshWarning, match="differs from the shipped inchworm_600.vtu"):
-        assert shipped.main(["--check", "--targets", "600"]) == 1
+        assert rebuild.main(["--check", "--targets", "600"]) == 1
     assert "inchworm_600" in capsys.readouterr().out
     assert {p.name: p.read_bytes() for p in package_copy.iterdir()} == before
 
@@ -140,7 +140,7 @@ def test_check_mode_reports_the_difference_and_writes_nothing(package_copy, diff
 def test_regenerate_mode_rewrites_the_file_and_its_provenance(package_copy, different_mesher):
     old = json.loads((package_copy / "inchworm_600.json").read_text())
     with pytest.warns(shipped.ShippedMeshWarning):
-        assert shipped.regenerate([600], write=True, out=lambda *a: None) == 1
+        assert rebuild.regenerate([600], write=True, out=lambda *a: None) == 1
     new = json.loads((package_copy / "inchworm_600.json").read_text())
     assert new["sha256"] != old["sha256"] and new["versions"] == shipped.mesher_versions()
     mesh = make_inchworm_mesh(target_tets=600)

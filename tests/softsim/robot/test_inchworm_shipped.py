@@ -47,7 +47,7 @@ def test_the_default_robot_finds_the_shipped_warm_start_library(empty_cache):
     robot = Inchworm()
     path = shipped.shipped_library_path(robot._library_key())
     assert path.is_file(), ("the default robot's warm-start library is not shipped under its key (settings or "
-                            "version changed?); rebuild it with `python -m softsim.apps.inchworm.shipped --regenerate`")
+                            "version changed?); rebuild it with `python -m softsim.apps.inchworm.rebuild --regenerate`")
     grid, shapes = robot._pull_library()
     assert robot.library_source == str(path)
     assert shapes.shape == (7, 7) + robot.mesh.vertices.shape
@@ -67,7 +67,7 @@ def test_the_shipped_library_holds_equilibria_of_todays_physics(default_robot, i
     moved = np.linalg.norm(robot.body.positions - shapes[i, j], axis=1).max()
     assert moved < 1e-3 * MM, (f"the shipped shape ({grid[i] / MM:g}, {grid[j] / MM:g}) mm is {moved / MM:.3g} mm off "
                                f"today's equilibrium; after a physics change rebuild it with "
-                               f"`python -m softsim.apps.inchworm.shipped --regenerate`")
+                               f"`python -m softsim.apps.inchworm.rebuild --regenerate`")
     robot.reset()
 
 

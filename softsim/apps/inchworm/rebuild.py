@@ -1,0 +1,102 @@
+"""Rebuild (or check) the inchworm meshes shipped in ``softsim/data/meshes`` and the default
+robot's warm-start library with the installed mesher (see :mod:`softsim.apps.inchworm.shipped`)::
+
+    python -m softsim.apps.inchworm.rebuild --regenerate     # rewrites the files, warns on every difference
+    python -m softsim.apps.inchworm.rebuild --check          # compares only; exit status 1 if any differs
+
+Its own module because it needs the body generator and the robot, both of which read the shipped
+files (:mod:`.shipped` imports neither).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from . import shipped
+from .shipped import SHIPPED_TARGETS, ShippedMeshWarning
+
+
+def ship_default_library(directory: Path | None = None) -> Path:
+    """Build the default robot's warm-start library from scratch and write it into the package
+    (``npz``, compressed) under its cache key; returns the path."""
+    from .robot import Inchworm
+    robot = Inchworm()
+    grid, shapes = robot._build_library()  # from scratch: neither the package nor the cache
+    key = robot._library_key()
+    folder = Path(directory) if directory else shipped.WARM_START_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    for stale in folder.glob("*.npz"):
+        stale.unlink()
+    path = folder / f"{key}.npz"
+    np.savez_compressed(path, grid=grid, shapes=shapes)
+    return path
+
+
+def regenerate(targets=SHIPPED_TARGETS, write: bool = True, directory: Path | None = None, out=print) -> int:
+    """Mesh every shipped size with the installed mesher and compare with the shipped file.
+
+    Parameters
+    ----------
+    targets : sequence of int
+        ``target_tets`` to rebuild (default :data:`SHIPPED_TARGETS`).
+    write : bool
+        Write the new files (and provenance) into ``directory``; ``False`` only compares.
+    directory : Path, optional
+        Folder of the shipped meshes (default :data:`softsim.apps.inchworm.shipped.DATA_DIR`).
+
+    Returns
+    -------
+    int
+        Number of meshes that differ from the shipped ones (a :class:`ShippedMeshWarning` is
+        issued for each, naming the difference).
+    """
+    from .body import InchwormBodyParams, generate_inchworm_mesh
+    directory = Path(directory or shipped.DATA_DIR)
+    params = InchwormBodyParams()
+    differ = 0
+    for target in targets:
+        settings = shipped.inchworm_settings(target)
+        mesh = generate_inchworm_mesh(params, settings)
+        old = shipped.find_shipped(params, settings, directory)
+        if old is None:
+            out(f"inchworm_{target}: {mesh.n_tets} tets, {mesh.n_vertices} vertices (not shipped before)")
+            differ += 1
+        else:
+            message = shipped.warn_if_differs(mesh, old, stacklevel=2)
+            differ += message is not None
+            out(f"inchworm_{target}: {mesh.n_tets} tets, sha256 {shipped.mesh_hash(mesh)[:12]}... "
+                + ("equal to the shipped file" if message is None else "DIFFERS: " + message))
+        if write:
+            info = {**mesh.provenance, "file": f"inchworm_{target}.vtu"}
+            shipped.write_shipped(mesh, info, directory)
+    return differ
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m softsim.apps.inchworm.rebuild",
+                                 description="Rebuild (or check) the inchworm meshes shipped in softsim/data/meshes "
+                                             "with the installed mesher.")
+    mode = ap.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--regenerate", action="store_true",
+                      help="rewrite every shipped mesh and the default robot's warm-start library")
+    mode.add_argument("--check", action="store_true", help="only compare; exit status 1 if any mesh differs")
+    ap.add_argument("--targets", type=lambda s: [int(v) for v in s.split(",")], default=list(SHIPPED_TARGETS),
+                    help="comma-separated target_tets (default: %(default)s)")
+    ap.add_argument("--no-library", action="store_true", help="with --regenerate: keep the warm-start library")
+    args = ap.parse_args(argv)
+    warnings.simplefilter("always", ShippedMeshWarning)
+    differ = regenerate(args.targets, write=args.regenerate)
+    if args.regenerate and not args.no_library:
+        path = ship_default_library()
+        print(f"warm-start library of the default robot: {path}")
+    print(f"{differ} of {len(args.targets)} meshes differ from the shipped files"
+          + (" (rewritten)" if args.regenerate and differ else ""))
+    return 1 if (args.check and differ) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

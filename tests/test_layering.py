@@ -1,0 +1,312 @@
+"""The import rules of the code base, checked on the source text (``ast``), never by importing it.
+
+Layers (arrows are the only imports allowed between them)::
+
+    softsim.apps.*, softsim.cli  ->  softsim core  ->  tiruntime
+                 |                                  ^
+                 +------------->  learning  --------+
+
+- the simulator **core** (every ``softsim`` module outside ``softsim.apps`` and ``softsim.cli``)
+  imports neither ``learning`` nor the applications;
+- ``learning`` imports no ``softsim``; ``tiruntime`` imports neither ``softsim`` nor ``learning``;
+- no import cycles, between packages (``softsim.mesh``, ``softsim.solver``, ``softsim.apps.inchworm``,
+  ``learning``, ... and each top-level module such as ``softsim.body``) nor between modules.
+
+Every import counts: module level, inside functions (the "lazy" imports), under ``TYPE_CHECKING``,
+and ``importlib.import_module("...")`` with a literal name. The deprecated alias modules (old
+import paths kept for one release) are not nodes: they only re-export an application module.
+
+Run ``python tests/test_layering.py [SOURCE_ROOT]`` (or ``pytest -s tests/test_layering.py``) to
+print the package graph; ``SOURCE_ROOT`` may be an old checkout (``git worktree add``).
+"""
+from __future__ import annotations
+
+import ast
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TOP_PACKAGES = ("softsim", "learning", "tiruntime")
+
+#: Old import paths that re-export an application module and warn (one release; see
+#: tests/softsim/test_deprecated_paths.py). They import the application by design.
+DEPRECATED_ALIASES = frozenset({
+    "softsim.robot", "softsim.robot.inchworm", "softsim.robot.pose",
+    "softsim.mesh.inchworm_body", "softsim.mesh.shipped",
+    "softsim.experiment", *(f"softsim.experiment.{name}" for name in (
+        "collect", "config", "datasets", "evaluate", "executors", "fake_robot", "figures", "pipeline",
+        "plan", "policies", "report", "robots", "table", "threads", "train")),
+})
+
+#: Module cycles that exist today and are being removed in this wave (issue 10 item 4: linear
+#: solvers as a package, a material registry module). Each entry is the sorted tuple of the modules
+#: of one strongly connected component. Delete an entry when its cycle is gone: the test fails on a
+#: stale entry, so the list can only shrink.
+KNOWN_MODULE_CYCLES = frozenset({
+    ("softsim.material", "softsim.material.base"),     # base looks models up in the package's registry
+    ("softsim.solver.cg", "softsim.solver.linear"),    # linear's registry builds cg; cg reuses linear's helpers
+})
+
+#: Package cycles that exist today (same rules as above).
+KNOWN_PACKAGE_CYCLES = frozenset({
+    # softsim.mesh.cache writes through softsim.io.atomic; softsim.io.vtu tags its files with
+    # softsim.mesh.io's unit field data (a function-local import). Fix: the VTU unit tags belong in io.
+    ("softsim.io", "softsim.mesh"),
+})
+
+
+# ----------------------------------------------------------------------------------------------
+# the graph builder
+
+def source_modules(root: Path) -> dict[str, Path]:
+    """Module name -> file for every ``.py`` file of the top-level packages under ``root``."""
+    modules = {}
+    for top in TOP_PACKAGES:
+        for path in sorted((root / top).rglob("*.py")):
+            parts = path.relative_to(root).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            modules[".".join(parts)] = path
+    return modules
+
+
+def _resolve(name: str, modules) -> str | None:
+    """The longest prefix of dotted ``name`` that is one of our modules (None: a third-party module)."""
+    parts = name.split(".")
+    while parts:
+        candidate = ".".join(parts)
+        if candidate in modules:
+            return candidate
+        parts.pop()
+    return None
+
+
+def module_imports(module: str, path: Path, modules) -> set[str]:
+    """Our modules that ``module`` imports anywhere in its source (module level or in a function)."""
+    is_package = path.name == "__init__.py"
+    package = module if is_package else module.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                base = ".".join(base + ([node.module] if node.module else []))
+            else:
+                base = node.module
+            # ``from pkg import name``: the sub-module pkg.name when there is one, else pkg itself
+            names = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in modules else base for alias in node.names]
+        elif (isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module"
+              and node.args and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)):
+            names = [node.args[0].value]
+        for name in names:
+            target = _resolve(name, modules)
+            if target is not None and target != module:
+                found.add(target)
+    return found
+
+
+def node_of(module: str, modules) -> str:
+    """The package-graph node of a module: ``softsim.<subpackage or module>``,
+    ``softsim.apps.<app>``, ``learning``, ``tiruntime`` (``softsim`` is the facade ``__init__``)."""
+    parts = module.split(".")
+    if parts[0] != "softsim":
+        return parts[0]
+    depth = 3 if parts[:2] == ["softsim", "apps"] else 2
+    return ".".join(parts[:depth])
+
+
+def layer_of(node: str) -> str:
+    """``app``, ``core``, ``learning`` or ``tiruntime``."""
+    if node in ("learning", "tiruntime"):
+        return node
+    if node == "softsim.cli" or node == "softsim.apps" or node.startswith("softsim.apps."):
+        return "app"
+    return "core"
+
+
+def is_alias(path: Path) -> bool:
+    """Whether a file is a deprecated alias module (in an old checkout the same name is real code)."""
+    return path.read_text(encoding="utf-8").startswith('"""Deprecated alias of')
+
+
+def build_graphs(root: Path):
+    """(module graph, package graph): dicts node -> set of imported nodes (aliases left out)."""
+    modules = source_modules(root)
+    aliases = {m for m in DEPRECATED_ALIASES if m in modules and is_alias(modules[m])}
+    module_graph = {}
+    for module, path in modules.items():
+        if module in aliases:
+            continue
+        module_graph[module] = {t for t in module_imports(module, path, modules) if t not in aliases}
+    package_graph = defaultdict(set)
+    for module, targets in module_graph.items():
+        source = node_of(module, modules)
+        package_graph[source]  # every package is a node, even one that imports nothing of ours
+        for target in targets:
+            if node_of(target, modules) != source:
+                package_graph[source].add(node_of(target, modules))
+    return module_graph, dict(package_graph)
+
+
+def cycles(graph) -> list[tuple[str, ...]]:
+    """The strongly connected components with more than one node (Tarjan), each a sorted tuple."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+    counter = [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(tuple(sorted(component)))
+
+    sys.setrecursionlimit(max(10_000, sys.getrecursionlimit()))
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def violations(package_graph) -> list[str]:
+    """The layering rules broken by a package graph, one line each."""
+    forbidden = {"core": ("app", "learning"), "learning": ("app", "core"), "tiruntime": ("app", "core", "learning")}
+    bad = []
+    for source, targets in sorted(package_graph.items()):
+        for target in sorted(targets):
+            if layer_of(target) in forbidden.get(layer_of(source), ()):
+                bad.append(f"{source} ({layer_of(source)}) imports {target} ({layer_of(target)})")
+    return bad
+
+
+def format_graph(package_graph, module_graph) -> str:
+    """The package graph as text: one line per package with the packages it imports, its layer, the
+    rule violations and the cycles."""
+    width = max(map(len, package_graph))
+    lines = [f"{node:<{width}}  [{layer_of(node)}] -> {', '.join(sorted(targets)) or '-'}"
+             for node, targets in sorted(package_graph.items())]
+    lines.append("layering violations: " + ("; ".join(violations(package_graph)) or "none"))
+    lines.append("package cycles: " + ("; ".join(" <-> ".join(c) for c in cycles(package_graph)) or "none"))
+    lines.append("module cycles: " + ("; ".join(" <-> ".join(c) for c in cycles(module_graph)) or "none"))
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+# the rules
+
+@pytest.fixture(scope="module")
+def graphs():
+    return build_graphs(ROOT)
+
+
+def test_print_the_package_graph(graphs):
+    """Not a rule: shows the graph (``pytest -s``), for the record."""
+    module_graph, package_graph = graphs
+    print("\n" + format_graph(package_graph, module_graph))
+    assert "softsim.mesh" in package_graph and "softsim.apps.inchworm" in package_graph
+
+
+def test_the_simulator_core_imports_neither_learning_nor_the_applications(graphs):
+    _, package_graph = graphs
+    bad = [line for line in violations(package_graph) if "(core) imports" in line]
+    assert not bad, "\n".join(bad)
+
+
+def test_learning_imports_no_softsim(graphs):
+    _, package_graph = graphs
+    assert not [t for t in package_graph["learning"] if t.startswith("softsim")]
+
+
+def test_tiruntime_imports_neither_softsim_nor_learning(graphs):
+    _, package_graph = graphs
+    assert not [t for t in package_graph["tiruntime"] if t.startswith("softsim") or t == "learning"]
+
+
+def test_no_import_cycles_between_packages(graphs):
+    _, package_graph = graphs
+    found = set(cycles(package_graph))
+    assert found <= KNOWN_PACKAGE_CYCLES, f"new package cycles: {sorted(found - KNOWN_PACKAGE_CYCLES)}"
+    assert KNOWN_PACKAGE_CYCLES <= found, f"gone, delete from KNOWN_PACKAGE_CYCLES: {sorted(KNOWN_PACKAGE_CYCLES - found)}"
+
+
+def test_no_import_cycles_between_modules(graphs):
+    module_graph, _ = graphs
+    found = set(cycles(module_graph))
+    assert found <= KNOWN_MODULE_CYCLES, f"new module cycles: {sorted(found - KNOWN_MODULE_CYCLES)}"
+    assert KNOWN_MODULE_CYCLES <= found, f"gone, delete from KNOWN_MODULE_CYCLES: {sorted(KNOWN_MODULE_CYCLES - found)}"
+
+
+def test_every_deprecated_alias_exists_and_warns():
+    """The alias list names real files, each of which raises a DeprecationWarning (and nothing else
+    lives in the old application folders)."""
+    modules = source_modules(ROOT)
+    assert DEPRECATED_ALIASES <= set(modules)
+    for name in DEPRECATED_ALIASES:
+        assert is_alias(modules[name]) and "DeprecationWarning" in modules[name].read_text(encoding="utf-8"), name
+    old_app_paths = {m for m in modules if m.split(".")[:2] in (["softsim", "robot"], ["softsim", "experiment"])}
+    assert old_app_paths <= DEPRECATED_ALIASES
+
+
+# the checker itself, on small made-up trees: it must see what it claims to see
+
+def _tree(tmp_path, files):
+    for name, text in files.items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    for top in TOP_PACKAGES:
+        (tmp_path / top).mkdir(exist_ok=True)
+        (tmp_path / top / "__init__.py").touch()
+    return tmp_path
+
+
+def test_the_checker_sees_function_local_and_relative_imports(tmp_path):
+    root = _tree(tmp_path, {
+        "softsim/mesh/__init__.py": "",
+        "softsim/mesh/a.py": "def f():\n    from ...learning import model\n",
+        "softsim/solver/__init__.py": "from . import cg\n",
+        "softsim/solver/cg.py": "from .linear import x\n",
+        "softsim/solver/linear.py": "def g():\n    from .cg import y\n",
+        "softsim/body.py": "import importlib\nimportlib.import_module('softsim.apps.inchworm')\n",
+        "softsim/apps/__init__.py": "", "softsim/apps/inchworm/__init__.py": "import softsim.body\n",
+        "learning/model.py": "",
+    })
+    module_graph, package_graph = build_graphs(root)
+    assert "learning" in package_graph["softsim.mesh"]
+    assert ("softsim.solver.cg", "softsim.solver.linear") in cycles(module_graph)
+    assert violations(package_graph) == ["softsim.body (core) imports softsim.apps.inchworm (app)",
+                                         "softsim.mesh (core) imports learning (learning)"]
+    assert ("softsim.apps.inchworm", "softsim.body") in cycles(package_graph)
+
+
+def test_the_checker_leaves_out_deprecated_aliases(tmp_path):
+    root = _tree(tmp_path, {"softsim/robot/__init__.py": '"""Deprecated alias of x."""\nfrom softsim.apps.inchworm import *\n',
+                            "softsim/apps/__init__.py": "", "softsim/apps/inchworm/__init__.py": ""})
+    _, package_graph = build_graphs(root)
+    assert "softsim.robot" not in package_graph and not violations(package_graph)
+
+
+if __name__ == "__main__":
+    module_graph, package_graph = build_graphs(Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT)
+    print(format_graph(package_graph, module_graph))
