@@ -24,6 +24,7 @@ top of this file.
 """
 import importlib
 import pkgutil
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -248,13 +249,19 @@ def setup(request):
 
 # ---------------------------------------------------------------------------- coverage
 def _softsim_classes(base):
-    for info in pkgutil.walk_packages(softsim.__path__, "softsim."):
-        if info.name.startswith(("softsim.apps.experiment", "softsim.commands", "softsim.viz")):
-            continue
-        try:
-            importlib.import_module(info.name)
-        except ImportError:
-            continue
+    """Every subclass of ``base`` defined in softsim (all its modules imported but the
+    experiment pipeline, the commands and the viewers; the deprecated aliases of moved modules
+    are skipped)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for info in pkgutil.walk_packages(softsim.__path__, "softsim."):
+            if info.name.startswith(("softsim.apps.experiment", "softsim.apps.commands", "softsim.experiment",
+                                     "softsim.commands", "softsim.viz")):
+                continue
+            try:
+                importlib.import_module(info.name)
+            except ImportError:
+                continue
     found, todo = set(), [base]
     while todo:
         cls = todo.pop()
