@@ -47,7 +47,6 @@ DEPRECATED_ALIASES = frozenset({
 #: stale entry, so the list can only shrink.
 KNOWN_MODULE_CYCLES = frozenset({
     ("softsim.material", "softsim.material.base"),     # base looks models up in the package's registry
-    ("softsim.solver.cg", "softsim.solver.linear"),    # linear's registry builds cg; cg reuses linear's helpers
 })
 
 #: Package cycles that exist today (same rules as above).

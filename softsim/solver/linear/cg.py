@@ -1,7 +1,7 @@
 """Preconditioned conjugate gradients in Taichi kernels (no factorisation).
 
 :class:`CGSolver` has the interface of the direct solvers (``factorize(K_upper, pattern_id)``
-returning a :class:`~softsim.solver.linear.Factorization`), but "factorising" only copies the
+returning a :class:`~softsim.solver.linear.base.Factorization`), but "factorising" only copies the
 matrix values into persistent Taichi ndarrays and builds the (block-)Jacobi preconditioner; each
 ``solve`` runs preconditioned CG with three compiled kernels per iteration (sparse
 matrix-vector product fused with pᵀAp, the x/r/z update fused with rᵀz and rᵀr, the direction
@@ -23,8 +23,8 @@ import numpy as np
 import scipy.sparse as sp
 import taichi as ti
 
-from ..errors import SolverDivergedError
-from .linear import Factorization
+from ...errors import SolverDivergedError
+from .base import Factorization
 
 _CHUNK = 3 * 256  # rows per partial sum (a multiple of 3 so 3×3 blocks never straddle chunks)
 _arr = ti.types.ndarray()
@@ -211,6 +211,10 @@ class CGSolver:
 
     name = "cg"
 
+    @staticmethod
+    def is_available() -> bool:
+        return True
+
     def __init__(self, tolerance=1e-6, max_iterations=20000, preconditioner="block_jacobi"):
         if preconditioner not in ("block_jacobi", "jacobi"):
             raise ValueError(f"preconditioner must be 'block_jacobi' or 'jacobi', got {preconditioner!r}")
@@ -228,7 +232,7 @@ class CGSolver:
         ``indefinite`` is accepted for interface compatibility; CG still assumes K positive definite
         and stops at the first direction of non-positive curvature (see the module docstring).
         """
-        from ..backend import ensure_initialized, settings
+        from ...backend import ensure_initialized, settings
         ensure_initialized()
         dtype = np.float64 if settings()["precision"] == "float64" else np.float32
         ws = self._workspaces.get(pattern_id)

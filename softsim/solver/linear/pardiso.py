@@ -1,28 +1,16 @@
-"""Sparse linear solvers for the Newton systems K dx = b (K symmetric, upper-triangle CSR).
+"""Intel MKL PARDISO through pypardiso (the default linear solver where MKL is available).
 
-- :class:`PardisoSolver` (default where MKL is available): Intel MKL PARDISO through pypardiso.
-  The symbolic analysis (phase 11) runs once per sparsity pattern and is reused; each Newton
-  iteration only refactorises (phase 22). The Cholesky factorisation fails on an indefinite
-  matrix, so indefiniteness is detected for free.
-- :class:`ScipySolver`: SciPy's SuperLU on the full symmetric matrix (fallback; slower, and it
-  detects indefiniteness by the curvature of the solution instead of the inertia).
+The symbolic analysis (phase 11) runs once per sparsity pattern and is reused; each Newton
+iteration only refactorises (phase 22). The Cholesky factorisation fails on an indefinite
+matrix, so indefiniteness is detected for free.
 """
 import os
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
-from ..errors import SolverDivergedError
-
-
-class Factorization:
-    """Result of :meth:`factorize`: ``solve(b)`` and ``negative_eigenvalues`` (or None)."""
-
-    negative_eigenvalues = None
-
-    def solve(self, b):
-        raise NotImplementedError
+from ...errors import SolverDivergedError
+from .base import Factorization
 
 
 def _set_mkl_threads(libmkl):
@@ -47,6 +35,15 @@ class PardisoSolver:
     """
 
     name = "pardiso"
+
+    @staticmethod
+    def is_available() -> bool:
+        """Whether pypardiso and an MKL runtime can be loaded here."""
+        try:
+            import pypardiso  # noqa: F401
+        except (ImportError, OSError):
+            return False
+        return True
 
     def __init__(self):
         import pypardiso  # noqa: F401  (raises ImportError where MKL is missing)
@@ -103,36 +100,3 @@ class PardisoSolver:
 
         f.solve = solve
         return f
-
-
-class ScipySolver:
-    """SciPy SuperLU on the full symmetric matrix."""
-
-    name = "splu"
-
-    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
-        K = (K_upper + sp.triu(K_upper, 1).T).tocsc()
-        try:
-            lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A")
-        except RuntimeError as exc:
-            raise SolverDivergedError(f"SuperLU factorisation failed: {exc}") from exc
-        f = Factorization()
-        f.solve = lu.solve
-        return f
-
-
-def make_linear_solver(name: str = "auto"):
-    """``"auto"`` (PARDISO if available, else SuperLU), ``"pardiso"``, ``"splu"`` or ``"cg"``
-    (block-Jacobi preconditioned CG in Taichi kernels, :mod:`softsim.solver.cg`)."""
-    if name in ("auto", "pardiso"):
-        try:
-            return PardisoSolver()
-        except (ImportError, OSError):
-            if name == "pardiso":
-                raise
-    if name in ("auto", "splu", "scipy"):
-        return ScipySolver()
-    if name == "cg":
-        from .cg import CGSolver
-        return CGSolver()
-    raise ValueError(f"unknown linear solver {name!r}; expected 'auto', 'pardiso', 'splu' or 'cg'")

@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from _solver_helpers import cantilever
 from softsim.solver import make_linear_solver
 from softsim.solver.assembly import StiffnessAssembler
-from softsim.solver.cg import CGSolver
+from softsim.solver.linear.cg import CGSolver
 
 
 def stiffness(scene):

@@ -1,0 +1,74 @@
+"""The registry of linear solvers: name -> solver class (or any zero-argument factory).
+
+Each entry is a class with a ``name``, ``factorize`` (:class:`~.base.LinearSolver`) and a static
+``is_available()`` saying whether it can run here (PARDISO needs MKL). ``"auto"`` picks PARDISO
+where it loads, else SuperLU.
+"""
+from .cg import CGSolver
+from .pardiso import PardisoSolver
+from .splu import ScipySolver
+
+#: name -> solver class, in order of preference for ``"auto"`` (the first that loads).
+SOLVERS = {"pardiso": PardisoSolver, "splu": ScipySolver, "cg": CGSolver}
+#: other names accepted for a registered solver.
+ALIASES = {"scipy": "splu"}
+_AUTO = ("pardiso", "splu")
+
+
+def register_linear_solver(name: str, factory, replace: bool = False):
+    """Make ``make_linear_solver(name)`` return ``factory()``.
+
+    Parameters
+    ----------
+    name : str
+    factory : callable
+        Zero-argument callable (usually the class) returning an object with ``name`` and
+        ``factorize(K_upper, pattern_id=None, indefinite=False)``. An ``is_available()`` attribute,
+        if present, is consulted by :func:`available`.
+    replace : bool
+        Allow overwriting a registered name.
+    """
+    if not isinstance(name, str) or not name or name == "auto" or name in ALIASES:
+        raise ValueError(f"linear solver name must be a new non-empty string other than 'auto' and "
+                         f"{sorted(ALIASES)}, got {name!r}")
+    if name in SOLVERS and not replace:
+        raise ValueError(f"linear solver {name!r} is already registered (pass replace=True)")
+    if not callable(factory):
+        raise TypeError(f"linear solver factory for {name!r} must be callable, got {type(factory).__name__}")
+    SOLVERS[name] = factory
+
+
+def unregister_linear_solver(name: str):
+    """Remove a solver added with :func:`register_linear_solver`."""
+    SOLVERS.pop(name, None)
+
+
+def available() -> list:
+    """Names of the registered solvers that can run here (``"auto"`` always can)."""
+    return [name for name, factory in SOLVERS.items()
+            if getattr(factory, "is_available", lambda: True)()]
+
+
+def make_linear_solver(name: str = "auto"):
+    """A linear solver by name: ``"auto"`` (PARDISO if available, else SuperLU), ``"pardiso"``,
+    ``"splu"`` (alias ``"scipy"``) or ``"cg"`` (block-Jacobi preconditioned CG in Taichi kernels,
+    :mod:`softsim.solver.linear.cg`), or any name added with :func:`register_linear_solver`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name; the message lists the registered ones.
+    ImportError, OSError
+        For ``"pardiso"`` where MKL cannot be loaded.
+    """
+    if name == "auto":
+        for candidate in _AUTO:
+            try:
+                return SOLVERS[candidate]()
+            except (ImportError, OSError):
+                continue
+    key = ALIASES.get(name, name)
+    if key not in SOLVERS:
+        raise ValueError(f"unknown linear solver {name!r}; expected 'auto' or one of "
+                         f"{', '.join(repr(n) for n in SOLVERS)} (available here: {', '.join(available())})")
+    return SOLVERS[key]()
