@@ -12,7 +12,7 @@ import taichi as ti
 
 from .backend import ensure_initialized, settings
 from .errors import InvertedElementError
-from .material import MODELS, Material
+from .material import Material, get_model
 from .material.tensor import polar_rotation
 from .mesh.tetmesh import TetMesh
 
@@ -56,8 +56,9 @@ class SoftBody:
         if len(models) != 1:
             raise ValueError(f"all regions of one body must share a material model, got {sorted(models)}")
         self.model_name = models.pop()
-        self.model = MODELS[self.model_name]
-        self.allows_inversion = self.model_name == "stable_neo_hookean"
+        self.model = get_model(self.model_name)
+        # declared capabilities (softsim.material.registry), never the model's name
+        self.allows_inversion = self.model.supports_inversion
 
         n, m = mesh.n_vertices, mesh.n_tets
         self.n_vertices, self.n_tets, self.n_dofs = n, m, 3 * n
@@ -203,28 +204,13 @@ class SoftBody:
         """The element Hessians last computed, with each indefinite one projected to the nearest
         SPD matrix (negative eigenvalues clamped to zero), as an (m, 12, 12) array.
 
-        For the stable neo-Hookean model only the elements that are indefinite are
-        eigen-decomposed. With s = λ'(J − α) and singular values σ of F, ∂P/∂F has the six
-        twist/flip eigenvalues μ ± s σ_i and three scaling eigenvalues, those of the 3×3 matrix
-        A_ij = μ δ_ij + λ' ∏_{k≠i} σ_k ∏_{k≠j} σ_k + s σ_k (i ≠ j, k the third index)
-        (Smith et al. 2018, checked against a dense eigen-decomposition in the tests).
+        A model that declares ``has_analytic_eigensystem`` (the stable neo-Hookean one) tells
+        which elements are indefinite in closed form (its ``indefinite_elements``), and only those
+        are eigen-decomposed; for any other model every element is.
         """
         H = self.element_hessians_array()
-        if self.model_name == "stable_neo_hookean":
-            sig = np.linalg.svd(self.deformation_gradients(), compute_uv=False)  # (m, 3)
-            J = np.linalg.det(self.deformation_gradients())
-            sig[:, 2] *= np.sign(J)  # rotation-variant SVD: the sign of J sits on the last value
-            lp = self._lam + self._mu
-            s = lp * (J - (1.0 + self._mu / lp))
-            twist_flip_min = self._mu - np.abs(s) * np.abs(sig).max(axis=1)
-            cof = np.stack([sig[:, 1] * sig[:, 2], sig[:, 0] * sig[:, 2], sig[:, 0] * sig[:, 1]], axis=1)
-            A = lp[:, None, None] * cof[:, :, None] * cof[:, None, :]
-            A[:, [0, 1, 2], [0, 1, 2]] += self._mu[:, None]
-            for i, j, k in ((0, 1, 2), (0, 2, 1), (1, 2, 0)):
-                A[:, i, j] += s * sig[:, k]
-                A[:, j, i] += s * sig[:, k]
-            scaling_min = np.linalg.eigvalsh(A)[:, 0]
-            suspect = np.minimum(twist_flip_min, scaling_min) < 0
+        if self.model.has_analytic_eigensystem:
+            suspect = self.model.indefinite_elements(self.deformation_gradients(), self._mu, self._lam)
         else:
             suspect = np.ones(self.n_tets, dtype=bool)
         idx = np.flatnonzero(suspect)
@@ -256,7 +242,8 @@ class SoftBody:
             e = int(np.argmin(J))
             raise InvertedElementError(
                 f"{where}element {e} inverted (det F = {J[e]:.3g}) and the {self.model_name} model cannot "
-                "handle inversion; use the stable_neo_hookean model or smaller load steps")
+                "handle inversion; use a model that supports inversion (stable_neo_hookean) or smaller "
+                "load steps")
 
 
 _KERNEL_CACHE: dict = {}
@@ -264,9 +251,10 @@ _KERNEL_CACHE: dict = {}
 
 def _kernels_for(model_name: str) -> dict:
     """Compile-once Taichi kernels for a material model."""
-    if model_name in _KERNEL_CACHE:
-        return _KERNEL_CACHE[model_name]
-    model = MODELS[model_name]
+    model = get_model(model_name)
+    key = (model_name, id(model))  # a name re-registered with another model gets its own kernels
+    if key in _KERNEL_CACHE:
+        return _KERNEL_CACHE[key]
 
     arr = ti.types.ndarray()
 
@@ -343,5 +331,5 @@ def _kernels_for(model_name: str) -> dict:
                     out[base + i * 12 + k] = acc
 
     kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate)
-    _KERNEL_CACHE[model_name] = kernels
+    _KERNEL_CACHE[key] = kernels
     return kernels

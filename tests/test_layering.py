@@ -46,7 +46,6 @@ DEPRECATED_ALIASES = frozenset({
 #: of one strongly connected component. Delete an entry when its cycle is gone: the test fails on a
 #: stale entry, so the list can only shrink.
 KNOWN_MODULE_CYCLES = frozenset({
-    ("softsim.material", "softsim.material.base"),     # base looks models up in the package's registry
 })
 
 #: Package cycles that exist today (same rules as above).

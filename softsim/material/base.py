@@ -4,6 +4,8 @@ All values in SI: Young's modulus and Lamé parameters in Pa, density in kg/m³.
 """
 from dataclasses import dataclass
 
+from .registry import get_model
+
 
 @dataclass(frozen=True)
 class Material:
@@ -20,7 +22,8 @@ class Material:
     model : str
         Constitutive model: ``"stable_neo_hookean"`` (default, survives inversion) or
         ``"corotational"`` (SOFA's TetrahedronFEMForceField with ``method="polar"``:
-        the polar rotation of F, not the first-edge frame of ``method="large"``).
+        the polar rotation of F, not the first-edge frame of ``method="large"``), or any name
+        added with :func:`softsim.material.register_model`.
     """
 
     youngs_modulus: float
@@ -35,9 +38,7 @@ class Material:
             raise ValueError(f"poisson_ratio must lie in (-1, 0.5), got {self.poisson_ratio}")
         if not self.density > 0:
             raise ValueError(f"density must be > 0 kg/m^3, got {self.density}")
-        from . import MODELS
-        if self.model not in MODELS:
-            raise ValueError(f"unknown material model {self.model!r}; expected one of {sorted(MODELS)}")
+        get_model(self.model)  # ValueError naming the registered models
 
     @property
     def shear_modulus(self) -> float:

@@ -21,6 +21,11 @@ import taichi as ti
 
 from .tensor import polar_rotation
 
+#: Capabilities (see :mod:`softsim.material.registry`): det F <= 0 has no polar rotation, and
+#: there is no closed-form test for an indefinite ∂P/∂F (the SPD projection decomposes every element).
+supports_inversion = False
+has_analytic_eigensystem = False
+
 
 @ti.func
 def energy_density(F, mu, lam):

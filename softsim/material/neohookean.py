@@ -12,9 +12,15 @@ finite for inverted elements (J ≤ 0).
 
 Matrices are flattened row-major: index 3 i + j for F_ij.
 """
+import numpy as np
 import taichi as ti
 
 from .tensor import cofactor, det_hessian_add
+
+#: Capabilities (see :mod:`softsim.material.registry`): finite for inverted elements, and the
+#: eigen-system of ∂P/∂F is known in closed form (:func:`indefinite_elements`).
+supports_inversion = True
+has_analytic_eigensystem = True
 
 
 @ti.func
@@ -48,3 +54,39 @@ def stress_derivative(F, mu, lam):
             D[a, b] += lp * C[a // 3, a % 3] * C[b // 3, b % 3]
     D = det_hessian_add(D, F, lp * (J - alpha))
     return D
+
+
+def indefinite_elements(F, mu, lam):
+    """Which elements have an indefinite ∂P/∂F, from its closed-form eigen-system (NumPy).
+
+    With s = λ'(J − α) and singular values σ of F, ∂P/∂F has the six twist/flip eigenvalues
+    μ ± s σ_i and three scaling eigenvalues, those of the 3×3 matrix
+    A_ij = μ δ_ij + λ' ∏_{k≠i} σ_k ∏_{k≠j} σ_k + s σ_k (i ≠ j, k the third index)
+    (Smith et al. 2018, checked against a dense eigen-decomposition in the tests).
+
+    Parameters
+    ----------
+    F : (m, 3, 3) array
+        Deformation gradients.
+    mu, lam : (m,) arrays
+        Lamé parameters μ, λ of each element, Pa.
+
+    Returns
+    -------
+    (m,) bool array
+        True where an eigenvalue is negative.
+    """
+    sig = np.linalg.svd(F, compute_uv=False)  # (m, 3)
+    J = np.linalg.det(F)
+    sig[:, 2] *= np.sign(J)  # rotation-variant SVD: the sign of J sits on the last value
+    lp = lam + mu
+    s = lp * (J - (1.0 + mu / lp))
+    twist_flip_min = mu - np.abs(s) * np.abs(sig).max(axis=1)
+    cof = np.stack([sig[:, 1] * sig[:, 2], sig[:, 0] * sig[:, 2], sig[:, 0] * sig[:, 1]], axis=1)
+    A = lp[:, None, None] * cof[:, :, None] * cof[:, None, :]
+    A[:, [0, 1, 2], [0, 1, 2]] += mu[:, None]
+    for i, j, k in ((0, 1, 2), (0, 2, 1), (1, 2, 0)):
+        A[:, i, j] += s * sig[:, k]
+        A[:, j, i] += s * sig[:, k]
+    scaling_min = np.linalg.eigvalsh(A)[:, 0]
+    return np.minimum(twist_flip_min, scaling_min) < 0
