@@ -22,44 +22,18 @@ import scipy.sparse as sp
 
 from ..constraints.base import Component, Constraint, PotentialForce
 from ..errors import ActuationError
-from .embedding import embed_points
+from ..embedding import EmbeddedPoints
 
 
 class _CableGeometry:
     """Length of the embedded polyline and its first and second derivatives."""
 
     def __init__(self, mesh, points, pull_point, eyelet_radius=0.0):
-        tets, w = embed_points(mesh, points, what="cable point")
-        p = len(points)
-        rows = [np.repeat(np.arange(p), 4)]
-        cols = [mesh.tets[tets].ravel()]
-        vals = [w.ravel()]
-        radius = np.broadcast_to(np.asarray(eyelet_radius, float), (p,))
-        if np.any(radius > 0):
-            # spread each eyelet over the material within its radius (weights 1 - d/r, as much in
-            # total as the barycentric part), so its force does not concentrate on one tet
-            d = np.linalg.norm(mesh.vertices[None, :, :] - points[:, None, :], axis=2)   # (p, n)
-            j, v = np.nonzero(d < radius[:, None])
-            radial = 1.0 - d[j, v] / radius[j]
-            radial /= np.bincount(j, radial, minlength=p)[j]
-            rows.append(j), cols.append(v), vals.append(radial)
-        rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
-        self.vertices, inv = np.unique(cols, return_inverse=True)
-        self.A = np.zeros((p, len(self.vertices)))  # points = A @ vertex positions
-        np.add.at(self.A, (rows, inv.ravel()), vals)
-        self.A /= self.A.sum(axis=1, keepdims=True)
-        if np.any(radius > 0):
-            # the smallest change of the weights that makes them reproduce linear fields
-            # (Σ w = 1, Σ w X = P), so the points follow rigid motions of the body exactly
-            X = mesh.vertices[self.vertices]
-            for j in range(p):
-                nz = np.flatnonzero(self.A[j])
-                M = np.vstack([np.ones(len(nz)), X[nz].T])              # (4, k)
-                b = np.concatenate([[1.0], points[j]])
-                self.A[j, nz] += M.T @ np.linalg.lstsq(M @ M.T, b - M @ self.A[j, nz], rcond=None)[0]
-        self.dofs = (3 * self.vertices[:, None] + np.arange(3)).ravel()
+        self.embedding = EmbeddedPoints(mesh, points, radius=eyelet_radius, what="cable point")
+        # points = A @ vertex positions (A: the embedding's weights)
+        self.vertices, self.A, self.dofs = self.embedding.vertices, self.embedding.weights, self.embedding.dofs
         self.pull_point = None if pull_point is None else np.asarray(pull_point, float)
-        self._A3 = sp.csr_matrix(np.kron(self.A, np.eye(3)))  # (3p, 3k)
+        self._A3 = self.embedding.local_matrix  # (3p, 3k)
 
     def points(self, x):
         return self.A @ x[self.vertices]
