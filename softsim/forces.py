@@ -37,8 +37,15 @@ class Gravity(PotentialForce):
     def gradient(self, x):
         return self._dofs, -self._force()
 
-    def set_load_fraction(self, fraction):
-        self.acceleration = self._committed + fraction * (self._target - self._committed)
+    def control_values(self, which="applied"):
+        return {"acceleration": {"applied": self.acceleration, "requested": self._target,
+                                 "committed": self._committed}[which].copy()}
+
+    def set_control_values(self, values, which="requested"):
+        if which == "requested":
+            self.set(values["acceleration"])
+        else:
+            self.acceleration = _vector(values["acceleration"], "gravity acceleration")
 
     def commit(self):
         self._committed = self.acceleration.copy()
@@ -86,8 +93,14 @@ class PointLoad(PotentialForce):
     def gradient(self, x):
         return self._dofs, -self.force.ravel()
 
-    def set_load_fraction(self, fraction):
-        self.force = self._committed + fraction * (self._target - self._committed)
+    def control_values(self, which="applied"):
+        return {"force": {"applied": self.force, "requested": self._target, "committed": self._committed}[which].copy()}
+
+    def set_control_values(self, values, which="requested"):
+        if which == "requested":
+            self.set(values["force"])
+        else:
+            self.force = self._forces(values["force"])
 
     def commit(self):
         self._committed = self.force.copy()

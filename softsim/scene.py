@@ -10,6 +10,7 @@ import numpy as np
 
 from .constraints.base import Component, Constraint, Dirichlet, PotentialForce
 from .forces import Gravity
+from .state import Control, scene_control, scene_state, set_scene_control, set_scene_state
 
 
 class Scene:
@@ -30,6 +31,10 @@ class Scene:
         self.gravity = None
         self.solver_options = solver_options
         self._static = None
+        #: Vertex velocities (n, 3) m/s set by an integrator (None: quasi-static), and the
+        #: simulated time in s: with the positions and multipliers they make :meth:`state`.
+        self.velocities = None
+        self.time = 0.0
         if gravity is not None:
             self.gravity = self.add(Gravity(gravity))
 
@@ -77,9 +82,28 @@ class Scene:
 
     # ------------------------------------------------------------------ load stepping, state
     def set_load_fraction(self, fraction: float):
-        """Apply ``fraction`` in [0, 1] of every change requested since the last commit."""
-        for c in self.components:
-            c.set_load_fraction(fraction)
+        """Apply ``fraction`` in [0, 1] of every change requested since the last commit:
+        ``Control.lerp(committed, requested, fraction)`` applied (:mod:`softsim.state`)."""
+        self.set_control(Control.lerp(self.control("committed"), self.control("requested"), fraction), "applied")
+
+    def state(self):
+        """Everything a solve or a time step changes, as a :class:`~softsim.state.SimState`:
+        positions, velocities, every constraint's multiplier and active flag, time."""
+        return scene_state(self)
+
+    def set_state(self, state):
+        """Put back a :class:`~softsim.state.SimState` (from :meth:`state` or a checkpoint)."""
+        set_scene_state(self, state)
+
+    def control(self, which: str = "applied"):
+        """Every actuation as a :class:`~softsim.state.Control`: ``"applied"`` (what the solver
+        uses now), ``"requested"`` (asked for since the last commit) or ``"committed"``."""
+        return scene_control(self, which)
+
+    def set_control(self, control, which: str = "requested"):
+        """Request a :class:`~softsim.state.Control` for the next solve (``"applied"``: change
+        only what the solver uses now, as load stepping does)."""
+        set_scene_control(self, control, which)
 
     def commit(self):
         """Record every component's current settings as converged."""
@@ -87,17 +111,13 @@ class Scene:
             c.commit()
 
     def snapshot(self):
-        """Everything a solve changes: the positions and every component's solver state
-        (multipliers and active sets of the constraints, in both control modes of a cable).
-        :meth:`restore` puts it back."""
-        return self.body.positions, tuple((c, c.solver_state()) for c in self.components)
+        """Everything a solve changes (the solvers' name for :meth:`state`): a
+        :class:`~softsim.state.SimState`. :meth:`restore` puts it back."""
+        return self.state()
 
     def restore(self, snapshot):
-        """Undo a solve attempt: restore a value returned by :meth:`snapshot`."""
-        positions, states = snapshot
-        self.body.positions = positions
-        for c, state in states:
-            c.set_solver_state(state)
+        """Undo a solve attempt: restore a value returned by :meth:`snapshot` (:meth:`set_state`)."""
+        self.set_state(snapshot)
 
     @property
     def static_solver(self):

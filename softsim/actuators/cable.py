@@ -230,12 +230,26 @@ class Cable(Component):
         length without a constraint that sits exactly on its activation boundary."""
         self.set_tension(0.0)
 
-    def set_load_fraction(self, fraction):
+    def control_values(self, which="applied"):
+        """``mode`` and the setting of that mode (``shortening`` m or ``tension`` N)."""
         if self.mode == "displacement":
-            self._shortening = self._committed_shortening + fraction * (
-                self._target_shortening - self._committed_shortening)
+            return {"mode": self.mode, "shortening": {"applied": self._shortening, "requested": self._target_shortening,
+                                                      "committed": self._committed_shortening}[which]}
+        return {"mode": self.mode, "tension": {"applied": self._tension, "requested": self._target_tension,
+                                               "committed": self._committed_tension}[which]}
+
+    def set_control_values(self, values, which="requested"):
+        mode = values["mode"]
+        if mode not in ("displacement", "force"):
+            raise ActuationError(f"{self.name}: unknown control mode {mode!r} (displacement or force)")
+        if which == "requested":
+            self.set_shortening(values["shortening"]) if mode == "displacement" else self.set_tension(values["tension"])
+        elif mode != self.mode:
+            raise ActuationError(f"{self.name}: load stepping cannot switch the control mode")
+        elif mode == "displacement":
+            self._shortening = float(values["shortening"])
         else:
-            self._tension = self._committed_tension + fraction * (self._target_tension - self._committed_tension)
+            self._tension = float(values["tension"])
 
     def commit(self):
         self._committed_shortening = self._target_shortening = self._shortening

@@ -18,12 +18,19 @@ converged solve the solver calls ``commit()``. Loads (gravity, point loads, cabl
 from zero when a component is created, so the first solve ramps them from no load; prescribed
 quantities (cable shortening, fixed-region targets) ramp from their committed values.
 
+Control: a component's settings are returned by ``control_values(which)`` and set by
+``set_control_values(values, which)`` (the entries of :class:`softsim.state.Control`); the base
+class's ``set_load_fraction`` interpolates them with the one ramp
+:func:`softsim.state.lerp_values`, so components only say what their settings are.
+
 Solver state: what a solve writes into a component besides the positions (a constraint's
 multiplier and active flag) is returned by ``solver_state()`` and put back by
 ``set_solver_state(state)``; :meth:`softsim.scene.Scene.snapshot` collects it for every component,
 so a failed solve attempt can be undone completely.
 """
 import numpy as np
+
+from ..state import lerp_values
 
 
 class Component:
@@ -36,7 +43,24 @@ class Component:
         self.body = body
 
     def set_load_fraction(self, fraction: float):
-        """Apply ``fraction`` of the change requested since the last commit (load stepping)."""
+        """Apply ``fraction`` of the change requested since the last commit (load stepping): the
+        one ramp :func:`softsim.state.lerp_values` between :meth:`control_values` ``"committed"``
+        and ``"requested"``."""
+        requested = self.control_values("requested")
+        if requested is not None:
+            self.set_control_values(lerp_values(self.control_values("committed"), requested, fraction), "applied")
+
+    def control_values(self, which: str = "applied"):
+        """The component's settings as a dict of numbers / arrays / switches (its entry of
+        :class:`softsim.state.Control`): ``"applied"`` (what the solver uses now), ``"requested"``
+        (asked for since the last commit) or ``"committed"`` (at the last converged solve);
+        None for a component without settings."""
+        return None
+
+    def set_control_values(self, values: dict, which: str = "requested"):
+        """Set the values returned by :meth:`control_values`: ``"requested"`` as the component's
+        setters do (a load-stepped solve ramps there from the committed values), ``"applied"``
+        only what the solver uses now (load stepping)."""
 
     def commit(self):
         """Record the current settings as converged."""

@@ -67,8 +67,18 @@ class FixedRegion(Dirichlet):
         self._requested = targets.copy()
         self.targets = targets.copy()
 
-    def set_load_fraction(self, fraction):
-        self.targets = self._committed + fraction * (self._requested - self._committed)
+    def control_values(self, which="applied"):
+        targets = {"applied": self.targets, "requested": self._requested, "committed": self._committed}[which]
+        return {"enabled": self.enabled, "targets": np.array(targets, float)}
+
+    def set_control_values(self, values, which="requested"):
+        targets = np.asarray(values["targets"], float).reshape(len(self.vertices), 3)
+        if which == "requested":
+            if bool(values["enabled"]) and not self.enabled:   # a switched-on region ramps from here
+                self._committed = self.body.positions[self.vertices]
+            self._requested = targets.copy()
+        self.targets = targets.copy()
+        self.enabled = bool(values["enabled"])
 
     def commit(self):
         self._committed = self._requested = self.targets.copy()

@@ -171,9 +171,10 @@ class ImplicitEuler:
     Attributes
     ----------
     velocities : (n, 3) ndarray
-        Vertex velocities in m/s (starts at zero).
+        Vertex velocities in m/s (starts at zero), kept in the scene's state.
     time : float
-        Simulated time in s.
+        Simulated time in s, kept in the scene's state (:meth:`Scene.state`, :meth:`Scene.set_state`
+        save and restore both).
     steps : int
         Steps taken.
     """
@@ -203,6 +204,26 @@ class ImplicitEuler:
         scene.velocities = self.velocities
         self.time = 0.0
         self.steps = 0
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """Vertex velocities, (n, 3) m/s: the scene's (``scene.velocities``, part of
+        :meth:`Scene.state <softsim.scene.Scene.state>`; zero if the scene has none)."""
+        v = self.scene.velocities
+        return np.zeros((self.body.n_vertices, 3)) if v is None else v
+
+    @velocities.setter
+    def velocities(self, value):
+        self.scene.velocities = value
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s: the scene's (``scene.time``, part of its state)."""
+        return self.scene.time
+
+    @time.setter
+    def time(self, value):
+        self.scene.time = float(value)
 
     def set_velocities(self, velocities):
         """Set the vertex velocities, (n, 3) m/s."""

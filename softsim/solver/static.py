@@ -5,6 +5,7 @@ import time
 import numpy as np
 
 from ..errors import InvertedElementError, SolverDivergedError
+from ..state import Control
 from .newton import Newton
 from .result import SolveResult
 
@@ -60,9 +61,11 @@ class StaticSolver:
         total = SolveResult(load_steps=0)
         done, step, halvings = 0.0, 0.5, 0
         scene.restore(start)
+        # the one ramp: Control.lerp from the committed to the requested control
+        committed, requested = scene.control("committed"), scene.control("requested")
         while done < 1.0:
             target = min(1.0, done + step)
-            scene.set_load_fraction(target)
+            scene.set_control(Control.lerp(committed, requested, target), "applied")
             saved = scene.snapshot()
             try:
                 r = self.newton.minimize(where)
@@ -71,7 +74,7 @@ class StaticSolver:
                 scene.restore(saved)
                 halvings += 1
                 if halvings > self.max_load_halvings:
-                    scene.set_load_fraction(done)
+                    scene.set_control(Control.lerp(committed, requested, done), "applied")
                     raise SolverDivergedError(
                         f"{where}no convergence even with load increments of {step:.3g} "
                         f"(reached {done:.1%} of the load): {exc}", history) from exc

@@ -8,14 +8,20 @@ the format of :mod:`learning.data`. While it runs, three files hold the work in 
     the CSV rows so far, appended in chunks of ``chunk_steps`` rows, each chunk flushed and
     fsync'ed;
 ``NAME.ckpt``
-    an NPZ written atomically (temporary file + ``os.replace``) after every flushed chunk: the
-    robot's full checkpoint (:meth:`get_checkpoint`), the number of rows and bytes of the part
-    file it belongs to, and the fingerprint of the spec.
+    an NPZ of plain arrays (loads without pickle) written atomically (temporary file +
+    ``os.replace``) after every flushed chunk: the robot's full checkpoint
+    (:meth:`get_checkpoint`; for the inchworm its scene's :class:`~softsim.state.SimState` and
+    :class:`~softsim.state.Control`), the number of rows and bytes of the part file it belongs
+    to, and the fingerprint of the spec.
 
 Running the same collection again (after ``kill -9``, a power cut or a simulator failure)
 verifies the fingerprint, truncates the part file to the checkpoint's byte count, restores the
-robot and continues; because the robot restores bit-exactly and the policies are pure functions
-of (settings, state, history), the finished file is byte-identical to an uninterrupted run.
+robot, checks that the restored checkpoint **equals** the saved one
+(:func:`softsim.state.checkpoint_difference`: states and controls compared as values, bit for
+bit) and continues. The checkpoint is the robot's whole state (everything a step reads), so
+equal states give equal steps, and the policies are pure functions of (settings, state,
+history): the finished file is byte-identical to an uninterrupted run. A checkpoint the robot
+cannot restore (written by an older softsim) starts that trajectory afresh, with a warning.
 When the last row is written, the JSON sidecar is written atomically and the part file is
 renamed to ``NAME.csv`` (the completion marker); the checkpoint is removed.
 
@@ -50,6 +56,7 @@ from ... import __version__
 from ...errors import ConfigError, SoftsimError
 from ...io.atomic import atomic_write, fsync_dir
 from ...progress import progress_bar
+from ...state import checkpoint_difference
 from ...units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
 from .policies import POLICIES, make_policy
 from .robots import make_robot
@@ -432,7 +439,6 @@ class _Collector:
                 history = Trajectory(self.inputs[:k], self.states[:k + 1])
                 l1, l2 = self._policy_input(policy, k, history)
                 closes_chunk = (k + 1) % spec.chunk_steps == 0
-                before = _copy_checkpoint(robot) if closes_chunk else None
                 tic = time.perf_counter()
                 try:
                     result = robot.step(mm_to_m(l1), mm_to_m(l2))
@@ -454,7 +460,7 @@ class _Collector:
                 bar.update(1)
                 if closes_chunk:
                     self._write(fh, buffer)
-                    self._save_checkpoint(robot, k + 1, fh.tell(), before)
+                    self._save_checkpoint(robot, k + 1, fh.tell())
             steps = spec.steps if stopped is None else stopped["at_step"]
             buffer.append(format_csv_row(steps, None, None, *self.states[steps]))
             self._write(fh, buffer)
@@ -504,48 +510,24 @@ class _Collector:
             os.fsync(fh.fileno())
         state = saved.pop("meta__state")
         robot_ckpt = {k[len("robot__"):]: v for k, v in saved.items() if k.startswith("robot__")}
-        previous = {k[len("prev__"):]: v for k, v in saved.items() if k.startswith("prev__")}
         self._load_rows(part, rows)
-        if previous:
-            self._verify_replay(robot, policy, rows, previous, robot_ckpt)
-        robot.set_checkpoint(robot_ckpt)
+        try:
+            robot.set_checkpoint(robot_ckpt)
+        except (KeyError, ValueError) as exc:  # e.g. a checkpoint written by an older softsim
+            _warn(f"{ckpt}: the robot cannot restore this checkpoint ({exc}); starting {self.spec.name!r} afresh")
+            return None
+        # the resume guarantee: the restored state equals the saved one, value for value
+        difference = checkpoint_difference(robot_ckpt, robot.get_checkpoint())
+        if difference is not None:
+            raise CollectionError(
+                f"trajectory {self.spec.name!r}: the robot does not resume bit-exactly: its restored checkpoint "
+                f"differs from the saved one ({difference}), so a resumed file would not equal an uninterrupted "
+                f"one; delete {part} and {ckpt} to collect {self.spec.name!r} afresh")
         self.states[rows] = _state_mm_deg(robot.state())
         if not np.array_equal(self.states[rows], state):
             raise CollectionError(f"{ckpt}: the restored robot state {self.states[rows]} differs from the "
                                   f"saved one {state}; the robot checkpoint does not restore exactly")
         return rows
-
-    def _verify_replay(self, robot, policy, rows, previous, expected):
-        """Re-simulate the last step before the checkpoint from its own checkpoint.
-
-        Both the policy's input and the robot's full checkpoint after the step must come out
-        bit-identical to what was recorded; otherwise a resumed file would differ from an
-        uninterrupted run, and the collection stops with a clear error instead.
-        """
-        from learning.data import Trajectory
-
-        k = rows - 1
-        name, part = self.spec.name, self.files["part"]
-        l1, l2 = self._policy_input(policy, k, Trajectory(self.inputs[:k], self.states[:k + 1]))
-        if (l1, l2) != tuple(self.inputs[k]):
-            raise CollectionError(f"{part}: the policy now chooses ({l1}, {l2}) mm at step {k} where the file "
-                                  f"has {tuple(self.inputs[k])}; the partial file cannot be resumed exactly")
-        robot.set_checkpoint(previous)
-        try:
-            robot.step(mm_to_m(l1), mm_to_m(l2))
-        except SoftsimError as exc:
-            raise CollectionError(f"trajectory {name!r}: re-simulating step {k} to verify the checkpoint "
-                                  f"failed ({type(exc).__name__}: {exc})") from exc
-        replayed = robot.get_checkpoint()
-        worst = max((float(np.max(np.abs(np.asarray(replayed[key], float) - np.asarray(expected[key], float))))
-                     if np.shape(replayed[key]) == np.shape(expected[key]) else float("inf")
-                     for key in expected), default=0.0)
-        if set(replayed) != set(expected) or worst != 0.0:
-            raise CollectionError(
-                f"trajectory {name!r}: the robot does not resume bit-exactly: re-simulating step {k} from its "
-                f"checkpoint differs from the recorded run by up to {worst:.3g} (checkpoint units), so a resumed "
-                f"file would not equal an uninterrupted one; delete {part} and {self.files['ckpt']} to collect "
-                f"{name!r} afresh")
 
     def _load_rows(self, part, rows):
         """Read the first ``rows`` rows of the part file back into ``inputs``/``states``."""
@@ -570,10 +552,8 @@ class _Collector:
         fh.flush()
         os.fsync(fh.fileno())
 
-    def _save_checkpoint(self, robot, rows, size, before_last_step=None):
+    def _save_checkpoint(self, robot, rows, size):
         arrays = {f"robot__{k}": np.asarray(v) for k, v in robot.get_checkpoint().items()}
-        if before_last_step is not None:  # lets a resume verify that restore + step is exact
-            arrays.update({f"prev__{k}": v for k, v in before_last_step.items()})
         arrays.update(meta__rows=np.array(rows), meta__bytes=np.array(size),
                       meta__fingerprint=np.array(self.spec.fingerprint()),
                       meta__state=self.states[rows].copy())
@@ -611,10 +591,6 @@ class _Collector:
             raise CollectionError(f"trajectory {self.spec.name!r}: the policy chose l1={l1}, l2={l2} mm at "
                                   f"step {k}, outside [{lo}, {hi}] mm")
         return l1, l2
-
-
-def _copy_checkpoint(robot) -> dict:
-    return {k: np.array(v, copy=True) for k, v in robot.get_checkpoint().items()}
 
 
 def _check_finished(spec, files):

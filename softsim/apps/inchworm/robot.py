@@ -41,6 +41,7 @@ from ...material import Material
 from .body import (InchwormBodyParams, cable_path_mm, front_box_mm, make_inchworm_mesh,
                                   rear_box_mm)
 from ...scene import Scene
+from ...state import Control, SimState
 from ...units import MM, wrap_radians
 from .pose import rigid_fit, yaw_of, yaw_rotation
 
@@ -259,7 +260,7 @@ class Inchworm:
 
     def _build_library(self):
         """Solve the library's ``warm_start_grid``² pulled shapes; returns ``(grid m, shapes m)``."""
-        saved = self.body.positions
+        saved = self._save()
         n = max(2, int(self.params.warm_start_grid))
         grid = np.linspace(0.0, self.params.max_shortening_mm * MM, n)
         shapes = np.zeros((n, n) + self.mesh.vertices.shape)
@@ -271,7 +272,7 @@ class Inchworm:
                 self.cables[1].set_shortening(grid[j])
                 self.scene.solve_static(f"warm-start library ({grid[i] / MM:.1f}, {grid[j] / MM:.1f}) mm: ")
                 shapes[i, j] = self.body.positions
-        self._restore(saved)  # positions and the fixed boxes' targets
+        self._load(saved)  # the scene's state and control as they were
         return grid, shapes
 
     def _library_key(self) -> str:
@@ -347,28 +348,20 @@ class Inchworm:
         for name, value in (("l1", l1), ("l2", l2)):
             if not np.isfinite(value) or value < 0 or value > self.cables[0].max_shortening:
                 raise ActuationError(f"{name} = {value / MM:.4g} mm outside [0, {self.params.max_shortening_mm}] mm")
-        before = self.body.positions
+        before = self._save()
         info = {"phases": {}, "frames": {} if record else None}
         t_step = time.perf_counter()
         try:
             self._gait(float(l1), float(l2), info)
         except SolverDivergedError as exc:
-            self._restore(before)
+            self._load(before)
             raise ActuationError(f"the body cannot reach cable shortenings l1 = {l1 / MM:.3f} mm, "
                                  f"l2 = {l2 / MM:.3f} mm: {exc}") from exc
         except BaseException:
-            self._restore(before)
+            self._load(before)
             raise
         info["time"] = time.perf_counter() - t_step
         return StepResult(self.state(), info)
-
-    def _restore(self, positions):
-        self.body.positions = positions
-        self.front.enable()
-        self.rear.disable()
-        for cable in self.cables:
-            cable.release()
-            cable.commit()
 
     def _solve(self, phase, info):
         t0 = time.perf_counter()
@@ -461,15 +454,47 @@ class Inchworm:
         return total
 
     # ------------------------------------------------------------------ checkpoints
+    def _save(self):
+        """The scene's :class:`~softsim.state.SimState` and :class:`~softsim.state.Control`."""
+        return self.scene.state(), self.scene.control()
+
+    def _load(self, saved):
+        """Put back a value of :meth:`_save`: the control (requested and committed, as after a
+        converged solve), then the state (positions, velocities, multipliers, time)."""
+        state, control = saved
+        if state.velocities is not None:
+            self._integrator()  # created first: a new integrator starts the scene at rest
+        self.scene.set_control(control)
+        self.scene.commit()
+        self.scene.set_state(state)
+
     def get_checkpoint(self) -> dict:
-        """Everything needed to continue bit-exactly: positions (and velocities if dynamic)."""
-        ck = {"positions": self.body.positions}
+        """Everything needed to continue bit-exactly, as plain arrays (an NPZ loads it without
+        pickle): the scene's :class:`~softsim.state.SimState` (``state__*``: positions, velocities
+        in dynamic mode, the cables' multipliers, time) and :class:`~softsim.state.Control`
+        (``control__*``: cable modes and settings, the fixed boxes' switches and targets, gravity),
+        and the gait's own bookkeeping (``gait__integrator_steps`` in dynamic mode). Between
+        steps every setting is committed, so this is the robot's whole state; the warm-start
+        library is a function of the parameters."""
+        state, control = self._save()
+        ck = {**state.to_arrays("state__"), **control.to_arrays("control__")}
         if self._dynamics is not None:
-            ck["velocities"] = np.asarray(self._dynamics.velocities).copy()
+            ck["gait__integrator_steps"] = np.array(self._dynamics.steps)
         return ck
 
     def set_checkpoint(self, checkpoint: dict):
-        """Restore a state saved by :meth:`get_checkpoint`."""
-        self._restore(np.asarray(checkpoint["positions"], float))
-        if "velocities" in checkpoint:
-            self._integrator().set_velocities(checkpoint["velocities"])
+        """Restore a checkpoint of :meth:`get_checkpoint`: afterwards ``scene.state()`` and
+        ``scene.control()`` equal the saved values and ``get_checkpoint()`` the saved arrays.
+
+        Raises
+        ------
+        ValueError
+            If the checkpoint holds no simulation state (``state__positions``) or does not fit
+            this robot's scene.
+        """
+        if "state__positions" not in checkpoint:
+            raise ValueError(f"not an inchworm checkpoint: no simulation state (state__positions) among "
+                             f"{sorted(checkpoint)}")
+        self._load((SimState.from_arrays(checkpoint, "state__"), Control.from_arrays(checkpoint, "control__")))
+        if "gait__integrator_steps" in checkpoint:
+            self._integrator().steps = int(checkpoint["gait__integrator_steps"])

@@ -1,0 +1,212 @@
+"""`SimState` and `Control`: the scene's state and actuation as values that compare exactly, one
+save/restore (``scene.state()`` / ``scene.set_state()``), and one load-stepping ramp
+(``Control.lerp``)."""
+import dataclasses
+import io
+import pickle
+
+import numpy as np
+import pytest
+
+from softsim.actuators import Cable
+from softsim.body import SoftBody
+from softsim.constraints import FixedBox
+from softsim.forces import PointLoad
+from softsim.material import Material
+from softsim.mesh import beam_mesh
+from softsim.scene import Scene
+from softsim.solver.implicit import ImplicitEuler
+from softsim.state import Control, SimState, checkpoint_difference, lerp_values
+
+
+def _cable_bar(max_iterations=30, gravity=None):
+    """A 100 mm bar clamped at x = 0 with a cable along its lower edge."""
+    mesh = beam_mesh(0.1, 0.02, 0.02, 10, 2)
+    scene = Scene(SoftBody(mesh, Material(1e5, 0.4, 1000.0)), gravity=gravity, max_iterations=max_iterations)
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1), name="clamp"))
+    pts = np.column_stack([np.linspace(0.095, 0.005, 7), np.full(7, 0.006), np.full(7, -0.006)])
+    cable = scene.add(Cable(pts, name="cable"))
+    return scene, cable
+
+
+@pytest.fixture
+def solved():
+    scene, cable = _cable_bar(gravity=(0.0, 0.0, -9.81))
+    load = scene.add(PointLoad([5], (0.0, 0.01, 0.0)))
+    cable.set_shortening(0.004)
+    scene.solve_static()
+    return scene, cable, load
+
+
+# ------------------------------------------------------------------ SimState
+def test_state_holds_positions_velocities_every_multiplier_and_time(solved):
+    scene, cable, _ = solved
+    s = scene.state()
+    assert np.array_equal(s.positions, scene.positions)
+    assert s.velocities is None and s.time == 0.0          # a quasi-static scene has no velocities
+    assert dict(s.multipliers) == {"2-cable": cable._constraint.multiplier} and cable.tension > 0
+    assert dict(s.active) == {"2-cable": True}
+
+
+def test_save_perturb_restore_gives_an_equal_state(solved):
+    scene, cable, _ = solved
+    saved = scene.state()
+    scene.body.positions = scene.positions + 1e-4
+    cable._constraint.multiplier, cable._constraint.active = 123.0, False
+    scene.velocities, scene.time = np.ones((scene.body.n_vertices, 3)), 7.0
+    assert scene.state() != saved
+    scene.set_state(saved)
+    assert scene.state() == saved
+    assert cable._constraint.multiplier == saved.multipliers["2-cable"] and cable._constraint.active
+
+
+def test_state_equality_is_bit_for_bit(solved):
+    scene, _, _ = solved
+    s = scene.state()
+    x = np.array(s.positions)
+    x[3, 1] = np.nextafter(x[3, 1], np.inf)                  # one ulp
+    t = s.replace(positions=x)
+    assert t != s and "positions differ by up to" in s.difference(t)
+    assert s.replace(time=1e-300) != s
+    assert s.replace(multipliers={"2-cable": np.nextafter(s.multipliers["2-cable"], 0)}) != s
+    assert s.replace(velocities=np.zeros_like(x)) != s
+    assert SimState(np.array(s.positions), None, dict(s.multipliers), dict(s.active), 0.0) == s
+
+
+def test_a_state_is_a_frozen_value(solved):
+    scene, _, _ = solved
+    s = scene.state()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.time = 1.0
+    with pytest.raises(ValueError):
+        s.positions[0, 0] = 1.0                             # read-only
+    with pytest.raises(TypeError):
+        s.multipliers["2-cable"] = 0.0
+    scene.body.positions = scene.positions + 1e-3            # the scene moves on, the value does not
+    assert not np.array_equal(s.positions, scene.positions)
+    with pytest.raises(TypeError):
+        hash(s)
+
+
+def test_state_and_control_survive_npz_without_pickle_and_pickle(solved):
+    scene, _, _ = solved
+    scene.velocities, scene.time = np.full((scene.body.n_vertices, 3), 0.25), 0.125
+    s, c = scene.state(), scene.control()
+    buf = io.BytesIO()
+    np.savez(buf, **s.to_arrays(), **c.to_arrays())
+    buf.seek(0)
+    with np.load(buf, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    assert SimState.from_arrays(arrays) == s and Control.from_arrays(arrays) == c
+    assert checkpoint_difference({**s.to_arrays(), **c.to_arrays()}, arrays) is None
+    assert pickle.loads(pickle.dumps(s)) == s and pickle.loads(pickle.dumps(c)) == c
+
+
+def test_set_state_refuses_a_state_of_another_scene(solved):
+    scene, _, _ = solved
+    s = scene.state()
+    with pytest.raises(ValueError, match="the state has 3 vertices"):
+        scene.set_state(SimState(np.zeros((3, 3))))
+    with pytest.raises(ValueError, match=r"constraints \[\] do not match the scene's \['2-cable'\]"):
+        scene.set_state(s.replace(multipliers={}, active={}))
+    with pytest.raises(ValueError, match="velocities must have the positions' shape"):
+        s.replace(velocities=np.zeros((2, 3)))
+    with pytest.raises(TypeError, match="expected a SimState"):
+        scene.set_state(s.positions)
+
+
+# ------------------------------------------------------------------ Control
+def test_control_holds_every_actuation(solved):
+    scene, cable, load = solved
+    c = scene.control()
+    assert list(c) == ["0-Gravity", "1-clamp", "2-cable", "3-PointLoad"]
+    assert np.array_equal(c["0-Gravity"]["acceleration"], [0.0, 0.0, -9.81])
+    assert c["1-clamp"]["enabled"] is True and c["1-clamp"]["targets"].shape == (len(scene.components[1].vertices), 3)
+    assert dict(c["2-cable"]) == {"mode": "displacement", "shortening": 0.004}
+    assert np.array_equal(c["3-PointLoad"]["force"], [[0.0, 0.01, 0.0]])
+    cable.set_tension(0.5)
+    assert dict(scene.control()["2-cable"]) == {"mode": "force", "tension": 0.5}
+
+
+def test_set_control_requests_the_saved_actuation(solved):
+    scene, cable, load = solved
+    saved = scene.control()
+    cable.set_tension(0.3)
+    scene.gravity.set((0.0, -1.0, 0.0))
+    load.set((1.0, 0.0, 0.0))
+    scene.components[1].disable()
+    assert scene.control() != saved and "0-Gravity acceleration" in saved.difference(scene.control())
+    scene.set_control(saved)
+    assert scene.control() == saved == scene.control("requested")
+    scene.solve_static()
+    assert scene.control() == saved == scene.control("committed")
+
+
+def test_lerp_is_exact_at_zero_and_one_and_ramps_numbers_only():
+    committed = Control({"a": {"x": 1.0, "v": np.array([1.0, -3.0]), "mode": "force", "on": False}})
+    requested = Control({"a": {"x": 1e-20, "v": np.array([1e-20, 2.0]), "mode": "displacement", "on": True}})
+    assert 1.0 + 1.0 * (1e-20 - 1.0) != 1e-20                 # c + s(r - c) at s = 1 is not r
+    assert Control.lerp(committed, requested, 1.0) == requested
+    at0 = Control.lerp(committed, requested, 0.0)
+    assert np.array_equal(at0["a"]["v"], committed["a"]["v"]) and at0["a"]["x"] == 1.0
+    assert at0["a"]["mode"] == "displacement" and at0["a"]["on"] is True   # switches do not ramp
+    half = Control.lerp(committed, requested, 0.5)
+    assert half["a"]["x"] == 1.0 + 0.5 * (1e-20 - 1.0)
+    assert np.array_equal(half["a"]["v"], [1.0 + 0.5 * (1e-20 - 1.0), -0.5])
+    with pytest.raises(ValueError, match=r"load fraction must be in \[0, 1\]"):
+        lerp_values({"x": 0.0}, {"x": 1.0}, 1.5)
+    with pytest.raises(ValueError, match="different components"):
+        Control.lerp(committed, Control({}), 0.5)
+
+
+def test_load_stepping_ramps_with_control_lerp_and_reaches_the_direct_answer(monkeypatch):
+    """5 Newton iterations cannot pull the cable 20 mm at once: the solve is retried in
+    increments, each a ``Control.lerp`` of the committed and requested controls; it ends exactly
+    at the requested control, at the equilibrium a solve with 100 iterations finds."""
+    direct, cable = _cable_bar(max_iterations=100)
+    cable.set_shortening(0.02)
+    assert direct.solve_static().converged
+    scene, cable = _cable_bar(max_iterations=5)
+    cable.set_shortening(0.02)
+    requested = scene.control()
+    fractions = []
+    real = Control.lerp
+
+    def recording(committed, requested_, fraction):
+        fractions.append(fraction)
+        return real(committed, requested_, fraction)
+
+    monkeypatch.setattr(Control, "lerp", staticmethod(recording))
+    result = scene.solve_static()
+    assert result.converged and result.load_steps > 1
+    assert fractions[-1] == 1.0 and len(fractions) >= result.load_steps and 0 < fractions[0] < 1
+    assert scene.control() == requested == scene.control("committed")
+    scale = np.abs(direct.displacements).max()
+    assert np.abs(scene.positions - direct.positions).max() < 1e-7 * scale
+    assert cable.tension == pytest.approx(direct.components[1].tension, rel=1e-6)
+
+
+def test_a_component_ramps_with_the_same_lerp(solved):
+    scene, cable, load = solved
+    load.set((0.0, 0.03, 0.0))
+    load.set_load_fraction(0.5)
+    assert np.array_equal(load.force, lerp_values({"force": np.array([[0.0, 0.01, 0.0]])},
+                                                  {"force": np.array([[0.0, 0.03, 0.0]])}, 0.5)["force"])
+    load.set_load_fraction(1.0)
+    assert np.array_equal(load.force, [[0.0, 0.03, 0.0]])
+
+
+# ------------------------------------------------------------------ integrator
+def test_the_integrators_velocities_and_time_are_in_the_state():
+    scene, cable = _cable_bar(gravity=(0.0, 0.0, -9.81))
+    dyn = ImplicitEuler(scene, dt=1e-3, rayleigh_mass=1.0, rayleigh_stiffness=1e-3, newton_iterations=3)
+    dyn.run(3)
+    s = scene.state()
+    assert s.time == dyn.time == pytest.approx(3e-3) and np.any(s.velocities)
+    assert np.array_equal(s.velocities, dyn.velocities)
+    dyn.run(2)
+    after = scene.state()
+    scene.set_state(s)
+    assert dyn.time == s.time and np.array_equal(dyn.velocities, s.velocities)
+    dyn.run(2)
+    assert scene.state() == after                         # the same two steps, bit for bit
