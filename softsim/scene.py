@@ -23,7 +23,22 @@ class Scene:
         Gravity acceleration in m/s² (None: no gravity).
     solver_options : dict
         Keyword arguments of :class:`~softsim.solver.StaticSolver` (tolerance, linear_solver, ...).
+
+    Examples
+    --------
+    A 20 mm × 10 mm × 10 mm silicone block (E = 100 kPa) clamped at x = 0 sags under its weight:
+
+    >>> from softsim import FixedBox, Material, Scene, SoftBody, box_mesh
+    >>> mesh = box_mesh(hi=(0.02, 0.01, 0.01), divisions=(2, 1, 1))
+    >>> scene = Scene(SoftBody(mesh, Material(1e5, 0.45)), gravity=(0, 0, -9.81))
+    >>> clamp = scene.add(FixedBox((-1e-3, -1e-3, -1e-3), (1e-3, 0.011, 0.011)))
+    >>> scene.solve_static().converged
+    True
+    >>> print(f"largest sag {-scene.displacements[:, 2].min() * 1e3:.3f} mm")
+    largest sag 0.097 mm
     """
+
+    _elastic_term = None
 
     def __init__(self, body, gravity=None, **solver_options):
         self.body = body

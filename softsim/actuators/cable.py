@@ -159,6 +159,23 @@ class Cable(Component):
         material within that radius (a cable channel, an anchor plate) rather than a point
         eyelet, so the pull does not crush single elements of fine meshes.
     name : str
+
+    Examples
+    --------
+    A straight cable along a 20 mm block clamped at x = 0, pulled 0.1 mm at its free end:
+
+    >>> from softsim import Cable, FixedBox, Material, Scene, SoftBody, box_mesh
+    >>> mesh = box_mesh(hi=(0.02, 0.01, 0.01), divisions=(2, 1, 1))
+    >>> scene = Scene(SoftBody(mesh, Material(1e5, 0.45)))
+    >>> clamp = scene.add(FixedBox((-1e-3, -1e-3, -1e-3), (1e-3, 0.011, 0.011)))
+    >>> cable = scene.add(Cable([[0.019, 0.008, 0.005], [0.001, 0.008, 0.005]]))  # pull end, anchor
+    >>> print(f"rest length {cable.rest_length * 1e3:.1f} mm")
+    rest length 18.0 mm
+    >>> cable.set_shortening(1e-4)                                  # displacement control, m
+    >>> scene.solve_static().converged
+    True
+    >>> print(f"shortening {cable.shortening * 1e3:.3f} mm, tension {cable.tension:.4f} N")
+    shortening 0.100 mm, tension 0.0627 N
     """
 
     def __init__(self, points, pull_point=None, max_shortening=None, eyelet_radius=0.0, name="cable"):

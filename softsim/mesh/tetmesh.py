@@ -50,6 +50,24 @@ class TetMesh:
     MeshError
         On wrong shapes, non-finite coordinates, out-of-range indices, or inverted/degenerate
         tetrahedra (use :meth:`from_arrays` with ``fix_orientation=True`` to repair inverted ones).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from softsim import TetMesh, box_mesh
+    >>> mesh = box_mesh(hi=(0.02, 0.01, 0.01), divisions=(2, 1, 1))   # two cells of six tets
+    >>> mesh.n_vertices, mesh.n_tets
+    (12, 12)
+    >>> print(f"volume {mesh.volumes().sum() * 1e6:.3f} cm^3")
+    volume 2.000 cm^3
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]) * 1e-2   # 1 cm edges
+    >>> tet = TetMesh(corners, np.array([[0, 1, 2, 3]]))
+    >>> print(f"{tet.volumes()[0] * 1e6:.4f} cm^3")
+    0.1667 cm^3
+    >>> TetMesh(corners, np.array([[0, 2, 1, 3]]))
+    Traceback (most recent call last):
+    ...
+    softsim.errors.MeshError: 1 inverted tetrahedra (negative volume), first: tet 0; load with fix_orientation=True to repair
     """
 
     vertices: np.ndarray
