@@ -40,7 +40,7 @@ from .errors import LatticeSizeError
 from .normalization import Normalizer
 from .rbf import RBFLattice, _bytes
 
-BASELINE_NAMES = ("tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear", "ridge_rbf")
+from .names import BASELINE_NAMES  # noqa: E402,F401 (the one definition; no scikit-learn needed)
 
 #: Most RBF features :class:`RBFRidgeRegressor` accepts: its normal matrix is dense N x N
 #: (20,000 features: 3.0 GiB). Raise it here if the machine has the memory.

@@ -9,4 +9,5 @@ import softsim.apps.experiment as _moved
 warnings.warn("softsim.experiment moved to softsim.apps.experiment; import it from there (the old path will be removed in the next release)",
               DeprecationWarning, stacklevel=2)
 globals().update({name: value for name, value in vars(_moved).items() if not name.startswith("__")})
+globals().update({name: getattr(_moved, name) for name in getattr(_moved, "__all__", [])})  # lazy exports
 __all__ = list(getattr(_moved, "__all__", []))

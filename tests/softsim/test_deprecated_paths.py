@@ -28,7 +28,9 @@ def _fresh_import(name):
 
 @pytest.mark.parametrize("old, new", sorted(MOVED_MODULES.items()))
 def test_an_old_module_path_warns_and_is_the_moved_module(old, new):
-    importlib.import_module(old.rpartition(".")[0])  # the parent package's own warning is not this test's
+    with warnings.catch_warnings():  # the parent package's own warning is not this test's
+        warnings.simplefilter("ignore", DeprecationWarning)
+        importlib.import_module(old.rpartition(".")[0])
     with pytest.warns(DeprecationWarning, match=rf"{old} moved to {new}\b"):
         module = _fresh_import(old)
     assert module is importlib.import_module(new)

@@ -15,13 +15,16 @@ from __future__ import annotations
 import json
 
 from ...commands._args import (MAX_SEED, MAX_STEPS, MAX_TRAJECTORIES, MAX_WORKERS, check_output_dir, int_in,
-                    scheduler_address)
+                               scheduler_address)
+from ..experiment.config import ON_FAILURE
+from ..experiment.policies import POLICIES
+from ..experiment.robots import ROBOT_FACTORIES
 
 
 def register(subparsers):
     p = subparsers.add_parser("collect", help="collect gait trajectories (resumable, parallel)",
                               description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, choices=("random", "map-tracking"), help="input policy")
+    p.add_argument("--policy", required=True, choices=POLICIES, help="input policy")
     p.add_argument("--steps", required=True, type=int_in(1, MAX_STEPS), help="gait steps per trajectory")
     p.add_argument("--seed", type=int_in(0, MAX_SEED), default=0, help="seed of the first trajectory (default 0)")
     p.add_argument("--out", required=True, help="output folder")
@@ -35,10 +38,10 @@ def register(subparsers):
     workers.add_argument("--dask-local", type=int_in(1, MAX_WORKERS), default=None, metavar="N",
                          help="start a Dask LocalCluster with N workers")
     p.add_argument("--config", default="quick", help="preset (quick, paper) or TOML file for robot/input settings")
-    p.add_argument("--robot", default=None, choices=("inchworm", "fake"), help="override [robot] factory")
+    p.add_argument("--robot", default=None, choices=tuple(ROBOT_FACTORIES), help="override [robot] factory")
     p.add_argument("--start", default=None, metavar="Y1,Y2,THETA", help="start pose in mm, mm, deg")
     p.add_argument("--chunk-steps", type=int_in(1, MAX_STEPS), default=None, help="rows per flushed chunk/checkpoint")
-    p.add_argument("--on-failure", default=None, choices=("error", "truncate"),
+    p.add_argument("--on-failure", default=None, choices=ON_FAILURE,
                    help="a failing simulator step stops with an error (default) or ends the trajectory there")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress display (when stderr is not a terminal it is one line per 10%% anyway)")

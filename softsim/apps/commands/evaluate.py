@@ -32,7 +32,7 @@ def run(args) -> int:
     from pathlib import Path
 
     from ...errors import ConfigError
-    from ..experiment.config import BASELINE_NAMES
+    from learning.names import BASELINE_NAMES
     from ..experiment.evaluate import evaluate, write_tables
     from ..experiment.report import write_summary
     from ..experiment.train import train_dl

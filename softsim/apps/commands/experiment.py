@@ -11,6 +11,7 @@ collection estimated to take more than a minute prints its size first; a huge on
 from __future__ import annotations
 
 from ...commands._args import MAX_WORKERS, int_in, scheduler_address
+from ..experiment.robots import ROBOT_FACTORIES
 
 
 def register(subparsers):
@@ -24,7 +25,7 @@ def register(subparsers):
                        help="collect on a Dask cluster")
     where.add_argument("--dask-local", type=int_in(1, MAX_WORKERS), default=None, metavar="N",
                        help="collect on a Dask LocalCluster of N workers")
-    p.add_argument("--robot", default=None, choices=("inchworm", "fake"), help="override [robot] factory")
+    p.add_argument("--robot", default=None, choices=tuple(ROBOT_FACTORIES), help="override [robot] factory")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress display (when stderr is not a terminal it is one line per 10%% anyway)")
     p.add_argument("--yes", action="store_true", help="run a collection estimated to be huge (> 12 h or > half the memory)")

@@ -58,11 +58,11 @@ from ...io.atomic import atomic_write, fsync_dir
 from ...progress import progress_bar
 from ...state import checkpoint_difference
 from ...units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
+from .config import ON_FAILURE
 from .policies import POLICIES, make_policy
 from .robots import make_robot
 
 PART_SUFFIX = ".csv.part"
-ON_FAILURE = ("error", "truncate")
 CKPT_SUFFIX = ".ckpt"
 LOCK_SUFFIX = ".lock"
 

@@ -71,11 +71,14 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from learning.names import BASELINE_NAMES
+
 from ...errors import ConfigError
+from .robots import ROBOT_FACTORIES
 
 PRESETS = ("quick", "paper")
-ROBOT_FACTORIES = ("inchworm", "fake")
-BASELINE_NAMES = ("tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear", "ridge_rbf")
+#: What a failing simulator step does to a trajectory (``[collection] on_failure``).
+ON_FAILURE = ("error", "truncate")
 
 
 @dataclass(frozen=True)
@@ -332,8 +335,8 @@ def _check_values(cfg, source):
         fail("[collection] test_steps must be a non-empty list of positive integers")
     if not c.input_low_mm < c.input_high_mm:
         fail("[collection] input_low_mm must be < input_high_mm")
-    if c.on_failure not in ("error", "truncate"):
-        fail(f"[collection] on_failure = {c.on_failure!r}; valid: error, truncate")
+    if c.on_failure not in ON_FAILURE:
+        fail(f"[collection] on_failure = {c.on_failure!r}; valid: {', '.join(ON_FAILURE)}")
     if c.scheduler and c.dask_local:
         fail("[collection] give either scheduler or dask_local, not both")
     if c.scheduler and not c.scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):

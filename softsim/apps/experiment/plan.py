@@ -18,6 +18,7 @@ from pathlib import Path
 
 from .collect import TrajectorySpec
 from .config import ExperimentConfig
+from .robots import WORKER_MEMORY_BYTES
 
 
 def robot_settings(config: ExperimentConfig) -> dict:
@@ -71,8 +72,6 @@ FAKE_STEP_OVERHEAD_S = 5e-5
 #: Peak memory of a collection per gait step of the longest trajectory in a worker (bytes): the
 #: input/state arrays (40 B) and the CSV text read back and compared at the end (~3 x 55 B).
 MEMORY_BYTES_PER_STEP = 200
-#: Memory of one worker process besides the trajectory (bytes): Python, NumPy, Taichi, the mesh.
-WORKER_MEMORY_BYTES = {"inchworm": 400e6, "fake": 150e6}
 #: Bytes of one CSV row on disk.
 DISK_BYTES_PER_STEP = 60
 #: Above this estimated wall time (s) a collection is refused without ``--yes``.

@@ -15,15 +15,17 @@ from __future__ import annotations
 
 import inspect
 
+from learning import policy as lp
+
 from ...errors import ConfigError
 
-POLICIES = ("random", "map-tracking")
+#: The policy names of a trajectory spec: :data:`learning.policy.POLICIES` spelt with hyphens
+#: (``"map-tracking"``), as on the command line and in file names.
+POLICIES = tuple(name.replace("_", "-") for name in lp.POLICIES)
 
 
 def make_policy(spec):
     """The policy callable for ``spec`` (a TrajectorySpec)."""
-    from learning import policy as lp
-
     if spec.policy == "random":
         return lp.RandomPolicy(low_mm=spec.input_low_mm, high_mm=spec.input_high_mm, seed=spec.seed)
     if spec.policy == "map-tracking":

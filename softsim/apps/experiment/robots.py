@@ -44,6 +44,9 @@ def make_inchworm(settings: dict):
 
 
 ROBOT_FACTORIES = {"inchworm": make_inchworm, "fake": make_fake_robot}
+#: Memory of one worker process of each factory besides the trajectory (bytes): Python, NumPy,
+#: Taichi, the mesh (used by :func:`softsim.apps.experiment.plan.estimate_collection`).
+WORKER_MEMORY_BYTES = {"inchworm": 400e6, "fake": 150e6}
 
 
 def make_robot(settings: dict):

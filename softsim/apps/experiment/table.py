@@ -12,8 +12,9 @@ import io
 from pathlib import Path
 
 import numpy as np
+from learning.names import BASELINE_NAMES
 
-MODEL_COLUMNS = ("DL", "tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear", "ridge_rbf")
+MODEL_COLUMNS = ("DL", *BASELINE_NAMES)
 TABLE_COLUMNS = ("trajectory", "steps", "state") + MODEL_COLUMNS
 STATE_ORDER = ("theta", "y1", "y2")
 MODEL_TITLES = {"DL": "DL model", "tree": "1) tree", "tree_ensemble": "2) tree ensemble", "gpr": "3) GPR",
