@@ -10,6 +10,7 @@ import numpy as np
 
 from .constraints.base import Component, Constraint, Dirichlet, PotentialForce
 from .forces import Gravity
+from .terms.elastic import ElasticTerm
 from .state import Control, scene_control, scene_state, set_scene_control, set_scene_state
 
 
@@ -76,6 +77,18 @@ class Scene:
         """Every component that adds to the potential energy: gravity, point loads, cables under
         force control, ... (the :class:`PotentialForce` parts in effect)."""
         return [p for p in self.parts() if isinstance(p, PotentialForce)]
+
+    @property
+    def elastic_term(self):
+        """The body's elasticity as a :class:`~softsim.terms.ElasticTerm` (one per scene)."""
+        if self._elastic_term is None or self._elastic_term.body is not self.body:
+            self._elastic_term = ElasticTerm(self.body)
+        return self._elastic_term
+
+    def terms(self):
+        """Every :class:`~softsim.terms.Term` of the potential the solvers minimise: the body's
+        elasticity first, then :meth:`energy_terms` in the order they were added."""
+        return [self.elastic_term] + self.energy_terms()
 
     def constraints(self):
         """The Lagrange-multiplier constraints in effect (displacement-controlled cables)."""

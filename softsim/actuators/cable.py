@@ -118,7 +118,11 @@ class _LengthConstraint(Constraint):
         return self.cable.rest_length
 
 
-class _TensionForce(PotentialForce):
+class CableForceTerm(PotentialForce):
+    """The term of a force-controlled cable: energy T·L(x) (J) for the tension T (N), gradient
+    T ∇L, Hessian T ∇²L on the vertices the cable points are embedded in (a
+    :class:`~softsim.terms.pattern.BlockPattern` with the sparse structure of consecutive points)."""
+
     def __init__(self, cable):
         self.cable = cable
         self.name = cable.name
@@ -136,8 +140,11 @@ class _TensionForce(PotentialForce):
     def hessian_structure(self):
         return self.cable._geometry.structure()
 
-    def hessian(self, x):
+    def hessian(self, x, project=False):
         return self.cable._tension * self.cable._geometry.hessian(x)
+
+
+_TensionForce = CableForceTerm   # the private name before the Term protocol (kept for pickles)
 
 
 class Cable(Component):
@@ -202,7 +209,7 @@ class Cable(Component):
         self.max_shortening = (0.5 * self.rest_length if self._max_shortening is None
                                else float(self._max_shortening))
         self._constraint = _LengthConstraint(self)
-        self._force = _TensionForce(self)
+        self._force = CableForceTerm(self)
         self._constraint.attach(body)
         self._force.attach(body)
 

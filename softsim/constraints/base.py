@@ -3,7 +3,9 @@
 A *component* is anything attached to a body that enters its equations. There are three kinds:
 
 - :class:`PotentialForce` adds an energy ``energy(x)`` with gradient and (optional) Hessian —
-  gravity, point loads, a force-controlled cable, later contact;
+  gravity, point loads, a force-controlled cable, later contact; it is a
+  :class:`softsim.terms.Term` (the protocol of every part of the potential the solvers minimise)
+  that is also a component;
 - :class:`Constraint` is a scalar condition ``c(x) = 0`` (or ``c(x) ≤ 0`` if ``unilateral``)
   enforced exactly with a Lagrange multiplier — a displacement-controlled cable;
 - :class:`Dirichlet` fixes vertices at target positions — fixed boxes.
@@ -31,6 +33,8 @@ so a failed solve attempt can be undone completely.
 import numpy as np
 
 from ..state import lerp_values
+from ..terms.base import Term
+from ..terms.pattern import BlockPattern
 
 
 class Component:
@@ -80,15 +84,25 @@ class Component:
         return [self]
 
 
-class PotentialForce(Component):
-    """A conservative force: energy, gradient and Hessian in SI units (J, N, N/m)."""
+class PotentialForce(Component, Term):
+    """A scene component that is a :class:`~softsim.terms.base.Term` of the potential: energy,
+    gradient and Hessian in SI units (J, N, N/m) — gravity, point loads, a force-controlled cable.
+
+    The Hessian may be given the simple way, as a dense block on a few dofs: define
+    :meth:`hessian_dofs` (and optionally :meth:`hessian_structure`) and return the (k, k) block from
+    ``hessian(x)``; the default :meth:`pattern` turns them into a
+    :class:`~softsim.terms.pattern.BlockPattern`. Or override :meth:`pattern` with any pattern of
+    :mod:`softsim.terms.pattern`. Load stepping and commits come from :class:`Component`.
+    """
+
+    _block_pattern = None
 
     def energy(self, x: np.ndarray) -> float:
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__}.energy")
 
     def gradient(self, x: np.ndarray):
         """``(dofs, values)``: ∂energy/∂x on the listed dofs."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__}.gradient")
 
     def hessian_dofs(self):
         """Dofs of the (dense) Hessian block, fixed for the life of the component, or None
@@ -99,7 +113,16 @@ class PotentialForce(Component):
         """Boolean (k, k) mask of the block entries that can be non-zero (default: all)."""
         return None
 
-    def hessian(self, x: np.ndarray):
+    def pattern(self):
+        """:class:`~softsim.terms.pattern.BlockPattern` of :meth:`hessian_dofs` (built once)."""
+        if self._block_pattern is None:
+            dofs = self.hessian_dofs()
+            if dofs is None:
+                return None
+            self._block_pattern = BlockPattern(dofs, self.hessian_structure())
+        return self._block_pattern
+
+    def hessian(self, x: np.ndarray, project: bool = False):
         """Dense (k, k) Hessian block on ``hessian_dofs()``, or None."""
         return None
 
@@ -112,6 +135,8 @@ class Constraint(Component):
     unilateral = False
     multiplier = 0.0
     active = True  #: whether the constraint was active at the last solution
+    dynamic = False  #: whether :meth:`pattern` may change between solves
+    _block_pattern = None
 
     def solver_state(self):
         return (float(self.multiplier), bool(self.active))
@@ -136,6 +161,16 @@ class Constraint(Component):
     def hessian(self, x: np.ndarray):
         """Dense ∂²c/∂x² on ``hessian_dofs()`` (the solver adds multiplier × this)."""
         return None
+
+    def pattern(self):
+        """:class:`~softsim.terms.pattern.BlockPattern` of :meth:`hessian_dofs` (built once), or
+        None when ∂²c is zero."""
+        if self._block_pattern is None:
+            dofs = self.hessian_dofs()
+            if dofs is None:
+                return None
+            self._block_pattern = BlockPattern(dofs, self.hessian_structure())
+        return self._block_pattern
 
     def scale(self) -> float:
         """A magnitude of c used for the convergence test (metres for length constraints)."""

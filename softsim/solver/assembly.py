@@ -55,9 +55,11 @@ class StiffnessAssembler:
         Dofs of the dense Hessian blocks of components.
     structures : list of (k, k) bool arrays or None
         Which entries of each block can be non-zero (None: all).
+    patterns : list of :class:`~softsim.terms.pattern.Pattern`
+        Further entries (the sparsity patterns of terms); :meth:`slots` maps them to values.
     """
 
-    def __init__(self, body, extra_dof_blocks=(), structures=None):
+    def __init__(self, body, extra_dof_blocks=(), structures=None, patterns=()):
         self.body = body
         tets = body.mesh.tets
         m, ndof = len(tets), body.n_dofs
@@ -76,7 +78,9 @@ class StiffnessAssembler:
             br, bc = np.meshgrid(dofs, dofs, indexing="ij")
             u = (br <= bc) & mask
             block_keys.append(br[u] * ndof + bc[u])
+        block_keys += [p.rows * ndof + p.cols for p in patterns]   # terms' patterns (softsim.terms.pattern)
         all_keys = np.unique(np.concatenate([keys] + block_keys))
+        self._keys = all_keys
         self.rows = all_keys // ndof
         self.cols = all_keys % ndof
         self.nnz = len(all_keys)
@@ -108,6 +112,21 @@ class StiffnessAssembler:
             self.body.elem_hess.from_numpy(np.ascontiguousarray(element_hessians, dtype=self.body.dtype).ravel())
         _gather(self._data, self._src, self._ptr, self.body.elem_hess if source is None else source)
         return self._data.to_numpy().astype(np.float64)
+
+    def gather(self, source) -> np.ndarray:
+        """CSR values (upper triangle) of per-element 12×12 blocks in ``source``, a Taichi ndarray
+        laid out as the body's ``elem_hess`` (left untouched), summed in the fixed order."""
+        return self.element_data(source=source)
+
+    def slots(self, pattern) -> np.ndarray:
+        """Positions in the CSR values of the entries of ``pattern`` (a
+        :class:`~softsim.terms.pattern.Pattern` this assembler was built with)."""
+        ndof = self.body.n_dofs
+        keys = pattern.rows * ndof + pattern.cols
+        slots = np.searchsorted(self._keys, keys)
+        if len(keys) and (slots.max() >= self.nnz or np.any(self._keys[slots] != keys)):
+            raise ValueError("pattern has entries outside the stiffness pattern")
+        return slots
 
     def add_block(self, data, block_index, H):
         """Add a component's dense block ``H`` (in the order of its dofs) into ``data``."""

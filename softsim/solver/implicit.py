@@ -12,7 +12,8 @@ start of the step. This is the stationarity condition of the incremental potenti
     x̃ = xₙ + h vₙ,
 
 which :class:`~softsim.solver.newton.Newton` minimises with the scene's components (fixed boxes,
-cables, gravity) plus two extra terms: the inertia/mass-damping term (diagonal Hessian
+cables, gravity) plus two terms of its own (:mod:`softsim.terms`), handed to Newton like any
+other: :class:`~softsim.terms.InertiaTerm`, the inertia/mass-damping term (diagonal Hessian
 M (1/h² + α/h)) and the stiffness-damping term (Hessian β/h Kₙ, Kₙ the rest stiffness of every element turned
 by its rotation at xₙ, as in SOFA's corotational force field: positive semi-definite, so damping
 never feeds energy into a mode, whatever Hessian regularisation Newton uses). With ``newton_iterations=1`` and a step that starts at xₙ this is exactly
@@ -23,9 +24,10 @@ so a moved fixed region jumps to its new targets before the step and its vertice
 velocity within that step.
 """
 import numpy as np
-import scipy.sparse as sp
 
 from ..errors import SolverDivergedError
+from ..terms.damping import RayleighDampingTerm
+from ..terms.inertia import InertiaTerm
 from .newton import Newton
 from .result import SolveResult
 
@@ -33,114 +35,9 @@ from .result import SolveResult
 ROUNDOFF_RESIDUAL = 1e-9  #: relative residual below which a failed line search still accepts the step
 
 
-class _InertiaTerm:
-    """1/(2h²)‖x − x̃‖²_M + α/(2h)‖x − xₙ‖²_M, with a diagonal Hessian (Newton ``extra_terms``)."""
-
-    def __init__(self, masses):
-        self.m = np.repeat(np.asarray(masses, float), 3)
-        self.dofs = np.arange(len(self.m))
-        self.x_n = self.x_pred = None
-        self.c_inertia = self.c_damping = 0.0
-
-    def set_step(self, x_n, v_n, dt, alpha):
-        self.x_n = x_n.ravel().copy()
-        self.x_pred = (x_n + dt * v_n).ravel()
-        self.c_inertia, self.c_damping = 1.0 / dt ** 2, alpha / dt
-
-    def energy(self, x):
-        a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
-        return 0.5 * float(self.c_inertia * np.dot(self.m * a, a) + self.c_damping * np.dot(self.m * b, b))
-
-    def gradient(self, x):
-        a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
-        return self.dofs, self.m * (self.c_inertia * a + self.c_damping * b)
-
-    def hessian_diagonal(self, x):
-        return self.dofs, self.m * (self.c_inertia + self.c_damping)
-
-    def hessian_dofs(self):
-        return None
-
-
-class _StiffnessDampingTerm:
-    """β/(2h) (x − xₙ)ᵀ Kₙ (x − xₙ) with Kₙ the corotated rest stiffness at xₙ: each element's
-    rest-state stiffness K⁰ₑ (linear elasticity, positive semi-definite) turned by the element's
-    polar rotation Rₑ at xₙ, Kₙ = Σₑ Qₑ K⁰ₑ Qₑᵀ with Qₑ = diag(Rₑ, Rₑ, Rₑ, Rₑ) — the matrix SOFA's
-    corotational force field hands its Rayleigh damping.
-
-    Kₙ is positive semi-definite whatever Newton does with its own matrix (exact, projected or
-    shifted Hessian): the tangent stiffness at xₙ is indefinite where elements are compressed
-    or buckle (under a pulled cable), and as a damping matrix it would *add* energy to those
-    modes (anti-damping). Turning K⁰ with the rotations keeps rigid motions of the current
-    configuration undamped to first order, and costs one Taichi kernel per step (a per-element
-    eigen-projection of the tangent stiffness cost 120 ms per step on the inchworm under pull).
-    """
-
-    def __init__(self, body):
-        self.body = body
-        self.scale = 0.0
-        self.x_n = None
-        self.K_data = None
-        self._upper = self._diag = None
-
-    def set_step(self, x_n, scale):
-        self.x_n = x_n.ravel().copy()
-        self.scale = float(scale)
-        self.K_data = None
-
-    def corotated_stiffness(self):
-        """Element blocks Qₑ K⁰ₑ Qₑᵀ at the body's current positions, (m, 12, 12) N/m."""
-        return self.body.corotated_rest_hessians()
-
-    def capture(self, assembler, data, x):
-        """Take Kₙ at the first matrix Newton assembles in this step (at xₙ)."""
-        if not self.scale or self.K_data is not None:
-            return
-        # gathered from the body's own buffer: the exact element Hessians in ``elem_hess`` stay
-        # in place for Newton's projection fallback of this iteration
-        self.set_matrix(assembler, assembler.element_data(source=self.body.compute_corotated_rest_hessians()))
-
-    def set_matrix(self, assembler, data):
-        self.K_data = data.copy()
-        n = len(assembler.indptr) - 1
-        self._upper = sp.csr_matrix((self.K_data, assembler.cols, assembler.indptr), shape=(n, n))
-        self._diag = np.zeros(n)
-        self._diag[assembler.rows[assembler.diagonal_slots]] = self.K_data[assembler.diagonal_slots]
-
-    def _matvec(self, u):
-        """Kₙ u from the upper triangle: U u + Uᵀ u − diag(U) u."""
-        return self._upper @ u + self._upper.T @ u - self._diag * u
-
-    def energy(self, x):
-        if self.K_data is None:
-            return 0.0
-        u = x.ravel() - self.x_n
-        return 0.5 * self.scale * float(np.dot(u, self._matvec(u)))
-
-    def gradient(self, x):
-        u = x.ravel() - self.x_n
-        if self.K_data is None:
-            if self.scale and np.any(u):
-                raise RuntimeError("stiffness damping evaluated away from x_n before its matrix was assembled")
-            return np.arange(len(u)), np.zeros_like(u)
-        return np.arange(len(u)), self.scale * self._matvec(u)
-
-    def hessian_dofs(self):
-        return None
-
-
-class _DampedNewton(Newton):
-    """Newton whose matrix also holds β/h Kₙ (the stiffness-damping term's Hessian)."""
-
-    damping = None
-
-    def _add_blocks(self, assembler, data, x, terms, constraints, T, active):
-        d = self.damping
-        if d is not None and d.scale:
-            d.capture(assembler, data, x)
-            if d.K_data is not None:
-                data += d.scale * d.K_data
-        super()._add_blocks(assembler, data, x, terms, constraints, T, active)
+# The integrator's terms before the Term protocol (private names, kept for one release).
+_InertiaTerm = InertiaTerm
+_StiffnessDampingTerm = RayleighDampingTerm
 
 
 class ImplicitEuler:
@@ -194,12 +91,10 @@ class ImplicitEuler:
         self.rayleigh_mass = float(rayleigh_mass)
         self.rayleigh_stiffness = float(rayleigh_stiffness)
         self.require_convergence = bool(require_convergence)
-        self.newton = _DampedNewton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
-                                    linear_solver=linear_solver, hessian=hessian)
-        self._inertia = _InertiaTerm(self.body.masses)
-        self._damping = _StiffnessDampingTerm(self.body)
-        self.newton.damping = self._damping
-        self.newton.extra_terms = [self._inertia, self._damping]
+        self._inertia = InertiaTerm(self.body.masses)
+        self._damping = RayleighDampingTerm(self.body)
+        self.newton = Newton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
+                             linear_solver=linear_solver, hessian=hessian, terms=[self._inertia, self._damping])
         self.velocities = np.zeros((self.body.n_vertices, 3))
         scene.velocities = self.velocities
         self.time = 0.0

@@ -38,7 +38,9 @@ from softsim.forces import Gravity, PointLoad
 from softsim.material import MODELS, Material
 from softsim.mesh import beam_mesh
 from softsim.scene import Scene
+from softsim.errors import InvertedElementError, SolverDivergedError
 from softsim.solver import ImplicitEuler
+from softsim.terms import ElasticTerm, Term
 
 GRADIENT_RTOL = 1e-6   # ‖g_FD − g‖ / ‖g‖
 HESSIAN_RTOL = 1e-6    # max |H_FD − H| / max |H|
@@ -48,32 +50,36 @@ LENGTH = 0.1           # m, the bar
 
 # ---------------------------------------------------------------------------- solver adapters
 def solver_objective(newton, x):
-    """Energy (J) and gradient (N, all dofs) exactly as Newton evaluates them."""
-    terms, _, _ = newton._components()
-    energy, g, _, _ = newton._energy_gradient(x, terms)
+    """Energy (J) and gradient (N, all dofs) exactly as Newton's problem evaluates them."""
+    problem = newton.problem
+    problem.setup()
+    energy, g, _, _, _ = problem.evaluate(np.asarray(x, float) - newton.body.rest_positions)
     return energy, g
 
 
-def solver_matrix(newton, x, multipliers=None):
-    """The full symmetric matrix (all dofs) Newton assembles at x, with the constraints' Hessians
-    weighted by ``multipliers`` (default: the constraints' current multipliers)."""
-    terms, constraints, _ = newton._components()
-    assembler = newton._assembler_for(terms, constraints)
+def solver_terms(newton):
+    """The terms (elasticity first) and constraints of Newton's problem in effect now."""
+    terms, constraints, _ = newton.problem.setup()
+    return terms, constraints
+
+
+def solver_matrix(newton, x, multipliers=None, terms=None):
+    """The full symmetric matrix (all dofs) Newton's problem assembles at x, with the constraints'
+    Hessians weighted by ``multipliers`` (default: the constraints' current multipliers);
+    ``terms``: only those terms' Hessians (no constraint)."""
+    problem = newton.problem
+    _, constraints, _ = problem.setup()
     newton.body.positions = x
-    newton.body.compute_element_hessians()
-    data = assembler.element_data()
+    x = newton.body.positions
     T = np.array([c.multiplier for c in constraints] if multipliers is None else multipliers, float)
-    newton._add_blocks(assembler, data, x, terms, constraints, T, np.ones(len(constraints), bool))
-    U = assembler.reduced(np.ones(newton.body.n_dofs, bool)).matrix(data).toarray()
-    return U + U.T - np.diag(np.diag(U))
+    data = problem.assemble(x, T, np.ones(len(constraints), bool), terms=terms)
+    return problem.full_matrix(data).toarray()
 
 
 def parts_energies(newton, x):
-    """Energy of each part the solver sums: elastic, every scene energy term, integrator terms."""
-    body = newton.body
-    body.positions = x
-    terms, _, _ = newton._components()
-    return [body.elastic_energy()] + [t.energy(x) for t in terms]
+    """Energy of each term the solver sums: elastic, every scene energy term, integrator terms."""
+    terms, _ = solver_terms(newton)
+    return [t.energy(x) for t in terms]
 
 
 def dense_gradient(term, x):
@@ -219,14 +225,14 @@ class Entry:
 
 
 REGISTRY = [
-    Entry("elastic_stable_neo_hookean", scene_elastic_snh, static_setup, ("model:stable_neo_hookean",)),
+    Entry("elastic_stable_neo_hookean", scene_elastic_snh, static_setup, ("model:stable_neo_hookean", "ElasticTerm")),
     Entry("elastic_corotational", scene_elastic_corotational, static_setup, ("model:corotational",)),
     Entry("gravity", scene_gravity, static_setup, ("Gravity",)),
     Entry("point_load", scene_point_load, static_setup, ("PointLoad",)),
-    Entry("cable_force", scene_cable_force, static_setup, ("Cable", "_TensionForce")),
+    Entry("cable_force", scene_cable_force, static_setup, ("Cable", "CableForceTerm")),
     Entry("cable_constraint", scene_cable_constraint, static_setup, ("Cable", "_LengthConstraint"), True),
     Entry("fixed_box", scene_fixed_box, static_setup, ("FixedRegion",)),
-    Entry("inertia_rayleigh", scene_clamped_under_gravity, dynamic_setup, ("_InertiaTerm", "_StiffnessDampingTerm")),
+    Entry("inertia_rayleigh", scene_clamped_under_gravity, dynamic_setup, ("InertiaTerm", "RayleighDampingTerm")),
     Entry("mixed_static", scene_mixed, static_setup, (), True),
     Entry("mixed_dynamic", scene_mixed, lambda s: dynamic_setup(s, 1.0, 0.01), (), True),
 ]
@@ -283,6 +289,16 @@ def test_every_component_term_and_material_model_is_registered():
     assert terms <= covered, f"integrator terms without a contract entry: {sorted(terms - covered)}"
 
 
+def test_every_term_class_is_registered():
+    """Every :class:`~softsim.terms.Term` subclass of the core (``Term.__subclasses__()``, walked
+    recursively) has a contract entry: a new term that is not in the contract fails here."""
+    covered = {c for e in REGISTRY for c in e.covers}
+    found = _softsim_classes(Term)
+    assert {"ElasticTerm", "InertiaTerm", "RayleighDampingTerm", "Gravity", "PointLoad", "CableForceTerm"} <= found
+    missing = found - covered
+    assert not missing, f"terms without a contract entry: {sorted(missing)}"
+
+
 # ---------------------------------------------------------------------------- the checks
 def test_reported_energy_gradient_is_the_force_the_solver_uses(setup):
     x, newton = setup.x, setup.newton
@@ -295,7 +311,7 @@ def test_reported_energy_gradient_is_the_force_the_solver_uses(setup):
 
     assert reported(x) == pytest.approx(energy, rel=SUM_RTOL), "the reported energy is not the solver's objective"
     assert_close_vector(fd_gradient(reported, x, h), g, GRADIENT_RTOL, "FD of the reported energy vs solver gradient")
-    terms, _, _ = newton._components()
+    terms, _ = solver_terms(newton)
     for t in terms:        # and every part on its own
         g_t = dense_gradient(t, x)
         if np.any(g_t):
@@ -306,7 +322,7 @@ def test_assembled_matrix_is_the_derivative_of_the_solver_gradient(setup):
     x, newton = setup.x, setup.newton
     K = solver_matrix(newton, x)
     K_fd = fd_jacobian(lambda y: solver_objective(newton, y)[1], x, 1e-7 * LENGTH)
-    _, constraints, _ = newton._components()
+    _, constraints = solver_terms(newton)
     for c in constraints:     # multiplier × ∂²c: the derivative of the constraint force T ∇c
         K_fd += c.multiplier * fd_jacobian(lambda y: dense_gradient_of_jacobian(c, y), x, 1e-7 * LENGTH)
     assert_close_matrix(0.5 * (K_fd + K_fd.T), K, HESSIAN_RTOL, "FD Hessian vs assembled matrix")
@@ -323,7 +339,7 @@ def dense_gradient_of_jacobian(c, x):
 def test_constraint_jacobian_and_hessian_match_finite_differences(entry):
     setup = _setup_of(entry)
     x, newton = setup.x, setup.newton
-    _, constraints, _ = newton._components()
+    _, constraints = solver_terms(newton)
     assert constraints, "entry marked constrained has no constraint in effect"
     h = 1e-7 * LENGTH
     for c in constraints:
@@ -343,6 +359,8 @@ def test_part_energies_sum_to_the_solver_objective(setup):
     assert sum(parts) == pytest.approx(energy, rel=SUM_RTOL, abs=1e-15)
     scene = setup.scene
     scene.body.positions = x
+    terms, _ = solver_terms(newton)
+    assert sum(t.energy(x) for t in terms) == pytest.approx(newton.problem.energy(x), rel=SUM_RTOL, abs=1e-15)
     static_parts = scene.body.elastic_energy() + sum(t.energy(x) for t in scene.energy_terms())
     assert scene.potential_energy() == pytest.approx(static_parts, rel=SUM_RTOL, abs=1e-15)
     if setup.integrator is not None:
@@ -405,3 +423,134 @@ def test_the_static_solve_reports_the_energy_it_minimised(entry):
     assert result.converged
     assert result.energy == pytest.approx(scene.potential_energy(), rel=1e-12, abs=1e-15)
     assert scene.potential_energy() != 0.0 or not scene.energy_terms()
+
+
+# ---------------------------------------------------------------------------- the Term protocol
+def _pattern_mask(pattern, n):
+    inside = np.zeros((n, n), bool)
+    inside[pattern.rows, pattern.cols] = inside[pattern.cols, pattern.rows] = True
+    return inside
+
+
+def test_each_term_hessian_is_the_fd_hessian_of_its_gradient_and_lies_in_its_pattern(setup):
+    """Per term: the FD Jacobian of the term's own gradient has its non-zeros inside the term's
+    ``pattern()`` (mirrored to the lower triangle) and equals the matrix the problem assembles
+    from the term's ``hessian`` alone; a term without a pattern has a constant gradient."""
+    x, newton = setup.x, setup.newton
+    terms, _ = solver_terms(newton)
+    h = 1e-7 * LENGTH
+    for t in terms:
+        name = type(t).__name__
+        H_fd = fd_jacobian(lambda y: dense_gradient(t, y), x, h)
+        H_fd = 0.5 * (H_fd + H_fd.T)
+        pattern = t.pattern()
+        if pattern is None:
+            assert np.abs(H_fd).max() <= 1e-9 * max(np.abs(dense_gradient(t, x)).max(), 1e-300) / h, name
+            continue
+        outside = H_fd[~_pattern_mask(pattern, x.size)]
+        assert np.abs(outside).max(initial=0.0) <= HESSIAN_RTOL * np.abs(H_fd).max(), f"{name}: non-zeros outside its pattern"
+        K_t = solver_matrix(newton, x, terms=[t])
+        if name == "RayleighDampingTerm" and not np.any(K_t):
+            continue   # no stiffness damping in this entry
+        assert_close_matrix(H_fd, K_t, HESSIAN_RTOL, f"{name}: FD Hessian vs its assembled Hessian")
+
+
+def test_max_step_and_validity_defaults(setup):
+    """Every term admits the full step (no term restricts it yet: contact will) and is valid at a
+    non-inverted state."""
+    x, newton = setup.x, setup.newton
+    terms, _ = solver_terms(newton)
+    dx = np.random.default_rng(3).standard_normal(x.shape) * 1e-3
+    for t in terms:
+        assert t.max_step(x, dx) == 1.0, type(t).__name__
+        assert t.is_valid(x), type(t).__name__
+
+
+@pytest.mark.parametrize("model, valid", [("corotational", False), ("stable_neo_hookean", True)])
+def test_elastic_term_rejects_an_inverted_element_only_where_the_model_cannot_take_it(model, valid):
+    scene = _bar(model)
+    term = scene.elastic_term
+    x = scene.body.rest_positions.copy()
+    assert term.is_valid(x)
+    tet = scene.body.mesh.tets[0]
+    x[tet[0]] = 2 * x[tet[1:]].mean(axis=0) - x[tet[0]]   # mirror one vertex through the opposite face
+    assert term.is_valid(x) is valid
+    if not valid:
+        with pytest.raises(InvertedElementError, match="inverted"):
+            term.check_valid(x, "start: ")
+
+
+@pytest.mark.parametrize("entry", REGISTRY, ids=IDS)
+def test_begin_and_end_hooks_are_called_once_per_solve(entry):
+    """One Newton solve calls every term's ``begin_solve`` and ``end_solve`` exactly once, also
+    when the solve fails."""
+    scene = entry.scene()
+    if not any(isinstance(p, Dirichlet) for p in scene.parts()):
+        scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    setup = entry.setup(scene)
+    terms, _ = solver_terms(setup.newton)
+    calls = {}
+    for t in terms:
+        for hook in ("begin_solve", "end_solve"):
+            def counted(x, _f=getattr(t, hook), _k=(id(t), hook)):
+                calls[_k] = calls.get(_k, 0) + 1
+                return _f(x)
+            setattr(t, hook, counted)
+    for max_iterations in (30, 1):    # converged, then failed (one iteration is too few)
+        calls.clear()
+        setup.newton.max_iterations = max_iterations
+        scene.body.positions = setup.x
+        try:
+            setup.newton.minimize()
+        except (SolverDivergedError, InvertedElementError):
+            assert max_iterations == 1
+        for t in terms:
+            for hook in ("begin_solve", "end_solve"):
+                assert calls.get((id(t), hook)) == 1, f"{type(t).__name__}.{hook} called {calls.get((id(t), hook))} times"
+
+
+class _MovingTether(PotentialForce):
+    """½ k |x_v − p|² on one vertex v that may change between solves: a term with a *dynamic*
+    pattern (as contact's close pairs will be)."""
+
+    dynamic = True
+
+    def __init__(self, vertex, point, k):
+        self.vertex, self.point, self.k = vertex, np.asarray(point, float), float(k)
+
+    def _dofs(self):
+        return 3 * self.vertex + np.arange(3)
+
+    def energy(self, x):
+        d = x[self.vertex] - self.point
+        return 0.5 * self.k * float(d @ d)
+
+    def gradient(self, x):
+        return self._dofs(), self.k * (x[self.vertex] - self.point)
+
+    def pattern(self):
+        from softsim.terms import DiagonalPattern
+        return DiagonalPattern(self._dofs())
+
+    def hessian(self, x, project=False):
+        return np.full(3, self.k)
+
+
+def test_a_dynamic_pattern_is_rebuilt_between_solves():
+    scene = _bar()
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    tip = int(np.argmax(scene.body.rest_positions[:, 0]))
+    tether = scene.add(_MovingTether(tip, scene.body.rest_positions[tip] + [0.0, 0.0, 0.002], 50.0))
+    newton = scene.static_solver.newton
+    assemblers = []
+    for vertex in (tip, 7):
+        tether.vertex = vertex
+        tether.point = scene.body.rest_positions[vertex] + [0.0, 0.0, 0.002]
+        assert scene.solve_static().converged
+        assemblers.append(newton.problem.assembler)
+        x = _perturbed(scene)
+        K_fd = fd_jacobian(lambda y: solver_objective(newton, y)[1], x, 1e-7 * LENGTH)
+        assert_close_matrix(0.5 * (K_fd + K_fd.T), solver_matrix(newton, x), HESSIAN_RTOL, f"vertex {vertex}")
+    assert assemblers[0] is not assemblers[1]
+    dynamic_keys = [k for k in newton.problem._assemblers if any(isinstance(i, tuple) for i in k)]
+    assert len(dynamic_keys) == 1, "stale patterns of a dynamic term are kept"

@@ -1,0 +1,75 @@
+"""Backtracking line search on the l1 merit function of the constrained problem.
+
+φ(x) = Φ(x) + Σ_i ν_i |c_i(x)| over the active constraints with ν_i = 2|T_i| (> |T_i|), for which
+the Newton step is a descent direction when K is SPD: Dφ = g·dx − Σ ν_i |c_i| < 0. The step
+starts at the largest fraction every term admits (``max_step``, at most 1), is halved until the
+trial point is valid for every term (``is_valid``: no inverted element, ...) and satisfies
+Armijo's condition φ(α) ≤ φ(0) + 1e-4 α Dφ — or, near the solution (relative residual below
+1e-4, where Newton converges quadratically and energy differences drown in round-off) or where
+the predicted decrease is below the round-off of the energy itself, reduces the residual.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SolverDivergedError
+
+
+@dataclass
+class Trial:
+    """An accepted point: displacements u and positions x (n, 3) m, multipliers T (N for cables),
+    objective (J), gradient (N), force norms (N), constraint values and Jacobians, residual."""
+    u: np.ndarray
+    x: np.ndarray
+    T: np.ndarray
+    energy: float
+    g: np.ndarray
+    f_int: float
+    f_ext: float
+    vals: np.ndarray
+    jacs: list
+    r: np.ndarray
+    rel: float
+    cviol: float
+
+
+class BacktrackingLineSearch:
+    """Parameters
+    ----------
+    max_backtracks : int
+        Trial points before the search fails (:class:`~softsim.errors.SolverDivergedError`).
+    """
+
+    def __init__(self, max_backtracks=20):
+        self.max_backtracks = int(max_backtracks)
+
+    def search(self, problem, u, x, T, dT, dx, T_new, energy, g, vals, active, rel, cviol, iteration, where,
+               history) -> Trial:
+        nu = 2.0 * np.abs(T_new) + 1e-300
+        on = active.astype(float)
+        merit0 = energy + float(np.sum(on * nu * np.abs(vals)))
+        dmerit = float(np.dot(g, dx)) - float(np.sum(on * nu * np.abs(vals)))
+        dx3 = dx.reshape(-1, 3)
+        alpha = min(1.0, problem.max_step(x, dx3))
+        rejected = {}
+        for _ in range(self.max_backtracks):
+            ut = u + alpha * dx3
+            Tt = T + alpha * dT
+            et, gt, f_int, f_ext, xt = problem.evaluate(ut)
+            if np.isfinite(et):
+                bad = [t for t in problem.terms if not t.is_valid(xt)]
+                for t in bad:
+                    rejected[id(t)] = (t, rejected.get(id(t), (t, 0))[1] + 1)
+                if not bad:
+                    vt, jt = problem.constraint_state(xt)
+                    rt, relt, cvt = problem.residual(gt, vt, jt, Tt, active, f_int, f_ext)
+                    merit = et + float(np.sum(on * nu * np.abs(vt)))
+                    roundoff = -alpha * dmerit <= 1e-10 * max(abs(merit0), abs(merit))
+                    if merit <= merit0 + 1e-4 * alpha * dmerit or ((max(rel, cviol) < 1e-4 or roundoff) and
+                                                                     max(relt, cvt) < max(rel, cviol)):
+                        return Trial(ut, xt, Tt, et, gt, f_int, f_ext, vt, jt, rt, relt, cvt)
+            alpha *= 0.5
+        problem.restore(u)
+        why = "".join(t.explain_invalid(n, self.max_backtracks) for t, n in rejected.values())
+        raise SolverDivergedError(f"{where}line search failed at Newton iteration {iteration} "
+                                  f"(relative residual {rel:.3e}){why}", history)

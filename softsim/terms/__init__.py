@@ -1,0 +1,15 @@
+"""Terms of the potential energy (the `Term` protocol) and the concrete terms of the core.
+
+Scene components that are terms (:class:`~softsim.forces.Gravity`,
+:class:`~softsim.forces.PointLoad`, a force-controlled :class:`~softsim.actuators.Cable`'s
+:class:`~softsim.actuators.cable.CableForceTerm`) subclass
+:class:`softsim.constraints.PotentialForce`, a :class:`Term` that is also a component.
+"""
+from .base import ALL_DOFS, Term
+from .damping import RayleighDampingTerm
+from .elastic import ElasticTerm
+from .inertia import InertiaTerm
+from .pattern import Assembled, BlockPattern, DiagonalPattern, ElementBlocks, ElementPattern, Pattern
+
+__all__ = ["Term", "ALL_DOFS", "ElasticTerm", "InertiaTerm", "RayleighDampingTerm", "Pattern", "BlockPattern",
+           "DiagonalPattern", "ElementPattern", "ElementBlocks", "Assembled"]

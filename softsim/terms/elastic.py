@@ -1,0 +1,74 @@
+"""Elasticity as a term: the body's hyperelastic energy, computed by its Taichi kernels."""
+import numpy as np
+
+from .base import ALL_DOFS, Term
+from .pattern import ElementBlocks, ElementPattern
+
+
+class ElasticTerm(Term):
+    """E(x) = Σ_e V_e Ψ(F_e) of a :class:`~softsim.body.SoftBody`, J.
+
+    The kernels work on the body's displacements, which the solver sets at full precision
+    (see :attr:`SoftBody.displacements`) before it asks for values at ``x``; asked at any other
+    ``x`` (a test, a diagnostic) the term moves the body there first. Element Hessians are gathered into the stiffness pattern in a fixed order
+    (bit-reproducible); with ``project=True`` every indefinite element block is projected to SPD.
+
+    Parameters
+    ----------
+    body : SoftBody
+    """
+
+    needs_projection = True
+    internal_force = True
+
+    def __init__(self, body):
+        self.body = body
+        self._hessian_held = None   # the body's position buffer elem_hess was last computed for
+        self._pattern = None
+
+    def _at(self, x):
+        """Make sure the body holds x (the solver has set it already, at full precision)."""
+        if not np.array_equal(x, self.body._positions):
+            self.body.positions = x
+
+    def energy(self, x):
+        self._at(x)
+        return self.body.elastic_energy()
+
+    def gradient(self, x):
+        self._at(x)
+        return ALL_DOFS, self.body.elastic_gradient().ravel()
+
+    def pattern(self):
+        if self._pattern is None:
+            self._pattern = ElementPattern(self.body.mesh.tets, self.body.n_dofs)
+        return self._pattern
+
+    def hessian(self, x, project=False):
+        self._at(x)
+        # (every update of the body's positions replaces its buffer: identity tells staleness)
+        if not (project and self._hessian_held is self.body._positions):   # unless elem_hess is current
+            self.body.compute_element_hessians()
+        if not project:
+            self._hessian_held = self.body._positions
+            return ElementBlocks(None)
+        self._hessian_held = None   # the assembler writes the projected blocks into elem_hess
+        return ElementBlocks(self.body.projected_element_hessians())
+
+    def is_valid(self, x):
+        if self.body.allows_inversion:
+            return True
+        self._at(x)
+        return not bool((self.body.element_determinants() <= 0).any())
+
+    def check_valid(self, x, where=""):
+        self._at(x)
+        self.body.check_elements(where)
+
+    def explain_invalid(self, rejected, trials):
+        body = self.body
+        J = body.element_determinants()
+        return (f"; {rejected} of {trials} trial steps inverted an element, which "
+                f"the {body.model_name} model cannot represent (smallest det F now {J.min():.3g}, "
+                f"element {int(np.argmin(J))}): elements are collapsing; the stable_neo_hookean "
+                "model resists collapse and survives inversion")

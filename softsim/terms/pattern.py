@@ -1,0 +1,104 @@
+"""Sparsity patterns of a term's Hessian, and the forms its values take.
+
+Every pattern lists the upper-triangle entries (``rows <= cols``, global dofs ``3 v + axis``) the
+Hessian may fill, as ``rows`` / ``cols`` (the assembler builds the stiffness pattern from them and
+the contract test checks that every non-zero lies in them). :meth:`Pattern.take` turns the
+values :meth:`~softsim.terms.base.Term.hessian` returns into one value per listed entry.
+"""
+import numpy as np
+
+
+class Pattern:
+    """Generic COO pattern: ``hessian`` returns one value per entry (rows[k], cols[k]).
+
+    Parameters
+    ----------
+    rows, cols : int arrays
+        Global dofs of the upper-triangle entries (``rows <= cols``, no duplicates).
+    """
+
+    def __init__(self, rows, cols):
+        self.rows = np.asarray(rows, dtype=np.int64).ravel()
+        self.cols = np.asarray(cols, dtype=np.int64).ravel()
+        if self.rows.shape != self.cols.shape:
+            raise ValueError(f"pattern: {len(self.rows)} rows but {len(self.cols)} cols")
+        if np.any(self.rows > self.cols):
+            raise ValueError("pattern: entries must lie in the upper triangle (rows <= cols)")
+
+    def take(self, values):
+        """One value per entry, in the order of ``rows`` / ``cols``."""
+        return values
+
+    def key(self):
+        """Identifies the pattern (for dynamic patterns: rebuild when it changes)."""
+        return (self.rows.tobytes(), self.cols.tobytes())
+
+
+class BlockPattern(Pattern):
+    """A dense block on a few dofs: ``hessian`` returns the symmetric (k, k) block in the order
+    of ``dofs``; ``mask`` ((k, k) bool, default all) says which entries can be non-zero."""
+
+    def __init__(self, dofs, mask=None):
+        self.dofs = np.asarray(dofs, dtype=np.int64)
+        k = len(self.dofs)
+        mask = np.ones((k, k), bool) if mask is None else np.asarray(mask, bool)
+        i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+        upper = (self.dofs[i] <= self.dofs[j]) & mask
+        self._i, self._j = i[upper], j[upper]
+        super().__init__(self.dofs[self._i], self.dofs[self._j])
+
+    def take(self, values):
+        return values[self._i, self._j]
+
+
+class DiagonalPattern(Pattern):
+    """Diagonal entries on ``dofs``: ``hessian`` returns one value per dof."""
+
+    def __init__(self, dofs):
+        self.dofs = np.asarray(dofs, dtype=np.int64)
+        super().__init__(self.dofs, self.dofs)
+
+
+class ElementPattern(Pattern):
+    """12×12 blocks on the body's tetrahedra (local dof ``3 a + axis`` of vertex a of the tet):
+    ``hessian`` returns :class:`ElementBlocks` (gathered by the assembler's fixed-order kernel)
+    or :class:`Assembled` values."""
+
+    def __init__(self, tets, n_dofs):
+        tets = np.asarray(tets)
+        m = len(tets)
+        ldof = (3 * tets[:, :, None] + np.arange(3)).reshape(m, 12)
+        R = np.repeat(ldof, 12, axis=1).ravel()
+        C = np.tile(ldof, (1, 12)).ravel()
+        up = R <= C
+        keys = np.unique(R[up] * n_dofs + C[up])
+        super().__init__(keys // n_dofs, keys % n_dofs)
+
+    def take(self, values):
+        raise TypeError("element patterns are assembled by the stiffness assembler (ElementBlocks)")
+
+
+class ElementBlocks:
+    """Hessian values of an :class:`ElementPattern` term as per-element 12×12 blocks.
+
+    Parameters
+    ----------
+    source : None, Taichi ndarray or (m, 12, 12) array
+        None: the body's ``elem_hess`` buffer (already computed); a Taichi ndarray of m·144 values
+        laid out as ``elem_hess`` (left untouched); an array (written into ``elem_hess``).
+    """
+
+    __slots__ = ("source",)
+
+    def __init__(self, source=None):
+        self.source = source
+
+
+class Assembled:
+    """Hessian values already in the layout of the stiffness pattern the term was bound to
+    (:meth:`~softsim.terms.base.Term` ``bind``), added as a whole: ``data += values``."""
+
+    __slots__ = ("values",)
+
+    def __init__(self, values):
+        self.values = values
