@@ -170,6 +170,31 @@ def test_a_robot_that_does_not_restore_exactly_is_caught_on_resume(tmp_path, mon
     assert paths_for(spec, tmp_path)["part"].exists()  # nothing was thrown away
 
 
+def test_resume_rests_on_equal_checkpoints_not_on_a_re_simulated_step(tmp_path, monkeypatch, make_spec):
+    """A resume restores the checkpoint and compares the restored one with it (equality of
+    values); it steps only the rows still missing (the collector once re-simulated the step
+    before every checkpoint, and kept a second checkpoint for it)."""
+    spec = make_spec(steps=30, chunk_steps=10)
+    with monkeypatch.context() as m:
+        _interrupt_after(m, 15)
+        with pytest.raises(_Interrupted):
+            collect_trajectory(spec, tmp_path / "a", progress=False)
+    with np.load(paths_for(spec, tmp_path / "a")["ckpt"], allow_pickle=False) as z:
+        assert int(z["meta__rows"]) == 10 and not [k for k in z.files if k.startswith("prev__")]
+    steps = {"n": 0}
+    original = FakeInchworm.step
+
+    def counting(self, l1, l2):
+        steps["n"] += 1
+        return original(self, l1, l2)
+
+    monkeypatch.setattr(FakeInchworm, "step", counting)
+    collect_trajectory(spec, tmp_path / "a", progress=False)
+    assert steps["n"] == 20                       # rows 10..29, nothing replayed
+    collect_trajectory(spec, tmp_path / "b", progress=False)
+    assert _files(tmp_path / "a") == _files(tmp_path / "b")
+
+
 def test_truncate_on_failure_ends_the_trajectory_deterministically(tmp_path, make_spec):
     spec = make_spec(steps=30, chunk_steps=10, on_failure="truncate", fail_at_step=17)
     with pytest.warns(RuntimeWarning, match="stopped early at step 17"):

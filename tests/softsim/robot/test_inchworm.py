@@ -97,6 +97,47 @@ def test_first_step_after_a_checkpoint_restore_builds_its_warm_start_library_in_
     assert np.array_equal(b.step(24 * MM, 20 * MM).state, expected)
 
 
+def test_a_checkpoint_is_the_scene_state_and_control_and_restores_to_equal_values(tmp_path):
+    """The checkpoint is the scene's SimState + Control as plain arrays (an NPZ without pickle);
+    a fresh robot restored from it has an equal state and control, and its next step gives the
+    same positions, multipliers and controls bit for bit."""
+    from softsim.state import Control, SimState
+
+    a = Inchworm(InchwormParams(target_tets=2000, warm_start_grid=3))
+    a.step(20 * MM, 25 * MM)
+    np.savez(tmp_path / "ck.npz", **a.get_checkpoint())
+    with np.load(tmp_path / "ck.npz", allow_pickle=False) as z:
+        checkpoint = {k: z[k] for k in z.files}
+    assert SimState.from_arrays(checkpoint) == a.scene.state()
+    assert Control.from_arrays(checkpoint) == a.scene.control()
+    assert min(a.scene.state().multipliers.values()) > 0          # the pull's tensions are state too
+    b = Inchworm(InchwormParams(target_tets=2000, warm_start_grid=3))
+    b.set_checkpoint(checkpoint)
+    assert b.scene.state() == a.scene.state() and b.scene.control() == a.scene.control()
+    assert b.scene.control("committed") == a.scene.control("committed")
+    a.step(24 * MM, 20 * MM)
+    b.step(24 * MM, 20 * MM)
+    assert b.scene.state() == a.scene.state() and b.scene.control() == a.scene.control()
+    with pytest.raises(ValueError, match="no simulation state"):
+        b.set_checkpoint({"positions": checkpoint["state__positions"]})
+
+
+def test_a_failed_step_leaves_state_and_control_as_they_were(robot, monkeypatch):
+    from softsim.errors import SolverDivergedError
+
+    robot.reset()
+    robot.step(10 * MM, 5 * MM)
+    state, control = robot.scene.state(), robot.scene.control()
+
+    def diverge(where=""):
+        raise SolverDivergedError("no convergence (test)", [])
+
+    monkeypatch.setattr(robot.scene.static_solver, "solve", diverge)
+    with pytest.raises(ActuationError, match="cannot reach"):
+        robot.step(20 * MM, 20 * MM)
+    assert robot.scene.state() == state and robot.scene.control() == control
+
+
 def test_hundred_random_steps_stay_stable(robot):
     robot.reset()
     rng = np.random.default_rng(7)
