@@ -156,7 +156,7 @@ def sidecar_path(path) -> Path:
 def _atomic_write(path: Path, data: bytes):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    from ._atomic import atomic_write
+    from tiruntime.atomic import atomic_write
     atomic_write(path, data)
 
 

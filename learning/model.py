@@ -147,7 +147,7 @@ class DynamicsModel:
         buf = io.BytesIO()
         np.savez(buf, weights=self.weights, settings=np.array(json.dumps(self.to_dict())))
         path.parent.mkdir(parents=True, exist_ok=True)
-        from ._atomic import atomic_write
+        from tiruntime.atomic import atomic_write
         atomic_write(path, buf.getvalue())
         return path
 

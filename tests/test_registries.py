@@ -79,3 +79,20 @@ def test_the_command_line_offers_exactly_the_registry(command, option, registry)
     sub = next(a for a in build_parser()._actions if a.dest == "command").choices[command]
     action = next(a for a in sub._actions if option in a.option_strings)
     assert tuple(action.choices) == expected
+
+
+def test_one_atomic_write_helper_for_softsim_and_learning():
+    """Defined once, in the neutral tiruntime package (learning may not import softsim, the core
+    may not import learning); softsim.io.atomic and learning's writers import it."""
+    import learning.data
+    import learning.model
+    import softsim.io.atomic
+    import tiruntime.atomic
+    defined = sorted(path.relative_to(ROOT).as_posix()
+                     for top in ("softsim", "learning", "tiruntime") for path in (ROOT / top).rglob("*.py")
+                     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+                     if isinstance(node, ast.FunctionDef) and node.name in ("atomic_write", "atomic_writer"))
+    assert defined == ["tiruntime/atomic.py", "tiruntime/atomic.py"]
+    assert softsim.io.atomic.atomic_write is tiruntime.atomic.atomic_write
+    assert "tiruntime.atomic import atomic_write" in Path(learning.data.__file__).read_text()
+    assert "tiruntime.atomic import atomic_write" in Path(learning.model.__file__).read_text()

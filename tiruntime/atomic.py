@@ -1,4 +1,7 @@
-"""Atomic file writes that honour the umask: the one helper of :mod:`learning` (which never imports softsim).
+"""Atomic file writes that honour the umask, the one definition for :mod:`softsim` and :mod:`learning`.
+
+It lives in this neutral package because both import it and neither may import the other
+(:mod:`softsim.io.atomic` re-exports it; ``tests/test_layering.py`` enforces the rule).
 
 A file is written to a temporary file in the destination folder (``tempfile.mkstemp``, so two
 writers never share a temporary name), flushed, optionally ``fsync``'ed, given the mode a plain
