@@ -43,9 +43,9 @@ def test_a_tolerance_below_round_off_converges_at_the_round_off_floor():
     scene, cable = finger(1e-16)
     cable.set_shortening(1e-5)
     result = scene.solve_static()
-    newton = scene.static_solver.newton
-    terms, constraints, fixed = newton._components()
-    _, g, _, _, _ = newton._evaluate(scene.body.displacements, terms)   # at full precision
+    problem = scene.static_solver.newton.problem
+    terms, constraints, fixed = problem.setup()
+    _, g, _, _, _ = problem.evaluate(scene.body.displacements)   # at full precision
     d, v = constraints[0].jacobian(scene.positions)
     g[d] += cable.tension * v
     free = np.ones(g.size, bool)
