@@ -122,6 +122,21 @@ def test_a_checkpoint_is_the_scene_state_and_control_and_restores_to_equal_value
         b.set_checkpoint({"positions": checkpoint["state__positions"]})
 
 
+def test_a_dynamic_robots_checkpoint_holds_velocities_and_time():
+    params = InchwormParams(target_tets=2000, mode="dynamic", dt=0.01, phase_duration=0.02)
+    a = Inchworm(params)
+    a.step(15 * MM, 10 * MM)
+    checkpoint = a.get_checkpoint()
+    assert checkpoint["state__time"] == pytest.approx(0.06) and checkpoint["state__velocities"].shape == (
+        a.body.n_vertices, 3)
+    b = Inchworm(params)
+    b.set_checkpoint(checkpoint)
+    assert b.scene.state() == a.scene.state() and b._dynamics.steps == a._dynamics.steps == 6
+    a.step(5 * MM, 12 * MM)
+    b.step(5 * MM, 12 * MM)
+    assert b.scene.state() == a.scene.state() and b.scene.state().time == pytest.approx(0.12)
+
+
 def test_a_failed_step_leaves_state_and_control_as_they_were(robot, monkeypatch):
     from softsim.errors import SolverDivergedError
 
