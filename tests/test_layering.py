@@ -41,19 +41,13 @@ DEPRECATED_ALIASES = frozenset({
         "plan", "policies", "report", "robots", "table", "threads", "train")),
 })
 
-#: Module cycles that exist today and are being removed in this wave (issue 10 item 4: linear
-#: solvers as a package, a material registry module). Each entry is the sorted tuple of the modules
-#: of one strongly connected component. Delete an entry when its cycle is gone: the test fails on a
-#: stale entry, so the list can only shrink.
-KNOWN_MODULE_CYCLES = frozenset({
-})
-
-#: Package cycles that exist today (same rules as above).
-KNOWN_PACKAGE_CYCLES = frozenset({
-    # softsim.mesh.cache writes through softsim.io.atomic; softsim.io.vtu tags its files with
-    # softsim.mesh.io's unit field data (a function-local import). Fix: the VTU unit tags belong in io.
-    ("softsim.io", "softsim.mesh"),
-})
+#: Import cycles tolerated for now: none. The last ones went in this wave (solver.cg <-> solver.linear:
+#: linear solvers as a package; material.base <-> material: a registry module; softsim.io <->
+#: softsim.mesh: the mesh cache writes through tiruntime.atomic). Should one ever have to be
+#: tolerated, add the sorted tuple of its strongly connected component with a comment saying who
+#: removes it; the tests fail on a stale entry, so the lists can only shrink.
+KNOWN_MODULE_CYCLES: frozenset = frozenset()
+KNOWN_PACKAGE_CYCLES: frozenset = frozenset()
 
 
 # ----------------------------------------------------------------------------------------------

@@ -63,7 +63,7 @@ def store(key: str, mesh: TetMesh, directory: Path | None = None) -> Path | None
     path = entry_path(key, directory)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        from ..io.atomic import atomic_writer
+        from tiruntime.atomic import atomic_writer  # not softsim.io (io imports mesh)
         with atomic_writer(path, fsync=False) as f:
             np.savez(f, vertices=mesh.vertices, tets=mesh.tets, regions=mesh.regions,
                      region_names=json.dumps({str(k): v for k, v in mesh.region_names.items()}))
