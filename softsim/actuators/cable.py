@@ -18,7 +18,6 @@ Two control modes:
 After every solve ``length``, ``shortening`` and ``tension`` report the cable's state.
 """
 import numpy as np
-import scipy.sparse as sp
 
 from ..constraints.base import Component, Constraint, PotentialForce
 from ..errors import ActuationError
