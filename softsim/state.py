@@ -165,6 +165,21 @@ class SimState:
 
     __hash__ = None
 
+    @classmethod
+    def _of_owned(cls, positions, velocities, multipliers, active, time) -> "SimState":
+        """A state of fresh arrays that nothing else references (``body.positions`` returns a
+        copy): frozen in place, not copied again (a snapshot per solve stays one copy)."""
+        positions.setflags(write=False)
+        if velocities is not None:
+            velocities = np.array(velocities, float)
+            velocities.setflags(write=False)
+        self = object.__new__(cls)
+        for name, value in (("positions", positions), ("velocities", velocities),
+                            ("multipliers", MappingProxyType(multipliers)), ("active", MappingProxyType(active)),
+                            ("time", float(time))):
+            object.__setattr__(self, name, value)
+        return self
+
     def __reduce__(self):
         return (type(self), (self.positions, self.velocities, dict(self.multipliers), dict(self.active),
                              self.time))
@@ -337,9 +352,9 @@ def scene_state(scene) -> SimState:
         s = c.solver_state()
         if s is not None:
             key = component_key(i, c)
-            multipliers[key], active[key] = s
-    return SimState(scene.body.positions, getattr(scene, "velocities", None), multipliers, active,
-                    getattr(scene, "time", 0.0))
+            multipliers[key], active[key] = float(s[0]), bool(s[1])
+    return SimState._of_owned(scene.body.positions, getattr(scene, "velocities", None), multipliers, active,
+                              getattr(scene, "time", 0.0))
 
 
 def set_scene_state(scene, state: SimState):
