@@ -72,8 +72,7 @@ def test_a_line_search_stopped_by_inversion_names_the_cause(monkeypatch):
                   max_load_halvings=0)
     scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
     scene.add(PointLoad([scene.body.n_vertices - 1], (0.0, 0.0, -1.0)))
-    newton = scene.static_solver.newton
-    monkeypatch.setattr(newton, "_inverted", lambda: True)      # every trial point "inverts"
+    monkeypatch.setattr(scene.elastic_term, "is_valid", lambda x: False)   # every trial point "inverts"
     with pytest.raises(SolverDivergedError, match="20 of 20 trial steps inverted an element, which the "
                                                   "corotational model cannot represent.*stable_neo_hookean"):
         scene.solve_static()
