@@ -88,7 +88,11 @@ class Problem:
         :meth:`begin` does it at the start of every solve."""
         self.terms, self.constraints, self.dirichlet = self.components()
         self.assembler, self._slots = self.assembler_for(self.terms, self.constraints)
-        self._hessian_terms = [t for t in self.terms if id(t) in self._slots]
+        # the matrix sums the element-pattern terms first (elasticity, stiffness damping: whole
+        # gathered arrays), then the sparse patterns, each group in term order (a fixed order)
+        with_hessian = [t for t in self.terms if id(t) in self._slots]
+        self._hessian_terms = ([t for t in with_hessian if self._slots[id(t)][0] is None] +
+                               [t for t in with_hessian if self._slots[id(t)][0] is not None])
         self._constraint_slots = [self._slots.get(id(c)) for c in self.constraints]
         for t in self.terms:
             t.bind(self.assembler)
@@ -226,7 +230,7 @@ class Problem:
         constraint's; for diagnostics and tests)."""
         assembler = self.assembler
         data = None
-        for t in self._hessian_terms if terms is None else [t for t in terms if id(t) in self._slots]:
+        for t in self._hessian_terms if terms is None else [t for t in self._hessian_terms if t in terms]:
             h = t.hessian(x, True) if project and t.needs_projection else t.hessian(x)
             if h is None:
                 continue

@@ -65,14 +65,28 @@ class ElementPattern(Pattern):
     or :class:`Assembled` values."""
 
     def __init__(self, tets, n_dofs):
-        tets = np.asarray(tets)
-        m = len(tets)
-        ldof = (3 * tets[:, :, None] + np.arange(3)).reshape(m, 12)
-        R = np.repeat(ldof, 12, axis=1).ravel()
-        C = np.tile(ldof, (1, 12)).ravel()
-        up = R <= C
-        keys = np.unique(R[up] * n_dofs + C[up])
-        super().__init__(keys // n_dofs, keys % n_dofs)
+        self.tets = np.asarray(tets)
+        self.n_dofs = int(n_dofs)
+        self._rows = self._cols = None
+
+    def _entries(self):
+        if self._rows is None:   # built on first use (the assembler needs only the tets)
+            m, n = len(self.tets), self.n_dofs
+            ldof = (3 * self.tets[:, :, None] + np.arange(3)).reshape(m, 12)
+            R = np.repeat(ldof, 12, axis=1).ravel()
+            C = np.tile(ldof, (1, 12)).ravel()
+            up = R <= C
+            keys = np.unique(R[up] * n + C[up])
+            self._rows, self._cols = keys // n, keys % n
+        return self._rows, self._cols
+
+    @property
+    def rows(self):
+        return self._entries()[0]
+
+    @property
+    def cols(self):
+        return self._entries()[1]
 
     def take(self, values):
         raise TypeError("element patterns are assembled by the stiffness assembler (ElementBlocks)")
