@@ -12,6 +12,8 @@
 regularises at once: for warm starts known to be off equilibrium, whose Hessian is indefinite,
 it saves a failed factorisation and a symbolic re-analysis.
 """
+from contextlib import contextmanager
+
 import numpy as np
 
 from ..errors import SolverDivergedError
@@ -33,6 +35,17 @@ class Regularization:
             raise ValueError(f"hessian must be 'auto', 'exact', 'projected' or 'shift', got {mode!r}")
         self.mode = mode
         self.regularize_first_iteration = bool(regularize_first_iteration)
+
+    @contextmanager
+    def using(self, regularize_first_iteration: bool):
+        """Within the ``with`` block, the first iteration of every solve regularises at once (or
+        not); the previous setting comes back afterwards, also on an error."""
+        previous = self.regularize_first_iteration
+        self.regularize_first_iteration = bool(regularize_first_iteration)
+        try:
+            yield self
+        finally:
+            self.regularize_first_iteration = previous
 
     def factorize(self, problem, linear, x, T, active, iteration, result, where=""):
         """Assemble K of ``problem`` at x and factorise it (regularised as needed); counts

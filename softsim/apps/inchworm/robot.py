@@ -393,12 +393,9 @@ class Inchworm:
         self.cables[0].set_shortening(l1)
         self.cables[1].set_shortening(l2)
         # the interpolated guess is off equilibrium and its Hessian (almost always) indefinite
-        newton = self.scene.static_solver.newton
-        newton.regularize_first_iteration = p.warm_start and p.mode == "quasi-static"
-        try:
+        regularization = self.scene.static_solver.newton.regularization
+        with regularization.using(regularize_first_iteration=p.warm_start and p.mode == "quasi-static"):
             self._solve("pull", info)
-        finally:
-            newton.regularize_first_iteration = False
         info["tensions"] = [c.tension for c in self.cables]
         info["shortenings"] = [c.shortening for c in self.cables]
         # 3. move the fix to the rear: the rear legs set the rear foot down flat where it is
