@@ -36,6 +36,7 @@ _LAZY = {
     "Gravity": "softsim.forces", "PointLoad": "softsim.forces",
     "Cable": "softsim.actuators",
     "EmbeddedPoints": "softsim.embedding",
+    "SimState": "softsim.state", "Control": "softsim.state",
     "StaticSolver": "softsim.solver", "ImplicitEuler": "softsim.solver", "SolveResult": "softsim.solver",
     "make_linear_solver": "softsim.solver",
     "write_vtu": "softsim.io", "VTUSeries": "softsim.io",
@@ -50,12 +51,13 @@ if TYPE_CHECKING:  # the same names, for type checkers and the import-rule test 
     from .io import VTUSeries, write_vtu
     from .material import Material
     from .scene import Scene
+    from .state import Control, SimState
     from .solver import ImplicitEuler, SolveResult, StaticSolver, make_linear_solver
 
 __all__ = ["init",
            "TetMesh", "box_mesh", "beam_mesh", "load_mesh", "save_mesh",
            "SoftBody", "Material", "Scene", "FixedBox", "FixedRegion", "Gravity", "PointLoad", "Cable",
-           "EmbeddedPoints", "StaticSolver", "ImplicitEuler", "SolveResult", "make_linear_solver",
+           "EmbeddedPoints", "SimState", "Control", "StaticSolver", "ImplicitEuler", "SolveResult", "make_linear_solver",
            "write_vtu", "VTUSeries", "MM",
            "SoftsimError", "MeshError", "SolverDivergedError", "InvertedElementError", "ActuationError",
            "ConfigError"]

@@ -39,6 +39,12 @@ def solved():
 
 
 # ------------------------------------------------------------------ SimState
+def test_the_values_are_public():
+    import softsim
+    assert softsim.SimState is SimState and softsim.Control is Control
+    assert {"SimState", "Control"} <= set(softsim.__all__)
+
+
 def test_state_holds_positions_velocities_every_multiplier_and_time(solved):
     scene, cable, _ = solved
     s = scene.state()
