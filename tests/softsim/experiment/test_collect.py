@@ -195,6 +195,25 @@ def test_resume_rests_on_equal_checkpoints_not_on_a_re_simulated_step(tmp_path, 
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
 
 
+def test_a_checkpoint_the_robot_cannot_restore_starts_the_trajectory_afresh(tmp_path, monkeypatch, make_spec):
+    """A checkpoint in another layout (e.g. written by an older softsim) is not guessed at: the
+    trajectory is collected afresh, with a warning, and ends identical to an uninterrupted run."""
+    spec = make_spec(steps=30, chunk_steps=10)
+    with monkeypatch.context() as m:
+        _interrupt_after(m, 15)
+        with pytest.raises(_Interrupted):
+            collect_trajectory(spec, tmp_path / "a", progress=False)
+    ckpt = paths_for(spec, tmp_path / "a")["ckpt"]
+    with np.load(ckpt, allow_pickle=False) as z:
+        arrays = {k.replace("robot__state", "robot__pose"): z[k] for k in z.files}
+    with open(ckpt, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.warns(RuntimeWarning, match="the robot cannot restore this checkpoint .* afresh"):
+        collect_trajectory(spec, tmp_path / "a", progress=False)
+    collect_trajectory(spec, tmp_path / "b", progress=False)
+    assert _files(tmp_path / "a") == _files(tmp_path / "b")
+
+
 def test_truncate_on_failure_ends_the_trajectory_deterministically(tmp_path, make_spec):
     spec = make_spec(steps=30, chunk_steps=10, on_failure="truncate", fail_at_step=17)
     with pytest.warns(RuntimeWarning, match="stopped early at step 17"):
