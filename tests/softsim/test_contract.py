@@ -17,10 +17,17 @@ For each entry of :data:`REGISTRY`:
    force at fraction s (they start from zero); prescribed quantities (cable shortening, fixed-region
    targets) ramp linearly from the committed to the requested value.
 
-A new component class, integrator term or material model must be added to the registry: the
-coverage test fails otherwise. The checks only use a term's energy/gradient, the solver's own
-evaluation and assembly, so they carry over to a ``Term`` protocol by changing the adapters at the
-top of this file.
+5. **Term protocol** (every :class:`softsim.terms.Term` in effect: elasticity, gravity, point
+   loads, force-controlled cables, inertia, Rayleigh damping) — the FD Jacobian of each term's own
+   gradient lies inside its ``pattern()`` and equals the matrix assembled from its ``hessian``
+   alone; the terms' energies sum to ``Problem.energy``; ``max_step`` is 1 and ``is_valid`` holds
+   at a regular state (the elastic term refuses an inverted element only for models that cannot
+   represent it); ``begin_solve`` / ``end_solve`` run once per solve, converged or failed; a term
+   with a dynamic pattern gets its stiffness pattern rebuilt between solves.
+
+A new component class, ``Term`` subclass (found through ``Term.__subclasses__()``) or material
+model must be added to the registry: the coverage tests fail otherwise. The checks use the terms'
+own methods and the solver's :class:`~softsim.solver.problem.Problem` (adapters at the top).
 """
 import importlib
 import pkgutil
