@@ -47,7 +47,7 @@ from softsim.mesh import beam_mesh
 from softsim.scene import Scene
 from softsim.errors import InvertedElementError, SolverDivergedError
 from softsim.solver import ImplicitEuler
-from softsim.terms import ElasticTerm, Term
+from softsim.terms import Term
 
 GRADIENT_RTOL = 1e-6   # ‖g_FD − g‖ / ‖g‖
 HESSIAN_RTOL = 1e-6    # max |H_FD − H| / max |H|
