@@ -43,6 +43,7 @@ from .body import (InchwormBodyParams, cable_path_mm, front_box_mm, make_inchwor
 from ...scene import Scene
 from ...state import Control, SimState
 from ...units import MM, wrap_radians
+from . import warm_start
 from .pose import rigid_fit, yaw_of, yaw_rotation
 
 PHASES = ("fix_front", "pull", "switch", "release")
@@ -276,62 +277,29 @@ class Inchworm:
         return grid, shapes
 
     def _library_key(self) -> str:
-        """Hex SHA-256 that identifies the warm-start library: the mesh, the materials and the
-        solver settings (and the softsim version)."""
-        import hashlib
-
-        from ... import __version__
-        p = self.params
-        h = hashlib.sha256()
-        for a in (self.mesh.vertices, self.mesh.tets, self.mesh.regions):
-            h.update(np.ascontiguousarray(a).tobytes())
-        h.update(repr((__version__, p.grid_youngs_modulus, p.end_youngs_modulus, p.poisson_ratio, p.density,
-                       p.max_shortening_mm, p.eyelet_radius_mm, p.anchor_radius_mm, p.warm_start_grid, p.tolerance, p.hessian, p.linear_solver,
-                       p.body)).encode())
-        if p.material_model != "stable_neo_hookean":  # (keeps the shipped default library's key)
-            h.update(p.material_model.encode())
-        return h.hexdigest()
+        """The warm-start library's key (:func:`softsim.apps.inchworm.warm_start.library_key`)."""
+        return warm_start.library_key(self.mesh, self.params)
 
     def _library_path(self):
-        """Cache file of the warm-start library, next to the mesh cache (``$SOFTSIM_CACHE_DIR``)."""
-        from ...mesh.cache import cache_dir
-        return cache_dir() / "warm_start" / f"{self._library_key()}.npz"
+        """Cache file of the warm-start library (:func:`softsim.apps.inchworm.warm_start.cache_path`)."""
+        return warm_start.cache_path(self._library_key())
 
     def _load_library(self):
         """The library from the package, else from the disk cache, else ``None``."""
-        from .shipped import shipped_library_path
-        key = self._library_key()
-        for path in (shipped_library_path(key), self._library_path()):
-            try:
-                with np.load(path, allow_pickle=False) as f:
-                    grid, shapes = f["grid"], f["shapes"]
-                if shapes.shape[2:] == self.mesh.vertices.shape:
-                    self.library_source = str(path)
-                    return grid, shapes
-            except (OSError, KeyError, ValueError):
-                pass
-        return None
+        found = warm_start.load(self._library_key(), self.mesh.vertices.shape)
+        if found is None:
+            return None
+        grid, shapes, path = found
+        self.library_source = str(path)
+        return grid, shapes
 
     def _store_library(self):
-        from ...io.atomic import atomic_writer  # mode 0o666 & ~umask, not mkstemp's 0o600
-        path = self._library_path()
         self.library_source = "built"
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with atomic_writer(path, fsync=False) as f:
-                np.savez(f, grid=self._library[0], shapes=self._library[1])
-        except OSError:
-            pass  # a read-only cache only costs the start-up time
+        warm_start.store(self._library_key(), *self._library)
 
     def _pull_guess(self, l1, l2):
         """Bilinear interpolation of the library at (l1, l2), in the rest placement."""
-        grid, shapes = self._pull_library()
-        h = grid[1] - grid[0]
-        i = min(int(l1 // h), len(grid) - 2)
-        j = min(int(l2 // h), len(grid) - 2)
-        a, b = l1 / h - i, l2 / h - j
-        return ((1 - a) * (1 - b) * shapes[i, j] + a * (1 - b) * shapes[i + 1, j]
-                + (1 - a) * b * shapes[i, j + 1] + a * b * shapes[i + 1, j + 1])
+        return warm_start.interpolate(*self._pull_library(), l1, l2)
 
     def step(self, l1: float, l2: float, record: bool = False) -> StepResult:
         """One gait step with cable shortenings l1 (left) and l2 (right), in metres.
