@@ -1,7 +1,7 @@
 """Applications built on the simulator core: they import :mod:`softsim` (and :mod:`learning`); the
 core never imports them.
 
-- :mod:`softsim.apps.inchworm` -- the paper's inchworm: procedural body, shipped meshes and
+- :mod:`softsim.apps.inchworm` -- the paper's inchworm: procedural body, shipped meshes, the
   warm-start library, the :class:`~softsim.apps.inchworm.Inchworm` robot and its gait.
 - :mod:`softsim.apps.experiment` -- the paper's experiment (collect -> train -> evaluate -> figures
   -> report), robot-agnostic through its robot-factory registry (``"inchworm"``, ``"fake"``).
