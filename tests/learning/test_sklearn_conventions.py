@@ -16,8 +16,10 @@ are declared through ``__sklearn_tags__`` instead:
 
 The composed baselines of :func:`learning.baselines.make_baselines` are scikit-learn's own
 estimators (``MultiOutputRegressor`` of trees, boosting, GPR, SVR) around the ones checked here.
-The checks that need pandas or the array API run only where those are installed (sklearn
-reports them as skipped otherwise).
+The pandas checks run with pandas from the ``test`` extra. ``check_array_api_input`` (with
+the NumPy namespace, since the estimators declare no array-API support) needs the environment
+variable ``SCIPY_ARRAY_API=1``; it is set for that check alone, because SciPy reads it only at
+import, so the rest of the suite keeps SciPy's default mode. No check is skipped.
 """
 from sklearn.linear_model import Ridge
 from sklearn.utils.estimator_checks import parametrize_with_checks
@@ -42,5 +44,7 @@ def expected_failed_checks(estimator):
 
 
 @parametrize_with_checks(ESTIMATORS, expected_failed_checks=expected_failed_checks)
-def test_sklearn_estimator_checks(estimator, check):
+def test_sklearn_estimator_checks(estimator, check, monkeypatch):
+    if "check_array_api_input" in repr(check):
+        monkeypatch.setenv("SCIPY_ARRAY_API", "1")
     check(estimator)
