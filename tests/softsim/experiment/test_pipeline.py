@@ -143,7 +143,12 @@ def test_execution_settings_may_change_between_runs_of_one_folder(tiny_run):
     from softsim.apps.experiment.pipeline import check_run_folder
 
     out, config = tiny_run
-    check_run_folder(load_config(config).replace(collection={"workers": 1, "progress": True, "chunk_steps": 7}), out)
+    before = (out / "config.toml").read_text()
+    changed = load_config(config).replace(collection={"workers": 1, "progress": True, "chunk_steps": 7})
+    check_run_folder(changed, out)  # raises (ConfigError) if the folder is refused
+    assert (out / "config.toml").read_text() == before  # the check writes nothing
+    with pytest.raises(Exception, match="another configuration"):
+        check_run_folder(load_config(config).replace(learning={"passes": 9}), out)
 
 
 def test_every_file_of_a_run_has_the_mode_open_gives(tiny_run):
