@@ -14,6 +14,8 @@ import os
 import sys
 from pathlib import Path
 
+from ._args import int_in, positive_float
+
 #: Estimated tet count above which ``softsim mesh`` refuses to start without ``--yes``.
 MAX_TETS_UNCONFIRMED = 5_000_000
 #: Estimated meshing time (s) above which the estimate is printed before meshing.
@@ -26,8 +28,8 @@ def register(subparsers):
     p.add_argument("input", metavar="IN", help="STL/OBJ/PLY/OFF surface or VTK/VTU/MSH/XDMF volume mesh")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="output .vtu, .vtk or .msh")
     size = p.add_mutually_exclusive_group()
-    size.add_argument("--max-volume", type=_positive_float, metavar="MM3", help="largest tet volume in mm^3")
-    size.add_argument("--target-tets", type=_positive_int, metavar="N", help="approximate number of tets")
+    size.add_argument("--max-volume", type=positive_float, metavar="MM3", help="largest tet volume in mm^3")
+    size.add_argument("--target-tets", type=int_in(1), metavar="N", help="approximate number of tets")
     p.add_argument("--min-dihedral", type=float, default=None, metavar="DEG",
                    help="minimum dihedral angle TetGen aims at, degrees (default 10; a target of its "
                         "optimisation, not a guarantee: the reached minimum is printed, with a warning "
@@ -46,29 +48,6 @@ def register(subparsers):
     p.add_argument("--yes", action="store_true",
                    help=f"mesh even when the estimate exceeds {MAX_TETS_UNCONFIRMED:,} tets")
     p.set_defaults(func=run)
-
-
-def _positive_float(text):
-    import argparse
-    import math
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text}")
-    return value
-
-
-def _positive_int(text):
-    import argparse
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
-    return value
 
 
 def _check_output(path: Path):

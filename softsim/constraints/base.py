@@ -115,12 +115,7 @@ class PotentialForce(Component, Term):
 
     def pattern(self):
         """:class:`~softsim.terms.pattern.BlockPattern` of :meth:`hessian_dofs` (built once)."""
-        if self._block_pattern is None:
-            dofs = self.hessian_dofs()
-            if dofs is None:
-                return None
-            self._block_pattern = BlockPattern(dofs, self.hessian_structure())
-        return self._block_pattern
+        return _block_pattern(self)
 
     def hessian(self, x: np.ndarray, project: bool = False):
         """Dense (k, k) Hessian block on ``hessian_dofs()``, or None."""
@@ -165,12 +160,7 @@ class Constraint(Component):
     def pattern(self):
         """:class:`~softsim.terms.pattern.BlockPattern` of :meth:`hessian_dofs` (built once), or
         None when ∂²c is zero."""
-        if self._block_pattern is None:
-            dofs = self.hessian_dofs()
-            if dofs is None:
-                return None
-            self._block_pattern = BlockPattern(dofs, self.hessian_structure())
-        return self._block_pattern
+        return _block_pattern(self)
 
     def scale(self) -> float:
         """A magnitude of c used for the convergence test (metres for length constraints)."""
@@ -183,3 +173,14 @@ class Dirichlet(Component):
     enabled = True
     vertices = np.zeros(0, dtype=np.int64)
     targets = np.zeros((0, 3))
+
+
+def _block_pattern(part):
+    """The :class:`BlockPattern` of ``part.hessian_dofs()`` / ``hessian_structure()``, built once
+    and kept on the part; None when the part has no Hessian block."""
+    if part._block_pattern is None:
+        dofs = part.hessian_dofs()
+        if dofs is None:
+            return None
+        part._block_pattern = BlockPattern(dofs, part.hessian_structure())
+    return part._block_pattern
