@@ -1,7 +1,12 @@
 """`TetMesh`: the one mesh type of the simulator.
 
 Vertices are in metres (float64), tetrahedra are vertex-index quadruples with positive
-orientation: ``det[x1-x0, x2-x0, x3-x0] > 0``. Every tetrahedron carries an integer region
+orientation: ``det[x1-x0, x2-x0, x3-x0] > 0`` (linear tets, ``order == 1``), or 10-node quadratic
+tets (``order == 2``) in VTK_QUADRATIC_TETRA order: the four corners, then the nodes on the edges
+(0,1), (1,2), (0,2), (0,3), (1,3), (2,3) (:mod:`softsim.mesh.shape_functions`); their corners
+are ``tets[:, :4]``, and :func:`~softsim.mesh.quadratic.to_quadratic` makes them from a linear
+mesh. Geometry (volumes, edges, boundary faces, quality, boxes) works on both: the corner
+tetrahedra give the topology, every node the positions. Every tetrahedron carries an integer region
 label, used to assign per-region materials (e.g. the inchworm's stiff grid vs its soft ends).
 Named boundary face sets (``surfaces``, e.g. a sealed cavity's wall ``"cavity_0"``) mark parts
 of the boundary for loads such as a pressure.
@@ -13,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MeshError
+from .shape_functions import CUBIC_RULE, TET10_EDGE_NODE, TET10_FLIP, jacobian_determinants, straight_midpoints
 
 # Local faces of a tet, ordered so that their normals point out of a positive tet.
 _TET_FACES = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]])
@@ -20,8 +26,9 @@ _TET_EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
 
 
 def signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
-    """Signed volume of every tetrahedron (positive for positive orientation), in m³."""
-    x = vertices[tets]
+    """Signed volume of every (corner) tetrahedron (positive for positive orientation), in m³;
+    for 10-node tets the volume of the straight tet through their corners."""
+    x = vertices[np.asarray(tets)[:, :4]]
     d = x[:, 1:] - x[:, :1]  # (m, 3 edges, 3 coords)
     return np.einsum("ij,ij->i", d[:, 0], np.cross(d[:, 1], d[:, 2])) / 6.0
 
@@ -34,22 +41,25 @@ class TetMesh:
     ----------
     vertices : (n, 3) float array
         Rest positions in metres.
-    tets : (m, 4) int array
-        Vertex indices of each tetrahedron, positively oriented.
+    tets : (m, 4) or (m, 10) int array
+        Vertex indices of each tetrahedron, positively oriented: 4 corners (linear), or 4
+        corners and 6 mid-edge nodes in VTK_QUADRATIC_TETRA order (quadratic; a curved one
+        must have ``det J > 0`` at :data:`~softsim.mesh.shape_functions.JACOBIAN_CHECK_POINTS`).
     regions : (m,) int array, optional
         Region label of each tetrahedron (default all 0).
     region_names : dict[int, str], optional
         Human-readable names of the labels, e.g. ``{0: "ends", 1: "grid"}``.
     surfaces : dict[str, (k, 3) int array], optional
-        Named sets of boundary triangles (vertex indices), oriented out of the solid; for a
-        cavity (``"cavity_<j>"``) that is *into* the cavity. Filled by
+        Named sets of boundary triangles (corner vertex indices), oriented out of the solid; for a
+        cavity (``"cavity_<j>"``) that is *into* the cavity (a quadratic mesh's 6-node triangles:
+        :meth:`quadratic_triangles`). Filled by
         :func:`~softsim.mesh.tetrahedralize.tetrahedralize` for multi-shell surfaces.
 
     Raises
     ------
     MeshError
         On wrong shapes, non-finite coordinates, out-of-range indices, or inverted/degenerate
-        tetrahedra (use :meth:`from_arrays` with ``fix_orientation=True`` to repair inverted ones).
+        tetrahedra (a curved quadratic tet with ``det J <= 0`` at a check point included; use :meth:`from_arrays` with ``fix_orientation=True`` to repair inverted ones).
 
     Examples
     --------
@@ -81,8 +91,8 @@ class TetMesh:
         self.tets = np.ascontiguousarray(self.tets, dtype=np.int64)
         if self.vertices.ndim != 2 or self.vertices.shape[1] != 3:
             raise MeshError(f"vertices must have shape (n, 3), got {self.vertices.shape}")
-        if self.tets.ndim != 2 or self.tets.shape[1] != 4:
-            raise MeshError(f"tets must have shape (m, 4), got {self.tets.shape}")
+        if self.tets.ndim != 2 or self.tets.shape[1] not in (4, 10):
+            raise MeshError(f"tets must have shape (m, 4) (linear) or (m, 10) (quadratic), got {self.tets.shape}")
         if len(self.tets) == 0:
             raise MeshError("mesh has no tetrahedra")
         if not np.all(np.isfinite(self.vertices)):
@@ -104,6 +114,8 @@ class TetMesh:
         if (vol < 0).any():
             raise MeshError(f"{int((vol < 0).sum())} inverted tetrahedra (negative volume), first: tet "
                             f"{int(np.flatnonzero(vol < 0)[0])}; load with fix_orientation=True to repair")
+        if self.order == 2:
+            self._check_quadratic(vol)
         surfaces = {}
         for name, tris in dict(self.surfaces or {}).items():
             tris = np.ascontiguousarray(tris, dtype=np.int64).reshape(-1, 3)
@@ -111,6 +123,24 @@ class TetMesh:
                 raise MeshError(f"surface {name!r} has vertex indices out of range [0, {len(self.vertices)})")
             surfaces[str(name)] = tris
         self.surfaces = surfaces
+
+    def _check_quadratic(self, corner_volumes):
+        """A 10-node tet must not share a node between its corners and edges, and a curved one must
+        have ``det J > 0`` at every check point."""
+        nodes = np.sort(self.tets, axis=1)
+        if (nodes[:, 1:] == nodes[:, :-1]).any():
+            bad = np.flatnonzero((nodes[:, 1:] == nodes[:, :-1]).any(axis=1))
+            raise MeshError(f"{len(bad)} quadratic tetrahedra use a node twice, first: tet {int(bad[0])}")
+        x = self.vertices[self.tets]
+        offset = np.abs(x[:, 4:] - straight_midpoints(x[:, :4])).max(axis=(1, 2))
+        curved = np.flatnonzero(offset > 1e-12 * max(float(np.ptp(self.vertices, axis=0).max()), 1e-300))
+        if len(curved):
+            det = jacobian_determinants(x[curved]).min(axis=1)
+            bad = det <= 1e-3 * 6.0 * corner_volumes[curved]
+            if bad.any():
+                raise MeshError(f"{int(bad.sum())} curved quadratic tetrahedra are inverted or nearly so (det J at a "
+                                f"check point below 1e-3 of the straight tet's), first: tet {int(curved[bad][0])}; "
+                                "move its mid-edge nodes back towards the edge midpoints")
 
     @classmethod
     def from_arrays(cls, vertices, tets, regions=None, region_names=None, fix_orientation=False,
@@ -120,13 +150,13 @@ class TetMesh:
         vertices = np.asarray(vertices, dtype=np.float64)
         tets = np.array(tets, dtype=np.int64)
         surfaces = {k: np.asarray(v, dtype=np.int64).reshape(-1, 3) for k, v in dict(surfaces or {}).items()}
-        indices_valid = (tets.ndim == 2 and tets.shape[1] == 4 and len(tets) > 0 and vertices.ndim == 2
+        indices_valid = (tets.ndim == 2 and tets.shape[1] in (4, 10) and len(tets) > 0 and vertices.ndim == 2
                          and vertices.shape[1:] == (3,) and 0 <= tets.min() and tets.max() < len(vertices))
         if not indices_valid:  # let the constructor name the problem
             return cls(vertices, tets, regions, dict(region_names or {}), surfaces)
         if fix_orientation:
             neg = signed_volumes(vertices, tets) < 0
-            tets[neg] = tets[neg][:, [0, 2, 1, 3]]
+            tets[neg] = tets[neg][:, TET10_FLIP[:tets.shape[1]]]  # swap corners 1, 2 (and their edges)
         if drop_unused:
             used = np.unique(tets)
             remap = -np.ones(len(vertices), dtype=np.int64)
@@ -147,9 +177,31 @@ class TetMesh:
     def n_tets(self) -> int:
         return len(self.tets)
 
+    @property
+    def order(self) -> int:
+        """Polynomial order of the elements: 1 (4-node tets) or 2 (10-node tets)."""
+        return 1 if self.tets.shape[1] == 4 else 2
+
+    @property
+    def corner_tets(self) -> np.ndarray:
+        """The corners of every tet, (m, 4) (the tets themselves for a linear mesh)."""
+        return self.tets[:, :4]
+
+    def corner_vertices(self) -> np.ndarray:
+        """Indices of the vertices that are a corner of some tet (all of them for a linear mesh)."""
+        return np.arange(self.n_vertices) if self.order == 1 else np.unique(self.corner_tets)
+
     def volumes(self) -> np.ndarray:
-        """Volume of each tetrahedron in m³."""
-        return signed_volumes(self.vertices, self.tets)
+        """Volume of each tetrahedron in m³ (exact for curved 10-node tets: ``det J`` is a cubic,
+        integrated with :data:`~softsim.mesh.shape_functions.CUBIC_RULE`)."""
+        vol = signed_volumes(self.vertices, self.tets)
+        if self.order == 2:
+            x = self.vertices[self.tets]
+            curved = np.flatnonzero(np.abs(x[:, 4:] - straight_midpoints(x[:, :4])).max(axis=(1, 2)) > 0)
+            if len(curved):
+                points, weights = CUBIC_RULE
+                vol[curved] = jacobian_determinants(x[curved], points) @ weights / 6.0
+        return vol
 
     def total_volume(self) -> float:
         """Total volume in m³."""
@@ -160,13 +212,52 @@ class TetMesh:
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
     def edges(self) -> np.ndarray:
-        """Unique undirected edges, shape (e, 2)."""
-        e = np.sort(self.tets[:, _TET_EDGES].reshape(-1, 2), axis=1)
+        """Unique undirected edges between corners (sorted pairs, lexicographic), shape (e, 2)."""
+        e = np.sort(self.corner_tets[:, _TET_EDGES].reshape(-1, 2), axis=1)
         return np.unique(e, axis=0)
 
-    def boundary_faces(self) -> np.ndarray:
-        """Boundary triangles (faces used by exactly one tet), outward oriented, shape (f, 3)."""
-        faces = self.tets[:, _TET_FACES].reshape(-1, 3)
+    def edge_nodes(self, pairs) -> np.ndarray:
+        """The mid-edge node of each corner pair of a quadratic mesh.
+
+        Parameters
+        ----------
+        pairs : (k, 2) int array
+            Corner vertex indices, either order.
+
+        Returns
+        -------
+        (k,) int array
+
+        Raises
+        ------
+        MeshError
+            On a linear mesh, or for a pair that is no edge of the mesh.
+        """
+        if self.order != 2:
+            raise MeshError("edge_nodes needs a quadratic mesh (order 2); this one is linear")
+        pairs = np.sort(np.asarray(pairs, dtype=np.int64).reshape(-1, 2), axis=1)
+        local = np.array([[i, j] for i in range(4) for j in range(i + 1, 4)])
+        ends = np.sort(self.tets[:, local].reshape(-1, 2), axis=1)
+        mids = self.tets[:, TET10_EDGE_NODE[local[:, 0], local[:, 1]]].ravel()
+        n = np.int64(max(self.n_vertices, 1))
+        keys, first = np.unique(ends[:, 0] * n + ends[:, 1], return_index=True)
+        want = pairs[:, 0] * n + pairs[:, 1]
+        at = np.clip(np.searchsorted(keys, want), 0, len(keys) - 1)
+        missing = keys[at] != want
+        if missing.any():
+            raise MeshError(f"{int(missing.sum())} vertex pairs are no edge of the mesh, first: "
+                            f"{pairs[np.flatnonzero(missing)[0]].tolist()}")
+        return mids[first[at]]
+
+    def quadratic_triangles(self, triangles) -> np.ndarray:
+        """6-node triangles (VTK_QUADRATIC_TRIANGLE order: corners a, b, c, then the nodes on
+        (a,b), (b,c), (c,a)) for corner triangles (k, 3) of a quadratic mesh, shape (k, 6)."""
+        tri = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+        mids = self.edge_nodes(np.stack([tri, np.roll(tri, -1, axis=1)], axis=2).reshape(-1, 2)).reshape(-1, 3)
+        return np.hstack([tri, mids])
+
+    def _boundary_mask(self):
+        faces = self.corner_tets[:, _TET_FACES].reshape(-1, 3)
         key = np.sort(faces, axis=1)
         n = np.int64(max(self.n_vertices, 1))
         if n < 2 ** 21:  # one int64 per face: a 1-D unique, much faster than unique(axis=0)
@@ -174,27 +265,42 @@ class TetMesh:
             _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
         else:
             _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        return faces[counts[inverse.ravel()] == 1]
+        return counts[inverse.ravel()] == 1
+
+    def boundary_faces(self) -> np.ndarray:
+        """Boundary triangles (faces used by exactly one tet; corner vertices), outward oriented,
+        shape (f, 3). See :meth:`boundary_faces_quadratic` for a quadratic mesh's 6-node ones."""
+        return self.corner_tets[:, _TET_FACES].reshape(-1, 3)[self._boundary_mask()]
+
+    def boundary_faces_quadratic(self) -> np.ndarray:
+        """The boundary triangles of a quadratic mesh as 6-node triangles (corners as
+        :meth:`boundary_faces`, then the nodes on their edges (a,b), (b,c), (c,a)), shape (f, 6)."""
+        if self.order != 2:
+            raise MeshError("boundary_faces_quadratic needs a quadratic mesh (order 2); this one is linear")
+        a, b = _TET_FACES, np.roll(_TET_FACES, -1, axis=1)
+        local = np.hstack([_TET_FACES, TET10_EDGE_NODE[a, b]])  # (4 faces, 6 local nodes)
+        return self.tets[:, local].reshape(-1, 6)[self._boundary_mask()]
 
     def boundary_vertices(self) -> np.ndarray:
-        """Indices of the vertices on the boundary surface."""
-        return np.unique(self.boundary_faces())
+        """Indices of the vertices on the boundary surface (mid-edge nodes included)."""
+        return np.unique(self.boundary_faces() if self.order == 1 else self.boundary_faces_quadratic())
 
     def select_box(self, lo, hi) -> np.ndarray:
         """Indices of vertices whose rest position lies in the box ``[lo, hi]`` (inclusive, like
-        SOFA's BoxROI)."""
+        SOFA's BoxROI); every node counts, a quadratic mesh's mid-edge nodes included."""
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         inside = np.all((self.vertices >= lo) & (self.vertices <= hi), axis=1)
         return np.flatnonzero(inside)
 
     def surface_area(self, name: str) -> float:
-        """Area of the named boundary face set, in m²."""
+        """Area of the named boundary face set, in m² (of its flat corner triangles)."""
         x = self.vertices[self._surface(name)]
         return float(0.5 * np.linalg.norm(np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]), axis=1).sum())
 
     def surface_enclosed_volume(self, name: str) -> float:
         """Volume enclosed by a closed named face set, in m³, positive for a cavity wall (its
-        triangles point into the enclosed region) and negative for an outer shell."""
+        triangles point into the enclosed region) and negative for an outer shell (of its flat
+        corner triangles)."""
         x = self.vertices[self._surface(name)]
         return float(-np.einsum("ij,ij->i", x[:, 0], np.cross(x[:, 1], x[:, 2])).sum() / 6.0)
 
@@ -204,8 +310,8 @@ class TetMesh:
         return self.surfaces[name]
 
     def dihedral_angles(self) -> np.ndarray:
-        """The six dihedral angles of every tet, degrees, shape (m, 6)."""
-        x = self.vertices[self.tets]
+        """The six dihedral angles of every (corner) tet, degrees, shape (m, 6)."""
+        x = self.vertices[self.corner_tets]
         f = x[:, _TET_FACES]  # (m, 4, 3, 3); normals outward for positive tets
         n = np.cross(f[:, :, 1] - f[:, :, 0], f[:, :, 2] - f[:, :, 0])
         nu = n / np.maximum(np.linalg.norm(n, axis=2), 1e-300)[..., None]
@@ -228,7 +334,8 @@ class TetMesh:
 
     def __repr__(self):
         lo, hi = self.bounding_box()
-        return (f"TetMesh({self.n_vertices} vertices, {self.n_tets} tets, regions={sorted(set(self.regions.tolist()))}, "
+        kind = "" if self.order == 1 else " quadratic"
+        return (f"TetMesh({self.n_vertices} vertices, {self.n_tets}{kind} tets, regions={sorted(set(self.regions.tolist()))}, "
                 f"bbox={np.round(lo, 6).tolist()}..{np.round(hi, 6).tolist()} m)")
 
 
@@ -237,7 +344,7 @@ class MeshQuality:
     """Quality figures of a tet mesh. Angles in degrees, volumes in m³.
 
     ``aspect_ratio`` is the longest edge over the smallest altitude of each tet's faces
-    (radius-free measure; 1.22 for a regular tet).
+    (radius-free measure; 1.22 for a regular tet). Quadratic tets are measured by their corners.
     """
 
     n_tets: int
@@ -252,8 +359,8 @@ class MeshQuality:
 
     @classmethod
     def of(cls, mesh: TetMesh) -> "MeshQuality":
-        x = mesh.vertices[mesh.tets]
-        vol = signed_volumes(mesh.vertices, mesh.tets)
+        x = mesh.vertices[mesh.corner_tets]
+        vol = signed_volumes(mesh.vertices, mesh.corner_tets)
         f = x[:, _TET_FACES]  # (m, 4, 3, 3)
         area2 = np.linalg.norm(np.cross(f[:, :, 1] - f[:, :, 0], f[:, :, 2] - f[:, :, 0]), axis=2)
         dihedral = mesh.dihedral_angles()
