@@ -34,7 +34,7 @@ _LAZY = {
     "Scene": "softsim.scene",
     "FixedBox": "softsim.constraints", "FixedRegion": "softsim.constraints",
     "Gravity": "softsim.forces", "PointLoad": "softsim.forces",
-    "Cable": "softsim.actuators",
+    "Cable": "softsim.actuators", "PressureCavity": "softsim.actuators",
     "EmbeddedPoints": "softsim.embedding",
     "SimState": "softsim.state", "Control": "softsim.state",
     "StaticSolver": "softsim.solver", "ImplicitEuler": "softsim.solver", "SolveResult": "softsim.solver",
@@ -43,7 +43,7 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:  # the same names, for type checkers and the import-rule test (tests/test_layering.py)
-    from .actuators import Cable
+    from .actuators import Cable, PressureCavity
     from .body import SoftBody
     from .constraints import FixedBox, FixedRegion
     from .embedding import EmbeddedPoints
@@ -56,7 +56,7 @@ if TYPE_CHECKING:  # the same names, for type checkers and the import-rule test 
 
 __all__ = ["init",
            "TetMesh", "box_mesh", "beam_mesh", "load_mesh", "save_mesh",
-           "SoftBody", "Material", "Scene", "FixedBox", "FixedRegion", "Gravity", "PointLoad", "Cable",
+           "SoftBody", "Material", "Scene", "FixedBox", "FixedRegion", "Gravity", "PointLoad", "Cable", "PressureCavity",
            "EmbeddedPoints", "SimState", "Control", "StaticSolver", "ImplicitEuler", "SolveResult", "make_linear_solver",
            "write_vtu", "VTUSeries", "MM",
            "SoftsimError", "MeshError", "SolverDivergedError", "InvertedElementError", "ActuationError",

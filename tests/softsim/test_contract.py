@@ -38,7 +38,7 @@ import numpy as np
 import pytest
 
 import softsim
-from softsim.actuators import Cable
+from softsim.actuators import Cable, CavitySurface, PressureCavity
 from softsim.body import SoftBody
 from softsim.constraints import Component, Constraint, Dirichlet, FixedBox, PotentialForce
 from softsim.forces import Gravity, PointLoad
@@ -206,6 +206,41 @@ def scene_mixed():
     return scene
 
 
+# --- pneumatic actuation (issue 13): a block with a sealed cubic void under pressure / volume control
+def _hollow_block():
+    """A 45 × 30 × 30 mm block of 3 × 3 × 3 cells whose centre cell is a sealed void."""
+    from softsim.mesh import TetMesh, box_mesh
+    cube = box_mesh((0.0, -0.015, -0.015), (0.045, 0.015, 0.015), (3, 3, 3))
+    centre = cube.vertices[cube.tets].mean(axis=1)
+    keep = np.any(np.abs(centre - [0.0225, 0.0, 0.0]) > [0.0075, 0.005, 0.005], axis=1)
+    mesh = TetMesh.from_arrays(cube.vertices, cube.tets[keep])
+    scene = Scene(SoftBody(mesh, Material(1e5, 0.4, 1070.0)))
+    surface = CavitySurface.from_box(mesh, (0.0149, -0.0051, -0.0051), (0.0301, 0.0051, 0.0051), name="void")
+    return scene, scene.add(PressureCavity(surface))
+
+
+def scene_cavity_pressure():
+    scene, cavity = _hollow_block()
+    cavity.set_pressure(4e3)
+    return scene
+
+
+def scene_cavity_volume():
+    scene, cavity = _hollow_block()
+    cavity.set_volume_growth(1e-7)
+    cavity._constraint.multiplier = 3e3   # Pa: weights ∂²c in the assembled matrix
+    return scene
+
+
+def scene_cable_and_cavity():
+    scene, cavity = _hollow_block()
+    cavity.set_pressure(2e3)
+    points = np.column_stack([np.linspace(0.04, 0.005, 4), np.full(4, 0.01), np.full(4, -0.01)])
+    scene.add(Cable(points, name="c")).set_shortening(0.001)
+    scene.components[-1]._constraint.multiplier = 0.4
+    return scene
+
+
 def static_setup(scene):
     """The static solver's Newton on the scene, derivatives checked at a perturbed state."""
     return Setup(scene, scene.static_solver.newton, _perturbed(scene), reported=scene.potential_energy)
@@ -241,6 +276,10 @@ REGISTRY = [
     Entry("fixed_box", scene_fixed_box, static_setup, ("FixedRegion",)),
     Entry("inertia_rayleigh", scene_clamped_under_gravity, dynamic_setup, ("InertiaTerm", "RayleighDampingTerm")),
     Entry("mixed_static", scene_mixed, static_setup, (), True),
+    # pneumatic actuation (issue 13)
+    Entry("cavity_pressure", scene_cavity_pressure, static_setup, ("PressureCavity", "CavityPressureTerm")),
+    Entry("cavity_volume", scene_cavity_volume, static_setup, ("PressureCavity", "_VolumeConstraint"), True),
+    Entry("cable_and_cavity_dynamic", scene_cable_and_cavity, lambda s: dynamic_setup(s, 1.0, 0.01), (), True),
     Entry("mixed_dynamic", scene_mixed, lambda s: dynamic_setup(s, 1.0, 0.01), (), True),
 ]
 IDS = [e.name for e in REGISTRY]
@@ -385,7 +424,8 @@ def test_every_component_honours_the_load_fraction(entry):
     x = _perturbed(scene)
     scene.body.positions = x
     for comp in scene.components:
-        if isinstance(comp, (Gravity, PointLoad)) or (isinstance(comp, Cable) and comp.mode == "force"):
+        if (isinstance(comp, (Gravity, PointLoad)) or (isinstance(comp, Cable) and comp.mode == "force")
+                or (isinstance(comp, PressureCavity) and comp.mode == "pressure")):
             part = comp.parts()[0]
             comp.set_load_fraction(1.0)
             e1, g1 = part.energy(x), dense_gradient(part, x)
@@ -402,6 +442,15 @@ def test_every_component_honours_the_load_fraction(entry):
             for s in (1.0 / 128, 0.3):
                 comp.set_load_fraction(s)
                 assert comp.target_shortening == pytest.approx(s * full, rel=1e-14)
+                assert c.value(x) == pytest.approx(v1 - (1 - s) * full, rel=1e-12)
+        elif isinstance(comp, PressureCavity):              # volume control: the target growth ramps
+            full = comp.target_volume_growth
+            c = comp.parts()[0]
+            comp.set_load_fraction(1.0)
+            v1 = c.value(x)
+            for s in (1.0 / 128, 0.3):
+                comp.set_load_fraction(s)
+                assert comp.target_volume_growth == pytest.approx(s * full, rel=1e-14)
                 assert c.value(x) == pytest.approx(v1 - (1 - s) * full, rel=1e-12)
         elif isinstance(comp, Dirichlet):                     # fixed regions: the targets ramp
             here = x[comp.vertices]

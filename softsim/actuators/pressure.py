@@ -1,0 +1,266 @@
+"""Pressurised cavity actuator (parity with SoftRobots' SurfacePressureConstraint).
+
+A cavity in the body (a :class:`~softsim.actuators.cavity_surface.CavitySurface`: a sealed void's
+wall, or an open chamber closed by a lid over its inlet) encloses the volume V(x). Two control
+modes, as SoftRobots' ``valueType``:
+
+- **pressure** (``set_pressure``, ``valueType="pressure"``): a pressure p in Pa does the work
+  p (V(x) − V₀) on the body, i.e. adds the energy −p (V(x) − V₀) (the constant −p V₀ only makes
+  the energy zero at rest; it changes no force). The force on the wall is p ∂V/∂x: p times each
+  triangle's area vector, a third on each of its vertices, pointing into the solid. It is a load:
+  it ramps with the load fraction from zero, and it does not depend on any time step.
+- **volume** (``set_volume_growth``, ``valueType="volumeGrowth"``): the volume growth ΔV = V − V₀
+  (m³) is imposed exactly as the constraint c(x) = V₀ + ΔV − V(x) = 0, whose Lagrange multiplier
+  is the pressure that holds it (Pa; negative for suction). The constraint is bilateral: a cavity
+  can be deflated as well as inflated.
+
+After every solve ``volume``, ``volume_growth`` and ``pressure`` report the cavity's state (the
+pressure is the multiplier under volume control). The Hessian p ∂²V/∂x² is assembled in the
+cavity surface's sparse per-face form (each triangle couples its three vertices: O(faces)
+entries and work), never as a dense block over all the cavity's dofs.
+"""
+import numpy as np
+
+from ..constraints.base import Component, Constraint, PotentialForce
+from ..errors import ActuationError, MeshError
+from ..terms.pattern import Pattern
+from .cavity_surface import CavitySurface
+
+
+class _CavityPattern(Pattern):
+    """The upper-triangle entries of ∂²V/∂x² (the cavity surface's per-face form)."""
+
+    def __init__(self, surface):
+        super().__init__(surface.pattern_rows, surface.pattern_cols)
+
+
+class CavityPressureTerm(PotentialForce):
+    """The term of a pressure-controlled cavity: energy −p (V(x) − V₀) (J) for the pressure p (Pa),
+    gradient −p ∂V/∂x (N), Hessian −p ∂²V/∂x² (N/m) in the surface's sparse per-face pattern.
+    The Hessian is indefinite (a volume is neither convex nor concave in the wall's positions);
+    projected, every face's 9×9 block is made positive semi-definite."""
+
+    needs_projection = True
+
+    def __init__(self, cavity):
+        self.cavity = cavity
+        self.name = cavity.name
+        self._pattern = None
+
+    def energy(self, x):
+        s = self.cavity._surface
+        return -self.cavity._pressure * (s.volume(x) - s.rest_volume)
+
+    def gradient(self, x):
+        d, v = self.cavity._surface.gradient(x)
+        return d, -self.cavity._pressure * v
+
+    def pattern(self):
+        if self._pattern is None:
+            self._pattern = _CavityPattern(self.cavity._surface)
+        return self._pattern
+
+    def hessian(self, x, project=False):
+        return self.cavity._surface.hessian_values(x, -self.cavity._pressure, project)
+
+
+class _VolumeConstraint(Constraint):
+    """c(x) = V₀ + ΔV − V(x) = 0 (m³); its multiplier is the cavity's pressure (Pa)."""
+
+    def __init__(self, cavity):
+        self.cavity = cavity
+        self.name = cavity.name
+        self._pattern = None
+
+    def value(self, x):
+        s = self.cavity._surface
+        return s.rest_volume + self.cavity._volume_growth - s.volume(x)
+
+    def jacobian(self, x):
+        d, v = self.cavity._surface.gradient(x)
+        return d, -v
+
+    def pattern(self):
+        if self._pattern is None:
+            self._pattern = _CavityPattern(self.cavity._surface)
+        return self._pattern
+
+    def hessian(self, x):
+        return self.cavity._surface.hessian_values(x, -1.0)
+
+    def scale(self):
+        """The cavity's size in m³: its rest volume, or for a flat one the volume of a sphere of the
+        wall's area."""
+        s = self.cavity._surface
+        return max(abs(s.rest_volume), s.rest_area ** 1.5 / (6.0 * np.sqrt(np.pi)))
+
+
+class PressureCavity(Component):
+    """A cavity of the body actuated by pressure or volume (SoftRobots' SurfacePressureConstraint).
+
+    Parameters
+    ----------
+    surface : str or CavitySurface
+        The cavity's wall: the name of a labelled surface of the body's mesh (default
+        ``"cavity_0"``, the first sealed cavity :func:`~softsim.mesh.tetrahedralize.tetrahedralize`
+        finds), or a :class:`~softsim.actuators.cavity_surface.CavitySurface` built on the body's
+        mesh (an open chamber, a user STL: see its constructors).
+    name : str, optional
+        Default: the surface's name.
+
+    Examples
+    --------
+    A 30 mm cube with a 10 mm cubic void, clamped at x = 0, inflated by 2 kPa, then held at the
+    same volume under volume control:
+
+    >>> import numpy as np
+    >>> from softsim import FixedBox, Material, PressureCavity, Scene, SoftBody, box_mesh
+    >>> from softsim.actuators import CavitySurface
+    >>> from softsim.mesh import TetMesh
+    >>> cube = box_mesh(hi=(0.03, 0.03, 0.03), divisions=(3, 3, 3))
+    >>> hollow = TetMesh.from_arrays(cube.vertices, cube.tets[np.any(np.abs(cube.vertices[cube.tets].mean(1) - 0.015) > 0.005, axis=1)])
+    >>> scene = Scene(SoftBody(hollow, Material(1e5, 0.45)))
+    >>> clamp = scene.add(FixedBox((-1e-3, -1e-3, -1e-3), (1e-3, 0.031, 0.031)))
+    >>> cavity = scene.add(PressureCavity(CavitySurface.from_box(hollow, (0.0099,) * 3, (0.0201,) * 3)))
+    >>> print(f"rest volume {cavity.rest_volume * 1e9:.1f} mm^3")
+    rest volume 1000.0 mm^3
+    >>> cavity.set_pressure(2e3)                                     # Pa
+    >>> scene.solve_static().converged
+    True
+    >>> grown = cavity.volume_growth
+    >>> cavity.set_volume_growth(grown)                              # m^3: the same state
+    >>> scene.solve_static().converged
+    True
+    >>> print(f"growth {grown * 1e9:.2f} mm^3, pressure {cavity.pressure:.1f} Pa")
+    growth 9.01 mm^3, pressure 2000.0 Pa
+    """
+
+    def __init__(self, surface="cavity_0", name=None):
+        if not isinstance(surface, (str, CavitySurface)):
+            raise ActuationError(f"a PressureCavity needs a surface name or a CavitySurface, got {type(surface).__name__}")
+        self._surface_spec = surface
+        self.name = name or (surface if isinstance(surface, str) else surface.name)
+        self.mode = "pressure"
+        self._pressure = self._committed_pressure = self._target_pressure = 0.0
+        self._volume_growth = self._committed_volume_growth = self._target_volume_growth = 0.0
+
+    def attach(self, body):
+        super().attach(body)
+        spec = self._surface_spec
+        if isinstance(spec, str):
+            surface = CavitySurface.from_mesh(body.mesh, spec)
+        else:
+            surface = spec
+            if surface.n_mesh_vertices != body.mesh.n_vertices:
+                raise MeshError(f"{self.name}: the cavity surface was built on a mesh of {surface.n_mesh_vertices} "
+                                f"vertices, the body has {body.mesh.n_vertices}")
+        if getattr(body, "order", 1) != 1:
+            raise ActuationError(f"{self.name}: pressure cavities support linear (order 1) bodies only; the "
+                                 "wall of a quadratic body is curved and its volume needs its 6-node faces")
+        if not surface.rest_volume > 0:
+            raise MeshError(f"{self.name}: the cavity's rest volume is {surface.rest_volume * 1e9:.4g} mm^3; the "
+                            "surface must enclose the cavity with its triangles pointing into it (out of the solid)")
+        self._surface = surface
+        self._force = CavityPressureTerm(self)
+        self._constraint = _VolumeConstraint(self)
+        self._force.attach(body)
+        self._constraint.attach(body)
+
+    @property
+    def surface(self) -> CavitySurface:
+        return self._surface
+
+    def parts(self):
+        """The primitive component in effect: the pressure term or the volume constraint."""
+        return [self._force] if self.mode == "pressure" else [self._constraint]
+
+    def solver_state(self):
+        """The volume constraint's multiplier and active flag (kept in both control modes)."""
+        return self._constraint.solver_state()
+
+    def set_solver_state(self, state):
+        self._constraint.set_solver_state(state)
+
+    # ------------------------------------------------------------------ control
+    def set_pressure(self, pressure: float):
+        """Pressure control: apply ``pressure`` Pa (negative: suction) at the next solve."""
+        pressure = float(pressure)
+        if not np.isfinite(pressure):
+            raise ActuationError(f"{self.name}: pressure must be a finite number of Pa, got {pressure}")
+        if self.mode != "pressure":
+            self._committed_pressure = self.pressure
+            self.mode = "pressure"
+        self._target_pressure = self._pressure = pressure
+
+    def set_volume_growth(self, volume_growth: float):
+        """Volume control: impose V − V₀ = ``volume_growth`` m³ at the next solve (> −V₀)."""
+        volume_growth = float(volume_growth)
+        if not np.isfinite(volume_growth) or volume_growth <= -self.rest_volume:
+            raise ActuationError(f"{self.name}: volume growth {volume_growth * 1e9:.6g} mm^3 must be finite and "
+                                 f"greater than minus the rest volume ({-self.rest_volume * 1e9:.6g} mm^3)")
+        if self.mode != "volume":
+            self._committed_volume_growth = self.volume_growth
+            self.mode = "volume"
+            # the multiplier starts from the current pressure, so a solve depends only on the present state
+            self._constraint.multiplier, self._constraint.active = self._pressure, True
+        self._target_volume_growth = self._volume_growth = volume_growth
+
+    def set_volume(self, volume: float):
+        """Volume control by the enclosed volume V (m³) instead of its growth."""
+        self.set_volume_growth(float(volume) - self.rest_volume)
+
+    def control_values(self, which="applied"):
+        """``mode`` and the setting of that mode (``pressure`` Pa or ``volume_growth`` m³)."""
+        if self.mode == "pressure":
+            return {"mode": self.mode, "pressure": {"applied": self._pressure, "requested": self._target_pressure,
+                                                    "committed": self._committed_pressure}[which]}
+        return {"mode": self.mode, "volume_growth": {"applied": self._volume_growth,
+                                                     "requested": self._target_volume_growth,
+                                                     "committed": self._committed_volume_growth}[which]}
+
+    def set_control_values(self, values, which="requested"):
+        mode = values["mode"]
+        if mode not in ("pressure", "volume"):
+            raise ActuationError(f"{self.name}: unknown control mode {mode!r} (pressure or volume)")
+        if which == "requested":
+            self.set_pressure(values["pressure"]) if mode == "pressure" else self.set_volume_growth(values["volume_growth"])
+        elif mode != self.mode:
+            raise ActuationError(f"{self.name}: load stepping cannot switch the control mode")
+        elif mode == "pressure":
+            self._pressure = float(values["pressure"])
+        else:
+            self._volume_growth = float(values["volume_growth"])
+
+    def commit(self):
+        self._committed_pressure = self._target_pressure = self._pressure
+        self._committed_volume_growth = self._target_volume_growth = self._volume_growth
+
+    # ------------------------------------------------------------------ state
+    @property
+    def rest_volume(self) -> float:
+        """Enclosed volume at rest, m³."""
+        return self._surface.rest_volume
+
+    @property
+    def volume(self) -> float:
+        """Current enclosed volume, m³."""
+        return self._surface.volume(self.body.positions)
+
+    @property
+    def volume_growth(self) -> float:
+        """Current V − V₀, m³."""
+        return self.volume - self.rest_volume
+
+    @property
+    def pressure(self) -> float:
+        """Current pressure, Pa (the multiplier under volume control)."""
+        if self.mode == "volume":
+            return float(self._constraint.multiplier)
+        return self._pressure
+
+    @property
+    def target_volume_growth(self) -> float:
+        return self._volume_growth
+
+    def state(self) -> dict:
+        return {"volume": self.volume, "volume_growth": self.volume_growth, "pressure": self.pressure}
