@@ -2,7 +2,10 @@
 forces and stiffness computed by Taichi kernels.
 
 Degrees of freedom are vertex positions in metres, flattened as ``dof = 3 * vertex + axis``.
-Per-element results (energies, 12-vectors of gradients, 12×12 Hessians) are written to fields
+Linear (4-node) tetrahedra are computed here; quadratic (10-node) ones by the kernels of
+:mod:`softsim.elements.quadratic`, through the same methods (``SoftBody(mesh, material, order=2)``).
+Per-element results (energies, 12-vectors of gradients, 12×12 Hessians; 30 and 30×30 for
+quadratic elements) are written to fields
 and gathered per vertex / per matrix entry in a fixed order, so results are bit-for-bit
 reproducible whatever the number of threads (no floating-point atomics).
 """
@@ -11,7 +14,8 @@ import numpy as np
 import taichi as ti
 
 from .backend import ensure_initialized, settings
-from .errors import InvertedElementError
+from .elements import quadratic
+from .errors import InvertedElementError, MeshError
 from .material import Material, get_model
 from .material.tensor import polar_rotation
 from .mesh.tetmesh import TetMesh
@@ -27,6 +31,26 @@ def _per_region(material, regions: np.ndarray) -> dict:
     return table
 
 
+def _element_order(mesh, order) -> int:
+    """The element order of ``mesh`` (1: 4-node tets, 2: 10-node), checked against ``order``."""
+    nodes = mesh.tets.shape[1] if mesh.tets.ndim == 2 else None
+    inferred = {4: 1, quadratic.NODES: 2}.get(nodes)
+    if inferred is None:
+        raise MeshError(f"tets must have 4 (linear) or 10 (quadratic) nodes per element, got shape {mesh.tets.shape}")
+    declared = getattr(mesh, "order", inferred)
+    if declared != inferred:
+        raise MeshError(f"mesh.order is {declared} but its tets have {nodes} nodes")
+    if order is None:
+        return inferred
+    if order not in (1, 2):
+        raise ValueError(f"order must be 1 (linear tets) or 2 (quadratic tets), got {order!r}")
+    if order != inferred:
+        hint = ("; make one with softsim.mesh.to_quadratic(mesh)" if order == 2 else
+                "; use the corner tets mesh.tets[:, :4] of a linear mesh")
+        raise ValueError(f"order={order} asked, but the mesh has {nodes}-node (order {inferred}) tetrahedra{hint}")
+    return order
+
+
 class SoftBody:
     """A tetrahedral FEM body.
 
@@ -37,20 +61,37 @@ class SoftBody:
     material : Material or dict[int, Material]
         One material, or one per region label of the mesh. All must use the same model
         (parameters may differ per region).
+    order : {1, 2}, optional
+        Element order: 1 for linear (4-node) tets, 2 for quadratic (10-node) tets
+        (:mod:`softsim.elements.quadratic`). Inferred from ``mesh.tets.shape[1]``; an order that
+        disagrees with the mesh is a ``ValueError``.
+    quadrature_degree : int, optional
+        Quadratic elements only: degree of the quadrature rule of energy, forces and stiffness
+        (default 2: the 4-point rule, exact for linear elasticity; see
+        :func:`softsim.elements.quadratic.quadrature_rule`).
 
     Attributes
     ----------
     mesh : TetMesh
+    order : int
+        1 or 2.
     n_vertices, n_tets, n_dofs : int
+        Nodes (for quadratic meshes: corners and mid-edge nodes), elements, 3 × nodes.
     masses : (n,) ndarray
-        Lumped vertex masses in kg (each tet gives ρV/4 to each of its vertices).
+        Lumped node masses in kg: linear, each tet gives ρV/4 to each of its vertices;
+        quadratic, HRZ lumping (ρV/36 per corner, 4ρV/27 per mid-edge node of a straight tet).
+    body_force_masses : (n,) ndarray
+        Consistent nodal weights ∫ ρ N_a dV of a uniform body force (gravity), kg: the lumped
+        masses for linear tets; for quadratic ones −ρV/20 per corner and ρV/5 per mid-edge node.
     rest_volumes : (m,) ndarray
         Element rest volumes in m³.
     """
 
-    def __init__(self, mesh: TetMesh, material):
+    def __init__(self, mesh: TetMesh, material, order: int | None = None,
+                 quadrature_degree: int = quadratic.DEFAULT_QUADRATURE_DEGREE):
         ensure_initialized()
         self.mesh = mesh
+        self.order = _element_order(mesh, order)
         self.materials = _per_region(material, mesh.regions)
         models = {mat.model for mat in self.materials.values()}
         if len(models) != 1:
@@ -62,19 +103,48 @@ class SoftBody:
 
         n, m = mesh.n_vertices, mesh.n_tets
         self.n_vertices, self.n_tets, self.n_dofs = n, m, 3 * n
-        self.rest_volumes = mesh.volumes()
+        self.nodes_per_element = mesh.tets.shape[1]
+        self._block = 3 * self.nodes_per_element          # local dofs of one element (12 or 30)
         mu = np.array([self.materials[int(r)].shear_modulus for r in mesh.regions])
         lam = np.array([self.materials[int(r)].lame_lambda for r in mesh.regions])
         rho = np.array([self.materials[int(r)].density for r in mesh.regions])
+        self._rho = rho
+        fp = ti.f64 if settings()["precision"] == "float64" else ti.f32
+        self.dtype = np.float64 if fp == ti.f64 else np.float32
+        if self.order == 2:
+            self._init_quadratic(mesh, rho, fp, quadrature_degree)
+        else:
+            self._init_linear(mesh, rho, fp)
+        self.mu = ti.ndarray(fp, shape=m)
+        self.lam = ti.ndarray(fp, shape=m)
+        self.elem_energy = ti.ndarray(fp, shape=m)
+        self.elem_det = ti.ndarray(fp, shape=m)
+        self.elem_grad = ti.ndarray(fp, shape=m * self._block)
+        self.elem_hess = ti.ndarray(fp, shape=m * self._block ** 2)
+        self._mu, self._lam = mu, lam
+        self.mu.from_numpy(mu.astype(self.dtype))
+        self.lam.from_numpy(lam.astype(self.dtype))
+        self._positions = mesh.vertices.copy()
+        self._displacements = np.zeros((n, 3))
+        self.u.from_numpy(np.zeros((n, 3), dtype=self.dtype))
+
+        # Fixed-order gather of element gradients into vertex dofs.
+        local = np.arange(m * self._block)
+        dof = (3 * mesh.tets[:, :, None] + np.arange(3)).reshape(-1)
+        order = np.argsort(dof, kind="stable")
+        self._grad_src = local[order]
+        self._grad_ptr = np.searchsorted(dof[order], np.arange(3 * n + 1))
+
+    def _init_linear(self, mesh, rho, fp):
+        n, m = mesh.n_vertices, mesh.n_tets
+        self.rest_volumes = mesh.volumes()
         self.masses = np.bincount(mesh.tets.ravel(), np.repeat(rho * self.rest_volumes / 4.0, 4), minlength=n)
+        self.body_force_masses = self.masses
         X = mesh.vertices[mesh.tets]
         Dm = np.transpose(X[:, 1:] - X[:, :1], (0, 2, 1))  # columns are edge vectors
         Dm_inv = np.linalg.inv(Dm)
         # B[e, a, j] = ∂F_ij/∂x_{a,i}: rows 1..3 of Dm⁻¹ for vertices 1..3, minus their sum for vertex 0.
         B = np.concatenate([-Dm_inv.sum(axis=1, keepdims=True), Dm_inv], axis=1)
-
-        fp = ti.f64 if settings()["precision"] == "float64" else ti.f32
-        self.dtype = np.float64 if fp == ti.f64 else np.float32
         # Taichi ndarrays (not fields): kernels compile once per dtype, not once per body.
         # Kernels see displacements u = x − X, not positions: F = I + Σ_a u_a ⊗ B_a keeps its
         # relative precision in float32 too (absolute positions would lose it to the offset).
@@ -82,29 +152,66 @@ class SoftBody:
         self.tets = ti.Vector.ndarray(4, ti.i32, shape=m)
         self.B = ti.Matrix.ndarray(4, 3, fp, shape=m)
         self.vol = ti.ndarray(fp, shape=m)
-        self.mu = ti.ndarray(fp, shape=m)
-        self.lam = ti.ndarray(fp, shape=m)
-        self.elem_energy = ti.ndarray(fp, shape=m)
-        self.elem_det = ti.ndarray(fp, shape=m)
-        self.elem_grad = ti.ndarray(fp, shape=m * 12)
-        self.elem_hess = ti.ndarray(fp, shape=m * 144)
         self.tets.from_numpy(mesh.tets.astype(np.int32))
         self.B.from_numpy(B.astype(self.dtype))
         self.vol.from_numpy(self.rest_volumes.astype(self.dtype))
-        self._mu, self._lam = mu, lam
-        self.mu.from_numpy(mu.astype(self.dtype))
-        self.lam.from_numpy(lam.astype(self.dtype))
-        self._positions = mesh.vertices.copy()
-        self._displacements = np.zeros((n, 3))
-        self.u.from_numpy(np.zeros((n, 3), dtype=self.dtype))
+        self._geometry = (self.B, self.vol)       # what the kernels take after (u, tets)
+        self._corotation_geometry = (self.B,)
         self._kernels = _kernels_for(self.model_name)
 
-        # Fixed-order gather of element gradients into vertex dofs.
-        local = np.arange(m * 12)
-        dof = (3 * mesh.tets[:, :, None] + np.arange(3)).reshape(-1)
-        order = np.argsort(dof, kind="stable")
-        self._grad_src = local[order]
-        self._grad_ptr = np.searchsorted(dof[order], np.arange(3 * n + 1))
+    def _init_quadratic(self, mesh, rho, fp, quadrature_degree):
+        """Quadratic (10-node) elements (:mod:`softsim.elements.quadratic`): shape-function
+        gradients and weights at the quadrature points, HRZ-lumped masses, consistent body-force
+        weights."""
+        n, m = mesh.n_vertices, mesh.n_tets
+        X = mesh.vertices[mesh.tets]                                  # (m, 10, 3)
+        self.quadrature_degree = int(quadrature_degree)
+        bary, w = quadratic.quadrature_rule(self.quadrature_degree)
+        B, W, _ = quadratic.isoparametric_geometry(X, bary, w)       # (m, q, 10, 3), (m, q)
+        self.quadrature_points = bary
+        self._element_mass = quadratic.element_mass_matrices(X, rho)  # (m, 10, 10) kg
+        self.rest_volumes = self._element_mass.sum(axis=(1, 2)) / rho
+        self.masses = np.bincount(mesh.tets.ravel(), quadratic.hrz_lumped_masses(self._element_mass).ravel(),
+                                  minlength=n)
+        self.body_force_masses = np.bincount(mesh.tets.ravel(), quadratic.body_force_weights(X, rho).ravel(),
+                                             minlength=n)
+        self._Bq = B
+        self.u = ti.Vector.ndarray(3, fp, shape=n)
+        self.tets = ti.ndarray(ti.i32, shape=(m, quadratic.NODES))
+        self.Bq = ti.ndarray(fp, shape=B.shape)
+        self.Wq = ti.ndarray(fp, shape=W.shape)
+        self.tets.from_numpy(mesh.tets.astype(np.int32))
+        self.Bq.from_numpy(B.astype(self.dtype))
+        self.Wq.from_numpy(W.astype(self.dtype))
+        self._Wq = W
+        # B: the root-mean-square shape-function gradient of each node over the quadrature
+        # points, (m, 10, 3) 1/m: the gradient scale the solver's round-off floor reads.
+        self.B = ti.Matrix.ndarray(quadratic.NODES, 3, fp, shape=m)
+        self.B.from_numpy(np.sqrt(np.mean(B ** 2, axis=1)).astype(self.dtype))
+        self._geometry = (self.Bq, self.Wq)
+        self._corotation_geometry = (self.Bq, self.Wq)
+        self._kernels = quadratic.kernels_for(self.model_name)
+
+    def mass_matrix(self, lumped: bool = False):
+        """The vertex mass matrix, an (n, n) scipy CSR matrix in kg (the same for each axis:
+        the dof matrix is ``kron(M, I₃)``).
+
+        ``lumped=False``: consistent, M_ab = Σ_e ∫ ρ N_a N_b dV (exact; linear: ρV/20 (1 + δ_ab)).
+        ``lumped=True``: the diagonal of :attr:`masses` (linear: ρV/4 per vertex; quadratic: HRZ).
+        """
+        import scipy.sparse as sp
+        n = self.n_vertices
+        if lumped:
+            return sp.diags(self.masses).tocsr()
+        tets = self.mesh.tets
+        k = self.nodes_per_element
+        if self.order == 2:
+            Me = self._element_mass
+        else:
+            Me = (self._rho * self.rest_volumes / 20.0)[:, None, None] * (np.ones((4, 4)) + np.eye(4))
+        rows = np.repeat(tets, k, axis=1).ravel()
+        cols = np.tile(tets, (1, k)).ravel()
+        return sp.csr_matrix((Me.ravel(), (rows, cols)), shape=(n, n))
 
     # ------------------------------------------------------------------ state
     @property
@@ -147,7 +254,7 @@ class SoftBody:
     # ------------------------------------------------------------------ physics
     def element_energies(self) -> np.ndarray:
         """Elastic energy of each element at the current positions, in J."""
-        self._kernels["energy"](self.u, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_energy)
+        self._kernels["energy"](self.u, self.tets, *self._geometry, self.mu, self.lam, self.elem_energy)
         return self.elem_energy.to_numpy().astype(np.float64)
 
     def elastic_energy(self) -> float:
@@ -156,16 +263,18 @@ class SoftBody:
 
     def elastic_gradient(self) -> np.ndarray:
         """∂E/∂x, (n, 3) in N (the negative of the elastic forces)."""
-        self._kernels["gradient"](self.u, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_grad)
+        self._kernels["gradient"](self.u, self.tets, *self._geometry, self.mu, self.lam, self.elem_grad)
         g = self.elem_grad.to_numpy().astype(np.float64)[self._grad_src]
         return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
 
     def compute_element_hessians(self):
-        """Fill ``elem_hess`` with each element's 12×12 ∂²E/∂x² (local dof = 3 a + axis)."""
-        self._kernels["hessian"](self.u, self.tets, self.B, self.vol, self.mu, self.lam, self.elem_hess)
+        """Fill ``elem_hess`` with each element's 12×12 (quadratic: 30×30) ∂²E/∂x² (local dof =
+        3 a + axis, a the element's node)."""
+        self._kernels["hessian"](self.u, self.tets, *self._geometry, self.mu, self.lam, self.elem_hess)
 
     def element_hessians(self) -> np.ndarray:
-        """Compute the element Hessians and return them as an (m, 12, 12) array."""
+        """Compute the element Hessians and return them as an (m, 12, 12) array ((m, 30, 30) for
+        quadratic elements)."""
         self.compute_element_hessians()
         return self.element_hessians_array()
 
@@ -173,43 +282,56 @@ class SoftBody:
         if getattr(self, "_rest_hess", None) is None:
             zero = ti.Vector.ndarray(3, self.u.dtype, shape=self.n_vertices)
             zero.fill(0)
-            self._rest_hess = ti.ndarray(self.elem_hess.dtype, shape=self.n_tets * 144)
-            self._kernels["hessian"](zero, self.tets, self.B, self.vol, self.mu, self.lam, self._rest_hess)
-            self._corot_hess = ti.ndarray(self.elem_hess.dtype, shape=self.n_tets * 144)
+            self._rest_hess = ti.ndarray(self.elem_hess.dtype, shape=self.n_tets * self._block ** 2)
+            self._kernels["hessian"](zero, self.tets, *self._geometry, self.mu, self.lam, self._rest_hess)
+            self._corot_hess = ti.ndarray(self.elem_hess.dtype, shape=self.n_tets * self._block ** 2)
         return self._rest_hess
 
     def rest_element_hessians(self) -> np.ndarray:
         """Each element's 12×12 stiffness at the rest state (linear elasticity; positive
-        semi-definite), (m, 12, 12) N/m. Leaves the current state and ``elem_hess`` untouched."""
-        return self._rest_hessians_ndarray().to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
+        semi-definite), (m, 12, 12) N/m ((m, 30, 30) quadratic). Leaves the current state and
+        ``elem_hess`` untouched."""
+        k = self._block
+        return self._rest_hessians_ndarray().to_numpy().astype(np.float64).reshape(self.n_tets, k, k)
 
     def corotated_rest_hessians(self) -> np.ndarray:
         """The rest stiffness of each element turned by its polar rotation R at the current
         positions, Q K⁰ Qᵀ with Q = diag(R, R, R, R) (SOFA's corotational stiffness; positive
-        semi-definite like K⁰), (m, 12, 12) N/m."""
-        return self.compute_corotated_rest_hessians().to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
+        semi-definite like K⁰), (m, 12, 12) N/m. Quadratic elements: one rotation per element,
+        the polar rotation of the element's volume-averaged F, Q = diag(R, ..., R) (10 blocks),
+        (m, 30, 30)."""
+        k = self._block
+        return self.compute_corotated_rest_hessians().to_numpy().astype(np.float64).reshape(self.n_tets, k, k)
 
     def compute_corotated_rest_hessians(self):
-        """As :meth:`corotated_rest_hessians`, left in a Taichi ndarray of m·144 values (laid out
+        """As :meth:`corotated_rest_hessians`, left in a Taichi ndarray of m·144 (m·900) values (laid out
         as ``elem_hess``, which stays untouched) for :meth:`StiffnessAssembler.element_data`."""
         rest = self._rest_hessians_ndarray()
-        self._kernels["corotate"](self.u, self.tets, self.B, rest, self._corot_hess)
+        self._kernels["corotate"](self.u, self.tets, *self._corotation_geometry, rest, self._corot_hess)
         return self._corot_hess
 
     def element_hessians_array(self) -> np.ndarray:
-        """The element Hessians last computed, as an (m, 12, 12) array."""
-        return self.elem_hess.to_numpy().astype(np.float64).reshape(self.n_tets, 12, 12)
+        """The element Hessians last computed, as an (m, 12, 12) array ((m, 30, 30) quadratic)."""
+        k = self._block
+        return self.elem_hess.to_numpy().astype(np.float64).reshape(self.n_tets, k, k)
 
     def projected_element_hessians(self) -> np.ndarray:
         """The element Hessians last computed, with each indefinite one projected to the nearest
-        SPD matrix (negative eigenvalues clamped to zero), as an (m, 12, 12) array.
+        SPD matrix (negative eigenvalues clamped to zero), as an (m, 12, 12) array ((m, 30, 30)).
 
         A model that declares ``has_analytic_eigensystem`` (the stable neo-Hookean one) tells
         which elements are indefinite in closed form (its ``indefinite_elements``), and only those
-        are eigen-decomposed; for any other model every element is.
+        are eigen-decomposed; for any other model every element is. A quadratic element is
+        decomposed when ∂P/∂F is indefinite at one of its quadrature points (positive weights:
+        PSD at every point makes the element Hessian PSD).
         """
         H = self.element_hessians_array()
-        if self.model.has_analytic_eigensystem:
+        if self.model.has_analytic_eigensystem and self.order == 2:
+            F = self.quadrature_deformation_gradients()
+            q = F.shape[1]
+            suspect = self.model.indefinite_elements(F.reshape(-1, 3, 3), np.repeat(self._mu, q),
+                                                     np.repeat(self._lam, q)).reshape(-1, q).any(axis=1)
+        elif self.model.has_analytic_eigensystem:
             suspect = self.model.indefinite_elements(self.deformation_gradients(), self._mu, self._lam)
         else:
             suspect = np.ones(self.n_tets, dtype=bool)
@@ -221,14 +343,27 @@ class SoftBody:
         return H
 
     def deformation_gradients(self) -> np.ndarray:
-        """F of every element, (m, 3, 3)."""
+        """F of every element, (m, 3, 3). Quadratic elements: the volume average of F over the
+        element (Σ_q W_q F_q / Σ_q W_q; F varies linearly inside a straight P2 element)."""
+        if self.order == 2:
+            F = self.quadrature_deformation_gradients()
+            return np.einsum("eq,eqij->eij", self._Wq, F) / self._Wq.sum(axis=1)[:, None, None]
         x = self._positions[self.mesh.tets]
         B = self.B.to_numpy()
         return np.einsum("eai,eaj->eij", x, B)
 
+    def quadrature_deformation_gradients(self) -> np.ndarray:
+        """Quadratic elements: F at every quadrature point, (m, q, 3, 3) (NumPy, float64)."""
+        if self.order != 2:
+            raise ValueError("quadrature_deformation_gradients is defined for quadratic (order 2) bodies; "
+                             "a linear element has one F (deformation_gradients)")
+        u = self._displacements[self.mesh.tets]                      # (m, 10, 3)
+        return np.eye(3) + np.einsum("eai,eqaj->eqij", u, self._Bq)
+
     def element_determinants(self) -> np.ndarray:
-        """det F of every element at the current positions."""
-        self._kernels["det"](self.u, self.tets, self.B, self.elem_det)
+        """det F of every element at the current positions (quadratic elements: the smallest
+        det F over the element's quadrature points)."""
+        self._kernels["det"](self.u, self.tets, self._geometry[0], self.elem_det)
         return self.elem_det.to_numpy().astype(np.float64)
 
     def check_elements(self, where: str = ""):

@@ -11,7 +11,8 @@ from .constraints.base import PotentialForce
 
 
 class Gravity(PotentialForce):
-    """Uniform gravity on the lumped masses: energy −Σ m_v g·x_v.
+    """Uniform gravity: energy −Σ m_v g·x_v with the body's consistent body-force weights m_v
+    (``body.body_force_masses``: the lumped masses for linear tets, ∫ ρ N_v dV for quadratic ones).
 
     Parameters
     ----------
@@ -29,7 +30,7 @@ class Gravity(PotentialForce):
         self._dofs = np.arange(body.n_dofs)
 
     def _force(self):
-        return (self.body.masses[:, None] * self.acceleration[None, :]).ravel()
+        return (self.body.body_force_masses[:, None] * self.acceleration[None, :]).ravel()
 
     def energy(self, x):
         return -float(np.dot(self._force(), x.ravel()))

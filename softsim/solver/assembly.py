@@ -1,6 +1,7 @@
 """Assembly of the global stiffness matrix in a fixed sparsity pattern.
 
-The pattern (upper triangle, CSR over all ``3 n`` dofs) holds every element's 12×12 block
+The pattern (upper triangle, CSR over all ``3 n`` dofs) holds every element's (3k)×(3k) block
+(k nodes per element: 12×12 for linear tets, 30×30 for quadratic ones)
 plus the dense blocks of the components (cables, ...). It is built once. Each assembly
 gathers the element Hessians into the CSR values with a Taichi kernel that sums each entry's
 contributions in a fixed order (bit-reproducible). Fixing vertices removes rows and columns;
@@ -62,12 +63,12 @@ class StiffnessAssembler:
     def __init__(self, body, extra_dof_blocks=(), structures=None, patterns=()):
         self.body = body
         tets = body.mesh.tets
-        m, ndof = len(tets), body.n_dofs
-        ldof = (3 * tets[:, :, None] + np.arange(3)).reshape(m, 12)
-        R = np.repeat(ldof, 12, axis=1)   # (m, 144): row dof of local entry (a, b) at a * 12 + b
-        C = np.tile(ldof, (1, 12))
+        m, ndof, k = len(tets), body.n_dofs, 3 * tets.shape[1]   # k local dofs per element (12 or 30)
+        ldof = (3 * tets[:, :, None] + np.arange(3)).reshape(m, k)
+        R = np.repeat(ldof, k, axis=1)   # (m, k²): row dof of local entry (a, b) at a * k + b
+        C = np.tile(ldof, (1, k))
         upper = R <= C
-        contrib = np.flatnonzero(upper.ravel())  # index into elem_hess (e * 144 + a * 12 + b)
+        contrib = np.flatnonzero(upper.ravel())  # index into elem_hess (e * k² + a * k + b)
         keys = R.ravel()[contrib] * ndof + C.ravel()[contrib]
         self.blocks = [np.asarray(b, dtype=np.int64) for b in extra_dof_blocks]
         structures = list(structures) if structures is not None else [None] * len(self.blocks)
@@ -105,7 +106,7 @@ class StiffnessAssembler:
 
     def element_data(self, element_hessians=None, source=None) -> np.ndarray:
         """CSR values of the elastic stiffness (upper triangle), from the body's ``elem_hess``
-        field (already computed), from an explicit (m, 12, 12) array (written into
+        field (already computed), from an explicit (m, 3k, 3k) array (written into
         ``elem_hess``), or from ``source``, a Taichi ndarray laid out as ``elem_hess`` (which then
         stays untouched)."""
         if element_hessians is not None:
@@ -114,7 +115,7 @@ class StiffnessAssembler:
         return self._data.to_numpy().astype(np.float64)
 
     def gather(self, source) -> np.ndarray:
-        """CSR values (upper triangle) of per-element 12×12 blocks in ``source``, a Taichi ndarray
+        """CSR values (upper triangle) of per-element (3k)×(3k) blocks in ``source``, a Taichi ndarray
         laid out as the body's ``elem_hess`` (left untouched), summed in the fixed order."""
         return self.element_data(source=source)
 

@@ -20,7 +20,7 @@ freedom are ``dof = 3 * vertex + axis``.
   :mod:`softsim.terms.pattern`: :class:`~softsim.terms.pattern.Pattern` (COO, upper triangle),
   :class:`~softsim.terms.pattern.BlockPattern` (a dense block on a few dofs, with a mask),
   :class:`~softsim.terms.pattern.DiagonalPattern`, :class:`~softsim.terms.pattern.ElementPattern`
-  (12×12 blocks on the body's tets)) or None when the Hessian is zero. :meth:`Term.hessian`
+  ((3k)×(3k) blocks on the body's k-node elements)) or None when the Hessian is zero. :meth:`Term.hessian`
   returns the values in the form of that pattern (see each pattern class). A pattern is
   *static* (the default: the same for the life of the term, built into the stiffness pattern
   once) unless the term sets ``dynamic = True``; a dynamic pattern is asked for again at the

@@ -40,7 +40,8 @@ class RayleighDampingTerm(Term):
         self.K_data = None
 
     def corotated_stiffness(self):
-        """Element blocks Qₑ K⁰ₑ Qₑᵀ at the body's current positions, (m, 12, 12) N/m."""
+        """Element blocks Qₑ K⁰ₑ Qₑᵀ at the body's current positions, (m, 12, 12) N/m ((m, 30, 30)
+        for quadratic elements, one rotation per element)."""
         return self.body.corotated_rest_hessians()
 
     # ------------------------------------------------------------------ Term

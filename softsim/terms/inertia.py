@@ -1,27 +1,48 @@
 """Inertia of a backward-Euler step, with mass-proportional Rayleigh damping, as a term."""
 import numpy as np
+import scipy.sparse as sp
 
-from .base import Term
-from .pattern import DiagonalPattern
+from .base import ALL_DOFS, Term
+from .pattern import DiagonalPattern, Pattern
 
 
 class InertiaTerm(Term):
-    """1/(2h²) ‖x − x̃‖²_M + α/(2h) ‖x − xₙ‖²_M, J (x̃ = xₙ + h vₙ, M the lumped masses).
+    """1/(2h²) ‖x − x̃‖²_M + α/(2h) ‖x − xₙ‖²_M, J (x̃ = xₙ + h vₙ, M the mass matrix).
 
-    Diagonal Hessian M (1/h² + α/h), N/m. Zero until :meth:`set_step` gives xₙ, vₙ, h and α.
+    Hessian M (1/h² + α/h), N/m: diagonal for lumped masses, the sparsity of the consistent mass
+    matrix otherwise. Zero until :meth:`set_step` gives xₙ, vₙ, h and α.
 
     Parameters
     ----------
-    masses : (n,) array
-        Lumped vertex masses, kg.
+    masses : (n,) array or (n, n) sparse matrix
+        Lumped vertex masses, kg (``body.masses``), or a vertex mass matrix, kg, such as the
+        consistent one of :meth:`SoftBody.mass_matrix <softsim.body.SoftBody.mass_matrix>` (the
+        same for each axis: the dof matrix is ``kron(M, I₃)``).
     """
 
     def __init__(self, masses):
-        self.m = np.repeat(np.asarray(masses, float), 3)
-        self.dofs = np.arange(len(self.m))
+        if sp.issparse(masses):
+            M = sp.kron(sp.csr_matrix(masses), sp.identity(3), format="csr")
+            M.sum_duplicates()
+            M.sort_indices()
+            self.M, self.m = M, None
+            upper = sp.triu(M, format="coo")
+            self._upper = (upper.row.astype(np.int64), upper.col.astype(np.int64), upper.data.copy())
+            n = M.shape[0]
+            self.dofs = ALL_DOFS
+            self._pattern = Pattern(self._upper[0], self._upper[1])
+        else:
+            self.M = None
+            self.m = np.repeat(np.asarray(masses, float), 3)
+            n = len(self.m)
+            self.dofs = np.arange(n)
+            self._pattern = DiagonalPattern(self.dofs)
+        self._n = n
         self.x_n = self.x_pred = None
         self.c_inertia = self.c_damping = 0.0
-        self._pattern = DiagonalPattern(self.dofs)
+
+    def _mass_times(self, v):
+        return self.m * v if self.M is None else self.M @ v
 
     def set_step(self, x_n, v_n, dt, alpha):
         """Start a step from positions ``x_n`` (m) with velocities ``v_n`` (m/s), length ``dt`` (s),
@@ -34,16 +55,18 @@ class InertiaTerm(Term):
         if self.x_n is None:
             return 0.0
         a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
-        return 0.5 * float(self.c_inertia * np.dot(self.m * a, a) + self.c_damping * np.dot(self.m * b, b))
+        return 0.5 * float(self.c_inertia * np.dot(self._mass_times(a), a) + self.c_damping * np.dot(self._mass_times(b), b))
 
     def gradient(self, x):
         if self.x_n is None:
-            return self.dofs, np.zeros(len(self.m))
+            return self.dofs, np.zeros(self._n)
         a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
-        return self.dofs, self.m * (self.c_inertia * a + self.c_damping * b)
+        return self.dofs, self._mass_times(self.c_inertia * a + self.c_damping * b)
 
     def pattern(self):
         return self._pattern
 
     def hessian(self, x, project=False):
-        return self.m * (self.c_inertia + self.c_damping)
+        if self.M is None:
+            return self.m * (self.c_inertia + self.c_damping)
+        return self._upper[2] * (self.c_inertia + self.c_damping)

@@ -60,9 +60,10 @@ class DiagonalPattern(Pattern):
 
 
 class ElementPattern(Pattern):
-    """12×12 blocks on the body's tetrahedra (local dof ``3 a + axis`` of vertex a of the tet):
-    ``hessian`` returns :class:`ElementBlocks` (gathered by the assembler's fixed-order kernel)
-    or :class:`Assembled` values."""
+    """(3k)×(3k) blocks on the body's elements, k = ``tets.shape[1]`` nodes per element (12×12
+    for linear tets, 30×30 for quadratic ones; local dof ``3 a + axis`` of node a of the
+    element): ``hessian`` returns :class:`ElementBlocks` (gathered by the assembler's
+    fixed-order kernel) or :class:`Assembled` values."""
 
     def __init__(self, tets, n_dofs):
         self.tets = np.asarray(tets)
@@ -71,10 +72,10 @@ class ElementPattern(Pattern):
 
     def _entries(self):
         if self._rows is None:   # built on first use (the assembler needs only the tets)
-            m, n = len(self.tets), self.n_dofs
-            ldof = (3 * self.tets[:, :, None] + np.arange(3)).reshape(m, 12)
-            R = np.repeat(ldof, 12, axis=1).ravel()
-            C = np.tile(ldof, (1, 12)).ravel()
+            m, n, k = len(self.tets), self.n_dofs, 3 * self.tets.shape[1]
+            ldof = (3 * self.tets[:, :, None] + np.arange(3)).reshape(m, k)
+            R = np.repeat(ldof, k, axis=1).ravel()
+            C = np.tile(ldof, (1, k)).ravel()
             up = R <= C
             keys = np.unique(R[up] * n + C[up])
             self._rows, self._cols = keys // n, keys % n
@@ -93,13 +94,14 @@ class ElementPattern(Pattern):
 
 
 class ElementBlocks:
-    """Hessian values of an :class:`ElementPattern` term as per-element 12×12 blocks.
+    """Hessian values of an :class:`ElementPattern` term as per-element (3k)×(3k) blocks (12×12
+    linear, 30×30 quadratic).
 
     Parameters
     ----------
-    source : None, Taichi ndarray or (m, 12, 12) array
-        None: the body's ``elem_hess`` buffer (already computed); a Taichi ndarray of m·144 values
-        laid out as ``elem_hess`` (left untouched); an array (written into ``elem_hess``).
+    source : None, Taichi ndarray or (m, 3k, 3k) array
+        None: the body's ``elem_hess`` buffer (already computed); a Taichi ndarray of m·(3k)²
+        values laid out as ``elem_hess`` (left untouched); an array (written into ``elem_hess``).
     """
 
     __slots__ = ("source",)

@@ -1,0 +1,299 @@
+"""The quadratic (10-node) tetrahedron: shape functions, quadrature, mass and Taichi kernels.
+
+Node order is VTK's ``VTK_QUADRATIC_TETRA``: corners 0, 1, 2, 3, then the mid-edge nodes of the
+edges (0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3) (:data:`EDGES`). With barycentric
+coordinates λ₀..λ₃ the shape functions are
+
+    N_a = λ_a (2 λ_a − 1)            (corner a)
+    N_(ij) = 4 λ_i λ_j               (mid-edge node of edge (i, j))
+
+and the element is isoparametric: X(ξ) = Σ_a N_a(ξ) X_a, so a mid-edge node moved off the
+straight midpoint (a boundary snapped to a curved surface) gives a curved element. Everything is
+evaluated at quadrature points q with the isoparametric shape-function gradients
+B_qa = ∂N_a/∂X = J_q⁻ᵀ ∂N_a/∂ξ (J_q = ∂X/∂ξ) and weights W_q = w_q det J_q (m³):
+
+    F_q = I + Σ_a u_a ⊗ B_qa,    E_e = Σ_q W_q Ψ(F_q),
+    ∂E_e/∂u_(a,i) = Σ_q W_q Σ_j P_ij(F_q) B_qa,j,
+    ∂²E_e/∂u_(a,i)∂u_(b,k) = Σ_q W_q Σ_jl B_qa,j ∂P_ij/∂F_kl(F_q) B_qb,l.
+
+Quadrature (stiffness, forces, energy)
+--------------------------------------
+The default is the 4-point, degree-2 rule with positive weights (Keast 1986 rule 2, the Hammer–
+Stroud rule: the 4 permutations of λ = (a, b, b, b), a = (5 + 3√5)/20, b = (5 − √5)/20, weight
+V/4 each). Why it is enough:
+
+- On a straight element B is linear, so the small-strain stiffness Bᵀ C B is a degree-2 polynomial:
+  the rule integrates linear elasticity *exactly*; the stable neo-Hookean and corotational models
+  coincide with it at small strain, so the element is the exactly integrated P2 element there
+  (patch test, convergence rates).
+- Degree 2k − 2 = 2 is the degree finite-element theory asks for to keep the optimal rates of a
+  degree-k element (Ciarlet 1978, Thm 4.1.6); a higher rule changes the error constant, not the rate.
+- 4 points × 6 strain components = 24 = 30 − 6 constraints: one element has exactly the six rigid
+  zero-energy modes (no hourglass mode; checked in the tests).
+- Positive weights: the element energy is a positive combination of pointwise energies, so a
+  pointwise-stable model stays stable and the element's energy is bounded below like Ψ.
+
+The exact integral of the stable neo-Hookean energy on a straight P2 element has degree 6 (J is
+cubic in F, F linear in X, and (J − α)² appears); ``quadrature_degree=6`` (or any degree, a
+Stroud conical-product rule with positive weights, :func:`quadrature_rule`) integrates it exactly,
+at 16× the points — the tests use it to check that the default rule's energy error at finite
+strain falls like h² relative to the element energy.
+
+Mass
+----
+Consistent: M_ab = ∫ ρ N_a N_b dV (degree 4 on a straight element), integrated with the degree-5
+conical-product rule (27 points, exact on straight elements). Lumped: row-sum lumping of P2 gives
+*negative* corner masses (−ρV/20), so the lumped masses are HRZ (Hinton, Rock, Zienkiewicz 1976):
+the diagonal of the consistent matrix scaled to the element mass, ρV/36 per corner and 4ρV/27 per
+mid-edge node on a straight element (all positive, Σ = ρV). A uniform body force (gravity) is
+applied with the consistent nodal weights ∫ ρ N_a dV (−ρV/20 per corner, ρV/5 per mid-edge node),
+the only weights that keep the load variationally consistent (and the static deflection optimal).
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+from ..errors import MeshError
+from ..material import get_model
+from ..material.tensor import polar_rotation
+
+#: Nodes per element and the local dofs of one element (3 per node).
+NODES = 10
+DOFS = 3 * NODES
+#: Corner pairs of the mid-edge nodes 4..9 (VTK_QUADRATIC_TETRA order).
+EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+#: Default quadrature degree of the stiffness, forces and energy (the 4-point rule).
+DEFAULT_QUADRATURE_DEGREE = 2
+#: Degree of the rule used for volumes and mass matrices (exact for N_a N_b on straight elements).
+MASS_QUADRATURE_DEGREE = 5
+
+# ∂λ/∂ξ for ξ = (λ₁, λ₂, λ₃), λ₀ = 1 − ξ₁ − ξ₂ − ξ₃
+_DLAMBDA = np.vstack([-np.ones(3), np.eye(3)])
+
+
+def shape_functions(bary) -> np.ndarray:
+    """The ten shape functions at barycentric points ``bary`` (q, 4), shape (q, 10)."""
+    lam = np.asarray(bary, dtype=np.float64).reshape(-1, 4)
+    corners = lam * (2.0 * lam - 1.0)
+    edges = np.stack([4.0 * lam[:, i] * lam[:, j] for i, j in EDGES], axis=1)
+    return np.concatenate([corners, edges], axis=1)
+
+
+def shape_gradients_reference(bary) -> np.ndarray:
+    """∂N_a/∂ξ_k at barycentric points ``bary`` (q, 4), shape (q, 10, 3) (ξ = λ₁, λ₂, λ₃)."""
+    lam = np.asarray(bary, dtype=np.float64).reshape(-1, 4)
+    q = len(lam)
+    dN = np.zeros((q, NODES, 4))                      # ∂N_a/∂λ_c
+    for a in range(4):
+        dN[:, a, a] = 4.0 * lam[:, a] - 1.0
+    for e, (i, j) in enumerate(EDGES):
+        dN[:, 4 + e, i] = 4.0 * lam[:, j]
+        dN[:, 4 + e, j] = 4.0 * lam[:, i]
+    return dN @ _DLAMBDA
+
+
+def quadrature_rule(degree: int = DEFAULT_QUADRATURE_DEGREE):
+    """A quadrature rule on the reference tetrahedron exact for polynomials of ``degree``.
+
+    Degree ≤ 2: the 4-point Keast/Hammer–Stroud rule. Higher: the Stroud conical-product rule
+    (Gauss–Jacobi points on the collapsed cube, n = ⌈(degree + 1)/2⌉ per direction, n³ points,
+    positive weights).
+
+    Returns
+    -------
+    bary : (q, 4) array
+        Barycentric coordinates of the points.
+    weights : (q,) array
+        Weights summing to 1/6 (the reference volume).
+    """
+    degree = int(degree)
+    if degree < 1:
+        raise ValueError(f"quadrature degree must be >= 1, got {degree}")
+    if degree <= 2:
+        a, b = (5.0 + 3.0 * math.sqrt(5.0)) / 20.0, (5.0 - math.sqrt(5.0)) / 20.0
+        bary = np.full((4, 4), b)
+        np.fill_diagonal(bary, a)
+        return bary, np.full(4, 1.0 / 24.0)
+    from scipy.special import roots_jacobi
+    n = (degree + 2) // 2
+    xu, wu = roots_jacobi(n, 2.0, 0.0)
+    xv, wv = roots_jacobi(n, 1.0, 0.0)
+    xw, ww = roots_jacobi(n, 0.0, 0.0)
+    u, v, w = (1.0 + xu) / 2.0, (1.0 + xv) / 2.0, (1.0 + xw) / 2.0
+    U, V, W = np.meshgrid(u, v, w, indexing="ij")
+    weights = np.einsum("i,j,k->ijk", wu / 8.0, wv / 4.0, ww / 2.0).ravel()
+    xi1 = U.ravel()
+    xi2 = (V * (1.0 - U)).ravel()
+    xi3 = (W * (1.0 - U) * (1.0 - V)).ravel()
+    bary = np.column_stack([1.0 - xi1 - xi2 - xi3, xi1, xi2, xi3])
+    return bary, weights
+
+
+def isoparametric_geometry(node_positions, bary, weights):
+    """Shape-function gradients and weights of every element at the points of a rule.
+
+    Parameters
+    ----------
+    node_positions : (m, 10, 3) array
+        Rest positions of the nodes of each element, m.
+    bary, weights : arrays
+        A rule of :func:`quadrature_rule`.
+
+    Returns
+    -------
+    B : (m, q, 10, 3) array
+        ∂N_a/∂X at each point, 1/m.
+    W : (m, q) array
+        w_q det J_q, m³ (Σ_q W = element volume).
+    det_J : (m, q) array
+        det(∂X/∂ξ) at each point (6 V on a straight element).
+    """
+    G = shape_gradients_reference(bary)                            # (q, 10, 3)
+    J = np.einsum("eai,qak->eqik", node_positions, G)              # ∂X_i/∂ξ_k
+    det_J = np.linalg.det(J)
+    if not np.all(det_J > 0):
+        e = int(np.argwhere(~(det_J > 0))[0, 0])
+        raise MeshError(f"quadratic element {e} is inverted or degenerate at a quadrature point "
+                        f"(det ∂X/∂ξ = {det_J[e].min():.3g}): its mid-edge nodes are too far from the "
+                        "straight edge midpoints")
+    B = np.einsum("qak,eqkj->eqaj", G, np.linalg.inv(J))
+    return B, weights[None, :] * det_J, det_J
+
+
+def element_mass_matrices(node_positions, density) -> np.ndarray:
+    """Consistent element mass matrices ∫ ρ N_a N_b dV, (m, 10, 10) kg (scalar, per node pair)."""
+    bary, w = quadrature_rule(MASS_QUADRATURE_DEGREE)
+    _, W, _ = isoparametric_geometry(node_positions, bary, w)
+    N = shape_functions(bary)                                      # (q, 10)
+    return np.einsum("e,eq,qa,qb->eab", np.asarray(density, float), W, N, N)
+
+
+def hrz_lumped_masses(element_mass) -> np.ndarray:
+    """HRZ lumping: each element's consistent diagonal scaled to its total mass, (m, 10) kg."""
+    diag = np.einsum("eaa->ea", element_mass)
+    total = element_mass.sum(axis=(1, 2))
+    return diag * (total / diag.sum(axis=1))[:, None]
+
+
+def body_force_weights(node_positions, density) -> np.ndarray:
+    """Consistent nodal weights of a uniform body force ∫ ρ N_a dV, (m, 10) kg (corners negative)."""
+    bary, w = quadrature_rule(MASS_QUADRATURE_DEGREE)
+    _, W, _ = isoparametric_geometry(node_positions, bary, w)
+    return np.einsum("e,eq,qa->ea", np.asarray(density, float), W, shape_functions(bary))
+
+
+# ---------------------------------------------------------------------- Taichi kernels
+_KERNEL_CACHE: dict = {}
+
+
+def kernels_for(model_name: str) -> dict:
+    """Compile-once Taichi kernels of the quadratic element for a material model.
+
+    Arguments: displacements ``u`` (n 3-vectors), ``tets`` (m, 10) int32, ``B`` (m, q, 10, 3),
+    ``W`` (m, q), Lamé ``mu``, ``lam`` (m,). Each element is computed by one thread, its
+    quadrature points and nodes in a fixed order, and written to its own slots (no atomics):
+    bit-reproducible whatever the number of threads.
+    """
+    model = get_model(model_name)
+    key = (model_name, id(model))
+    if key in _KERNEL_CACHE:
+        return _KERNEL_CACHE[key]
+
+    arr = ti.types.ndarray()
+
+    @ti.func
+    def deformation_gradient(u: ti.template(), tets: ti.template(), B: ti.template(), e, q):
+        F = ti.Matrix.identity(float, 3)
+        for a in range(NODES):
+            ua = u[tets[e, a]]
+            for i, j in ti.static(ti.ndrange(3, 3)):
+                F[i, j] += ua[i] * B[e, q, a, j]
+        return F
+
+    @ti.kernel
+    def energy(u: arr, tets: arr, B: arr, W: arr, mu: arr, lam: arr, out: arr):
+        for e in range(tets.shape[0]):
+            acc = 0.0
+            for q in range(W.shape[1]):
+                F = deformation_gradient(u, tets, B, e, q)
+                acc += W[e, q] * model.energy_density(F, mu[e], lam[e])
+            out[e] = acc
+
+    @ti.kernel
+    def det(u: arr, tets: arr, B: arr, out: arr):
+        # the smallest det F over the element's quadrature points
+        for e in range(tets.shape[0]):
+            lo = deformation_gradient(u, tets, B, e, 0).determinant()
+            for q in range(1, B.shape[1]):
+                lo = ti.min(lo, deformation_gradient(u, tets, B, e, q).determinant())
+            out[e] = lo
+
+    @ti.kernel
+    def gradient(u: arr, tets: arr, B: arr, W: arr, mu: arr, lam: arr, out: arr):
+        for e in range(tets.shape[0]):
+            base = e * DOFS
+            for s in range(DOFS):
+                out[base + s] = 0.0
+            for q in range(W.shape[1]):
+                F = deformation_gradient(u, tets, B, e, q)
+                P = model.first_piola(F, mu[e], lam[e])
+                w = W[e, q]
+                for a in range(NODES):
+                    for i in ti.static(range(3)):
+                        g = 0.0
+                        for j in ti.static(range(3)):
+                            g += P[i, j] * B[e, q, a, j]
+                        out[base + 3 * a + i] = out[base + 3 * a + i] + w * g
+
+    @ti.kernel
+    def hessian(u: arr, tets: arr, B: arr, W: arr, mu: arr, lam: arr, out: arr):
+        for e in range(tets.shape[0]):
+            base = e * DOFS * DOFS
+            for s in range(DOFS * DOFS):
+                out[base + s] = 0.0
+            for q in range(W.shape[1]):
+                F = deformation_gradient(u, tets, B, e, q)
+                D = model.stress_derivative(F, mu[e], lam[e])
+                w = W[e, q]
+                for a in range(NODES):
+                    Ba = ti.Vector([B[e, q, a, 0], B[e, q, a, 1], B[e, q, a, 2]])
+                    for i in ti.static(range(3)):
+                        G = ti.Matrix.zero(float, 3, 3)   # G[k, l] = Σ_j B[a,j] D[3i+j, 3k+l]
+                        for k, l in ti.static(ti.ndrange(3, 3)):
+                            for j in ti.static(range(3)):
+                                G[k, l] += Ba[j] * D[3 * i + j, 3 * k + l]
+                        row = base + (3 * a + i) * DOFS
+                        for b in range(NODES):
+                            for k in ti.static(range(3)):
+                                h = 0.0
+                                for l in ti.static(range(3)):
+                                    h += G[k, l] * B[e, q, b, l]
+                                out[row + 3 * b + k] = out[row + 3 * b + k] + w * h
+
+    @ti.kernel
+    def corotate(u: arr, tets: arr, B: arr, W: arr, rest: arr, out: arr):
+        # out_e = Q K⁰_e Qᵀ, Q = diag(R, ..., R) with ONE rotation per element: the polar rotation
+        # of the element's volume-averaged deformation gradient F̄ = Σ_q W_q F_q / Σ_q W_q
+        # (identity if F̄ is near singular)
+        for e in range(tets.shape[0]):
+            Fm = ti.Matrix.zero(float, 3, 3)
+            vol = 0.0
+            for q in range(W.shape[1]):
+                Fm += W[e, q] * deformation_gradient(u, tets, B, e, q)
+                vol += W[e, q]
+            Fm /= vol
+            R = ti.Matrix.identity(float, 3)
+            if ti.abs(Fm.determinant()) > 1e-8:
+                R = polar_rotation(Fm)
+            for a, b in ti.ndrange(NODES, NODES):
+                blk = e * DOFS * DOFS + 3 * a * DOFS + 3 * b
+                for i, k in ti.static(ti.ndrange(3, 3)):
+                    acc = 0.0
+                    for j, l in ti.static(ti.ndrange(3, 3)):
+                        acc += R[i, j] * rest[blk + j * DOFS + l] * R[k, l]
+                    out[blk + i * DOFS + k] = acc
+
+    kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate)
+    _KERNEL_CACHE[key] = kernels
+    return kernels
