@@ -282,6 +282,86 @@ REGISTRY = [
     Entry("cable_and_cavity_dynamic", scene_cable_and_cavity, lambda s: dynamic_setup(s, 1.0, 0.01), (), True),
     Entry("mixed_dynamic", scene_mixed, lambda s: dynamic_setup(s, 1.0, 0.01), (), True),
 ]
+
+# ---- quadratic (10-node) tetrahedra (issue 11, the element): both models, gravity on the
+# consistent body-force weights, inertia with HRZ masses and Rayleigh damping on 30×30 blocks
+
+
+def _bar_p2(model="stable_neo_hookean", **scene_kw):
+    from softsim.mesh import to_quadratic
+    mesh = to_quadratic(beam_mesh(LENGTH, 0.02, 0.02, 4, 1))       # 24 tets, 95 nodes
+    return Scene(SoftBody(mesh, Material(1e5, 0.4, 1070.0, model=model)), **scene_kw)
+
+
+def scene_clamped_under_gravity_p2():
+    scene = _bar_p2(gravity=(0.0, -3.0, -9.81))
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    return scene
+
+
+REGISTRY += [
+    Entry("elastic_snh_p2", _bar_p2, static_setup, ()),
+    Entry("elastic_corotational_p2", lambda: _bar_p2("corotational"), static_setup, ()),
+    Entry("inertia_rayleigh_p2", scene_clamped_under_gravity_p2, dynamic_setup, ()),
+]
+
+# ---- contact and friction (issue 12): the IPC barrier against a floor, a box and itself, lagged friction
+from softsim.contact import Contact, Friction, MeshObstacle, Plane  # noqa: E402
+
+CONTACT_DHAT = 2e-3   # m: every bottom vertex of the bar lies within d̂ of the obstacle at the checked state
+
+
+def _contact_x(scene, seed=5):
+    rng = np.random.default_rng(seed)
+    return scene.body.rest_positions + 2e-4 * rng.standard_normal(scene.body.rest_positions.shape)
+
+
+def _contact_scene(obstacle, friction=False):
+    scene = _bar(gravity=(0.0, 0.0, -9.81))
+    z0 = _contact_x(scene)[:, 2].min() - 0.3 * CONTACT_DHAT
+    ob = Plane((0.0, 0.0, z0)) if obstacle == "floor" else MeshObstacle.box((0.01, -0.02, z0 - 0.01),
+                                                                            (0.08, 0.02, z0), name="box")
+    contact = scene.add(Contact([ob], activation_distance=CONTACT_DHAT, stiffness=5.0))
+    if friction:
+        scene.add(Friction(contact, mu=0.3, pairs={(0, ob.name): 0.7}, slip_displacement=1e-4))
+    return scene
+
+
+def _self_contact_scene(friction=False):
+    from softsim.mesh import TetMesh, box_mesh
+    a, b = box_mesh((0, 0, 0), (0.02, 0.02, 0.01), (2, 2, 1)), box_mesh((0.002, 0.003, 0.0112), (0.018, 0.017, 0.02), (2, 2, 1))
+    mesh = TetMesh.from_arrays(np.vstack([a.vertices, b.vertices]), np.vstack([a.tets, b.tets + a.n_vertices]),
+                               np.r_[np.zeros(a.n_tets, int), np.ones(b.n_tets, int)])
+    scene = Scene(SoftBody(mesh, Material(1e5, 0.4, 1070.0)))
+    contact = scene.add(Contact(self_contact=True, activation_distance=CONTACT_DHAT, stiffness=5.0))
+    if friction:
+        scene.add(Friction(contact, mu=0.4, pairs={(1, "self"): 0.6}, slip_displacement=1e-4))
+    return scene
+
+
+def contact_setup(scene):
+    """Derivatives at a state with pairs within d̂; friction lagged at a state shifted sideways
+    (slips below and above ε)."""
+    x = _contact_x(scene)
+    rng = np.random.default_rng(9)
+    for t in scene.energy_terms():
+        if isinstance(t, Friction):
+            shift = np.zeros_like(x)
+            shift[:, :2] = 1.5e-4 * rng.standard_normal((len(x), 2))
+            scene.body.positions = x - shift
+            t.lag(scene.body.positions)
+    scene.body.positions = x
+    return Setup(scene, scene.static_solver.newton, x, reported=scene.potential_energy)
+
+
+REGISTRY += [
+    Entry("contact_floor", lambda: _contact_scene("floor"), contact_setup, ("Contact",)),
+    Entry("contact_box", lambda: _contact_scene("box"), contact_setup, ("Contact",)),
+    Entry("self_contact", _self_contact_scene, contact_setup, ("Contact",)),
+    Entry("friction_floor", lambda: _contact_scene("floor", True), contact_setup, ("Friction",)),
+    Entry("friction_box", lambda: _contact_scene("box", True), contact_setup, ("Friction",)),
+    Entry("friction_self", lambda: _self_contact_scene(True), contact_setup, ("Friction",)),
+]
 IDS = [e.name for e in REGISTRY]
 
 
@@ -458,6 +538,8 @@ def test_every_component_honours_the_load_fraction(entry):
             for s in (1.0 / 128, 0.3):
                 comp.set_load_fraction(s)
                 assert np.allclose(comp.targets - here, [0.0, 0.0, 0.01 * s], rtol=0, atol=1e-15)
+        elif isinstance(comp, (Contact, Friction)):   # no settings to ramp (issue 12)
+            assert comp.control_values() is None
         else:
             raise AssertionError(f"no load-fraction rule for {type(comp).__name__}: add one here")
         comp.set_load_fraction(1.0)
@@ -518,7 +600,10 @@ def test_max_step_and_validity_defaults(setup):
     terms, _ = solver_terms(newton)
     dx = np.random.default_rng(3).standard_normal(x.shape) * 1e-3
     for t in terms:
-        assert t.max_step(x, dx) == 1.0, type(t).__name__
+        if isinstance(t, Contact):   # CCD limits the step (issue 12)
+            assert 0.0 < t.max_step(x, dx) <= 1.0, type(t).__name__
+        else:
+            assert t.max_step(x, dx) == 1.0, type(t).__name__
         assert t.is_valid(x), type(t).__name__
 
 

@@ -1,0 +1,261 @@
+"""Smoothed Coulomb friction with lagged normal forces and tangent bases (IPC), per pair of
+contact regions (a body region × an obstacle, or the body with itself) with its own μ.
+
+For every contact pair k of the :class:`~softsim.contact.barrier.Contact` term within d̂ at the
+start of a solve x⁰ (the committed state of a quasi-static solve, xₙ of an implicit-Euler step),
+the normal force magnitude λ_k and the tangent basis T_k are frozen there ("lagged"), and the
+dissipative potential
+
+    D(x) = Σ_k μ_k λ_k f₀(‖u_k‖),      u_k = T_kᵀ (x − x⁰) (the pair's relative tangential
+                                         displacement over the step),
+
+    f₀(y) = −y³/(3ε²) + y²/ε + ε/3  (y < ε),   f₀(y) = y  (y ≥ ε)
+
+is added to the objective: its force μ λ f₀'(y) û is Coulomb's μλ opposing the slip once the slip
+exceeds ε (``slip_displacement``) and grows smoothly from zero below it (static friction as a
+stiff, smoothed spring). Quasi-statically the slip is the solve's displacement; in implicit Euler
+it is h v, so ε = ε_v h for a velocity threshold ε_v (IPC suggests ε_v ≈ 1e-3 m/s). One lag per
+solve: λ and T are those of x⁰ (IPC's single lagged iteration).
+
+μ per pair: ``pairs={(region, obstacle): μ}`` with a body region label (int) or region name and
+an obstacle name or ``"self"``; ``"*"`` matches any; other pairs use ``mu``. A boundary vertex
+shared by several regions takes the largest μ among them. :meth:`Friction.set_mu` changes a
+pair between solves (switchable feet).
+"""
+import numpy as np
+
+from ..constraints.base import PotentialForce
+from .barrier import Contact
+
+
+def f0(y, eps):
+    """The smoothed friction potential's profile f₀ (m), for slips y ≥ 0 (m)."""
+    y = np.asarray(y, float)
+    return np.where(y < eps, -y ** 3 / (3 * eps ** 2) + y ** 2 / eps + eps / 3, y)
+
+
+def f1_over_y(y, eps):
+    """f₀'(y)/y (1/m), finite at y = 0 (2/ε)."""
+    y = np.asarray(y, float)
+    return np.where(y < eps, 2.0 / eps - y / eps ** 2, 1.0 / np.maximum(y, eps))
+
+
+def _hessian_uu(y, eps):
+    """(f₀'' − f₀'/y)/y² (1/m³), the coefficient of u uᵀ in f₀'s Hessian (0 at y = 0)."""
+    y = np.asarray(y, float)
+    out = -1.0 / np.maximum(y, eps) ** 3
+    small = (y < eps) & (y > 0)
+    out[small] = -1.0 / (eps ** 2 * y[small])
+    out[y <= 0] = 0.0
+    return out
+
+
+class Friction(PotentialForce):
+    """Smoothed, lagged Coulomb friction on the pairs of a :class:`~softsim.contact.Contact`
+    term (see the module docstring).
+
+    Parameters
+    ----------
+    contact : Contact
+        The barrier term whose pairs carry friction (added to the scene before this term).
+    mu : float
+        Friction coefficient of every pair not in ``pairs`` (default 0.5).
+    pairs : dict, optional
+        ``{(region, obstacle): μ}``: region label or name (or ``"*"``), obstacle name or
+        ``"self"`` (or ``"*"``).
+    slip_displacement : float, optional
+        ε in m, the slip below which friction is a smoothed stiff spring (default 0.1 d̂ of the
+        contact; for implicit Euler use ε_v · h).
+    name : str
+
+    Examples
+    --------
+    >>> from softsim import Material, Scene, SoftBody, box_mesh
+    >>> from softsim.contact import Contact, Friction, Plane
+    >>> body = SoftBody(box_mesh((0, 0, 5e-5), (0.01, 0.01, 0.01005), (2, 2, 2)), Material(1e5, 0.45, 1000.0))
+    >>> scene = Scene(body, gravity=(0, 0, -9.81))
+    >>> contact = scene.add(Contact([Plane(name="floor")], activation_distance=1e-4))
+    >>> friction = scene.add(Friction(contact, mu=0.8))
+    >>> friction.mu_of(0, "floor")
+    0.8
+    """
+
+    def __init__(self, contact, mu=0.5, pairs=None, slip_displacement=None, name="friction"):
+        if not isinstance(contact, Contact):
+            raise TypeError(f"friction needs the softsim.contact.Contact term it acts on, got {type(contact).__name__}")
+        self.contact = contact
+        self.mu = _coefficient(mu, "mu")
+        self.pairs = {}
+        for key, value in dict(pairs or {}).items():
+            self.pairs[self._key(*key)] = _coefficient(value, f"mu of {key}")
+        if slip_displacement is not None and not (np.isfinite(slip_displacement) and slip_displacement > 0):
+            raise ValueError(f"friction slip_displacement must be a positive length (m), got {slip_displacement!r}")
+        self._eps = slip_displacement
+        self.name = str(name)
+        self._lag = None
+
+    @staticmethod
+    def _key(region, obstacle):
+        return (region if isinstance(region, str) else int(region), str(obstacle))
+
+    # ------------------------------------------------------------------ set-up, μ table
+    def attach(self, body):
+        super().attach(body)
+        if self.contact.body is not body:
+            raise ValueError("friction: add its Contact term to the same scene first")
+        c = self.contact
+        self.slip_displacement = float(self._eps if self._eps is not None else 0.1 * c.activation_distance)
+        self.dynamic = c.dynamic
+        self.needs_projection = c.needs_projection
+        names = body.mesh.region_names
+        known = {str(names.get(int(r), r)) for r in c.surface.region_labels} | {int(r) for r in c.surface.region_labels}
+        obstacles = {o.name for o in c.obstacles} | {"self"}
+        for region, obstacle in self.pairs:
+            if region != "*" and region not in known:
+                raise ValueError(f"friction pair ({region!r}, {obstacle!r}): no region {region!r} on the body "
+                                 f"(regions: {sorted(map(str, known))})")
+            if obstacle != "*" and obstacle not in obstacles:
+                raise ValueError(f"friction pair ({region!r}, {obstacle!r}): no obstacle {obstacle!r} "
+                                 f"(obstacles: {sorted(obstacles)})")
+
+    def mu_of(self, region, obstacle) -> float:
+        """μ of a body region (label or name) against an obstacle name (or ``"self"``)."""
+        label = region if isinstance(region, str) else int(region)
+        name = self.body.mesh.region_names.get(label) if not isinstance(label, str) else label
+        for key in ((label, obstacle), (name, obstacle), (label, "*"), (name, "*"), ("*", obstacle)):
+            if key in self.pairs:
+                return self.pairs[key]
+        return self.mu
+
+    def set_mu(self, region, obstacle, mu):
+        """Set μ of a pair (takes effect at the next solve's lag)."""
+        self.pairs[self._key(region, obstacle)] = _coefficient(mu, f"mu of ({region!r}, {obstacle!r})")
+
+    def vertex_mu(self, obstacle) -> np.ndarray:
+        """μ of every boundary vertex of the contact surface against ``obstacle`` (largest over the
+        regions the vertex touches)."""
+        s = self.contact.surface
+        per_region = np.array([self.mu_of(int(r), obstacle) for r in s.region_labels])
+        return np.where(s.vertex_regions, per_region[None, :], -np.inf).max(axis=1)
+
+    # ------------------------------------------------------------------ the lag
+    def begin_solve(self, x):
+        self.lag(x)
+
+    def lag(self, x):
+        """Freeze the normal forces, tangent bases and the reference positions at x (called at the
+        start of every solve)."""
+        c = self.contact
+        x0 = np.array(x, float)
+        planes = []
+        for p, (close, lam) in zip(c.planes, c.plane_normal_forces(x0)):
+            weight = self.vertex_mu(p.name)[close] * lam
+            keep = weight > 0
+            planes.append((close[keep], weight[keep]))
+        tangential = None
+        if c.ipc is not None:
+            import ipctk
+
+            _, ipc = c._state(x0)
+            V0, collisions = ipc
+            tc = ipctk.TangentialCollisions()
+            if len(collisions):
+                tc.build(c.ipc, V0, collisions, c._potential, 1.0)
+                self._set_collision_mu(tc)
+            tangential = (V0, tc, ipctk.FrictionPotential(self.slip_displacement))
+        self._lag = (x0, planes, tangential)
+
+    def _set_collision_mu(self, tc):
+        c = self.contact
+        s = c.surface
+        n_s = len(s.vertices)
+        names = [o.name for o in c.meshes]
+        tables = {}
+        for group in (tc.vv_collisions, tc.ev_collisions, tc.ee_collisions, tc.fv_collisions):
+            for col in group:
+                ids = [i for i in col.vertex_ids(c._ipc_edges, c._ipc_faces) if i >= 0]
+                body = [i for i in ids if i < n_s]
+                others = [c.vertex_owner[i] for i in ids if i >= n_s]
+                obstacle = names[others[0]] if others else "self"
+                if obstacle not in tables:
+                    tables[obstacle] = self.vertex_mu(obstacle)
+                mu = float(max(tables[obstacle][body])) if body else self.mu
+                col.mu_s = col.mu_k = mu
+
+    # ------------------------------------------------------------------ values
+    def _plane_terms(self, x):
+        x0, planes, _ = self._lag
+        verts = self.contact.surface.vertices
+        for p, (close, weight) in zip(self.contact.planes, planes):
+            u = (x[verts[close]] - x0[verts[close]]) @ p.tangents        # (k, 2)
+            yield p, close, weight, u, np.linalg.norm(u, axis=1)
+
+    def _ipc_displacements(self, x):
+        V0, tc, potential = self._lag[2]
+        return np.ascontiguousarray(self.contact._ipc_vertices(x) - V0), tc, potential
+
+    def energy(self, x):
+        if self._lag is None:
+            return 0.0
+        eps = self.slip_displacement
+        e = sum(float(np.sum(w * f0(y, eps))) for _, _, w, _, y in self._plane_terms(x))
+        if self._lag[2] is not None and not self._lag[2][1].empty():
+            U, tc, potential = self._ipc_displacements(x)
+            e += float(potential(tc, self.contact.ipc, U))
+        return e
+
+    def gradient(self, x):
+        c = self.contact
+        g = np.zeros((len(c.surface.vertices), 3))
+        if self._lag is not None:
+            eps = self.slip_displacement
+            for p, close, w, u, y in self._plane_terms(x):
+                g[close] += ((w * f1_over_y(y, eps))[:, None] * u) @ p.tangents.T
+            if self._lag[2] is not None and not self._lag[2][1].empty():
+                U, tc, potential = self._ipc_displacements(x)
+                g += potential.gradient(tc, c.ipc, U).reshape(-1, 3)[:len(g)]
+        return c.surface.dofs, g.ravel()
+
+    def pattern(self):
+        return self.contact.pattern()
+
+    def hessian(self, x, project=False):
+        c = self.contact
+        rows, cols, vals = [], [], []
+        if self._lag is not None:
+            eps = self.slip_displacement
+            for p, close, w, u, y in self._plane_terms(x):
+                T = p.tangents
+                A = (f1_over_y(y, eps)[:, None, None] * np.eye(2)[None] +
+                     _hessian_uu(y, eps)[:, None, None] * u[:, :, None] * u[:, None, :])
+                block = w[:, None, None] * np.einsum("ia,kab,jb->kij", T, A, T)
+                dofs = 3 * c.surface.vertices[close][:, None] + np.arange(3)
+                rows.append(np.repeat(dofs, 3, axis=1).ravel())
+                cols.append(np.tile(dofs, (1, 3)).ravel())
+                vals.append(block.ravel())
+            if self._lag[2] is not None and not self._lag[2][1].empty():
+                import ipctk
+
+                U, tc, potential = self._ipc_displacements(x)
+                method = ipctk.PSDProjectionMethod.CLAMP if project else ipctk.PSDProjectionMethod.NONE
+                H = potential.hessian(tc, c.ipc, U, method).tocoo()
+                k = 3 * len(c.surface.vertices)
+                keep = (H.row < k) & (H.col < k)
+                rows.append(c.surface.dofs[H.row[keep]])
+                cols.append(c.surface.dofs[H.col[keep]])
+                vals.append(H.data[keep])
+        return c.pattern_values(rows, cols, vals)
+
+    def friction_forces(self, x) -> np.ndarray:
+        """Friction forces on every vertex at x, (n, 3) N (−∂D/∂x)."""
+        f = np.zeros((self.body.n_vertices, 3))
+        dofs, g = self.gradient(x)
+        f.ravel()[dofs] -= g
+        return f
+
+
+def _coefficient(value, what):
+    v = float(value)
+    if not (np.isfinite(v) and v >= 0):
+        raise ValueError(f"friction {what} must be a finite number >= 0, got {value!r}")
+    return v
