@@ -299,9 +299,15 @@ def scene_clamped_under_gravity_p2():
     return scene
 
 
+def static_setup_p2_mild(scene):
+    """As :func:`static_setup`, at a milder perturbation (0.5 mm): F varies inside a quadratic
+    element, and 2 mm of noise inverts some at a quadrature point (the corotational model refuses)."""
+    return Setup(scene, scene.static_solver.newton, _perturbed(scene, amplitude=5e-4), reported=scene.potential_energy)
+
+
 REGISTRY += [
     Entry("elastic_snh_p2", _bar_p2, static_setup, ()),
-    Entry("elastic_corotational_p2", lambda: _bar_p2("corotational"), static_setup, ()),
+    Entry("elastic_corotational_p2", lambda: _bar_p2("corotational"), static_setup_p2_mild, ()),
     Entry("inertia_rayleigh_p2", scene_clamped_under_gravity_p2, dynamic_setup, ()),
 ]
 
