@@ -94,3 +94,92 @@ def test_the_old_private_module_re_exports_the_public_one():
     from softsim import embedding as new
     assert old.EmbeddedPoints is new.EmbeddedPoints and embed_points is new.embed_points
     assert old.barycentric_coordinates is new.barycentric_coordinates
+
+
+# ---------------------------------------------------------------- quadratic (10-node) meshes
+def quadratic_field(rng):
+    """A random quadratic displacement field u(X) (m) and the function evaluating it."""
+    A, G, c = rng.standard_normal((3, 3, 3)) * 5.0, rng.standard_normal((3, 3)) * 0.1, rng.standard_normal(3) * 1e-3
+    return lambda X: np.einsum("cij,pi,pj->pc", A, X, X) + X @ G.T + c  # noqa: E731
+
+
+@pytest.fixture(scope="module")
+def quadratic_mesh(mesh):
+    from softsim.mesh import to_quadratic
+    return to_quadratic(mesh)
+
+
+@pytest.mark.parametrize("radius", [0.0, 0.008])
+def test_a_quadratic_field_is_reproduced_exactly_on_a_quadratic_mesh(quadratic_mesh, radius):
+    P = interior_points()
+    emb = EmbeddedPoints(quadratic_mesh, P, radius=radius)
+    u = quadratic_field(np.random.default_rng(11))
+    x = quadratic_mesh.vertices + u(quadratic_mesh.vertices)
+    assert np.allclose(emb.positions(x), P + u(P), rtol=0, atol=1e-15)
+    assert emb.shape_weights.shape == (len(P), 10) and np.allclose(emb.weights.sum(axis=1), 1.0)
+    # mid-edge nodes take part (the weights are the quadratic shape functions, not the corners')
+    assert (emb.vertices >= quadratic_mesh.n_vertices - len(quadratic_mesh.edges())).any()
+    if radius:
+        assert len(emb.vertices) > len(np.unique(quadratic_mesh.tets[emb.tets]))
+
+
+def test_on_a_linear_mesh_a_quadratic_field_is_not_reproduced(mesh):
+    """The check above can fail: linear weights miss the curvature of the field."""
+    P = interior_points()
+    u = quadratic_field(np.random.default_rng(11))
+    emb = EmbeddedPoints(mesh, P)
+    assert np.abs(emb.positions(mesh.vertices + u(mesh.vertices)) - (P + u(P))).max() > 1e-6
+
+
+@pytest.mark.parametrize("radius", [0.0, 0.008])
+def test_force_spreading_is_the_transpose_of_the_interpolation_and_exact_for_quadratic_fields(quadratic_mesh, radius):
+    """The nodal forces Jᵀ f do the same virtual work on a quadratic displacement field as the
+    point forces f on the field at the points (what an eyelet's tension spreads over the body)."""
+    P = interior_points(4)
+    emb = EmbeddedPoints(quadratic_mesh, P, radius=radius)
+    rng = np.random.default_rng(12)
+    f = rng.standard_normal((len(P), 3))
+    nodal = (emb.jacobian().T @ f.ravel()).reshape(-1, 3)
+    u = quadratic_field(rng)
+    assert np.einsum("pc,pc->", nodal, u(quadratic_mesh.vertices)) == pytest.approx(np.einsum("pc,pc->", f, u(P)), rel=1e-12)
+    assert np.allclose(nodal.sum(axis=0), f.sum(axis=0))  # the total force is kept
+
+
+@pytest.fixture(scope="module")
+def curved_ball():
+    """A coarse 10 mm ball (175 tets) made quadratic with its boundary snapped to a fine sphere."""
+    import warnings
+
+    import trimesh
+    from softsim.mesh import tetrahedralize, to_quadratic
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        linear = tetrahedralize(trimesh.creation.icosphere(1, radius=0.01), target_tets=200, units="m")
+    return linear, to_quadratic(linear, trimesh.creation.icosphere(5, radius=0.01))
+
+
+def test_points_in_curved_elements_are_found_by_newton_on_the_curved_map(curved_ball):
+    linear, curved = curved_ball
+    rng = np.random.default_rng(5)
+    d = rng.standard_normal((40, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    inner = d * 0.008 * rng.random((40, 1)) ** (1 / 3)
+    # 0.1 mm under the sphere at snapped mid-edge nodes between two corners on the sphere: outside
+    # the straight facets (the chord's midpoint is 0.5 mm further in), inside the curved tets
+    faces = curved.boundary_faces_quadratic()
+    on_sphere = np.isclose(np.linalg.norm(curved.vertices, axis=1), 0.01, rtol=1e-9)
+    edge_nodes = [m for f in faces for (a, b), m in zip([(0, 1), (1, 2), (2, 0)], f[3:])
+                  if on_sphere[f[a]] and on_sphere[f[b]]]
+    mids = curved.vertices[np.unique(edge_nodes)[:20]]
+    near = mids * (0.0099 / np.linalg.norm(mids, axis=1))[:, None]
+    assert len(near) == 20
+    with pytest.raises(PointOutsideMeshError, match=r"\(20 point\(s\) outside\)"):
+        EmbeddedPoints(linear, near)
+    P = np.vstack([near, inner])
+    emb = EmbeddedPoints(curved, P)
+    assert np.allclose(emb.positions(curved.vertices), P, rtol=0, atol=1e-15)
+    assert (emb.barycentric >= 0).all() and np.allclose(emb.barycentric.sum(axis=1), 1.0)
+    R, t = rotation([0.3, -1.0, 2.0], 1.1), np.array([0.004, 0.0, -0.02])
+    assert np.allclose(emb.positions(curved.vertices @ R.T + t), P @ R.T + t, rtol=0, atol=1e-15)
+    with pytest.raises(PointOutsideMeshError):
+        EmbeddedPoints(curved, [[0.0, 0.0, 0.0102]])  # outside the curved ball too
