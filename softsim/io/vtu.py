@@ -1,9 +1,12 @@
 """VTU snapshot of a body's current state (meshio).
 
-Points are the *current* vertex positions in metres, cells the tetrahedra. Point data:
+Points are the *current* vertex positions in metres, cells the tetrahedra (``tetra``, or
+``tetra10`` = VTK_QUADRATIC_TETRA for a quadratic body, which ParaView draws with curved edges
+and faces; its "Tessellate" filter refines them further). Point data:
 ``displacement`` (m, current − rest) and, when given, ``velocity`` (m/s). Cell data: ``region``
 (int), ``von_mises`` (Pa, Cauchy stress; Kirchhoff stress for inverted elements) and
-``piola_norm`` (Pa, Frobenius norm of the first Piola–Kirchhoff stress). Field data tags the
+``piola_norm`` (Pa, Frobenius norm of the first Piola–Kirchhoff stress), from each element's F
+(a quadratic element's volume-averaged F, :meth:`SoftBody.deformation_gradients`). Field data tags the
 length unit as every VTU softsim writes does (``length_unit:m``, ``softsim_metres_per_unit`` = 1),
 so the file overlays a ``softsim mesh`` output in ParaView and :func:`softsim.load_mesh` reads it.
 """
@@ -101,7 +104,8 @@ def write_vtu(body, path, velocities=None, stress=True, extra_point_data=None) -
         if np.issubdtype(np.asarray(arrays).dtype, np.floating) and not np.all(np.isfinite(arrays)):
             raise ValueError(f"refusing to write non-finite values in {name!r}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    mesh = meshio.Mesh(x, [("tetra", body.mesh.tets.astype(np.int64))], point_data=point_data, cell_data=cell_data)
+    cell_type = "tetra" if body.mesh.tets.shape[1] == 4 else "tetra10"
+    mesh = meshio.Mesh(x, [(cell_type, body.mesh.tets.astype(np.int64))], point_data=point_data, cell_data=cell_data)
     meshio.write(path, mesh, file_format="vtu")
     from ..mesh.io import add_vtu_field_data, unit_field_data
     add_vtu_field_data(path, unit_field_data("m"))

@@ -4,10 +4,12 @@
   (:func:`~softsim.mesh.tetrahedralize.tetrahedralize`); results are cached
   (:mod:`softsim.mesh.cache`), so the second load is instant.
 * Volume meshes (legacy VTK, XML VTU, Gmsh MSH, XDMF, Medit) are read with meshio. Only the
-  tetrahedra are kept (SOFA files mix vertices, lines and triangles in); quadratic tets keep their
-  corners. The file format is sniffed from the content, so an XML VTU named ``.vtk`` still loads.
+  tetrahedra are kept (SOFA files mix vertices, lines and triangles in); quadratic tets
+  (``tetra10``, VTK_QUADRATIC_TETRA) stay quadratic (``order=1`` keeps their corners only). The
+  file format is sniffed from the content, so an XML VTU named ``.vtk`` still loads.
 * :func:`save_mesh` writes VTU/VTK/MSH with the region labels as cell data ``region`` (VTU, VTK)
   or Gmsh physical tags (MSH 2.2); region names are kept in VTU field data and MSH physical names.
+  A quadratic mesh is written as ``tetra10`` cells (VTK type 24, which ParaView draws curved).
   A VTU also keeps the mesh's named boundary surfaces (e.g. a cavity wall ``cavity_0``) as a
   ``triangle`` cell block with cell data ``surface`` (the surface's index; -1 on tets,
   ``region`` is -1 on triangles) and field data ``surface_name:<name>``.
@@ -140,7 +142,7 @@ def _check_stl(path: Path):
 def load_mesh(path, *, units: str | None = None, max_volume: float | None = None,
               target_tets: int | None = None, min_dihedral: float = DEFAULT_MIN_DIHEDRAL_DEG,
               radius_edge: float = DEFAULT_RADIUS_EDGE, fix_orientation: bool = False,
-              cache: bool = True, region_map=None, engine: str = "tetgen") -> TetMesh:
+              cache: bool = True, region_map=None, engine: str = "tetgen", order: int | None = None) -> TetMesh:
     """Load a surface (tetrahedralised) or volume mesh as a :class:`TetMesh` in metres.
 
     Parameters
@@ -167,6 +169,10 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         Surfaces only: region boxes labelling the tets (see :func:`apply_region_map`). Default: the
         sidecar ``<stem>.json`` next to the surface if it has a ``"region_map"`` entry (as
         ``meshes/inchworm_body.json`` does); ``False`` disables it.
+    order : {None, 1}, optional
+        Volume meshes only: ``None`` keeps the file's elements (quadratic ``tetra10`` cells make a
+        quadratic mesh), ``1`` keeps only the corners of quadratic cells. (A quadratic mesh from a
+        linear one: :func:`~softsim.mesh.quadratic.to_quadratic`.)
 
     Returns
     -------
@@ -185,6 +191,9 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         If the mesh is implausibly large or small for the stated units.
     """
     path = Path(path)
+    if order not in (None, 1):
+        raise MeshError(f"order must be None (as in the file) or 1 (corners only), got {order!r}; "
+                        "make a quadratic mesh with softsim.mesh.to_quadratic")
     kind, fmt = detect_format(path)
     if units is not None:
         length_scale(units)  # validate early
@@ -198,7 +207,7 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         return mesh
     if max_volume is not None or target_tets is not None:
         warnings.warn(f"{path.name} is already a volume mesh; max_volume/target_tets are ignored", stacklevel=2)
-    mesh, file_units = _read_volume(path, fmt, units, fix_orientation)
+    mesh, file_units = _read_volume(path, fmt, units, fix_orientation, order)
     _warn_if_implausible(mesh, path, file_units)
     return mesh
 
@@ -239,7 +248,7 @@ def apply_region_map(mesh: TetMesh, region_map) -> TetMesh:
         region_map = data.get("region_map", data)
     try:
         scale = length_scale(region_map.get("units", DEFAULT_UNITS))
-        centroids = mesh.vertices[mesh.tets].mean(axis=1) / scale
+        centroids = mesh.vertices[mesh.corner_tets].mean(axis=1) / scale
         labels = np.full(mesh.n_tets, int(region_map.get("default", 0)), dtype=np.int32)
         assigned = np.zeros(mesh.n_tets, dtype=bool)
         for box in region_map["boxes"]:
@@ -274,7 +283,7 @@ def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral,
     return mesh
 
 
-def _read_volume(path, fmt, units, fix_orientation):
+def _read_volume(path, fmt, units, fix_orientation, order=None):
     import meshio
 
     try:
@@ -282,12 +291,17 @@ def _read_volume(path, fmt, units, fix_orientation):
     except (Exception, SystemExit) as exc:  # meshio's legacy VTK reader calls sys.exit on bad headers
         raise MeshError(f"could not read {path.name} as {fmt.upper()}: {exc or type(exc).__name__}") from None
     blocks, labels, triangles = [], [], []
+    kinds = {b.type for b in data.cells} & {"tetra", "tetra10"}
+    if kinds == {"tetra", "tetra10"} and order is None:
+        raise MeshError(f"{path.name} mixes linear (tetra) and quadratic (tetra10) tetrahedra; load it with "
+                        "order=1 to keep the corners of all")
+    nodes = 10 if kinds == {"tetra10"} and order is None else 4
     for i, block in enumerate(data.cells):
-        if block.type == "triangle" and "surface" in data.cell_data:
-            triangles.append((np.asarray(block.data), np.asarray(data.cell_data["surface"][i]).ravel()))
+        if block.type in ("triangle", "triangle6") and "surface" in data.cell_data:
+            triangles.append((np.asarray(block.data)[:, :3], np.asarray(data.cell_data["surface"][i]).ravel()))
         if block.type not in ("tetra", "tetra10"):
             continue
-        tets = np.asarray(block.data)[:, :4]
+        tets = np.asarray(block.data)[:, :nodes]
         blocks.append(tets)
         labels.append(_block_regions(data, i, len(tets)))
     if not blocks:
@@ -365,7 +379,8 @@ def unit_field_data(units: str) -> dict:
 
 
 def save_mesh(mesh: TetMesh, path, *, units: str = WRITE_UNITS) -> Path:
-    """Write ``mesh`` to VTU, VTK (legacy) or MSH (Gmsh 2.2), with the regions as cell data.
+    """Write ``mesh`` to VTU, VTK (legacy) or MSH (Gmsh 2.2), with the regions as cell data
+    (``tetra`` cells, or ``tetra10`` for a quadratic mesh; its named surfaces as ``triangle6``).
 
     Parameters
     ----------
@@ -393,7 +408,7 @@ def save_mesh(mesh: TetMesh, path, *, units: str = WRITE_UNITS) -> Path:
     scale = length_scale(units)
     points = mesh.vertices / scale
     regions = mesh.regions.astype(np.int32)
-    cells = [("tetra", mesh.tets.astype(np.int64))]
+    cells = [("tetra" if mesh.order == 1 else "tetra10", mesh.tets.astype(np.int64))]
     if fmt == "gmsh":
         cell_data = {"gmsh:physical": [regions], "gmsh:geometrical": [regions]}
         field_data = {name: np.array([label, 3]) for label, name in mesh.region_names.items()}
@@ -407,7 +422,7 @@ def save_mesh(mesh: TetMesh, path, *, units: str = WRITE_UNITS) -> Path:
             names = list(mesh.surfaces)
             tris = np.vstack([mesh.surfaces[n] for n in names]).astype(np.int64)
             ids = np.concatenate([np.full(len(mesh.surfaces[n]), i, dtype=np.int32) for i, n in enumerate(names)])
-            cells.append(("triangle", tris))
+            cells.append(("triangle", tris) if mesh.order == 1 else ("triangle6", mesh.quadratic_triangles(tris)))
             cell_data = {"region": [regions, np.full(len(tris), -1, dtype=np.int32)],
                          "surface": [np.full(len(regions), -1, dtype=np.int32), ids]}
             field_data.update({f"{SURFACE_NAME_PREFIX}{n}": np.array([i], dtype=np.int32) for i, n in enumerate(names)})

@@ -66,3 +66,34 @@ def test_rest_state_is_stress_free_and_non_vtu_is_rejected(tmp_path):
     assert np.abs(vm).max() < 1e-9 and np.abs(pn).max() < 1e-9
     with pytest.raises(ValueError, match=".vtu"):
         write_vtu(body, tmp_path / "state.vtk")
+
+
+def test_a_quadratic_body_is_written_as_tetra10_and_reads_back(tmp_path):
+    """VTK quadratic tetra cells: every node (mid-edge ones included) carries its displacement,
+    and load_mesh reads the snapshot back as the quadratic mesh at the current positions."""
+    from softsim.mesh import to_quadratic
+    body = SoftBody(to_quadratic(softsim.box_mesh((0, 0, 0), (0.02, 0.01, 0.01), (2, 1, 1), region=3)),
+                    Material(1e5, 0.3))
+    x = body.positions
+    x[:, 0] *= 1.1
+    body.positions = x
+    path = write_vtu(body, tmp_path / "state.vtu")
+    m = meshio.read(path)
+    assert [b.type for b in m.cells] == ["tetra10"]
+    assert np.array_equal(m.cells_dict["tetra10"], body.mesh.tets)
+    assert np.allclose(m.point_data["displacement"], body.positions - body.rest_positions)
+    vm, _ = element_stresses(body)  # uniform stretch: every element, every quadrature point alike
+    assert np.allclose(m.cell_data["von_mises"][0], vm) and np.allclose(vm, vm[0], rtol=1e-9) and vm[0] > 0
+    back = softsim.load_mesh(path)
+    assert back.order == 2 and np.allclose(back.vertices, body.positions, rtol=0, atol=1e-15)
+
+
+def test_a_quadratic_series_indexes_tetra10_frames(tmp_path):
+    from softsim.io import VTUSeries
+    from softsim.mesh import to_quadratic
+    body = SoftBody(to_quadratic(softsim.box_mesh(divisions=(1, 1, 1))), Material(1e5, 0.3))
+    series = VTUSeries(tmp_path, "q")
+    for k in range(2):
+        series.write(body, time=0.1 * (k + 1), stress=False)
+    assert "q_000001.vtu" in series.index_path.read_text()
+    assert [b.type for b in meshio.read(tmp_path / "q_000001.vtu").cells] == ["tetra10"]
