@@ -438,6 +438,9 @@ class Contact(PotentialForce):
         self.stats["ccd_time"] += time.perf_counter() - t0
         return alpha
 
+    def begin_solve(self, x):
+        self.check_valid(x)   # a start on or behind an obstacle: say so (the energy would be inf)
+
     def is_valid(self, x):
         return bool(np.isfinite(self.energy(x)))
 

@@ -112,6 +112,7 @@ class MeshObstacle(Obstacle):
 
         path = Path(path)
         surface = load_surface(path)
+        surface.merge_vertices()          # STL repeats every corner per triangle
         return cls(np.asarray(surface.vertices, float) * length_scale(units), np.asarray(surface.faces),
                    name or path.stem)
 
