@@ -22,8 +22,8 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..errors import ConfigError
 from ..units import m_to_mm
-from .surface import (COLORBAR_3D, color_norm, face_normals, new_figure, set_equal_aspect_3d, shade,
-                      view_direction)
+from .surface import (COLORBAR_3D, color_norm, display_faces, face_normals, new_figure, set_equal_aspect_3d,
+                      shade, view_direction)
 
 VIEWS = ("3d", "top")
 TOP_LIGHT = np.array([0.3, -0.4, 1.0])  #: light direction of the top view (mostly from above)
@@ -42,12 +42,14 @@ def checked_frames(mesh, frames) -> np.ndarray:
     return f
 
 
-def frame_face_values(mesh, frames, faces, values) -> np.ndarray:
-    """Per-face scalars for every frame, shape (T, f).
+def frame_face_values(mesh, frames, faces, values, triangles=None, parent=None) -> np.ndarray:
+    """Per-face scalars for every frame, shape (T, f) -- (T, t) over ``triangles`` when given.
 
     ``values`` may be ``None`` (displacement from rest in mm), one array for all frames ((n,) per
-    vertex or (f,) per face), or one per frame ((T, n) or (T, f)). Per-vertex values become the
-    mean over each face's corners.
+    vertex or (f,) per face of ``faces``), or one per frame ((T, n) or (T, f)). Per-vertex values
+    become the mean over each face's corners (over each triangle's nodes); with ``triangles``
+    (the drawn triangles of :func:`~softsim.viz.surface.display_faces`) and ``parent`` (the face
+    of each), per-face values go to every triangle of their face.
     """
     n_frames, n_vertices, n_faces = len(frames), mesh.n_vertices, len(faces)
     if values is None:
@@ -62,6 +64,8 @@ def frame_face_values(mesh, frames, faces, values) -> np.ndarray:
                              f"got {np.shape(values)}")
         if not np.all(np.isfinite(v)):
             raise ValueError("values contain non-finite entries")
+    if triangles is not None:
+        return v[:, triangles].mean(axis=2) if v.shape[1] == n_vertices else np.asarray(v)[:, parent]
     return v[:, faces].mean(axis=2) if v.shape[1] == n_vertices else np.asarray(v)
 
 
@@ -175,7 +179,7 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
         no ffmpeg can be found, a :class:`~softsim.errors.ConfigError` saying so).
     values : array, optional
         Colour scalars: (n,) / (f,) for all frames or (T, n) / (T, f) per frame, per vertex or per
-        boundary face. Default: displacement from rest in mm (rigid motion included). The colour
+        boundary face (``mesh.boundary_faces()`` order). Default: displacement from rest in mm (rigid motion included). The colour
         scale is fixed over all frames (or ``vmin``/``vmax``).
     fps : float
         Frames per second.
@@ -203,8 +207,8 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
     elif len(titles) != len(frames):
         raise ValueError(f"titles must have one entry per frame ({len(frames)}), got {len(titles)}")
 
-    faces = mesh.boundary_faces()
-    per_face = frame_face_values(mesh, frames, faces, values)
+    faces, parent = display_faces(mesh)  # 4 flat triangles per 6-node face of a quadratic mesh
+    per_face = frame_face_values(mesh, frames, mesh.boundary_faces(), values, faces, parent)
     norm = color_norm(per_face, vmin, vmax)
     colormap = colormaps[cmap]
     frames_mm = m_to_mm(frames)

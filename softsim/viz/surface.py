@@ -2,7 +2,9 @@
 
 Positions come in metres (SI, like everything inside softsim); the axes are drawn in millimetres.
 Figures are plain :class:`matplotlib.figure.Figure` objects on an Agg canvas, so nothing here
-touches pyplot or the user's global backend.
+touches pyplot or the user's global backend. A quadratic mesh's surface is drawn through every
+node: each 6-node boundary triangle is split into 4 flat triangles (:func:`display_faces`), so
+curved (snapped) boundaries and bent elements show their curvature.
 """
 from __future__ import annotations
 
@@ -56,6 +58,37 @@ def checked_positions(mesh, positions, name="positions") -> np.ndarray:
 def displacement_mm(mesh, positions) -> np.ndarray:
     """Per-vertex displacement magnitude ``|positions - rest|`` in mm, shape (n,)."""
     return m_to_mm(np.linalg.norm(positions - mesh.vertices, axis=1))
+
+
+def display_faces(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The flat triangles that draw ``mesh``'s boundary, and the boundary face of each.
+
+    Returns
+    -------
+    triangles : (t, 3) int array
+        ``mesh.boundary_faces()`` for a linear mesh; for a quadratic one each 6-node boundary
+        triangle ``(a, b, c, ab, bc, ca)`` split into ``(a, ab, ca)``, ``(ab, b, bc)``,
+        ``(ca, bc, c)``, ``(ab, bc, ca)`` (same orientation, outward), so t = 4 f.
+    parent : (t,) int array
+        Index of each triangle's face in ``mesh.boundary_faces()``.
+    """
+    if getattr(mesh, "order", 1) == 1:
+        faces = mesh.boundary_faces()
+        return faces, np.arange(len(faces))
+    six = mesh.boundary_faces_quadratic()
+    split = six[:, [[0, 3, 5], [3, 1, 4], [5, 4, 2], [3, 4, 5]]]  # (f, 4, 3)
+    return split.reshape(-1, 3), np.repeat(np.arange(len(six)), 4)
+
+
+def display_face_values(values, faces: np.ndarray, triangles: np.ndarray, parent: np.ndarray, n_vertices: int,
+                        name="values") -> np.ndarray:
+    """Per-triangle scalars of :func:`display_faces`' triangles from per-vertex ``values`` (n,)
+    -- the mean over each triangle's nodes -- or per-boundary-face ``values`` (f,) (each face's
+    value on its triangles); checked as :func:`face_values`."""
+    per_face = face_values(values, faces, n_vertices, name)
+    if len(np.ravel(values)) == n_vertices:
+        return np.asarray(values, dtype=float)[triangles].mean(axis=1)
+    return per_face[parent]
 
 
 def face_values(values, faces: np.ndarray, n_vertices: int, name="values") -> np.ndarray:
@@ -149,9 +182,10 @@ def render_surface(mesh, positions=None, values=None, *, ax=None, path=None, tit
     positions : (n, 3) array, optional
         Current vertex positions in metres; the rest positions by default.
     values : (n,) or (f,) array, optional
-        A scalar per vertex (faces get the mean of their corners) or per boundary face
-        (``mesh.boundary_faces()`` order), in whatever unit ``label`` names. By default the
-        displacement magnitude ``|positions - rest|`` in mm.
+        A scalar per vertex (faces get the mean of their corners; a quadratic mesh's 4 triangles
+        per face the mean of their nodes) or per boundary face (``mesh.boundary_faces()`` order),
+        in whatever unit ``label`` names. By default the displacement magnitude
+        ``|positions - rest|`` in mm.
     ax : mpl_toolkits.mplot3d.Axes3D, optional
         Draw into this axes (its figure gets the colour bar); a new figure otherwise.
     path : str or Path, optional
@@ -174,10 +208,11 @@ def render_surface(mesh, positions=None, values=None, *, ax=None, path=None, tit
     matplotlib.figure.Figure
     """
     positions = checked_positions(mesh, positions)
-    faces = mesh.boundary_faces()
+    boundary = mesh.boundary_faces()
+    faces, parent = display_faces(mesh)
     if values is None:
         values = displacement_mm(mesh, positions)
-    per_face = face_values(values, faces, mesh.n_vertices)
+    per_face = display_face_values(values, boundary, faces, parent, mesh.n_vertices)
     norm = color_norm(per_face, vmin, vmax)
     colormap = colormaps[cmap]
 
