@@ -6,7 +6,9 @@ Example::
 
 prints the vertex/tet counts, the shells (bodies and sealed cavities), the regions and the quality
 report, and writes ``body.vtu`` (coordinates in metres, tagged ``length_unit:m``; cell data
-``region``; cavity walls as a ``triangle`` block with cell data ``surface``).
+``region``; cavity walls as a ``triangle`` block with cell data ``surface``). ``--order 2`` writes
+quadratic (10-node, VTK ``tetra10``) tets, their boundary mid-edge nodes snapped to the input
+surface (or to ``--surface FILE`` for a volume input).
 """
 from __future__ import annotations
 
@@ -43,6 +45,12 @@ def register(subparsers):
                         "with it)")
     p.add_argument("--engine", choices=("tetgen", "tetwild"), default="tetgen",
                    help="tetgen (default, needs a clean surface) or tetwild (optional pytetwild; dirty surfaces)")
+    p.add_argument("--order", type=int, choices=(1, 2), default=None,
+                   help="element order of OUT: 1 linear tets, 2 quadratic 10-node tets (tetra10) with the boundary "
+                        "mid-edge nodes snapped to the surface (default: 1 for a surface, as in the file for a volume mesh)")
+    p.add_argument("--surface", metavar="FILE", default=None,
+                   help="with --order 2: the surface (STL/OBJ/PLY/OFF, in --units) to snap the boundary mid-edge nodes "
+                        "to (default: IN itself when it is a surface; a volume IN without it stays straight-sided)")
     p.add_argument("--fix-orientation", action="store_true", help="flip inverted tets of a volume mesh")
     p.add_argument("--no-cache", action="store_true", help="do not use the mesh cache")
     p.add_argument("--yes", action="store_true",
@@ -93,6 +101,22 @@ def _estimate(args, max_volume, file_units):
         print(text, flush=True)
 
 
+def _to_quadratic(mesh, args, file_units):
+    """The quadratic mesh of ``mesh``, snapped to ``--surface`` or to a surface IN, and a report line."""
+    from ..mesh.io import detect_format
+    from ..mesh.quadratic import to_quadratic
+
+    surface = args.surface or (args.input if detect_format(args.input)[0] == "surface" else None)
+    if surface is None:
+        return to_quadratic(mesh), "mid-edge nodes: straight (no surface to snap to; give --surface FILE)"
+    mesh, r = to_quadratic(mesh, surface, surface_units=args.units or file_units, return_report=True)
+    note = (f"boundary mid-edge nodes snapped to {Path(surface).name}: {r.n_snapped} of {r.n_boundary_nodes} "
+            f"(largest move {r.max_distance * 1e3:.4g} mm; smallest det J / straight {r.min_jacobian_ratio:.3f})")
+    if r.n_too_far or r.n_undone:
+        note += f"; left straight: {r.n_too_far} too far from their edge, {r.n_undone} that would invert a tet"
+    return mesh, note
+
+
 def run(args) -> int:
     import time
     import warnings
@@ -105,6 +129,9 @@ def run(args) -> int:
 
     output = Path(args.output)
     _check_output(output)
+    if args.surface is not None and args.order != 2:
+        from ..errors import MeshError
+        raise MeshError("--surface snaps quadratic meshes: use it with --order 2")
     file_units = args.units or DEFAULT_UNITS
     max_volume = None
     if args.max_volume is not None:  # mm^3 -> (input unit)^3
@@ -115,12 +142,22 @@ def run(args) -> int:
     mesh = load_mesh(args.input, units=args.units, max_volume=max_volume, target_tets=args.target_tets,
                      min_dihedral=min_dihedral,
                      radius_edge=DEFAULT_RADIUS_EDGE if args.radius_edge is None else args.radius_edge,
-                     fix_orientation=args.fix_orientation, cache=not args.no_cache, engine=args.engine)
+                     fix_orientation=args.fix_orientation, cache=not args.no_cache, engine=args.engine,
+                     **({"order": 1} if args.order == 1 and detect_format(args.input)[0] == "volume" else {}))
+    snap_note = None
+    if args.order == 2 and mesh.order == 1:
+        mesh, snap_note = _to_quadratic(mesh, args, file_units)
     elapsed = time.perf_counter() - start
     out = save_mesh(mesh, output, units=args.out_units)
     lo, hi = mesh.bounding_box()
-    print(f"{args.input}: {mesh.n_vertices} vertices, {mesh.n_tets} tets, "
+    kind = "" if mesh.order == 1 else " quadratic (10-node)"
+    print(f"{args.input}: {mesh.n_vertices} vertices, {mesh.n_tets}{kind} tets, "
           f"{len(mesh.boundary_faces())} boundary triangles ({elapsed:.2f} s)")
+    if mesh.order == 2:
+        corners = len(mesh.corner_vertices())
+        print(f"nodes: {corners} corners + {mesh.n_vertices - corners} mid-edge; quality below is of the corner tets")
+    if snap_note:
+        print(snap_note)
     print(f"bounding box: {(lo * 1e3).round(3).tolist()} .. {(hi * 1e3).round(3).tolist()} mm, "
           f"volume {mesh.total_volume() * 1e9:.6g} mm^3")
     cavities = sorted(n for n in mesh.surfaces if n.startswith("cavity_"))
