@@ -18,6 +18,17 @@ A JSON sidecar ``NAME.json`` next to ``NAME.csv`` holds the metadata (``source``
 ``policy``, ``units`` = ``{"length": "mm", "angle": "deg"}``, ...). It is optional on reading;
 if present its ``units`` must be millimetres and degrees.
 
+Ground truth (optional): a file collected through a measurement model (sensor noise,
+actuation noise, backlash; see ``softsim.apps.experiment.measurement``) holds what a real robot's
+log would hold in the columns above -- the *commanded* inputs and the *measured* states -- and
+the simulator's truth in five more columns, in this order after them::
+
+    l1_applied_mm,l2_applied_mm,y1_true_mm,y2_true_mm,theta_true_deg
+
+(the pulls actually applied and the true states; the last row's applied fields are empty).
+:func:`read_trajectory` returns the measured view by default and the truth with
+``view="truth"``; a file without these columns is its own truth.
+
 NPZ (``NAME.npz``): arrays ``inputs`` (K, 2) mm, ``states`` (K+1, 3) mm/mm/deg and ``metadata``
 (a JSON string); loaded with ``allow_pickle=False``.
 
@@ -39,6 +50,12 @@ from .errors import DataError
 CSV_COLUMNS = ("step", "l1_mm", "l2_mm", "y1_mm", "y2_mm", "theta_deg")
 #: The CSV header line (without the newline).
 CSV_HEADER = ",".join(CSV_COLUMNS)
+#: Optional ground-truth columns (applied inputs, true states) after :data:`CSV_COLUMNS`.
+TRUTH_COLUMNS = ("l1_applied_mm", "l2_applied_mm", "y1_true_mm", "y2_true_mm", "theta_true_deg")
+#: The header of a file with ground truth.
+CSV_HEADER_TRUTH = ",".join(CSV_COLUMNS + TRUTH_COLUMNS)
+#: The views :func:`read_trajectory` offers.
+VIEWS = ("measured", "truth")
 INPUT_COLUMNS = ("l1_mm", "l2_mm")
 STATE_COLUMNS = ("y1_mm", "y2_mm", "theta_deg")
 UNITS = {"length": "mm", "angle": "deg"}
@@ -122,12 +139,25 @@ def _fmt(x) -> str:
     return repr(float(x))
 
 
-def format_csv_row(step, l1_mm, l2_mm, y1_mm, y2_mm, theta_deg) -> str:
+def format_csv_row(step, l1_mm, l2_mm, y1_mm, y2_mm, theta_deg, truth=None) -> str:
     """One CSV data line, exactly as :func:`write_trajectory` writes it (newline included).
 
     ``l1_mm`` and ``l2_mm`` may be ``None`` for the final row (empty fields). Floats use
-    :func:`repr`, so reading the line back gives the same float bits.
+    :func:`repr`, so reading the line back gives the same float bits. ``truth``: the five
+    ground-truth values ``(l1_applied_mm, l2_applied_mm, y1_true_mm, y2_true_mm,
+    theta_true_deg)`` (applied inputs ``None`` in the final row), appended as
+    :data:`TRUTH_COLUMNS`.
     """
+    line = _format_row(step, l1_mm, l2_mm, y1_mm, y2_mm, theta_deg)
+    if truth is None:
+        return line
+    if len(truth) != len(TRUTH_COLUMNS):
+        raise DataError(f"row for step {step}: truth needs {len(TRUTH_COLUMNS)} values, got {len(truth)}")
+    extra = _format_row(step, *truth)
+    return line[:-1] + extra[extra.index(","):]
+
+
+def _format_row(step, l1_mm, l2_mm, y1_mm, y2_mm, theta_deg) -> str:
     values = [y1_mm, y2_mm, theta_deg] + ([] if l1_mm is None else [l1_mm, l2_mm])
     if not all(np.isfinite(float(v)) for v in values):
         raise DataError(f"row for step {step} has a non-finite value: {values}")
@@ -139,12 +169,20 @@ def format_csv_row(step, l1_mm, l2_mm, y1_mm, y2_mm, theta_deg) -> str:
     return f"{int(step)},{u[0]},{u[1]},{_fmt(y1_mm)},{_fmt(y2_mm)},{_fmt(theta_deg)}\n"
 
 
-def format_csv(traj: Trajectory) -> str:
-    """The whole CSV text of a trajectory (header and K+1 rows)."""
-    out = [CSV_HEADER + "\n"]
+def format_csv(traj: Trajectory, truth: Trajectory | None = None) -> str:
+    """The whole CSV text of a trajectory (header and K+1 rows).
+
+    ``truth``: the ground truth of a measured trajectory (same K), written as
+    :data:`TRUTH_COLUMNS`.
+    """
+    if truth is not None and truth.n_steps != traj.n_steps:
+        raise DataError(f"truth has {truth.n_steps} steps, the trajectory {traj.n_steps}")
+    out = [(CSV_HEADER if truth is None else CSV_HEADER_TRUTH) + "\n"]
     for k in range(traj.n_steps):
-        out.append(format_csv_row(k, traj.inputs[k, 0], traj.inputs[k, 1], *traj.states[k]))
-    out.append(format_csv_row(traj.n_steps, None, None, *traj.states[-1]))
+        extra = None if truth is None else (*truth.inputs[k], *truth.states[k])
+        out.append(format_csv_row(k, traj.inputs[k, 0], traj.inputs[k, 1], *traj.states[k], truth=extra))
+    extra = None if truth is None else (None, None, *truth.states[-1])
+    out.append(format_csv_row(traj.n_steps, None, None, *traj.states[-1], truth=extra))
     return "".join(out)
 
 
@@ -259,7 +297,13 @@ def _check_header(path, header):
             raise DataError(f"{path}, line 1: missing column {col!r}; header must be {CSV_HEADER!r}")
     if len(set(names)) != len(names):
         raise DataError(f"{path}, line 1: duplicate column names in header {names}")
-    return {c: names.index(c) for c in CSV_COLUMNS}
+    index = {c: names.index(c) for c in CSV_COLUMNS}
+    present = [c for c in TRUTH_COLUMNS if c in names]
+    if present and len(present) != len(TRUTH_COLUMNS):
+        missing = [c for c in TRUTH_COLUMNS if c not in names]
+        raise DataError(f"{path}, line 1: ground-truth columns incomplete: missing {missing}")
+    index.update({c: names.index(c) for c in present})
+    return index
 
 
 def _read_sidecar(path) -> dict:
@@ -297,7 +341,7 @@ def _parse_float(path, lineno, col, text):
     return v
 
 
-def _read_csv(path: Path, partial: bool) -> Trajectory:
+def _read_csv(path: Path, partial: bool, view: str = "measured") -> Trajectory:
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
@@ -308,6 +352,8 @@ def _read_csv(path: Path, partial: bool) -> Trajectory:
     if not rows:
         raise DataError(f"{path}: empty file; expected header {CSV_HEADER!r}")
     idx = _check_header(path, rows[0])
+    if view == "truth" and TRUTH_COLUMNS[0] in idx:   # the same parsing on the truth columns
+        idx = {**idx, **dict(zip(INPUT_COLUMNS + STATE_COLUMNS, (idx[c] for c in TRUTH_COLUMNS)))}
     body = [(i + 2, r) for i, r in enumerate(rows[1:]) if r]
     if not body:
         raise DataError(f"{path}: no data rows after the header")
@@ -345,6 +391,8 @@ def _read_csv(path: Path, partial: bool) -> Trajectory:
         raise DataError(f"{path}, line {body[-1][0]}: the last row must hold the final state with "
                         "empty l1_mm,l2_mm (file truncated? read with partial=True to accept it)")
     meta = _read_sidecar(path)
+    if TRUTH_COLUMNS[0] in idx:
+        meta["view"] = view
     return Trajectory(inputs[:-1], states, meta)
 
 
@@ -371,7 +419,7 @@ def _read_npz(path: Path) -> Trajectory:
         raise DataError(f"{path}: {exc}") from None
 
 
-def read_trajectory(path, partial: bool = False) -> Trajectory:
+def read_trajectory(path, partial: bool = False, view: str = "measured") -> Trajectory:
     """Read one trajectory from ``.csv`` (+ optional sidecar) or ``.npz``.
 
     Parameters
@@ -381,6 +429,11 @@ def read_trajectory(path, partial: bool = False) -> Trajectory:
         Accept a CSV written by an interrupted collector: a half-written last line is dropped
         and, if the last row still has inputs, that input (whose outcome was not recorded) is
         dropped and the row's state is taken as the final state.
+    view : {"measured", "truth"}
+        Of a CSV with ground-truth columns: the measured record (commanded inputs, measured
+        states; the default) or the truth (applied inputs, true states). A file without them is
+        its own truth (both views read the same columns). For a file with ground truth
+        ``metadata["view"]`` says which view was read.
 
     Raises
     ------
@@ -389,11 +442,13 @@ def read_trajectory(path, partial: bool = False) -> Trajectory:
         before the last row, wrong units; the message names the file and line.
     """
     path = Path(path)
+    if view not in VIEWS:
+        raise DataError(f"{path}: unknown view {view!r}; expected one of {VIEWS}")
     if not path.exists():
         raise DataError(f"{path}: no such trajectory file")
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        traj = _read_csv(path, partial)
+        traj = _read_csv(path, partial, view)
     elif suffix == ".npz":
         traj = _read_npz(path)
     else:

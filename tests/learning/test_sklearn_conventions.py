@@ -26,10 +26,14 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from learning.baselines import IQRScaledSVR, RBFRidgeRegressor, SubsampledRegressor
 from learning.deterministic import DeterministicLearningRegressor
+from learning.recursive import RLSDeterministicRegressor, RLSDeterministicRegressorCV
 
 SMALL_LATTICE = dict(lattice_spacing=2.4, width=1.2, cutoff=2.0)
 
 ESTIMATORS = [
+    RLSDeterministicRegressor(**SMALL_LATTICE),                         # the RLS identifier (issue 14)
+    RLSDeterministicRegressorCV(eta_factors=(1.0,), ridges=(1e-3, 1e-1), validation_block=2,
+                                lattice_spacing=2.4, cutoff=2.0),
     DeterministicLearningRegressor(passes=2, **SMALL_LATTICE),           # the Taichi recursion
     RBFRidgeRegressor(**SMALL_LATTICE),
     IQRScaledSVR(kernel="rbf"),

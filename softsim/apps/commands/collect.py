@@ -6,7 +6,9 @@ Example::
 
 writes ``data/map-tracking-seed1.csv`` ... ``map-tracking-seed4.csv`` (+ ``.json`` sidecars).
 Re-running the same command after an interruption resumes each unfinished trajectory; finished
-ones are skipped. Robot and input-bound settings come from ``--config`` (default ``quick``).
+ones are skipped. Robot, input-bound and measurement settings come from ``--config`` (default
+``quick``): with its ``[measurement]`` model enabled the CSV holds the measured record (commanded
+inputs, noisy poses) and the ground truth in extra columns; ``--clean`` collects without it.
 A collection estimated to take more than a minute prints its size first; a huge one (more than
 12 hours, or more than half the machine's memory) needs ``--yes``.
 """
@@ -43,6 +45,8 @@ def register(subparsers):
     p.add_argument("--chunk-steps", type=int_in(1, MAX_STEPS), default=None, help="rows per flushed chunk/checkpoint")
     p.add_argument("--on-failure", default=None, choices=ON_FAILURE,
                    help="a failing simulator step stops with an error (default) or ends the trajectory there")
+    p.add_argument("--clean", action="store_true",
+                   help="collect without the config's [measurement] model (no sensor/actuation noise)")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress display (when stderr is not a terminal it is one line per 10%% anyway)")
     p.add_argument("--yes", action="store_true", help="run a collection estimated to be huge (> 12 h or > half the memory)")
@@ -77,7 +81,8 @@ def run(args) -> int:
                             start_pose=start, input_low_mm=c.input_low_mm, input_high_mm=c.input_high_mm,
                             robot=robot_settings(config), policy_options=options,
                             chunk_steps=args.chunk_steps or c.chunk_steps,
-                            on_failure=args.on_failure or c.on_failure)
+                            on_failure=args.on_failure or c.on_failure,
+                            measurement={} if args.clean else config.measurement.model_settings())
              for seed in range(args.seed, args.seed + args.trajectories)]
     workers = args.workers or args.dask_local or c.workers
     progress = c.progress and not args.no_progress

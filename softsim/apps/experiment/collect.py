@@ -34,6 +34,13 @@ trajectory is done.
 
 Row k of the CSV holds the state at the start of step k and the input applied during it; the
 robot works in SI units and the conversion happens here, via :mod:`softsim.units` only.
+
+With a measurement model (``TrajectorySpec.measurement``, see
+:mod:`softsim.apps.experiment.measurement`) the robot is stepped with the *applied* pulls and the
+policy sees the *measured* states; the CSV's standard columns hold the measured record (commanded
+inputs, measured states) and the ground-truth columns the applied pulls and true states. The
+actuator's state is rebuilt on resume by replaying the commanded inputs on file (checked against
+the applied pulls on file, bit for bit); the noise is a pure function of (seeds, step).
 """
 from __future__ import annotations
 
@@ -59,6 +66,7 @@ from ...progress import progress_bar
 from ...state import checkpoint_difference
 from ...units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
 from .config import ON_FAILURE
+from .measurement import MeasurementModel
 from .policies import POLICIES, make_policy
 from .robots import make_robot
 
@@ -100,6 +108,9 @@ class TrajectorySpec:
         keeps the partial file; ``"truncate"`` ends the trajectory at step k (x[k] becomes the final
         state) and records ``stopped_early`` (step, input, error) in the sidecar. Both are
         deterministic, so a re-run reproduces them.
+    measurement : dict
+        Settings of a :class:`~softsim.apps.experiment.measurement.MeasurementModel` (``{}``:
+        none; a model with every amplitude zero counts as none and leaves the files unchanged).
     """
 
     name: str
@@ -113,6 +124,7 @@ class TrajectorySpec:
     policy_options: dict = field(default_factory=dict)
     chunk_steps: int = 50
     on_failure: str = "error"
+    measurement: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if not self.name or any(c in self.name for c in "/\\") or self.name.startswith("."):
@@ -130,11 +142,20 @@ class TrajectorySpec:
         if self.on_failure not in ON_FAILURE:
             raise ConfigError(f"on_failure must be one of {', '.join(ON_FAILURE)}, got {self.on_failure!r}")
         object.__setattr__(self, "start_pose", tuple(float(v) for v in self.start_pose))
+        model = MeasurementModel.from_dict(self.measurement)
+        object.__setattr__(self, "measurement", model.to_dict() if model.enabled else {})
+
+    @property
+    def measurement_model(self) -> MeasurementModel:
+        """The :class:`MeasurementModel` of this trajectory (all zero: off)."""
+        return MeasurementModel.from_dict(self.measurement)
 
     def data_settings(self) -> dict:
         """The settings that determine the data (all but ``chunk_steps``), JSON-serialisable."""
         d = asdict(self)
         d.pop("chunk_steps")
+        if not d["measurement"]:   # no measurement model: the settings (and fingerprint) of before
+            d.pop("measurement")
         d["start_pose"] = list(d["start_pose"])
         return d
 
@@ -418,8 +439,13 @@ class _Collector:
 
     def __init__(self, spec, files, progress, position):
         self.spec, self.files, self.progress, self.position = spec, files, progress, position
-        self.inputs = np.zeros((spec.steps, 2))
-        self.states = np.zeros((spec.steps + 1, 3))
+        self.inputs = np.zeros((spec.steps, 2))     # commanded (what the policy chose)
+        self.states = np.zeros((spec.steps + 1, 3))  # measured (what the policy sees)
+        self.model = spec.measurement_model
+        self.truth = self.model.enabled               # ground-truth columns in the CSV
+        self.applied = self.inputs if not self.truth else np.zeros((spec.steps, 2))
+        self.true_states = self.states if not self.truth else np.zeros((spec.steps + 1, 3))
+        self.actuator = self.model.actuator(spec.input_low_mm, spec.input_high_mm, spec.seed)
 
     def run(self, t0) -> CollectionResult:
         spec = self.spec
@@ -430,7 +456,7 @@ class _Collector:
         if start is None:
             start = self._fresh(robot)
         step_times = []
-        from learning.data import Trajectory, format_csv_row
+        from learning.data import Trajectory
 
         with open(self.files["part"], "r+b") as fh, _progress_bar(spec, start, self.progress, self.position) as bar:
             fh.seek(0, io.SEEK_END)
@@ -438,15 +464,19 @@ class _Collector:
             for k in range(start, spec.steps):
                 history = Trajectory(self.inputs[:k], self.states[:k + 1])
                 l1, l2 = self._policy_input(policy, k, history)
+                a1, a2 = self.actuator.step((l1, l2)) if self.truth else (l1, l2)
                 closes_chunk = (k + 1) % spec.chunk_steps == 0
                 tic = time.perf_counter()
                 try:
-                    result = robot.step(mm_to_m(l1), mm_to_m(l2))
+                    result = robot.step(mm_to_m(a1), mm_to_m(a2))
                 except SoftsimError as exc:
                     if spec.on_failure == "truncate" and k > 0:
                         stopped = {"at_step": k, "input_mm": [l1, l2], "error": f"{type(exc).__name__}: {exc}"}
+                        if self.truth:
+                            stopped["applied_input_mm"] = [float(a1), float(a2)]
                         break
-                    buffer.append(format_csv_row(k, l1, l2, *self.states[k]))
+                    self.inputs[k], self.applied[k] = (l1, l2), (a1, a2)
+                    buffer.append(self._row(k))
                     self._write(fh, buffer)
                     raise CollectionError(
                         f"trajectory {spec.name!r}: the simulator failed at step {k} with input "
@@ -454,15 +484,15 @@ class _Collector:
                         f"collected so far are kept in {self.files['part']}; re-running resumes from "
                         f"the last checkpoint") from exc
                 step_times.append(time.perf_counter() - tic)
-                self.inputs[k] = (l1, l2)
-                self.states[k + 1] = _state_mm_deg(result.state)
-                buffer.append(format_csv_row(k, l1, l2, *self.states[k]))
+                self.inputs[k], self.applied[k] = (l1, l2), (a1, a2)
+                self._observe(k + 1, _state_mm_deg(result.state))
+                buffer.append(self._row(k))
                 bar.update(1)
                 if closes_chunk:
                     self._write(fh, buffer)
                     self._save_checkpoint(robot, k + 1, fh.tell())
             steps = spec.steps if stopped is None else stopped["at_step"]
-            buffer.append(format_csv_row(steps, None, None, *self.states[steps]))
+            buffer.append(self._row(steps, final=True))
             self._write(fh, buffer)
         self._finish(steps, stopped)
         if stopped is not None:
@@ -471,15 +501,32 @@ class _Collector:
         return CollectionResult(spec.name, self.files["csv"], steps, start, False,
                                 time.perf_counter() - t0, step_times, stopped)
 
+    # -- measurement --------------------------------------------------------------------------
+    def _observe(self, k, true_state):
+        """Record the true state x[k] and (with a measurement model) its measurement."""
+        self.true_states[k] = true_state
+        if self.truth:
+            self.states[k] = self.model.sense(true_state, k, self.spec.seed)
+
+    def _row(self, k, final=False) -> str:
+        """CSV line of step ``k`` (the final row: ``final``), with ground truth if measured."""
+        from learning.data import format_csv_row
+
+        u = (None, None) if final else tuple(self.inputs[k])
+        truth = None
+        if self.truth:
+            truth = ((None, None) if final else tuple(self.applied[k])) + tuple(self.true_states[k])
+        return format_csv_row(k, *u, *self.states[k], truth=truth)
+
     # -- start / resume -----------------------------------------------------------------------
     def _fresh(self, robot) -> int:
-        from learning.data import CSV_HEADER
+        from learning.data import CSV_HEADER, CSV_HEADER_TRUTH
 
         y1, y2, theta = self.spec.start_pose
         robot.reset(y1=mm_to_m(y1), y2=mm_to_m(y2), theta=np.deg2rad(theta))
-        self.states[0] = _state_mm_deg(robot.state())
+        self._observe(0, _state_mm_deg(robot.state()))
         with open(self.files["part"], "wb") as fh:
-            self._write(fh, [CSV_HEADER + "\n"])
+            self._write(fh, [(CSV_HEADER_TRUTH if self.truth else CSV_HEADER) + "\n"])
             size = fh.tell()
         self._save_checkpoint(robot, 0, size)
         return 0
@@ -523,25 +570,37 @@ class _Collector:
                 f"trajectory {self.spec.name!r}: the robot does not resume bit-exactly: its restored checkpoint "
                 f"differs from the saved one ({difference}), so a resumed file would not equal an uninterrupted "
                 f"one; delete {part} and {ckpt} to collect {self.spec.name!r} afresh")
-        self.states[rows] = _state_mm_deg(robot.state())
+        self._observe(rows, _state_mm_deg(robot.state()))
         if not np.array_equal(self.states[rows], state):
             raise CollectionError(f"{ckpt}: the restored robot state {self.states[rows]} differs from the "
                                   f"saved one {state}; the robot checkpoint does not restore exactly")
         return rows
 
     def _load_rows(self, part, rows):
-        """Read the first ``rows`` rows of the part file back into ``inputs``/``states``."""
-        from learning.data import CSV_HEADER, format_csv_row
+        """Read the first ``rows`` rows of the part file back into the arrays; rebuild the actuator."""
+        from learning.data import CSV_HEADER, CSV_HEADER_TRUTH
 
+        header = (CSV_HEADER_TRUTH if self.truth else CSV_HEADER) + "\n"
         lines = part.read_text().splitlines(keepends=True)
-        if not lines or lines[0] != CSV_HEADER + "\n" or len(lines) != rows + 1:
+        if not lines or lines[0] != header or len(lines) != rows + 1:
             raise CollectionError(f"{part}: expected the header and {rows} rows, found {len(lines) - 1} rows")
         for k, line in enumerate(lines[1:]):
             fields = line.split(",")
-            values = [float(v) for v in fields[1:]]
-            if int(fields[0]) != k or format_csv_row(k, *values) != line:
+            try:
+                values = [float(v) for v in fields[1:]]
+                self.inputs[k], self.states[k] = values[:2], values[2:5]
+                if self.truth:
+                    self.applied[k], self.true_states[k] = values[5:7], values[7:10]
+                same = int(fields[0]) == k and self._row(k) == line
+            except (ValueError, IndexError):
+                same = False
+            if not same:
                 raise CollectionError(f"{part}, line {k + 2}: not a row this collector wrote: {line!r}")
-            self.inputs[k], self.states[k] = values[:2], values[2:]
+        if self.truth:   # the actuator's state: replay the commands, which must give the pulls on file
+            for k in range(rows):
+                if not np.array_equal(self.actuator.step(self.inputs[k]), self.applied[k]):
+                    raise CollectionError(f"{part}, line {k + 2}: the applied pulls on file differ from the "
+                                          "measurement model's replay of the commanded ones")
 
     # -- files ----------------------------------------------------------------------------------
     @staticmethod
@@ -565,7 +624,8 @@ class _Collector:
         from learning.data import Trajectory, format_csv, read_trajectory
 
         files = self.files
-        expected = format_csv(Trajectory(self.inputs[:steps], self.states[:steps + 1])).encode()
+        truth = Trajectory(self.applied[:steps], self.true_states[:steps + 1]) if self.truth else None
+        expected = format_csv(Trajectory(self.inputs[:steps], self.states[:steps + 1]), truth).encode()
         if files["part"].read_bytes() != expected:  # the incremental file must equal a one-shot write
             raise CollectionError(f"{files['part']}: the incremental file differs from the collected data")
         metadata = self.spec.metadata()

@@ -1,6 +1,6 @@
 """Experiment configuration: a TOML file (stdlib ``tomllib``) with documented, checked keys.
 
-A configuration has six tables. Every key is optional; a missing key takes the value of the
+A configuration has seven tables. Every key is optional; a missing key takes the value of the
 preset named by ``experiment.base`` (``"quick"`` or ``"paper"``) or, without a base, the
 default listed below (the defaults are the paper's scale, section VI of the paper).
 Unknown tables or keys, and values of the wrong type, raise :class:`~softsim.errors.ConfigError`
@@ -47,11 +47,39 @@ naming the valid keys.
                                  are measured (the report, Figs 4-5) and which the map-tracking
                                  policy fills; width = spacing (paper: 0.15, the model's lattice).
     ``estimator_b`` (float)   -- the estimator constant b of eq 12 (must satisfy -1/Ts < b < 0).
+    ``improved`` (bool)       -- also train the improved DL (``DL_rls``: the RLS identifier of
+                                 :mod:`learning.recursive`, information-weighted combination, eta and
+                                 ridge chosen on held-out steps) beside the faithful eqs 3/4/9/11.
+    ``improved_lattice_spacing`` (float) -- its lattice spacing (paper: 0.15, 17^3 nodes).
+    ``improved_eta_factors`` (list of float) -- candidate widths eta, in units of that spacing.
+    ``improved_ridges`` (list of float) -- candidate ridges (P[0] = I / ridge).
+    ``improved_cutoff`` (float) -- sparse activation radius of the improved DL, in widths.
+    ``validation_fraction`` (float) -- fraction of each training trajectory's steps held out (whole
+                                 blocks) to choose eta and the ridge.
+    ``validation_block`` (int) -- consecutive steps per held-out block.
+``[measurement]``
+    The measurement model of :mod:`softsim.apps.experiment.measurement` (what separates a real
+    robot's log from the simulator's truth). With ``enabled = true`` every trajectory is collected
+    through it: the CSV holds the measured record and the ground truth, and the experiment
+    reports two regimes side by side: *clean* (trained and tested on the truth) and *realistic*
+    (trained and tested on the measured record).
+    ``enabled`` (bool)        -- collect through the model.
+    ``sensor_position_mm``, ``sensor_angle_deg`` (float) -- standard deviation of the pose sensor's
+                                 noise on y1, y2 (mm) and theta (deg); motion capture ~0.5 / 0.5.
+    ``actuation_mm`` (float)  -- standard deviation of the applied cable pulls (mm).
+    ``backlash_mm`` (float)   -- play of each cable drive (mm).
+    ``history`` (float)       -- lag factor in [0, 1): unmodelled dependence on the previous step.
+    ``seed`` (int)            -- seed of the noise (combined with each trajectory's seed).
 ``[evaluation]``
     ``baselines`` (list of str) -- baselines to fit: any of ``tree, tree_ensemble, gpr,
                                  svr_rbf, svr_linear, ridge_rbf``.
     ``gpr_max_samples`` (int)  -- the Gaussian process is fitted on at most this many training
                                  pairs (a seeded random subset; its cost grows as n^3).
+    ``dl_factor`` (float)      -- the report's checks fail when a DL model's error E is more than
+                                 this factor times the best of the paper's five baselines in some
+                                 row of Table I (the paper's claim: DL is among the best; 1.2).
+    ``dl_ridge_factor`` (float) -- on clean data, the check fails when the improved DL's E is more
+                                 than this factor times ridge-on-RBF's (its own limit; 2).
 ``[figures]``
     ``enabled`` (bool)        -- draw the figures.
     ``dpi`` (int)             -- resolution of the PNG files.
@@ -129,12 +157,38 @@ class LearningSection:
     coverage_threshold: float = 0.5
     coverage_lattice_spacing: float = 0.15
     estimator_b: float = -0.8
+    improved: bool = True
+    improved_lattice_spacing: float = 0.15
+    improved_eta_factors: list = field(default_factory=lambda: [1.0, 1.5, 2.0])
+    improved_ridges: list = field(default_factory=lambda: [1e-3, 1e-2, 1e-1, 1.0])
+    improved_cutoff: float = 3.0
+    validation_fraction: float = 0.2
+    validation_block: int = 20
+
+
+@dataclass(frozen=True)
+class MeasurementSection:
+    enabled: bool = False
+    sensor_position_mm: float = 0.0
+    sensor_angle_deg: float = 0.0
+    actuation_mm: float = 0.0
+    backlash_mm: float = 0.0
+    history: float = 0.0
+    seed: int = 0
+
+    def model_settings(self) -> dict:
+        """Settings of :class:`~softsim.apps.experiment.measurement.MeasurementModel` (``{}``: off)."""
+        if not self.enabled:
+            return {}
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "enabled"}
 
 
 @dataclass(frozen=True)
 class EvaluationSection:
     baselines: list = field(default_factory=lambda: list(BASELINE_NAMES))
     gpr_max_samples: int = 2000
+    dl_factor: float = 1.2
+    dl_ridge_factor: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -148,13 +202,15 @@ SECTIONS = {
     "robot": RobotSection,
     "collection": CollectionSection,
     "learning": LearningSection,
+    "measurement": MeasurementSection,
     "evaluation": EvaluationSection,
     "figures": FiguresSection,
 }
 
 # Element types of list-valued keys and exact lengths where fixed.
 _LIST_ITEMS = {("collection", "test_steps"): (int, None), ("collection", "start_pose"): (float, 3),
-               ("evaluation", "baselines"): (str, None)}
+               ("evaluation", "baselines"): (str, None), ("learning", "improved_eta_factors"): (float, None),
+               ("learning", "improved_ridges"): (float, None)}
 
 
 @dataclass(frozen=True)
@@ -165,6 +221,7 @@ class ExperimentConfig:
     robot: RobotSection = field(default_factory=RobotSection)
     collection: CollectionSection = field(default_factory=CollectionSection)
     learning: LearningSection = field(default_factory=LearningSection)
+    measurement: MeasurementSection = field(default_factory=MeasurementSection)
     evaluation: EvaluationSection = field(default_factory=EvaluationSection)
     figures: FiguresSection = field(default_factory=FiguresSection)
     source: str = "defaults"
@@ -356,6 +413,30 @@ def _check_values(cfg, source):
         fail(f"[learning] combination = {le.combination!r}; valid: max, sum")
     if not 0.0 < le.coverage_threshold < 1.0:
         fail("[learning] coverage_threshold must be in (0, 1)")
+    n = (le.lattice_high - le.lattice_low) / le.improved_lattice_spacing if le.improved_lattice_spacing > 0 else 0.5
+    if le.improved_lattice_spacing <= 0 or abs(n - round(n)) > 1e-9:
+        fail(f"[learning] improved_lattice_spacing = {le.improved_lattice_spacing} must divide "
+             "lattice_high - lattice_low")
+    if not le.improved_eta_factors or min(le.improved_eta_factors) <= 0:
+        fail("[learning] improved_eta_factors must be a non-empty list of positive numbers")
+    if not le.improved_ridges or min(le.improved_ridges) <= 0:
+        fail("[learning] improved_ridges must be a non-empty list of positive numbers")
+    if le.improved_cutoff <= 0:
+        fail("[learning] improved_cutoff must be > 0")
+    if not 0.0 < le.validation_fraction < 0.5:
+        fail("[learning] validation_fraction must be in (0, 0.5)")
+    if le.validation_block < 1:
+        fail("[learning] validation_block must be >= 1")
+    me = cfg.measurement
+    for key in ("sensor_position_mm", "sensor_angle_deg", "actuation_mm", "backlash_mm"):
+        if getattr(me, key) < 0:
+            fail(f"[measurement] {key} must be >= 0")
+    if not 0.0 <= me.history < 1.0:
+        fail("[measurement] history must be in [0, 1)")
+    if me.seed < 0:
+        fail("[measurement] seed must be >= 0")
+    if cfg.evaluation.dl_factor < 1.0 or cfg.evaluation.dl_ridge_factor < 1.0:
+        fail("[evaluation] dl_factor and dl_ridge_factor must be >= 1")
     unknown = [b for b in cfg.evaluation.baselines if b not in BASELINE_NAMES]
     if unknown:
         fail(f"[evaluation] unknown baselines {unknown}; valid baselines: {', '.join(BASELINE_NAMES)}")

@@ -51,7 +51,8 @@ def trajectory_plan(config: ExperimentConfig) -> dict:
     """``{"train": [TrajectorySpec, ...], "test": [TrajectorySpec, ...]}`` for ``config``."""
     c, seed = config.collection, config.experiment.seed
     common = dict(start_pose=tuple(c.start_pose), input_low_mm=c.input_low_mm, input_high_mm=c.input_high_mm,
-                  robot=robot_settings(config), chunk_steps=c.chunk_steps, on_failure=c.on_failure)
+                  robot=robot_settings(config), chunk_steps=c.chunk_steps, on_failure=c.on_failure,
+                  measurement=config.measurement.model_settings())
     map_options = {"lattice": coverage_lattice_settings(config), **c.map_tracking}
     train = [TrajectorySpec(f"train-random-{i}", "random", c.train_steps, seed + i, **common)
              for i in range(1, c.train_random + 1)]
