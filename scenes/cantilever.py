@@ -18,9 +18,18 @@ Run it with ``softsim run scenes/cantilever.py [--steps 100] [--out DIR]`` or
 theory. With ``--steps N`` it first simulates N implicit-Euler steps from rest (gravity switched on
 at t = 0) and writes the series ``cantilever_dynamic_*.vtu`` + ``cantilever_dynamic.pvd``.
 
-Linear tetrahedra are stiff in bending: the FEM deflection approaches beam theory from below as
-the mesh is refined (about 7 % short at the default 80×8×8 cells, within 3 % at 120×12×12 with
-ν = 0; see tests/softsim/solver/test_cantilever.py).
+The default is 10×1×1 cells of quadratic (10-node) tetrahedra (60 tets, 189 nodes, 567 dofs; a
+static solve takes about 0.1 s once the kernels are compiled), and the scene prints about −0.3 %
+against Timoshenko. Linear tetrahedra are stiff in bending (shear locking): on the same beam they
+are 5.2 % short on 80×8×8 cells (19,683 dofs), and quadratic ones on that dof budget are within
+0.1 % (``python benchmarks/bench_cantilever_convergence.py`` prints the study; ``ORDER = 1`` and
+``CELLS`` select the linear scene).
+
+The Poisson ratio is 0: beam theory assumes a uniaxial stress, and a fully clamped face (SOFA's
+BoxROI + FixedConstraint) stops the Poisson contraction of the root section, which a ν > 0 solid
+feels and a beam does not. At ν = 0.3 that clamp stiffens the converged 3-D solid by 0.95 % against
+Timoshenko (Richardson extrapolation of quadratic 30×3×3, 40×4×4 and 60×6×6 meshes: −1.22, −1.12,
+−1.04 %), so no mesh gets within 1 % there; at ν = 0 beam theory is the limit the solid converges to.
 """
 import time
 from pathlib import Path
@@ -32,14 +41,16 @@ from softsim.body import SoftBody
 from softsim.constraints import FixedBox
 from softsim.io import VTUSeries, write_vtu
 from softsim.material import Material
+from softsim.mesh import to_quadratic
 from softsim.scene import Scene
 from softsim.solver import ImplicitEuler
 
 # ---- scene parameters (SI units)
 LENGTH, WIDTH, HEIGHT = 0.10, 0.01, 0.01    # m
-CELLS = (80, 8, 8)                          # hexahedral cells along x, y, z (6 tets each)
+CELLS = (10, 1, 1)                          # hexahedral cells along x, y, z (6 tets each)
+ORDER = 2                                   # 1: linear tets, 2: quadratic (10-node) tets
 YOUNGS_MODULUS = 5e6                        # Pa (stiff rubber: small deflection)
-POISSON_RATIO = 0.3
+POISSON_RATIO = 0.0                         # see the module docstring
 DENSITY = 1100.0                            # kg/m^3
 GRAVITY = (0.0, 0.0, -9.81)                 # m/s^2
 DT = 0.01                                   # s
@@ -60,9 +71,15 @@ def beam_theory_tip_deflection(length, width, height, youngs_modulus, poisson_ra
     return eb, eb + w * length ** 2 / (2.0 * kappa * shear_modulus * width * height)
 
 
-def build_scene(cells=CELLS, model="stable_neo_hookean"):
+def build_scene(cells=CELLS, model="stable_neo_hookean", order=ORDER, poisson_ratio=None):
+    """The clamped beam on a box mesh of ``cells`` hexahedral cells (6 tets each), with linear
+    (``order=1``) or quadratic (``order=2``, mid-edge nodes added) tetrahedra; ``poisson_ratio``
+    defaults to :data:`POISSON_RATIO`."""
+    nu = POISSON_RATIO if poisson_ratio is None else poisson_ratio
     mesh = softsim.box_mesh((0.0, -WIDTH / 2, -HEIGHT / 2), (LENGTH, WIDTH / 2, HEIGHT / 2), cells)
-    body = SoftBody(mesh, Material(YOUNGS_MODULUS, POISSON_RATIO, DENSITY, model=model))
+    if order == 2:
+        mesh = to_quadratic(mesh)
+    body = SoftBody(mesh, Material(YOUNGS_MODULUS, nu, DENSITY, model=model), order=order)
     scene = Scene(body, gravity=GRAVITY)
     eps = 1e-6 * LENGTH
     scene.add(FixedBox((-eps, -WIDTH, -HEIGHT), (eps, WIDTH, HEIGHT), name="clamp"))
@@ -80,7 +97,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scene = build_scene()
-    summary = {"tets": scene.body.n_tets, "vertices": scene.body.n_vertices}
+    summary = {"element_order": scene.body.order, "tets": scene.body.n_tets, "vertices": scene.body.n_vertices,
+               "dofs": scene.body.n_dofs}
     if steps:
         integrator = ImplicitEuler(scene, DT, rayleigh_mass=RAYLEIGH_MASS, rayleigh_stiffness=RAYLEIGH_STIFFNESS,
                                    newton_iterations=1)

@@ -63,7 +63,7 @@ def inchworm() -> dict:
 def cantilever() -> dict:
     """Static tip deflection (mm) of the cantilever scene on a coarse 40×4×4-cell mesh."""
     scene_module = _scene("cantilever")
-    scene = scene_module.build_scene(cells=(40, 4, 4))
+    scene = scene_module.build_scene(cells=(40, 4, 4), order=1, poisson_ratio=0.3)   # the reference's linear ν = 0.3 beam
     scene.solve_static()
     return {"tip_deflection_mm": scene_module.tip_deflection(scene) / MM}
 
