@@ -58,7 +58,7 @@ def test_the_experiment_imports_the_registries():
     from softsim.apps.experiment import collect, config, policies, robots, table
 
     assert BASELINE_NAMES is names.BASELINE_NAMES is config.BASELINE_NAMES
-    assert table.MODEL_COLUMNS == ("DL", *names.BASELINE_NAMES)
+    assert table.MODEL_COLUMNS == (*names.DL_MODELS, *names.BASELINE_NAMES)
     assert config.ROBOT_FACTORIES is robots.ROBOT_FACTORIES
     assert policies.POLICIES == tuple(name.replace("_", "-") for name in policy.POLICIES)
     assert collect.ON_FAILURE is config.ON_FAILURE

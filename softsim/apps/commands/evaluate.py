@@ -25,6 +25,9 @@ def register(subparsers):
     p.add_argument("--baselines", default=None, metavar="NAMES",
                    help="comma-separated baselines (default: the config's; 'none' for DL only)")
     p.add_argument("--figures", action="store_true", help="also draw the increments and rollout figures")
+    from ..experiment.datasets import add_view_argument
+
+    add_view_argument(p)
     p.set_defaults(func=run)
 
 
@@ -47,7 +50,7 @@ def run(args) -> int:
         if unknown:
             raise ConfigError(f"unknown baselines {unknown}; valid baselines: {', '.join(BASELINE_NAMES)}")
     model = load_model_file(args.model) if args.model else None  # a bad file fails before any work
-    train, test = read_named(args.train), read_named(args.test)
+    train, test = read_named(args.train, args.view), read_named(args.test, args.view)
     if model is None:
         model, _ = train_dl(train, config)
     result = evaluate(model, train, test, baselines, config.evaluation.gpr_max_samples)

@@ -21,6 +21,9 @@ def register(subparsers):
     p.add_argument("--passes", type=int_in(1, MAX_PASSES), default=None, help="override [learning] passes")
     p.add_argument("--input-range", default=None, metavar="LOW,HIGH",
                    help="cable-pull range in mm used to normalise l1, l2 (default: the config's, 0,30)")
+    from ..experiment.datasets import add_view_argument
+
+    add_view_argument(p)
     p.set_defaults(func=run)
 
 
@@ -33,7 +36,7 @@ def run(args) -> int:
     if args.input_range:
         low, high = parse_range(args.input_range, "--input-range")
         config = config.replace(collection={"input_low_mm": low, "input_high_mm": high})
-    trajectories = read_named(args.data)
+    trajectories = read_named(args.data, args.view)
     model, info = train_dl(trajectories, config)
     path = save_model(model, args.out)
     from ..experiment.plan import coverage_lattice

@@ -2,8 +2,12 @@
 from __future__ import annotations
 
 
-def read_named(paths_or_dirs) -> dict:
-    """Trajectories named by their file stem, from files and/or folders (``*.csv``, ``*.npz``)."""
+def read_named(paths_or_dirs, view: str = "measured") -> dict:
+    """Trajectories named by their file stem, from files and/or folders (``*.csv``, ``*.npz``).
+
+    ``view``: of files with ground-truth columns, the measured record or the truth
+    (:func:`learning.data.read_trajectory`).
+    """
     from learning.data import read_trajectory, trajectory_files
     from learning.errors import DataError
 
@@ -13,7 +17,7 @@ def read_named(paths_or_dirs) -> dict:
     named = {}
     for f in files:
         name = f.stem if f.stem not in named else f"{f.parent.name}/{f.stem}"
-        named[name] = read_trajectory(f)
+        named[name] = read_trajectory(f, view=view)
     return named
 
 
@@ -42,3 +46,12 @@ def learning_config(args):
     if getattr(args, "passes", None) is not None:
         config = config.replace(learning={"passes": args.passes})
     return config
+
+
+def add_view_argument(parser):
+    """``--view measured|truth``: which record of a measured collection to read."""
+    from learning.data import VIEWS
+
+    parser.add_argument("--view", default=VIEWS[0], choices=VIEWS,
+                        help="of files collected through a measurement model: the measured record (commanded "
+                             "inputs, sensor poses; default) or the simulator's truth")

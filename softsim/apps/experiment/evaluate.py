@@ -53,7 +53,7 @@ def fit_baselines(model, train_trajectories, names, state_normalizer=None,
 
 
 def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines,
-             gpr_max_samples: int = 2000) -> dict:
+             gpr_max_samples: int = 2000, extra_models: dict | None = None) -> dict:
     """Table I for ``model`` and the named baselines.
 
     Parameters
@@ -65,6 +65,9 @@ def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines
         Names from :data:`learning.baselines.BASELINE_NAMES`.
     gpr_max_samples : int
         Training pairs the Gaussian process is fitted on at most (seeded subset).
+    extra_models : dict name -> DynamicsModel, optional
+        Further trained models scored beside DL (e.g. ``"DL_rls"``, the improved DL); each
+        predicts physical increments and is scored in the same normalised units.
 
     Returns
     -------
@@ -84,6 +87,8 @@ def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines
         dl_physical = model.predict_increment(Z)
         predictions[name] = dl_physical
         preds_n = {"DL": state_norm.transform_increment(dl_physical)}
+        for extra, m in (extra_models or {}).items():
+            preds_n[extra] = state_norm.transform_increment(m.predict_increment(Z))
         for b, est in fitted.items():
             preds_n[b] = np.asarray(est.predict(Zn), dtype=float).reshape(-1, 3)
         errors_n = {m: _paper_error(p, truth_n) for m, p in preds_n.items()}
@@ -98,13 +103,14 @@ def evaluate(model, train_trajectories: dict, test_trajectories: dict, baselines
             "predictions": predictions}
 
 
-def write_tables(evaluation: dict, out_dir) -> dict:
-    """``table1.csv``/``.md`` (normalised) and ``table1_physical.csv``/``.md`` (mm, deg)."""
-    paths = write_table(evaluation["table1"], out_dir, "table1",
-                        "Table I: error E of the one-step increment per test trajectory and state "
+def write_tables(evaluation: dict, out_dir, suffix: str = "", regime: str = "") -> dict:
+    """``table1{suffix}.csv``/``.md`` (normalised) and ``table1{suffix}_physical.csv``/``.md`` (mm, deg)."""
+    what = f" ({regime} data)" if regime else ""
+    paths = write_table(evaluation["table1"], out_dir, f"table1{suffix}",
+                        f"Table I{what}: error E of the one-step increment per test trajectory and state "
                         "(normalised units; lowest per row in bold)")
-    phys = write_table(evaluation["table1_physical"], out_dir, "table1_physical",
-                       "Table I in physical units: E in mm (y1, y2) and degrees (θ)")
+    phys = write_table(evaluation["table1_physical"], out_dir, f"table1{suffix}_physical",
+                       f"Table I{what} in physical units: E in mm (y1, y2) and degrees (θ)")
     return {"table1": paths, "table1_physical": phys}
 
 

@@ -5,11 +5,18 @@ The output folder::
     OUT/config.toml            the full settings used (re-run with --config OUT/config.toml)
     OUT/data/train/*.csv|json  training trajectories (random and map-tracking input)
     OUT/data/test/*.csv|json   test trajectories (random input)
-    OUT/model.npz              the combined DL model (eq 11)
+    OUT/model.npz              the combined DL model (eq 11), clean data
+    OUT/model_rls.npz          the improved DL (RLS, information-weighted combination), clean data
     OUT/table1.csv, table1.md  Table I: error E per test trajectory and state (normalised units)
     OUT/table1_physical.*      the same errors in mm and degrees
+    OUT/*_realistic.*          the same for the realistic regime (with [measurement] enabled)
     OUT/figures/*.png          excitation maps (Figs 4-5), increments (Fig 6), rollout, paths
     OUT/report.md              the report; OUT/summary.json the key numbers for scripts
+
+Regimes: *clean* trains and tests on the simulator's truth; with ``[measurement] enabled`` the
+same trajectories also give the *realistic* regime, trained and tested on the measured record
+(commanded inputs, noisy poses; :mod:`softsim.apps.experiment.measurement`). Both are reported
+side by side, with the ratio of each DL model's error to the best baseline per row.
 
 Every stage is restartable: collection resumes (see :mod:`softsim.apps.experiment.collect`), so
 re-running an interrupted experiment with the same settings continues where it stopped.
@@ -30,6 +37,18 @@ from .plan import coverage_lattice, trajectory_plan
 STAGES = ("collect", "train", "evaluate", "figures", "report")
 #: The models of the paper's Table I: DL and the five Matlab baselines (ridge_rbf is ours).
 PAPER_MODELS = ("DL", "tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear")
+#: Regime -> the view of the trajectory files it reads (:func:`learning.data.read_trajectory`).
+REGIMES = {"clean": "truth", "realistic": "measured"}
+
+
+def regimes_of(config: ExperimentConfig) -> tuple:
+    """The regimes a configuration reports: clean, and realistic when ``[measurement]`` is enabled."""
+    return tuple(REGIMES) if config.measurement.enabled else ("clean",)
+
+
+def regime_suffix(regime: str) -> str:
+    """File-name suffix of a regime's outputs (``""`` for clean, ``"_realistic"``)."""
+    return "" if regime == "clean" else f"_{regime}"
 
 
 def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: bool | None = None,
@@ -53,7 +72,7 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     from .evaluate import evaluate, write_tables
     from .figures import make_figures
     from .report import software_versions, write_report
-    from .train import coverage_of, save_model, train_dl
+    from .train import coverage_of, save_model, train_dl, train_dl_improved
 
     if not isinstance(config, ExperimentConfig):
         config = load_config(config)
@@ -75,16 +94,30 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
 
     with stage("collect"):
         collection = _collect(config, plan, out / "data", progress)
-    train_trajs = _read(out / "data" / "train", plan["train"])
-    test_trajs = _read(out / "data" / "test", plan["test"])
+    regimes = {}
+    for regime in regimes_of(config):
+        view = REGIMES[regime]
+        regimes[regime] = {"train": _read(out / "data" / "train", plan["train"], view),
+                           "test": _read(out / "data" / "test", plan["test"], view)}
+    train_trajs, test_trajs = regimes["clean"]["train"], regimes["clean"]["test"]
 
     with stage("train"):
-        model, train_info = train_dl(train_trajs, config)
-        save_model(model, out / "model.npz")
+        for regime, r in regimes.items():
+            suffix = regime_suffix(regime)
+            r["model"], r["training"] = train_dl(r["train"], config)
+            save_model(r["model"], out / f"model{suffix}.npz")
+            r["extra"], r["training_improved"] = {}, None
+            if config.learning.improved:
+                rls, r["training_improved"] = train_dl_improved(r["train"], config, r["model"].state_normalizer)
+                save_model(rls, out / f"model{suffix}_rls.npz")
+                r["extra"]["DL_rls"] = rls
+    model, train_info = regimes["clean"]["model"], regimes["clean"]["training"]
     with stage("evaluate"):
-        evaluation = evaluate(model, train_trajs, test_trajs, config.evaluation.baselines,
-                              config.evaluation.gpr_max_samples)
-        write_tables(evaluation, out)
+        for regime, r in regimes.items():
+            r["evaluation"] = evaluate(r["model"], r["train"], r["test"], config.evaluation.baselines,
+                                       config.evaluation.gpr_max_samples, r["extra"])
+            write_tables(r["evaluation"], out, regime_suffix(regime), regime if len(regimes) > 1 else "")
+    evaluation = regimes["clean"]["evaluation"]
     figures = {}
     with stage("figures"):
         if config.figures.enabled:
@@ -109,13 +142,21 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             "coverage_threshold": config.learning.coverage_threshold,
             "coverage_lattice": {"nodes": lattice.n_nodes, "spacing": config.learning.coverage_lattice_spacing},
             "training": train_info,
+            "regimes": {regime: {"view": REGIMES[regime], "table1": r["evaluation"]["table1"],
+                                 "table1_physical": r["evaluation"]["table1_physical"],
+                                 "training": r["training"], "training_improved": r["training_improved"],
+                                 "rollout": r["evaluation"].get("rollout", []),
+                                 "evaluation_wall_s": r["evaluation"].get("wall_s", {})}
+                        for regime, r in regimes.items()},
+            "measurement": config.measurement.model_settings(),
             "table1": evaluation["table1"],
             "table1_physical": evaluation["table1_physical"],
             "rollout": evaluation.get("rollout", []),
             "evaluation_wall_s": evaluation.get("wall_s", {}),
             "collection_timing": collection,
             "figures": {k: {**v, "path": str(Path(v["path"]).relative_to(out))} for k, v in figures.items()},
-            "checks": qualitative_checks(coverage, evaluation["table1"], plan),
+            "checks": qualitative_checks(coverage, {k: r["evaluation"]["table1"] for k, r in regimes.items()},
+                                         plan, config.evaluation.dl_factor, config.evaluation.dl_ridge_factor),
             "versions": software_versions(),
             "wall_s": wall,
         }
@@ -142,22 +183,60 @@ def _collect(config, plan, data_dir, progress):
             "trajectories": [r.summary() for r in results]}
 
 
-def _read(directory, specs):
+def _read(directory, specs, view="measured"):
     from learning.data import read_trajectory
 
-    return {s.name: read_trajectory(directory / f"{s.name}.csv") for s in specs}
+    return {s.name: read_trajectory(directory / f"{s.name}.csv", view=view) for s in specs}
 
 
-def qualitative_checks(coverage, table1, plan) -> dict:
-    """The paper's two qualitative results, checked on this run.
+def ratios_to_best(table1, model: str, reference=None) -> list[dict]:
+    """Per row of Table I: ``model``'s error over the best reference model's.
+
+    ``reference``: the models to compare with (default: the paper's five baselines that were
+    run, i.e. :data:`PAPER_MODELS` without DL). Rows where ``model`` or every reference is
+    missing are left out.
+    """
+    reference = [m for m in PAPER_MODELS if m != "DL"] if reference is None else list(reference)
+    out = []
+    for row in table1:
+        values = {m: row[m] for m in reference if row.get(m) is not None}
+        if row.get(model) is None or not values:
+            continue
+        best = min(values, key=values.get)
+        out.append({"trajectory": row["trajectory"], "state": row["state"], "best": best,
+                    "ratio": row[model] / values[best] if values[best] > 0 else float("inf")})
+    return out
+
+
+def _ratio_check(ratios, factor, who, against, regime):
+    worst = max(ratios, key=lambda r: r["ratio"])
+    values = [r["ratio"] for r in ratios]
+    within = sum(v <= factor for v in values)
+    return {"passed": worst["ratio"] <= factor, "factor": factor, "regime": regime, "ratios": values,
+            "worst_ratio": worst["ratio"], "rows": len(values), "rows_within": within,
+            "text": f"{regime} data: {who} / {against} per row of Table I = {min(values):.3g}-{worst['ratio']:.3g}x "
+                    f"(limit {factor:g}x; within it in {within} of {len(values)} rows; worst: "
+                    f"{worst['trajectory']} {worst['state']} vs {worst['best']})"}
+
+
+def qualitative_checks(coverage, tables, plan, dl_factor: float = 1.2, ridge_factor: float = 2.0) -> dict:
+    """The paper's qualitative results, checked on this run, as ratios that can fail.
 
     * ``coverage``: the mean θ = 0 coverage of the map-tracking training trajectories exceeds the
       random ones' (Figs 4-5);
-    * ``dl_among_best``: DL ranks first or second among the paper's models (DL and the five
-      Matlab baselines; ``ridge_rbf`` is left out: it is DL's own converged limit) in at least two
-      thirds of the rows of Table I (the paper: "our DL model and Model 4 have the best
-      performance").
+    * ``dl_<regime>``: the faithful DL's error over the best of the paper's five baselines, per
+      row of Table I, at most ``dl_factor`` in every row (the paper: "our DL model and Model 4
+      have the best performance");
+    * ``dl_rls_<regime>``: the same for the improved DL (``DL_rls``), when it was run;
+    * ``dl_rls_vs_ridge_clean``: on clean data the improved DL's error over ridge-on-RBF's (its
+      own least-squares limit) at most ``ridge_factor`` in every row.
+
+    Parameters
+    ----------
+    tables : dict regime -> Table I rows (or one list of rows: the clean regime)
     """
+    if not isinstance(tables, dict):
+        tables = {"clean": tables}
     checks = {}
     def mean(policy, key):
         values = [coverage[s.name][key] for s in plan["train"] if s.policy == policy]
@@ -171,21 +250,17 @@ def qualitative_checks(coverage, table1, plan) -> dict:
                               "text": f"map-tracking input covers more of the θ = 0 map than random input "
                                       f"({100 * m:.0f}% vs {100 * r:.0f}%, mean over training trajectories; "
                                       f"whole lattice {100 * mw:.0f}% vs {100 * rw:.0f}%)"}
-    ranks, ratios = [], []
-    for row in table1:
-        values = {k: v for k, v in row.items() if k in PAPER_MODELS and v is not None}
-        if "DL" in values and len(values) > 1:
-            ranks.append(1 + sum(v < values["DL"] for v in values.values()))
-            ratios.append(values["DL"] / min(values.values()))
-    if ranks:
-        top2 = sum(r <= 2 for r in ranks)
-        n_models = len(values)
-        checks["dl_among_best"] = {
-            "passed": top2 >= (2 * len(ranks)) / 3, "ranks": ranks, "rows_top2": top2, "rows": len(ranks),
-            "models": n_models, "worst_ratio_to_best": max(ratios),
-            "text": f"DL is among the best of the paper's {n_models} models: in the top 2 in {top2} of {len(ranks)} rows "
-                    f"(best in {sum(r == 1 for r in ranks)}; its error is {min(ratios):.2g}-{max(ratios):.2g} x "
-                    f"the row's best)"}
+    for regime, table1 in tables.items():
+        for model, who in (("DL", "faithful DL (eqs 3/4/9/11)"), ("DL_rls", "improved DL (RLS, joint)")):
+            ratios = ratios_to_best(table1, model)
+            if ratios:
+                key = f"{'dl' if model == 'DL' else 'dl_rls'}_{regime}"
+                checks[key] = _ratio_check(ratios, dl_factor, who, "best of the paper's baselines", regime)
+        if regime == "clean":
+            ratios = ratios_to_best(table1, "DL_rls", ["ridge_rbf"])
+            if ratios:
+                checks["dl_rls_vs_ridge_clean"] = _ratio_check(ratios, ridge_factor, "improved DL (RLS, joint)",
+                                                               "ridge on RBF (its own limit)", regime)
     return checks
 
 

@@ -83,11 +83,21 @@ def write_report(summary: dict, out_dir) -> Path:
     lines += ["", f"Coverage = fraction of the nodes of the {cl.get('nodes', '?')}-node lattice (spacing "
                   f"{cl.get('spacing', '?')}, normalised units) whose maximum activation along the trajectory is "
                   f"at least {s['coverage_threshold']:g}.", ""]
-    lines += ["## Table I: error E of the one-step increment (normalised units)", "",
+    lines += _regime_lines(s)
+    clean_label = " — clean data" if len(s.get("regimes", {})) > 1 else ""
+    lines += [f"## Table I{clean_label}: error E of the one-step increment (normalised units)", "",
               table_markdown(s["table1"]), "",
               "E = sqrt(Σ (f̂(x) − (x[k+1] − x[k]))² / k) per state on data normalised to [−1.2, 1.2] "
               "(paper VI-D); the lowest value of each row in bold.", "",
               "### The same errors in physical units (mm, degrees)", "", table_markdown(s["table1_physical"]), ""]
+    for regime, r in s.get("regimes", {}).items():
+        if regime == "clean":
+            continue
+        lines += [f"## Table I — {regime} data (normalised units)", "",
+                  f"Trained and tested on the {r['view']} record (measurement model: "
+                  f"{_measurement_text(s.get('measurement', {}))}).", "", table_markdown(r["table1"]), "",
+                  f"### {regime.capitalize()} data in physical units (mm, degrees)", "",
+                  table_markdown(r["table1_physical"]), ""]
     if s.get("rollout"):
         lines += ["### Open-loop rollout of the DL model (inputs only)", "",
                   "| test trajectory | steps | final position error (mm) | final θ error (deg) | RMS position error (mm) |",
@@ -106,6 +116,57 @@ def write_report(summary: dict, out_dir) -> Path:
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _measurement_text(m):
+    if not m:
+        return "off"
+    return (f"sensor {m['sensor_position_mm']:g} mm / {m['sensor_angle_deg']:g}°, actuation {m['actuation_mm']:g} mm, "
+            f"backlash {m['backlash_mm']:g} mm, history {m['history']:g}, seed {m['seed']}")
+
+
+def _regime_lines(s):
+    """The regimes side by side: each DL model's error over the best baseline, per row."""
+    from .pipeline import ratios_to_best
+
+    regimes = s.get("regimes", {})
+    if not regimes:
+        return []
+    columns = []   # (header, regime, model, reference)
+    for regime in regimes:
+        columns.append((f"{regime}: DL / best", regime, "DL", None))
+        columns.append((f"{regime}: DL_rls / best", regime, "DL_rls", None))
+        if regime == "clean":
+            columns.append(("clean: DL_rls / ridge_rbf", regime, "DL_rls", ["ridge_rbf"]))
+    values = {}
+    for header, regime, model, ref in columns:
+        for r in ratios_to_best(regimes[regime]["table1"], model, ref):
+            values[(header, r["trajectory"], r["state"])] = (r["ratio"], r["best"])
+    columns = [c for c in columns if any(k[0] == c[0] for k in values)]
+    if not columns:
+        return []
+    lines = ["## DL against the best baseline: clean and realistic data side by side", "",
+             "Each cell: the DL model's error E over the best of the paper's five baselines in that row "
+             "(its name in brackets), or over ridge-on-RBF (the least-squares limit of DL's own features). "
+             "1 = as good as the best; the checks above fail above their configured factor.", "",
+             "| Test trajectory | State | " + " | ".join(c[0] for c in columns) + " |",
+             "|---|---|" + "---:|" * len(columns)]
+    rows = [(r["trajectory"], r["state"]) for r in next(iter(regimes.values()))["table1"]]
+    for traj, state in rows:
+        cells = []
+        for header, *_ in columns:
+            v = values.get((header, traj, state))
+            cells.append("" if v is None else f"{v[0]:.3g} ({v[1]})" if header.endswith("best") else f"{v[0]:.3g}")
+        lines.append(f"| {traj} | {state} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for regime, r in regimes.items():
+        t = r.get("training_improved")
+        if t:
+            lines.append(f"- {regime}: improved DL on {t['nodes']} nodes, η = {t['eta']:.3g} and ridge = {t['ridge']:g} "
+                         f"chosen on held-out steps ({len(t['validation'])} candidates), trained in {t['wall_s']:.1f} s; "
+                         f"faithful DL trained in {r['training']['wall_s']:.1f} s.")
+    lines.append("")
+    return lines
 
 
 def _robot_text(robot):

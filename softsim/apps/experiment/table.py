@@ -12,12 +12,12 @@ import io
 from pathlib import Path
 
 import numpy as np
-from learning.names import BASELINE_NAMES
+from learning.names import BASELINE_NAMES, DL_MODELS
 
-MODEL_COLUMNS = ("DL", *BASELINE_NAMES)
+MODEL_COLUMNS = (*DL_MODELS, *BASELINE_NAMES)
 TABLE_COLUMNS = ("trajectory", "steps", "state") + MODEL_COLUMNS
 STATE_ORDER = ("theta", "y1", "y2")
-MODEL_TITLES = {"DL": "DL model", "tree": "1) tree", "tree_ensemble": "2) tree ensemble", "gpr": "3) GPR",
+MODEL_TITLES = {"DL": "DL model", "DL_rls": "DL (RLS, joint)", "tree": "1) tree", "tree_ensemble": "2) tree ensemble", "gpr": "3) GPR",
                 "svr_rbf": "4) SVR Gaussian", "svr_linear": "5) SVR linear", "ridge_rbf": "ridge on RBF"}
 
 

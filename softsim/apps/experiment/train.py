@@ -90,6 +90,59 @@ def train_dl(trajectories, config):
     return model, info
 
 
+def make_dl_improved_estimator(config):
+    """The improved DL estimator of a configuration (``DL_rls`` in the tables).
+
+    :class:`learning.recursive.RLSDeterministicRegressorCV`: the RLS identifier on the lattice
+    ``[learning] lattice_low:improved_lattice_spacing:lattice_high`` (the paper's 17^3 by
+    default), the information-weighted combination of the trajectories, the width eta (from
+    ``improved_eta_factors`` x the spacing) and the ridge (``improved_ridges``) chosen on held-out
+    blocks of steps (``validation_fraction``, ``validation_block``). The inputs are normalised
+    with the same fixed bounds as the faithful DL's (:func:`make_dl_estimator`).
+    """
+    from learning.recursive import RLSDeterministicRegressorCV
+
+    le, c = config.learning, config.collection
+    return RLSDeterministicRegressorCV(
+        eta_factors=tuple(le.improved_eta_factors), ridges=tuple(le.improved_ridges),
+        validation_fraction=le.validation_fraction, validation_block=le.validation_block, ts=le.ts,
+        cutoff=le.improved_cutoff, lattice_low=le.lattice_low, lattice_high=le.lattice_high,
+        lattice_spacing=le.improved_lattice_spacing,
+        input_low=[c.input_low_mm, c.input_low_mm, -180.0], input_high=[c.input_high_mm, c.input_high_mm, 180.0])
+
+
+def train_dl_improved(trajectories, config, state_normalizer=None):
+    """Train the improved DL model of ``config`` (:func:`make_dl_improved_estimator`).
+
+    Parameters
+    ----------
+    trajectories : dict name -> learning.data.Trajectory, or a sequence of them
+    config : ExperimentConfig
+    state_normalizer : Normalizer, optional
+        The normaliser of the increments (default: fitted on the trajectories, as for the
+        faithful DL, so both models are scored in the same units).
+
+    Returns
+    -------
+    model : learning.model.DynamicsModel
+    info : dict
+        ``wall_s``, ``eta`` (chosen width, normalised units), ``ridge``, ``validation`` (every
+        candidate's held-out score), ``nodes``.
+    """
+    from learning.normalization import fit_state_normalizer
+
+    named = _named(trajectories)
+    t0 = time.perf_counter()
+    state_normalizer = state_normalizer or fit_state_normalizer(list(named.values()))
+    regressor = make_dl_improved_estimator(config)
+    regressor.fit_trajectories(training_pairs(named.values(), state_normalizer))
+    model = regressor.to_model(state_normalizer)
+    model.settings["trajectories"] = list(named)
+    info = {"wall_s": time.perf_counter() - t0, "eta": regressor.width_, "ridge": regressor.ridge_,
+            "validation": regressor.validation_errors_, "nodes": model.lattice.n_nodes}
+    return model, info
+
+
 def save_model(model, path):
     """Write the model (``.npz``: lattice, normalisers, weights, settings)."""
     from learning.model import save_model as _save

@@ -3,6 +3,7 @@ import csv
 import json
 import re
 
+import numpy as np
 import pytest
 
 from softsim.cli import main
@@ -26,6 +27,9 @@ progress = false
 [learning]
 lattice_spacing = 0.3
 passes = 5
+improved_lattice_spacing = 0.3
+improved_eta_factors = [1.0, 1.5]
+improved_ridges = [0.01, 0.1]
 [evaluation]
 baselines = ["tree", "svr_linear", "ridge_rbf"]
 [figures]
@@ -44,8 +48,9 @@ def tiny_run(tmp_path_factory):
 
 def test_output_folder_holds_data_model_tables_figures_and_report(tiny_run):
     out, _ = tiny_run
-    for name in ("config.toml", "model.npz", "table1.csv", "table1.md", "table1_physical.csv",
-                 "table1_physical.md", "report.md", "summary.json"):
+    for name in ("config.toml", "model.npz", "model_rls.npz", "model_realistic.npz", "model_realistic_rls.npz",
+                 "table1.csv", "table1.md", "table1_physical.csv", "table1_physical.md", "table1_realistic.csv",
+                 "table1_realistic_physical.md", "report.md", "summary.json"):
         assert (out / name).is_file(), name
     assert sorted(p.name for p in (out / "data" / "train").iterdir()) == [
         "train-map-1.csv", "train-map-1.json", "train-random-1.csv", "train-random-1.json"]
@@ -64,7 +69,7 @@ def test_table1_has_the_paper_layout(tiny_run):
         ("test-1", "15", "theta"), ("test-1", "15", "y1"), ("test-1", "15", "y2"),
         ("test-2", "30", "theta"), ("test-2", "30", "y1"), ("test-2", "30", "y2")]
     for r in rows:
-        assert all(float(r[m]) >= 0 for m in ("DL", "tree", "svr_linear", "ridge_rbf"))
+        assert all(float(r[m]) >= 0 for m in ("DL", "DL_rls", "tree", "svr_linear", "ridge_rbf"))
         assert r["gpr"] == r["svr_rbf"] == r["tree_ensemble"] == ""  # not run: empty cells
     md_rows = [line for line in (out / "table1.md").read_text().splitlines() if line.startswith("| test") or
                line.startswith("|  |")]
@@ -88,7 +93,31 @@ def test_summary_json_has_the_key_figures(tiny_run):
     assert set(summary["coverage"]) == {"train-random-1", "train-map-1", "test-1", "test-2"}
     assert all(0 <= c["slice"] <= 1 for c in summary["coverage"].values())
     assert len(summary["table1"]) == 6 and summary["seed"] == 5
-    assert {"coverage", "dl_among_best"} <= set(summary["checks"])
+    assert set(summary["checks"]) == {"coverage", "dl_clean", "dl_rls_clean", "dl_rls_vs_ridge_clean",
+                                      "dl_realistic", "dl_rls_realistic"}
+    assert set(summary["regimes"]) == {"clean", "realistic"}
+    for check in summary["checks"].values():   # a ratio check passes exactly when every ratio is within its factor
+        if "ratios" in check:
+            assert check["passed"] == (max(check["ratios"]) <= check["factor"])
+            assert f"limit {check['factor']:g}x" in check["text"]
+
+
+def test_the_clean_regime_is_trained_on_the_truth_and_the_realistic_on_the_measured_record(tiny_run):
+    from learning.data import read_trajectory
+
+    out, _ = tiny_run
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["measurement"]["sensor_position_mm"] == 0.5
+    path = out / "data" / "test" / "test-1.csv"
+    truth, measured = read_trajectory(path, view="truth"), read_trajectory(path)
+    assert 0.2 < float(np.std(measured.states[:, 0] - truth.states[:, 0])) < 1.0
+    clean = {(r["trajectory"], r["state"]): r for r in summary["regimes"]["clean"]["table1"]}
+    noisy = {(r["trajectory"], r["state"]): r for r in summary["regimes"]["realistic"]["table1"]}
+    assert clean.keys() == noisy.keys()
+    # the noise floor: every model is worse on measured data than on the truth
+    assert all(noisy[k]["tree"] > clean[k]["tree"] for k in clean)
+    report = (out / "report.md").read_text()
+    assert "clean and realistic data side by side" in report and "Table I — realistic data" in report
 
 
 def test_rerun_resumes_nothing_and_reproduces_the_table(tiny_run, tmp_path):
@@ -103,11 +132,12 @@ def test_rerun_resumes_nothing_and_reproduces_the_table(tiny_run, tmp_path):
 def test_train_and_evaluate_commands_work_on_the_csv_files(tiny_run, tmp_path, capsys):
     out, config = tiny_run
     model = tmp_path / "model.npz"
-    assert main(["train", "--data", str(out / "data" / "train"), "--out", str(model), "--config", str(config)]) == 0
+    assert main(["train", "--data", str(out / "data" / "train"), "--out", str(model), "--config", str(config),
+                 "--view", "truth"]) == 0
     assert json.loads(capsys.readouterr().out)["trajectories"] == {"train-map-1": 80, "train-random-1": 80}
     assert main(["evaluate", "--train", str(out / "data" / "train"), "--test", str(out / "data" / "test" / "test-1.csv"),
                  "--model", str(model), "--out", str(tmp_path / "eval"), "--config", str(config),
-                 "--baselines", "tree"]) == 0
+                 "--baselines", "tree", "--view", "truth"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "eval" / "table1.csv")))
     assert len(rows) == 3 and all(r["DL"] and r["tree"] and not r["ridge_rbf"] for r in rows)
     # the same model gives the same DL errors as in the experiment
