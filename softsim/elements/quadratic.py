@@ -36,8 +36,9 @@ V/4 each). Why it is enough:
 The exact integral of the stable neo-Hookean energy on a straight P2 element has degree 6 (J is
 cubic in F, F linear in X, and (J − α)² appears); ``quadrature_degree=6`` (or any degree, a
 Stroud conical-product rule with positive weights, :func:`quadrature_rule`) integrates it exactly,
-at 16× the points — the tests use it to check that the default rule's energy error at finite
-strain falls like h² relative to the element energy.
+at 16× the points. The tests check both: the degree-6 rule gives the exact energy of a quadratic
+field with ~10 % strain variations, and the default rule is within 1e-3 of it there; at the
+strains of the cantilever scene the two rules' tip deflections agree to 5e-6 (1.4e-5 at ν = 0.3).
 
 Mass
 ----
