@@ -1,0 +1,37 @@
+"""The PneuNet scene: six chambers inflated under pressure control bend the finger toward its
+strain-limiting layer; per-chamber volume control then reports the pressures it takes."""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(f"scene_{name}", SCENES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_pneunet_bends_toward_its_strain_limiting_layer_and_reports_pressures(tmp_path, capsys):
+    scene = load("pneunet")
+    summary = scene.run(tmp_path, steps=2)
+    table = np.loadtxt(tmp_path / "pneunet_tip.csv", delimiter=",", skiprows=1)
+    n = scene.CHAMBERS
+    assert table.shape == (4, 1 + 2 * n + 4)      # phase, pressures, volumes, tip, iterations; rest, 2 steps, volume control
+    assert np.array_equal(table[:, 0], [0, 1, 1, 2])
+    pressures, volumes, tip_z = table[:, 1:1 + n], table[:, 1 + n:1 + 2 * n], table[:, -2]
+    assert np.allclose(pressures[1], 10.0) and np.allclose(pressures[2], 20.0)
+    assert np.all(np.diff(volumes[:3], axis=0) > 0)                 # every chamber grows with pressure
+    assert tip_z[2] < tip_z[1] < tip_z[0] - 0.5                    # the tip curls down, toward the layer
+    held, released = pressures[3, :n // 2], pressures[3, n // 2:]
+    assert np.all(np.abs(held - 20.0) < 1.0) and np.all(released < 15.0)   # the multipliers: the pressures
+    assert np.allclose(volumes[3, :n // 2], volumes[2, :n // 2], rtol=1e-9)
+    assert summary["tip_deflection_mm"] > 5.0
+    for name in ("tip_trajectory.png", "pneunet.pvd"):
+        assert (tmp_path / name).stat().st_size > 0
+    printed = capsys.readouterr().out
+    assert "chamber_5   volume" in printed and "pressure kPa" in printed
