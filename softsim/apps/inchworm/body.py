@@ -231,7 +231,7 @@ def rear_box_mm(params: InchwormBodyParams | None = None, margin_mm: float = 0.5
 def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: int | None = 4000, *,
                        max_volume_mm3: float | None = None, min_dihedral: float | None = None,
                        radius_edge: float | None = None, cache: bool = True, symmetric: bool = True,
-                       shipped: bool = True):
+                       shipped: bool = True, order: int = 1):
     """Tetrahedral mesh of the inchworm body, in metres, with regions front/grid/rear.
 
     The meshes of the default body at the sizes the presets, scenes, tests and benchmarks use
@@ -262,6 +262,9 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
         ``False`` the mesh is generated (or taken from the cache) with the installed mesher, and a
         :class:`~softsim.apps.inchworm.shipped.ShippedMeshWarning` names the difference if it differs from
         the shipped one.
+    order : {1, 2}
+        Element order: 1 linear tets (default), 2 the quadratic (10-node) mesh of that linear mesh
+        (:func:`quadratic_inchworm_mesh`).
 
     Returns
     -------
@@ -279,6 +282,12 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
     from . import shipped as shipped_meshes
     from ...mesh.tetrahedralize import DEFAULT_MIN_DIHEDRAL_DEG, DEFAULT_RADIUS_EDGE
 
+    if order not in (1, 2):
+        raise ValueError(f"order must be 1 (linear tets) or 2 (quadratic tets), got {order!r}")
+    if order == 2:
+        return quadratic_inchworm_mesh(make_inchworm_mesh(
+            params, target_tets, max_volume_mm3=max_volume_mm3, min_dihedral=min_dihedral, radius_edge=radius_edge,
+            cache=cache, symmetric=symmetric, shipped=shipped))
     p = params or InchwormBodyParams()
     settings = shipped_meshes.inchworm_settings(target_tets, max_volume_mm3, min_dihedral, radius_edge, symmetric)
     entry = shipped_meshes.find_shipped(p, settings)
@@ -300,6 +309,26 @@ def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: in
             mesh_cache.store(key, mesh)
     if entry is not None:
         shipped_meshes.warn_if_differs(mesh, entry)
+    return mesh
+
+
+def quadratic_inchworm_mesh(linear):
+    """The quadratic (10-node) mesh of a linear inchworm mesh, with its provenance.
+
+    The body is polyhedral (boxes and a diamond lattice of flat struts), so every boundary
+    mid-edge node already lies on the body's surface: nothing is snapped (snapping the shipped
+    meshes to :func:`make_inchworm_surface` moves no node by more than 1e-11 mm). The mesh stays
+    mirror symmetric. ``mesh.provenance`` is the linear mesh's with ``element_order`` 2 and the
+    linear mesh's hash as ``linear_sha256``.
+    """
+    from ...mesh.quadratic import to_quadratic
+
+    mesh = to_quadratic(linear)
+    provenance = dict(getattr(linear, "provenance", None) or {})
+    provenance["linear_sha256"] = provenance.get("sha256")
+    provenance["element_order"] = 2
+    provenance["n_vertices"], provenance["n_tets"] = int(mesh.n_vertices), int(mesh.n_tets)
+    mesh.provenance = provenance
     return mesh
 
 

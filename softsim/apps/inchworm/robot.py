@@ -39,7 +39,7 @@ from ...constraints import FixedBox
 from ...errors import ActuationError, SolverDivergedError
 from ...material import Material
 from .body import (InchwormBodyParams, cable_path_mm, front_box_mm, make_inchworm_mesh,
-                                  rear_box_mm)
+                                  quadratic_inchworm_mesh, rear_box_mm)
 from ...scene import Scene
 from ...state import Control, SimState
 from ...units import MM, wrap_radians
@@ -94,6 +94,10 @@ class InchwormParams:
         cannot represent (the solves stall at 63-91 % of 25-30 mm pulls).
     gravity : bool
         Gravity along −z. Off by default: without floor contact it would make the free end hang.
+    element_order : {1, 2}
+        1: linear tets (default); 2: quadratic 10-node tets on the same mesh
+        (:func:`~softsim.apps.inchworm.body.quadratic_inchworm_mesh`), free of the linear
+        element's shear locking (``benchmarks/bench_convergence.py`` measures both).
     dt, phase_duration, rayleigh_mass, rayleigh_stiffness : float
         Dynamic mode only: time step and duration of each phase (s), Rayleigh damping.
     """
@@ -119,8 +123,11 @@ class InchwormParams:
     phase_duration: float = 0.3
     rayleigh_mass: float = 1.0
     rayleigh_stiffness: float = 0.01
+    element_order: int = 1
 
     def __post_init__(self):
+        if self.element_order not in (1, 2):
+            raise ValueError(f"element_order must be 1 (linear tets) or 2 (quadratic tets), got {self.element_order!r}")
         if self.mode not in ("quasi-static", "dynamic"):
             raise ValueError(f"mode must be 'quasi-static' or 'dynamic', got {self.mode!r}")
         if self.material_model == "corotational" and self.max_shortening_mm > COROTATIONAL_MAX_SHORTENING_MM:
@@ -159,7 +166,12 @@ class Inchworm:
 
     def __init__(self, params: InchwormParams = None, mesh=None, **overrides):
         self.params = p = (params or InchwormParams()).replace(**overrides) if overrides else (params or InchwormParams())
-        self.mesh = mesh if mesh is not None else make_inchworm_mesh(p.body, target_tets=p.target_tets)
+        self.mesh = mesh if mesh is not None else make_inchworm_mesh(p.body, target_tets=p.target_tets,
+                                                                     order=p.element_order)
+        if getattr(self.mesh, "order", 1) != p.element_order:
+            if p.element_order == 1:
+                raise ValueError("the mesh has quadratic (10-node) tets but element_order is 1; pass element_order=2")
+            self.mesh = quadratic_inchworm_mesh(self.mesh)
         end = Material(p.end_youngs_modulus, p.poisson_ratio, p.density, model=p.material_model)
         grid = Material(p.grid_youngs_modulus, p.poisson_ratio, p.density, model=p.material_model)
         self.body = SoftBody(self.mesh, {0: end, 1: grid, 2: end})
