@@ -56,6 +56,21 @@ TABLE = [
     ("run scene.py --out afile/sub",                                           2, "--out afile/sub: cannot be created"),
     ("run scene.py --steps -1 --out r",                                        2, "argument --steps: must be an integer from 0 to 10000000, got -1"),
     ("run missing.py --out r",                                                 2, "scene script 'missing.py' not found"),
+    # softsim control (issue 14, item 5): path, planner and model checks before anything runs
+    ("control --model missing.npz --path circle --out r",                      2, "--model missing.npz: no such file"),
+    ("control --model garbage.npz --path circle --out r",                      2, "--model garbage.npz: not a readable softsim model file"),
+    ("control --model garbage.npz --path nope.csv --out r",                    2, "--path nope.csv: neither circle nor line nor a points file"),
+    ("control --model garbage.npz --path afile --out r",                       2, "afile:1: header ['a file'"),
+    ("control --model garbage.npz --path circle --radius 0 --out r",           2, "argument --radius: must be a finite number > 0, got 0"),
+    ("control --model garbage.npz --path line --length nan --out r",           2, "argument --length: must be a finite number > 0, got nan"),
+    ("control --model garbage.npz --path circle --centre 1 --out r",           2, "--centre must be Y1,Y2 in mm"),
+    ("control --model garbage.npz --path circle --horizon 0 --out r",          2, "argument --horizon: must be an integer from 1 to 5, got 0"),
+    ("control --model garbage.npz --path circle --heading-weight -1 --out r",  2, "argument --heading-weight: must be a finite number >= 0"),
+    ("control --model garbage.npz --path circle --grid 1 --out r",             2, "--grid must be 0 (no grid) or at least 2"),
+    ("control --model garbage.npz --path circle --grid 0 --samples 0 --out r", 2, "leave the planner no candidate inputs"),
+    ("control --model garbage.npz --path circle --baselines nope --train data --out r", 2, "unknown baselines ['nope']"),
+    ("control --model garbage.npz --path circle --baselines gpr --out r",      2, "--baselines gpr needs --train"),
+    ("control --model garbage.npz --path circle --out afile",                  2, "--out afile: exists and is not a folder"),
 ]
 
 
