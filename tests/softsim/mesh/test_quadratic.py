@@ -154,3 +154,11 @@ def test_a_surface_in_the_wrong_units_is_refused(coarse_ball, tmp_path):
     assert to_quadratic(linear, path, surface_units="m").order == 2
     with pytest.raises(MeshError, match="trimesh.Trimesh"):
         to_quadratic(linear, 3.0)
+
+
+def test_the_docstring_example_runs_as_printed():
+    import doctest
+
+    import softsim.mesh.quadratic as module
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
