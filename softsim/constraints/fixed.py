@@ -18,7 +18,8 @@ class FixedRegion(Dirichlet):
         Vertex indices.
     box : (lo, hi), optional
         Select the vertices whose *rest* position lies in the axis-aligned box (inclusive,
-        SOFA's BoxROI semantics), in metres.
+        SOFA's BoxROI semantics), in metres: every node, a quadratic mesh's mid-edge nodes
+        included (fixing only the corners would leave the edges between them free to bulge).
     enabled : bool
         Whether the region starts fixed. On attach it fixes the vertices at their current
         positions.
