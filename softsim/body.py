@@ -87,11 +87,13 @@ class SoftBody:
         Element rest volumes in m³.
     """
 
-    def __init__(self, mesh: TetMesh, material, order: int | None = None,
-                 quadrature_degree: int = quadratic.DEFAULT_QUADRATURE_DEGREE):
+    def __init__(self, mesh: TetMesh, material, order: int | None = None, quadrature_degree: int | None = None):
         ensure_initialized()
         self.mesh = mesh
         self.order = _element_order(mesh, order)
+        if quadrature_degree is not None and self.order == 1:
+            raise ValueError("quadrature_degree applies to quadratic (order 2) elements; a linear tet has a "
+                             "constant F and is integrated exactly at one point")
         self.materials = _per_region(material, mesh.regions)
         models = {mat.model for mat in self.materials.values()}
         if len(models) != 1:
@@ -112,7 +114,8 @@ class SoftBody:
         fp = ti.f64 if settings()["precision"] == "float64" else ti.f32
         self.dtype = np.float64 if fp == ti.f64 else np.float32
         if self.order == 2:
-            self._init_quadratic(mesh, rho, fp, quadrature_degree)
+            self._init_quadratic(mesh, rho, fp, quadratic.DEFAULT_QUADRATURE_DEGREE if quadrature_degree is None
+                                 else quadrature_degree)
         else:
             self._init_linear(mesh, rho, fp)
         self.mu = ti.ndarray(fp, shape=m)
@@ -375,8 +378,9 @@ class SoftBody:
             raise InvertedElementError(f"{where}non-finite deformation in element {int(np.flatnonzero(bad)[0])}")
         if not self.allows_inversion and (J <= 0).any():
             e = int(np.argmin(J))
+            at = " at a quadrature point" if self.order == 2 else ""
             raise InvertedElementError(
-                f"{where}element {e} inverted (det F = {J[e]:.3g}) and the {self.model_name} model cannot "
+                f"{where}element {e} inverted{at} (det F = {J[e]:.3g}) and the {self.model_name} model cannot "
                 "handle inversion; use a model that supports inversion (stable_neo_hookean) or smaller "
                 "load steps")
 

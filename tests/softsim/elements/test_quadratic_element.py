@@ -266,6 +266,10 @@ def test_order_is_inferred_and_a_contradicting_order_is_refused(mesh):
         body_of(mesh, order=1)
     with pytest.raises(ValueError, match="order must be 1"):
         body_of(mesh, order=3)
+    with pytest.raises(ValueError, match="quadrature_degree applies to quadratic"):
+        body_of(linear, quadrature_degree=4)
+    with pytest.raises(ValueError, match="quadrature degree must be >= 1"):
+        body_of(mesh, quadrature_degree=0)
 
 
 def test_inversion_at_a_quadrature_point_is_refused_by_models_that_cannot_invert(mesh):
