@@ -26,8 +26,9 @@ positions, and its derivatives are exact:
   as a sparse per-face form: each triangle's 9×9 block couples its three points only, mapped to
   vertices through M (a moving centre couples the rim's vertices with each other, so a hole of
   R rim vertices adds a dense 3R × 3R block; closed cavities have none). No dense block of all
-  cavity dofs is ever formed: the pattern has O(faces) entries, and one evaluation costs
-  O(faces) (a NumPy gather and ``bincount``).
+  cavity dofs is ever formed: the pattern has O(faces) entries, and the exact Hessian, linear in
+  the positions, is one precomputed sparse matrix applied to them (O(faces) work); the
+  projected one (per-face 9×9 eigen-decompositions) is summed through the same sparse maps.
 
 Constructors: :meth:`CavitySurface.from_mesh` (a labelled surface of the mesh),
 :meth:`CavitySurface.from_faces` (boundary triangles by vertex indices),
@@ -48,6 +49,16 @@ MATCH_TOLERANCE = 1e-6
 # cyclic successor of each corner: (a, b, c) -> b, c, a
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
+
+
+def _cross(a, b):
+    """Row-wise cross product of (n, 3) arrays (np.cross's axis handling costs more than the
+    arithmetic for the few hundred rows of a cavity wall)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def _sign_of_pair(alpha, beta):
@@ -134,6 +145,8 @@ class CavitySurface:
         self._M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                 shape=(k + len(self.holes), k))
         self._q = offsets
+        self._MT = self._M.T.tocsr()
+        self._identity = len(self.holes) == 0            # no lids: the points are the vertices
         self.point_triangles = np.vstack([local[tris]] + fans)   # (F, 3) point indices
         self.n_points = k + len(self.holes)
         self.origin = rest[self.vertices].mean(axis=0)
@@ -221,13 +234,14 @@ class CavitySurface:
     # ------------------------------------------------------------------ values
     def points(self, x) -> np.ndarray:
         """Positions of the surface's points (its vertices, then the hole centres), (P, 3) m."""
-        return self._M @ np.asarray(x, float)[self.vertices] + self._q
+        xv = np.asarray(x, float)[self.vertices]
+        return xv if self._identity else self._M @ xv + self._q
 
     def volume(self, x) -> float:
         """Enclosed volume at positions ``x`` (n, 3), m³ (positive for a cavity)."""
         P = self.points(x) - self.origin
         a, b, c = (P[self.point_triangles[:, i]] for i in range(3))
-        return float(-np.einsum("ij,ij->", a, np.cross(b, c)) / 6.0)
+        return float(-np.einsum("ij,ij->", a, _cross(b, c)) / 6.0)
 
     def wall_area(self, x) -> float:
         """Area of the wall triangles (the lids excluded) at positions ``x``, m²."""
@@ -239,73 +253,89 @@ class CavitySurface:
         P = self.points(x) - self.origin
         t = self.point_triangles
         a, b, c = P[t[:, 0]], P[t[:, 1]], P[t[:, 2]]
-        g = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=1) * (-1.0 / 6.0)   # (F, 3 corners, 3)
+        g = np.stack([_cross(b, c), _cross(c, a), _cross(a, b)], axis=1) * (-1.0 / 6.0)   # (F, 3 corners, 3)
         gP = np.zeros((self.n_points, 3))
         for axis in range(3):
             gP[:, axis] = np.bincount(t.ravel(), g[:, :, axis].ravel(), minlength=self.n_points)
-        return self.dofs, (self._M.T @ gP).ravel()
+        return self.dofs, (gP if self._identity else self._MT @ gP).ravel()
 
     # ------------------------------------------------------------------ Hessian (sparse per-face form)
     def _build_hessian_table(self):
-        """Contributions of every face's 9×9 point block to the upper-triangle entries of the
-        vertex Hessian: for face f, corners (α, β), axes (i, j) and the vertices u, v that carry
-        the points (weights w_u, w_v of M), the entry (3u + i, 3v + j) gets w_u w_v H_f[α i, β j]."""
+        """The sparse linear maps from the faces' 9×9 point blocks to the upper-triangle entries of
+        the vertex Hessian, in two stages so that no hole's rim is expanded more than once:
+
+        1. ``_S1`` sums the blocks of all faces into 3×3 blocks per ordered pair of points
+           (p_a, p_b) — a hole's centre with itself is one pair, however many fan triangles;
+        2. ``_S2`` maps each point pair to the vertex pairs (u, v) that carry the points (weights
+           w_u w_v of M), keeping the entries with row ≤ column.
+
+        The exact Hessian is linear in the points, H_f[α i, β j] = −s(α, β) ε_ijk (P_γ − o)_k / 6
+        (s = +1 for (α, β) in cyclic order, −1 anticyclic; the minus because the triangles point
+        into the cavity; non-zero only for α ≠ β and i ≠ j; γ the third corner, k the third
+        axis), so it is one precomputed sparse matrix ``_L`` applied to the points."""
         M = self._M.tocsr()
+        NP, F = self.n_points, len(self.point_triangles)
         deg = np.diff(M.indptr)
-        F = len(self.point_triangles)
-        f, alpha, beta = (a.ravel() for a in np.meshgrid(np.arange(F), np.arange(3), np.arange(3), indexing="ij"))
-        pa, pb = self.point_triangles[f, alpha], self.point_triangles[f, beta]
-        n = deg[pa] * deg[pb]
-        item = np.repeat(np.arange(len(f)), n)
+        # (α, i, β, j) in the row-major order of a face's 9×9 block
+        al, i, be, j = (a.ravel() for a in np.meshgrid(np.arange(3), np.arange(3), np.arange(3), np.arange(3),
+                                                        indexing="ij"))
+        # stage 1: face entries (f, α, i, β, j) -> point-pair entries (pair, i, j)
+        pa = self.point_triangles[:, al]                               # (F, 81)
+        pb = self.point_triangles[:, be]
+        pair_keys, pair = np.unique((pa * NP + pb).ravel(), return_inverse=True)
+        n_pairs = len(pair_keys)
+        rows1 = pair.ravel() * 9 + np.tile(i * 3 + j, F)
+        self._S1 = sp.csr_matrix((np.ones(F * 81), (rows1, np.arange(F * 81))), shape=(n_pairs * 9, F * 81))
+        # stage 2: point pairs -> vertex pairs (the supports of the two points), upper triangle
+        qa, qb = pair_keys // NP, pair_keys % NP
+        n = deg[qa] * deg[qb]
+        item = np.repeat(np.arange(n_pairs), n)
         k = np.arange(len(item)) - np.repeat(np.cumsum(n) - n, n)
-        nb = deg[pb][item]
-        ia = M.indptr[pa[item]] + k // nb
-        ib = M.indptr[pb[item]] + k % nb
-        u, v, w = M.indices[ia], M.indices[ib], M.data[ia] * M.data[ib]
-        # the 9 axis pairs of each block
+        nb = deg[qb][item]
+        ia = M.indptr[qa[item]] + k // nb
+        ib = M.indptr[qb[item]] + k % nb
+        u, v, w = self.vertices[M.indices[ia]], self.vertices[M.indices[ib]], M.data[ia] * M.data[ib]
         i_ax, j_ax = np.repeat(np.arange(3), 3), np.tile(np.arange(3), 3)
-        rows = (3 * self.vertices[u][:, None] + i_ax).ravel()
-        cols = (3 * self.vertices[v][:, None] + j_ax).ravel()
-        src = ((f[item] * 9 + alpha[item] * 3)[:, None] * 9 + (beta[item] * 3)[:, None]
-               + (i_ax * 9 + j_ax)[None, :]).ravel()                 # index into H_f as (F, 9, 9)
+        rows = (3 * u[:, None] + i_ax).ravel()
+        cols = (3 * v[:, None] + j_ax).ravel()
+        src = (item[:, None] * 9 + i_ax * 3 + j_ax).ravel()
         weight = np.repeat(w, 9)
         keep = rows <= cols
         rows, cols, src, weight = rows[keep], cols[keep], src[keep], weight[keep]
         n_dofs = 3 * self.n_mesh_vertices
-        keys = rows * n_dofs + cols
-        unique, entry = np.unique(keys, return_inverse=True)
+        unique, entry = np.unique(rows * n_dofs + cols, return_inverse=True)
         self.pattern_rows, self.pattern_cols = unique // n_dofs, unique % n_dofs
-        self._entry, self._src, self._weight = entry.ravel(), src, weight
-        # the exact block is linear in the points: H_f[α i, β j] = −s(α, β) ε_ijk (P_γ − o)_k / 6
-        # (s = +1 for (α, β) in cyclic order, −1 anticyclic; the minus because the triangles point
-        # into the cavity), non-zero only for α ≠ β and i ≠ j; γ the third corner, k the third axis
-        al, i, be, j = (a.ravel() for a in np.meshgrid(np.arange(3), np.arange(3), np.arange(3), np.arange(3),
-                                                        indexing="ij"))
+        self._S2 = sp.csr_matrix((weight, (entry.ravel(), src)), shape=(len(unique), n_pairs * 9))
+        # the exact block as a linear map of the points: face entry l of face f reads (P_γ − o)_k
         eps = np.zeros((3, 3, 3))
         eps[0, 1, 2] = eps[1, 2, 0] = eps[2, 0, 1] = 1.0
         eps[0, 2, 1] = eps[2, 1, 0] = eps[1, 0, 2] = -1.0
         k_axis = (3 - i - j) % 3
-        nonzero = (al != be) & (i != j)
-        self._gamma = np.where(nonzero, (3 - al - be) % 3, 0)          # (81,) in (α, i, β, j) order
-        self._kax = np.where(nonzero, k_axis, 0)
-        self._factor = np.where(nonzero, -_sign_of_pair(al, be) * eps[i, j, k_axis] / 6.0, 0.0)
+        nonzero = np.flatnonzero((al != be) & (i != j))
+        gamma = (3 - al - be)[nonzero] % 3
+        factor = -_sign_of_pair(al, be)[nonzero] * eps[i, j, k_axis][nonzero] / 6.0
+        G = sp.csr_matrix((np.tile(factor, F),
+                           ((np.arange(F)[:, None] * 81 + nonzero).ravel(),
+                            (3 * self.point_triangles[:, gamma] + k_axis[nonzero]).ravel())),
+                          shape=(F * 81, 3 * NP))
+        self._G = G
+        self._L = (self._S2 @ (self._S1 @ G)).tocsr()
 
     def face_hessians(self, x) -> np.ndarray:
         """The exact ∂²V/∂P² of every face (its own contribution) as (F, 9, 9) blocks, m, in the
         order (corner, axis) of its points."""
-        P = self.points(x) - self.origin
-        corner_points = self.point_triangles[:, self._gamma]              # (F, 81)
-        return (P[corner_points, self._kax[None, :]] * self._factor[None, :]).reshape(-1, 9, 9)
+        return (self._G @ (self.points(x) - self.origin).ravel()).reshape(-1, 9, 9)
 
     def hessian_values(self, x, scale=1.0, project=False) -> np.ndarray:
         """Values of ``scale`` × ∂²V/∂x² (m × scale) on the entries (:attr:`pattern_rows`,
         :attr:`pattern_cols`). ``project``: every face's 9×9 block is first projected to the
         nearest positive semi-definite block (so the sum is PSD)."""
+        if not project:
+            return float(scale) * (self._L @ (self.points(x) - self.origin).ravel())
         H = self.face_hessians(x) * float(scale)
-        if project:
-            lam, Q = np.linalg.eigh(H)
-            H = np.einsum("fij,fj,fkj->fik", Q, np.maximum(lam, 0.0), Q)
-        return np.bincount(self._entry, self._weight * H.reshape(-1)[self._src], minlength=len(self.pattern_rows))
+        lam, Q = np.linalg.eigh(H)
+        H = (Q * np.maximum(lam, 0.0)[:, None, :]) @ np.swapaxes(Q, 1, 2)
+        return self._S2 @ (self._S1 @ H.reshape(-1))
 
     def hessian_matrix(self, x, scale=1.0, project=False) -> sp.csr_matrix:
         """The symmetric sparse matrix ``scale`` × ∂²V/∂x² over all the mesh's dofs (tests, diagnostics)."""
