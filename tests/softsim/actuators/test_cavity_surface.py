@@ -237,3 +237,37 @@ def test_bad_surfaces_are_refused_with_the_reason():
         CavitySurface.from_box(pocket, plo, phi, hole_centres=["rim_mean", "rim_mean"])
     with pytest.raises(MeshError, match="finite"):
         CavitySurface.from_box(pocket, plo, phi, hole_centres=(np.nan, 0.0, 0.0))
+
+
+def test_a_large_hole_is_expanded_once_its_rim_block_is_the_only_dense_part():
+    """A hemisphere wall with a 160-node rim closed by a moving centre: the rim's vertices are
+    coupled with each other (one (3R)² block), the rest stays per face — the fan's 160 triangles
+    do not each expand the rim again (that would be R³ entries)."""
+    from scipy.spatial import ConvexHull
+    R = 160
+    theta = 2 * np.pi * np.arange(R) / R
+    rim = np.column_stack([np.cos(theta), np.sin(theta), np.zeros(R)])
+    k = np.arange(600) + 0.5
+    z = k / 600 * 0.98
+    phi = np.pi * (1 + 5 ** 0.5) * k
+    cap = np.column_stack([np.sqrt(1 - z ** 2) * np.cos(phi), np.sqrt(1 - z ** 2) * np.sin(phi), z])
+    points = 0.01 * np.vstack([rim, cap, [[0.0, 0.0, -1.0]]])                # a pole below closes the hull
+    hull = ConvexHull(points).simplices
+    tris = hull[~np.any(hull == len(points) - 1, axis=1)]                    # drop the pole's fan: open
+    tris = tris[np.all(points[tris, 2] >= 0, axis=1)]
+    centres = points[tris].mean(axis=1)
+    outward = np.einsum("ij,ij->i", np.cross(points[tris[:, 1]] - points[tris[:, 0]], points[tris[:, 2]] - points[tris[:, 0]]),
+                        centres) > 0
+    tris[outward] = tris[outward][:, ::-1]
+    surface = CavitySurface(points, tris)
+    assert len(surface.holes) == 1 and len(surface.holes[0]) == R
+    assert surface.rest_volume == pytest.approx(2 / 3 * np.pi * 1e-6, rel=0.01)
+    nnz = len(surface.pattern_rows)
+    assert nnz <= 0.5 * (3 * R) ** 2 + 1.5 * R + 0.5 * 81 * len(tris)
+    x = points * 1.01
+    H = surface.hessian_matrix(x).toarray()
+    g = lambda y: dense(y.size, *surface.gradient(y))
+    e = np.zeros(x.size)
+    e[3 * surface.holes[0][0]] = 1e-7                                         # one column through the rim
+    column = (g(x + e.reshape(x.shape)) - g(x - e.reshape(x.shape))) / 2e-7
+    assert np.abs(column - H[:, 3 * surface.holes[0][0]]).max() <= RTOL * np.abs(H).max()
