@@ -75,6 +75,7 @@ class FloorInchworm(Inchworm):
     """
 
     def __init__(self, params: InchwormParams = None, floor: FloorParams = None, mesh=None, **overrides):
+        overrides.setdefault("hessian", "auto")   # exact Newton; "shift" stalls the friction-mode pulls (1e-5)
         params = (params or InchwormParams()).replace(gravity=True, warm_start=False, **overrides)
         self.floor_params = f = floor or FloorParams()
         self._ready = False
