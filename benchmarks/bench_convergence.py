@@ -1,0 +1,259 @@
+"""Mesh convergence against cost: the cantilever and the inchworm gait, linear vs quadratic tets.
+
+Two studies, each printing a Pareto table (error, cost, DOFs; the configurations no other beats on
+both error and cost are marked ``*``):
+
+* **cantilever** (the scene's beam, ``scenes/cantilever.py``): tip deflection against Timoshenko and
+  against the Richardson extrapolation of the finest quadratic meshes, linear and quadratic tets on
+  the same box meshes, with the fitted rates (:mod:`bench_cantilever_convergence` does the solves).
+* **gait**: the inchworm's five regression inputs (``tests/regression/references.json``:
+  (l1, l2) = (10, 10), (30, 30), (25, 5), (5, 25), (18, 27) mm), one gait step each from rest, on
+  the shipped meshes (target 600, 2,000, 3,000, 4,000, 6,000, 20,000 tets) with linear tets and
+  on the quadratic (10-node) versions of the coarse ones (``softsim.mesh.to_quadratic``; the body
+  is polyhedral, so no node moves when snapped to its surface). Errors are against the finest
+  mesh run (quadratic, tolerance 1e-9, the mesh-converged reference): Δy = |(Δy1, Δy2) − ref| over
+  the reference step length |(Δy1, Δy2)_ref| (%), Δθ in degrees, the two cable tensions after the
+  pull (%, relative); the worst of the five inputs is shown. Cost: the median wall time of a gait
+  step over random inputs (l1, l2 uniform in [0, 30] mm) with the robot's default warm start, the
+  configurations stepped in turn with the same inputs (interleaved, so a load change hits all
+  alike), and the ratio to today's default (linear, shipped 3,000-target mesh).
+
+The issue's targets: every gait output within 2 % (Δy relative to the step length) and Δθ within
+0.5° of the converged reference, the tensions within 5 %, a step no slower than today's default
+(50 ms on the reference machine, which runs the gait 2.5-3× faster than this 2-core one). The
+script ends with the cheapest configuration that meets them.
+
+    python benchmarks/bench_convergence.py [--smoke | --quick] [--json PATH] [--part cantilever|gait|all]
+                                           [--steps N] [--reference TARGET]
+
+``--smoke``: two coarse cantilever meshes per order; the gait on the coarsest linear and quadratic
+meshes for a 3 mm pull, against the linear default, no warm start (seconds; the numbers mean
+little). ``--quick``: four cantilever meshes per order; the gait on linear 3,000 / 6,000 and quadratic
+600 against quadratic 3,000, 3 timed steps, warm-started from a 3 × 3 library
+(built once per mesh, then cached; the default robot's is 7 × 7). Full: every shipped size
+linear, quadratic 600 / 2,000 / 3,000 / 4,000, reference quadratic 6,000 (``--reference 20000`` for
+the finest), 20 timed steps with the robot's 7 × 7 library. The quick and full runs take long on
+quadratic meshes (each library is built once, by continuation, and cached on disk).
+"""
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import add_mode_arguments, mode_of, write_json  # noqa: E402
+
+#: The regression inputs of tests/regression/references.json, (l1, l2) in mm.
+INPUTS_MM = [(10, 10), (30, 30), (25, 5), (5, 25), (18, 27)]
+#: The issue's targets: Δy (% of the step length), Δθ (deg), tension (%), cost (× today's default).
+TARGETS = {"dy_percent": 2.0, "dtheta_deg": 0.5, "tension_percent": 5.0, "cost_ratio": 1.0}
+#: Today's default robot: linear tets on the shipped 3,000-target mesh.
+DEFAULT = (1, 3000)
+
+#: (element order, shipped target tets) of each mode's gait configurations, and its reference.
+#: ``library``: the warm-start library's grid of the compared robots (None: no warm start; 7 is the
+#: robot's default); ``max_mm``: the range of the timed steps' random inputs.
+GAIT = {"smoke": {"configs": [(1, 600), (2, 600)], "reference": (1, 3000), "inputs": [(3, 3)], "library": None,
+                  "max_mm": 3.0},
+        "quick": {"configs": [(1, 3000), (1, 6000), (2, 600)], "reference": (2, 3000),
+                  "inputs": INPUTS_MM, "library": 3, "max_mm": 30.0},
+        "full": {"configs": [(1, 600), (1, 2000), (1, 3000), (1, 4000), (1, 6000), (1, 20000),
+                             (2, 600), (2, 2000), (2, 3000), (2, 4000)], "reference": (2, 6000), "inputs": INPUTS_MM,
+                 "library": 7, "max_mm": 30.0}}
+CANTILEVER = {"smoke": [(10, 1, 1), (20, 2, 2)], "quick": [(10, 1, 1), (20, 2, 2), (30, 3, 3), (40, 4, 4)],
+              "full": [(10, 1, 1), (20, 2, 2), (30, 3, 3), (40, 4, 4), (60, 6, 6), (80, 8, 8)]}
+
+
+def label(order, target):
+    return f"{'linear' if order == 1 else 'quadratic'} {target}"
+
+
+def pareto(rows, error_key, cost_key):
+    """Mark ``row["pareto"]``: no other row has both a smaller-or-equal error and cost (one strictly)."""
+    for r in rows:
+        r["pareto"] = not any(o is not r and o[error_key] <= r[error_key] and o[cost_key] <= r[cost_key]
+                              and (o[error_key] < r[error_key] or o[cost_key] < r[cost_key]) for o in rows)
+    return rows
+
+
+# ------------------------------------------------------------------ cantilever
+def cantilever_study(mode):
+    from bench_cantilever_convergence import cantilever_tip, convergence_rows
+
+    for order in (1, 2):  # compile both elements' kernels first: the timings are of solves
+        cantilever_tip((2, 1, 1), order)
+    rows, summary = convergence_rows(CANTILEVER[mode])
+    for r in rows:
+        r["abs_error_percent"] = 100 * abs(r["error_vs_reference"])
+        r["solve_ms"] = 1e3 * r["solve_s"]
+    pareto(rows, "abs_error_percent", "solve_ms")
+    print(f"cantilever (scenes/cantilever.py, nu = {rows[0]['poisson_ratio']:g}): tip deflection vs DOFs")
+    print(f"{'':1s} {'elements':>9s} {'cells':>8s} {'dofs':>7s} {'vs Timoshenko':>14s} {'vs 3-D ref':>11s} "
+          f"{'build+solve ms':>15s}")
+    for r in sorted(rows, key=lambda r: r["solve_ms"]):
+        print(f"{'*' if r['pareto'] else ' '} {'linear' if r['order'] == 1 else 'quadratic':>9s} {r['cells']:>8s} "
+              f"{r['dofs']:>7d} {100 * r['error_vs_timoshenko']:>+13.3f}% {100 * r['error_vs_reference']:>+10.3f}% "
+              f"{r['solve_ms']:>15.0f}")
+    print(f"3-D reference (Richardson, quadratic, p = {summary['reference_order_p']:.2f}) = Timoshenko "
+          f"{100 * summary['reference_vs_timoshenko']:+.3f}%; fitted rates in h: "
+          + ", ".join(f"{'linear' if o == 1 else 'quadratic'} {summary[f'rate_h_order{o}']:.2f}" for o in (1, 2)))
+    return rows, summary
+
+
+# ------------------------------------------------------------------ gait
+def make_robot(order, target, **overrides):
+    from softsim.apps.inchworm import Inchworm, InchwormParams
+    return Inchworm(InchwormParams(target_tets=target, element_order=order, **overrides))
+
+
+def gait_outputs(robot, inputs_mm):
+    """(Δy1 mm, Δy2 mm, Δθ deg, T_left N, T_right N) of one step from rest for each input, (k, 5)."""
+    from softsim.units import MM
+    out = []
+    for l1, l2 in inputs_mm:
+        robot.reset()
+        s0 = robot.state()
+        r = robot.step(l1 * MM, l2 * MM)
+        s1 = r.state
+        out.append([(s1[0] - s0[0]) / MM, (s1[1] - s0[1]) / MM, np.degrees(s1[2] - s0[2]), *r.info["tensions"]])
+    return np.array(out)
+
+
+def gait_errors(values, reference):
+    """Worst-input errors of ``values`` against ``reference`` (both (k, 5), see :func:`gait_outputs`)."""
+    step = np.linalg.norm(reference[:, :2], axis=1)
+    dy = np.linalg.norm(values[:, :2] - reference[:, :2], axis=1) / step
+    dtheta = np.abs(values[:, 2] - reference[:, 2])
+    t_ref = reference[:, 3:]
+    carrying = t_ref > 1e-3 * t_ref.max()  # a slack cable has no relative error
+    tension = np.abs(values[:, 3:] - t_ref)[carrying] / t_ref[carrying]
+    return {"dy_percent": 100 * float(dy.max()), "dtheta_deg": float(dtheta.max()),
+            "tension_percent": 100 * float(tension.max())}
+
+
+def timed_steps(robots, steps, max_mm=30.0, seed=0):
+    """Median wall time (ms) of a gait step per robot, all robots stepped in turn with the same
+    random inputs in [0, max_mm] mm (interleaved), each robot's first step (library, kernels) not timed."""
+    from softsim.units import MM
+    rng = np.random.default_rng(seed)
+    inputs = rng.uniform(0, max_mm * MM, (steps + 1, 2))
+    times = {k: [] for k in robots}
+    for i, (l1, l2) in enumerate(inputs):
+        for k, robot in robots.items():
+            r = robot.step(l1, l2)
+            if i:
+                times[k].append(r.info["time"])
+    return {k: 1e3 * float(np.median(v)) for k, v in times.items()}
+
+
+def gait_study(mode, steps, reference_target=None):
+    spec = GAIT[mode]
+    inputs = spec["inputs"]
+    warm = {"warm_start": False} if spec["library"] is None else {"warm_start": True, "warm_start_grid": spec["library"]}
+    ref_key = spec["reference"] if reference_target is None else (2, int(reference_target))
+    t0 = time.perf_counter()
+    # the reference: a 2 x 2 library (its releases start from the rest shape, which is the warm start
+    # that matters; a cold release takes 70-100 Newton iterations)
+    ref_robot = make_robot(*ref_key, tolerance=1e-9, warm_start=spec["library"] is not None, warm_start_grid=2)
+    reference = gait_outputs(ref_robot, inputs)
+    ref_info = {"configuration": label(*ref_key), "order": ref_key[0], "target_tets": ref_key[1],
+                "tets": ref_robot.mesh.n_tets, "dofs": ref_robot.body.n_dofs, "wall_s": time.perf_counter() - t0,
+                "outputs": reference.tolist()}
+    print(f"reference {ref_info['configuration']}: {ref_info['tets']} tets, {ref_info['dofs']} dofs, "
+          f"{ref_info['wall_s']:.0f} s; (dy1 mm, dy2 mm, dth deg, T_left N, T_right N) per input:", flush=True)
+    for (l1, l2), v in zip(inputs, reference):
+        print(f"  {l1:>4.0f},{l2:>3.0f} mm: " + " ".join(f"{x:10.5f}" for x in v), flush=True)
+    del ref_robot
+    robots, rows = {}, []
+    for key in spec["configs"]:
+        t0 = time.perf_counter()
+        robot = make_robot(*key, **warm)
+        values = gait_outputs(robot, inputs)  # (warm start: builds or loads the library first)
+        startup = time.perf_counter() - t0
+        robots[key] = robot
+        rows.append({"configuration": label(*key), "order": key[0], "target_tets": key[1], "tets": robot.mesh.n_tets,
+                     "nodes": robot.mesh.n_vertices, "dofs": robot.body.n_dofs, "library": spec["library"],
+                     "outputs": values.tolist(), "setup_and_accuracy_s": startup, **gait_errors(values, reference)})
+        e = rows[-1]
+        print(f"{e['configuration']}: {e['tets']} tets, {e['dofs']} dofs, setup + accuracy {startup:.0f} s: dy "
+              f"{e['dy_percent']:.2f} % of the step, dth {e['dtheta_deg']:.3f} deg, tensions {e['tension_percent']:.2f} %; "
+              "outputs " + "; ".join(" ".join(f"{x:.4f}" for x in v) for v in values), flush=True)
+    baseline = DEFAULT if DEFAULT in robots else None
+    if baseline is None:  # the smoke run times today's default too, for the ratio
+        robots[DEFAULT] = make_robot(*DEFAULT, **warm)
+    medians = timed_steps(robots, steps, spec["max_mm"])
+    for r in rows:
+        key = (r["order"], r["target_tets"])
+        r["step_ms"] = medians[key]
+        r["cost_ratio"] = medians[key] / medians[DEFAULT]
+        r["worst_target_fraction"] = max(r[k] / TARGETS[k] for k in ("dy_percent", "dtheta_deg", "tension_percent"))
+        r["meets_accuracy"] = r["worst_target_fraction"] <= 1.0
+        r["meets_all"] = r["meets_accuracy"] and r["cost_ratio"] <= TARGETS["cost_ratio"]
+    pareto(rows, "worst_target_fraction", "step_ms")
+    return rows, ref_info, medians[DEFAULT]
+
+
+def print_gait(rows, ref_info, default_ms, steps, library):
+    print(f"\ninchworm gait, {len(rows[0]['outputs'])} regression input(s), reference {ref_info['configuration']} "
+          f"({ref_info['tets']} tets, {ref_info['dofs']} dofs, tolerance 1e-9); {steps} timed steps per configuration "
+          f"({f'warm start, {library}x{library} library' if library else 'cold: no warm start'}), "
+          f"{platform.processor() or platform.machine()}, "
+          f"load average {os.getloadavg()[0]:.1f}")
+    print(f"{'':1s} {'configuration':>16s} {'tets':>6s} {'dofs':>6s} {'dy err %':>9s} {'dth err deg':>11s} "
+          f"{'T err %':>8s} {'ms/step':>8s} {'x default':>9s} {'targets':>8s}")
+    for r in sorted(rows, key=lambda r: r["step_ms"]):
+        verdict = "all" if r["meets_all"] else "accuracy" if r["meets_accuracy"] else "no"
+        print(f"{'*' if r['pareto'] else ' '} {r['configuration']:>16s} {r['tets']:>6d} {r['dofs']:>6d} "
+              f"{r['dy_percent']:>9.2f} {r['dtheta_deg']:>11.3f} {r['tension_percent']:>8.2f} {r['step_ms']:>8.1f} "
+              f"{r['cost_ratio']:>9.2f} {verdict:>8s}")
+    print(f"today's default ({label(*DEFAULT)}): {default_ms:.1f} ms per step in this run; targets: dy <= "
+          f"{TARGETS['dy_percent']} % of the step, dtheta <= {TARGETS['dtheta_deg']} deg, tensions <= "
+          f"{TARGETS['tension_percent']} %, cost <= {TARGETS['cost_ratio']:g} x the default")
+    ok = [r for r in rows if r["meets_all"]]
+    if ok:
+        best = min(ok, key=lambda r: r["step_ms"])
+        print(f"recommended default: {best['configuration']} ({best['step_ms']:.1f} ms per step, "
+              f"{best['cost_ratio']:.2f} x today's; worst error {best['worst_target_fraction']:.2f} of its target)")
+    else:
+        accurate = [r for r in rows if r["meets_accuracy"]]
+        best = min(accurate, key=lambda r: r["step_ms"]) if accurate else min(rows, key=lambda r: r["worst_target_fraction"])
+        print(f"no configuration meets every target; closest: {best['configuration']} (worst error "
+              f"{best['worst_target_fraction']:.2f} of its target, {best['cost_ratio']:.2f} x today's cost)")
+    return best
+
+
+def main(argv=None):
+    ap = add_mode_arguments(argparse.ArgumentParser(description=__doc__.split("\n\n")[0]),
+                            quick_help="4 cantilever meshes per order, 5 gait configurations, cold steps",
+                            smoke_help="2 cantilever meshes per order, the coarsest gait meshes, one input")
+    ap.add_argument("--part", choices=("cantilever", "gait", "all"), default="all", help="which study to run")
+    ap.add_argument("--steps", type=int, default=None, help="timed gait steps per configuration "
+                                                            "(default: smoke 1, quick 3, full 20)")
+    ap.add_argument("--reference", type=int, default=None, metavar="TARGET",
+                    help="shipped target size of the quadratic reference mesh (default: quick 4000, full 6000)")
+    args = ap.parse_args(argv)
+    mode = mode_of(args)
+    steps = args.steps or {"smoke": 1, "quick": 3, "full": 20}[mode]
+    if steps < 1:
+        ap.error(f"--steps must be at least 1, got {steps}")
+    payload = {"steps": steps, "targets": TARGETS, "inputs_mm": GAIT[mode]["inputs"]}
+    rows = []
+    if args.part in ("cantilever", "all"):
+        cantilever_rows, summary = cantilever_study(mode)
+        payload["cantilever"] = {"rows": cantilever_rows, **summary}
+        rows += [{"study": "cantilever", **r} for r in cantilever_rows]
+    if args.part in ("gait", "all"):
+        gait_rows, ref_info, default_ms = gait_study(mode, steps, args.reference)
+        best = print_gait(gait_rows, ref_info, default_ms, steps, GAIT[mode]["library"])
+        payload["gait"] = {"rows": gait_rows, "reference": ref_info, "default_step_ms": default_ms,
+                           "recommended": best["configuration"], "load_average": os.getloadavg()[0]}
+        rows += [{"study": "gait", **r} for r in gait_rows]
+    write_json(args.json, "bench_convergence", mode, rows, **payload)
+
+
+if __name__ == "__main__":
+    main()
