@@ -17,6 +17,8 @@ REGISTRIES = {
     frozenset({"inchworm", "fake"}): ("softsim/apps/experiment/robots.py",),
     frozenset({"random", "map_tracking"}): ("learning/policy.py",),
     frozenset({"error", "truncate"}): ("softsim/apps/experiment/config.py",),
+    # linear solvers (issue 15: stale-factor reuse, stale-preconditioned CG, AMG-preconditioned CG)
+    frozenset({"pardiso", "splu", "cg", "stale", "pardiso_pcg", "amg"}): ("softsim/solver/linear/registry.py",),
 }
 
 

@@ -125,6 +125,35 @@ class Newton:
         name keep working)."""
         raise NotImplementedError("Newton._add_blocks was replaced by Newton.problem.assemble")
 
+    # ------------------------------------------------------------------ one iteration
+    def _stale_factorization(self, p):
+        """A stored factorisation of an earlier iteration or step, where the linear solver keeps
+        them (:class:`~softsim.solver.linear.reuse.StaleFactorSolver`) and its rule allows reuse;
+        never when a term has a dynamic pattern (contact). None: assemble and factorise."""
+        if not getattr(self.linear, "reuses_factorizations", False):
+            return None
+        if any(t.dynamic for t in p.terms):
+            self.linear.invalidate("pattern")
+            return None
+        return self.linear.stale(p.pattern.id)
+
+    def _factorize(self, p, x, T, active, it, result, where):
+        """Assemble K at x and factorise it (regularised as needed)."""
+        result.factorizations += 1
+        return self.regularization.factorize(p, self.linear, x, T, active, it, result, where)
+
+    def _iterate(self, fact, u, x, T, energy, g, vals, jacs, active, rel, cviol, it, where, history):
+        """The KKT step with ``fact`` and its line search: (accepted trial point, new active set,
+        the full step dx)."""
+        p = self.problem
+        dx, T_new, active = p.kkt_step(fact, g, vals, jacs, active)
+        dT = T_new - T
+        if not (np.all(np.isfinite(dx)) and np.all(np.isfinite(dT))):
+            raise SolverDivergedError(f"{where}linear solve produced non-finite values at Newton iteration "
+                                      f"{it}", history)
+        return self.line_search.search(p, u, x, T, dT, dx, T_new, energy, g, vals, active, rel, cviol, it,
+                                       where, history), active, dx
+
     # ------------------------------------------------------------------ solve
     def minimize(self, where: str = "") -> SolveResult:
         t0 = time.perf_counter()
@@ -142,20 +171,35 @@ class Newton:
             r, rel, cviol = p.residual(g, vals, jacs, T, active, f_int, f_ext)
             history.append(max(rel, cviol))
             ctol = max(self.tolerance, 64 * np.finfo(float).eps)
+            previous_step = None   # ‖dx‖ of the previous iteration of this solve
             for it in range(self.max_iterations + 1):
                 if rel <= max(self.tolerance, p.roundoff_rel) and cviol <= ctol:
                     result.converged = True
                     break
                 if it == self.max_iterations:
                     break
-                fact = self.regularization.factorize(p, self.linear, x, T, active, it, result, where)
-                dx, T_new, active = p.kkt_step(fact, g, vals, jacs, active)
-                dT = T_new - T
-                if not (np.all(np.isfinite(dx)) and np.all(np.isfinite(dT))):
-                    raise SolverDivergedError(f"{where}linear solve produced non-finite values at Newton iteration "
-                                              f"{it}", history)
-                s = self.line_search.search(p, u, x, T, dT, dx, T_new, energy, g, vals, active, rel, cviol, it,
-                                            where, history)
+                stale = self._stale_factorization(p)
+                try:
+                    s, active_new, dx = self._iterate(stale or self._factorize(p, x, T, active, it, result, where),
+                                                      u, x, T, energy, g, vals, jacs, active, rel, cviol, it,
+                                                      where, history)
+                    if stale is not None:
+                        result.reused_factorizations += 1
+                except SolverDivergedError:
+                    if stale is None:
+                        raise
+                    # a stale matrix is never why a solve fails: refactorise and redo the iteration
+                    self.linear.invalidate("line search")
+                    s, active_new, dx = self._iterate(self._factorize(p, x, T, active, it, result, where),
+                                                      u, x, T, energy, g, vals, jacs, active, rel, cviol, it,
+                                                      where, history)
+                    stale = None
+                step_norm = float(np.linalg.norm(dx))
+                if stale is not None:   # the contraction ‖dx_k‖/‖dx_(k-1)‖ of a stale iteration
+                    self.linear.observe(step_norm, previous_step,
+                                        converged=s.rel <= max(self.tolerance, p.roundoff_rel) and s.cviol <= ctol)
+                previous_step = step_norm
+                active = active_new
                 u, x, T, energy, g = s.u, s.x, s.T, s.energy, s.g
                 vals, jacs, r, rel, cviol = s.vals, s.jacs, s.r, s.rel, s.cviol
                 if p.activate_violated(vals, active):  # slack constraints that became violated

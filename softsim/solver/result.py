@@ -21,6 +21,11 @@ class SolveResult:
         Number of load increments used (1 when the full load converged at once).
     projected_iterations : int
         Iterations whose Hessian was indefinite and was projected to SPD per element.
+    factorizations : int
+        Iterations that assembled and factorised a matrix.
+    reused_factorizations : int
+        Iterations that took their step with a stored factorisation of an earlier iteration or
+        step (``linear_solver="stale"``, :mod:`softsim.solver.linear.reuse`).
     multipliers : dict
         Lagrange multiplier of each constraint by name (e.g. cable tension in N).
     """
@@ -32,6 +37,8 @@ class SolveResult:
     time: float = 0.0
     load_steps: int = 1
     projected_iterations: int = 0
+    factorizations: int = 0
+    reused_factorizations: int = 0
     multipliers: dict = field(default_factory=dict)
 
     @property

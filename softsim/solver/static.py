@@ -82,6 +82,8 @@ class StaticSolver:
                 continue
             total.iterations += r.iterations
             total.projected_iterations += r.projected_iterations
+            total.factorizations += r.factorizations
+            total.reused_factorizations += r.reused_factorizations
             total.residual_history += r.residual_history
             total.load_steps += 1
             total.energy, total.multipliers, total.converged = r.energy, r.multipliers, True

@@ -3,17 +3,24 @@
 - :mod:`.pardiso` -- :class:`PardisoSolver` (default where MKL is available): Intel MKL PARDISO,
   symbolic analysis reused per sparsity pattern, Cholesky that doubles as the indefiniteness test;
 - :mod:`.splu` -- :class:`ScipySolver`: SciPy's SuperLU (fallback);
-- :mod:`.cg` -- :class:`CGSolver`: block-Jacobi preconditioned CG in Taichi kernels.
+- :mod:`.cg` -- :class:`CGSolver`: block-Jacobi preconditioned CG in Taichi kernels;
+- :mod:`.reuse` -- factorisations reused across Newton iterations and time steps:
+  :class:`StaleFactorSolver` (a stale-Hessian Newton) and :class:`StalePreconditionedCG` (CG
+  preconditioned by an earlier factorisation), with the refactorisation rule :class:`ReuseRule`;
+- :mod:`.amg` -- :class:`AMGSolver`: CG preconditioned by algebraic multigrid (pyamg).
 
 :mod:`.base` defines the interface (:class:`Factorization`, :class:`LinearSolver`) and how a
 solver signals an indefinite matrix; :mod:`.registry` maps names to solvers
 (:func:`make_linear_solver`, :func:`available`, :func:`register_linear_solver`).
 """
+from .amg import AMGSolver
 from .base import Factorization, LinearSolver
 from .cg import CGFactorization, CGSolver
 from .pardiso import PardisoSolver
 from .registry import available, make_linear_solver, register_linear_solver, unregister_linear_solver
+from .reuse import ReuseRule, StaleFactorSolver, StalePreconditionedCG
 from .splu import ScipySolver
 
 __all__ = ["Factorization", "LinearSolver", "PardisoSolver", "ScipySolver", "CGSolver", "CGFactorization",
-           "make_linear_solver", "available", "register_linear_solver", "unregister_linear_solver"]
+           "StaleFactorSolver", "StalePreconditionedCG", "ReuseRule", "AMGSolver", "make_linear_solver", "available",
+           "register_linear_solver", "unregister_linear_solver"]

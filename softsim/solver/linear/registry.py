@@ -4,12 +4,15 @@ Each entry is a class with a ``name``, ``factorize`` (:class:`~.base.LinearSolve
 ``is_available()`` saying whether it can run here (PARDISO needs MKL). ``"auto"`` picks PARDISO
 where it loads, else SuperLU.
 """
+from .amg import AMGSolver
 from .cg import CGSolver
 from .pardiso import PardisoSolver
+from .reuse import StaleFactorSolver, StalePreconditionedCG
 from .splu import ScipySolver
 
 #: name -> solver class, in order of preference for ``"auto"`` (the first that loads).
-SOLVERS = {"pardiso": PardisoSolver, "splu": ScipySolver, "cg": CGSolver}
+SOLVERS = {"pardiso": PardisoSolver, "splu": ScipySolver, "cg": CGSolver, "stale": StaleFactorSolver,
+           "pardiso_pcg": StalePreconditionedCG, "amg": AMGSolver}
 #: other names accepted for a registered solver.
 ALIASES = {"scipy": "splu"}
 _AUTO = ("pardiso", "splu")
@@ -51,8 +54,13 @@ def available() -> list:
 
 def make_linear_solver(name: str = "auto"):
     """A linear solver by name: ``"auto"`` (PARDISO if available, else SuperLU), ``"pardiso"``,
-    ``"splu"`` (alias ``"scipy"``) or ``"cg"`` (block-Jacobi preconditioned CG in Taichi kernels,
-    :mod:`softsim.solver.linear.cg`), or any name added with :func:`register_linear_solver`.
+    ``"splu"`` (alias ``"scipy"``), ``"cg"`` (block-Jacobi preconditioned CG in Taichi kernels,
+    :mod:`softsim.solver.linear.cg`), ``"stale"`` (the ``"auto"`` direct solver whose
+    factorisations Newton reuses across iterations and time steps: a stale-Hessian Newton,
+    :mod:`softsim.solver.linear.reuse`), ``"pardiso_pcg"`` (CG on the current matrix
+    preconditioned by the factorisation of an earlier one), ``"amg"`` (CG preconditioned by
+    pyamg's smoothed-aggregation multigrid, :mod:`softsim.solver.linear.amg`), or any name added
+    with :func:`register_linear_solver`.
 
     Raises
     ------

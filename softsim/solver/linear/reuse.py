@@ -1,0 +1,309 @@
+"""Reusing a factorisation across Newton iterations and time steps (a stale-Hessian Newton).
+
+Two solvers share one rule for when a stored factorisation may still be used:
+
+- :class:`StaleFactorSolver` (registry name ``"stale"``): a *modified Newton* method. Newton
+  (:class:`~softsim.solver.newton.Newton`) asks it for the stored factorisation of an earlier
+  iteration or time step (:meth:`StaleFactorSolver.stale`) and, when the rule allows, takes its
+  step with that matrix instead of assembling and factorising a new one: the step is then an
+  inexact Newton step, and the convergence test of the solve (its tolerance) decides how many
+  such iterations are taken. Only a fresh factorisation is assembled when the rule says so.
+- :class:`StalePreconditionedCG` (registry name ``"pardiso_pcg"``): the matrix is assembled at
+  every iteration, and K dx = b is solved to a relative residual ``tolerance`` by conjugate
+  gradients preconditioned with the stored factorisation (one triangular solve per CG
+  iteration); it refactorises when CG needs more than ``max_cg_iterations``. The solution is
+  the exact-Newton step to that tolerance.
+
+The refactorisation rule (:class:`ReuseRule`). A factorisation of K(x_k) is reused as long as
+
+1. the free-dof sparsity pattern is the same (``pattern_id``; a fixed-set switch or a new
+   assembler refactorises) and no term of the problem has a *dynamic* pattern (contact: Newton
+   does not ask for a stale factorisation then);
+2. it is positive definite (a Bunch-Kaufman factorisation of an indefinite matrix is never
+   reused; a projected or shifted one is: it is SPD);
+3. the last iteration taken with it contracted: θ = ‖dx_k‖/‖dx_(k−1)‖ ≤ ρ_max, the ratio of
+   the Newton increments of consecutive iterations of one solve (the test of implicit
+   Runge-Kutta codes for recomputing their Jacobian; the residual itself is no measure here:
+   the first iteration of a time step may raise the relative residual even with the exact
+   matrix), with ``max_contraction`` ρ_max (default 0.25: each stale iteration gains at least
+   a factor 4). The first iteration of a solve and an iteration that met the solve's
+   tolerance are not judged;
+4. its line search succeeded (Newton refactorises at once and redoes the iteration with the
+   exact matrix when a stale step fails: a stale matrix is never the reason a solve fails);
+5. it has been used for at most ``max_age`` iterations (default: no limit);
+6. for :class:`StalePreconditionedCG`: the last CG solve converged within
+   ``max_cg_iterations``.
+
+:attr:`ReuseRule.reasons` counts which rule triggered each refactorisation (``"first"``,
+``"pattern"``, ``"contraction"``, ``"line search"``, ``"age"``, ``"cg iterations"``,
+``"indefinite"``, ``"requested"``).
+"""
+from collections import Counter
+
+import numpy as np
+import scipy.sparse as sp
+
+from ...errors import SolverDivergedError
+from .base import Factorization
+
+
+class ReuseRule:
+    """When a stored factorisation may be reused (see the module docstring).
+
+    Parameters
+    ----------
+    max_contraction : float
+        ρ_max in (0, 1): the largest residual ratio r_(k+1)/r_k of an iteration taken with a
+        stale factorisation before the next iteration refactorises.
+    max_age : int or None
+        Most iterations one factorisation serves (None: no limit).
+
+    Attributes
+    ----------
+    factorizations : int
+        Fresh factorisations recorded.
+    reuses : int
+        Iterations served by a stored factorisation.
+    reasons : collections.Counter
+        Why each fresh factorisation was made (the rule that triggered it).
+    """
+
+    def __init__(self, max_contraction=0.25, max_age=None):
+        if not 0.0 < float(max_contraction) < 1.0:
+            raise ValueError(f"max_contraction must lie in (0, 1), got {max_contraction}")
+        if max_age is not None and int(max_age) < 1:
+            raise ValueError(f"max_age must be >= 1 iterations or None, got {max_age}")
+        self.max_contraction = float(max_contraction)
+        self.max_age = None if max_age is None else int(max_age)
+        self.factorizations = 0
+        self.reuses = 0
+        self.reasons = Counter()
+        self._stored = {}          # pattern id -> (factorisation, matrix it factorises)
+        self._age = 0
+        self._pending = "first"    # why the next request must refactorise (None: it may reuse)
+
+    def store(self, pattern_id, fact, K_upper=None):
+        """Record a fresh factorisation of ``K_upper`` for ``pattern_id`` (only a positive-definite
+        one is kept for reuse)."""
+        self.factorizations += 1
+        self.reasons[self._pending or "requested"] += 1
+        self._pending = None
+        self._age = 0
+        if fact is None or fact.indefinite:
+            self._stored.pop(pattern_id, None)
+            self._pending = "indefinite"
+            return
+        self._stored = {pattern_id: (fact, K_upper)}   # one pattern at a time: memory stays bounded
+
+    def reusable(self, pattern_id):
+        """The stored (factorisation, matrix) for ``pattern_id`` if the rule allows its reuse,
+        else None (and the next :meth:`store` records why)."""
+        if self._pending is not None:
+            return None
+        entry = self._stored.get(pattern_id)
+        if entry is None:
+            self._pending = "pattern"
+            return None
+        if self.max_age is not None and self._age >= self.max_age:
+            self._pending = "age"
+            return None
+        self._age += 1
+        self.reuses += 1
+        return entry
+
+    def observe(self, step_norm, previous_step_norm=None, converged=False):
+        """Judge an iteration taken with a stale factorisation by its contraction
+        θ = ‖dx_k‖/‖dx_(k−1)‖ (the Newton increments of consecutive iterations of one solve):
+        refactorise next time if θ > ``max_contraction``, unless the iteration converged or was
+        the first of its solve (``previous_step_norm`` None: nothing to compare with)."""
+        if converged or previous_step_norm is None:
+            return
+        if not step_norm <= self.max_contraction * previous_step_norm:
+            self._pending = "contraction"
+
+    def invalidate(self, reason="requested"):
+        """Refactorise at the next request (``reason`` is counted in :attr:`reasons`)."""
+        self._pending = reason
+
+    def summary(self) -> dict:
+        return {"factorizations": self.factorizations, "reuses": self.reuses, "reasons": dict(self.reasons)}
+
+
+def _direct(base):
+    from .registry import make_linear_solver
+    return make_linear_solver(base) if isinstance(base, str) else base
+
+
+class StaleFactorSolver:
+    """A direct solver whose factorisations Newton may reuse across iterations and time steps
+    (a stale-Hessian, modified Newton method; see the module docstring for the rule).
+
+    ``factorize`` is the base solver's (exact); Newton calls :meth:`stale` first and uses the
+    stored factorisation when the rule allows, then reports the iteration's contraction with
+    :meth:`observe` (and a failed line search with :meth:`invalidate`).
+
+    Parameters
+    ----------
+    base : str or solver
+        The direct solver that factorises (default ``"auto"``: PARDISO where MKL loads, else
+        SuperLU; SuperLU cannot tell an indefinite matrix, so reuse then relies on the
+        contraction and line-search rules alone).
+    max_contraction, max_age
+        See :class:`ReuseRule`.
+    """
+
+    name = "stale"
+    reuses_factorizations = True   #: Newton asks :meth:`stale` before it assembles a matrix
+
+    @staticmethod
+    def is_available() -> bool:
+        return True
+
+    def __init__(self, base="auto", max_contraction=0.25, max_age=None):
+        self.base = _direct(base)
+        self.rule = ReuseRule(max_contraction, max_age)
+
+    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
+        """Factorise K exactly with the base solver and keep the factorisation for reuse."""
+        fact = self.base.factorize(K_upper, pattern_id, indefinite=indefinite)
+        self.rule.store(pattern_id, None if indefinite else fact)
+        return fact
+
+    def stale(self, pattern_id):
+        """The stored factorisation of ``pattern_id`` if the rule allows its reuse, else None."""
+        entry = self.rule.reusable(pattern_id)
+        return None if entry is None else entry[0]
+
+    def observe(self, step_norm, previous_step_norm=None, converged=False):
+        """See :meth:`ReuseRule.observe`."""
+        self.rule.observe(step_norm, previous_step_norm, converged)
+
+    def invalidate(self, reason="requested"):
+        """See :meth:`ReuseRule.invalidate`."""
+        self.rule.invalidate(reason)
+
+
+class _SymmetricOperator:
+    """y = K x from the upper triangle U of K: U x + Uᵀ x − diag(U) x (no full matrix built)."""
+
+    def __init__(self, K_upper):
+        self.U = K_upper
+        self.Ut = K_upper.T.tocsr()
+        self.diag = K_upper.diagonal()
+
+    def __matmul__(self, x):
+        return self.U @ x + self.Ut @ x - self.diag * x
+
+
+class _PCGFactorization(Factorization):
+    """CG on K, preconditioned by a stored factorisation; an exact factorisation of K when CG
+    does not converge within the solver's ``max_cg_iterations``."""
+
+    negative_eigenvalues = 0
+
+    def __init__(self, solver, K_upper, preconditioner, pattern_id):
+        self._solver, self._K, self._M, self._pattern_id = solver, K_upper, preconditioner, pattern_id
+        self._A = _SymmetricOperator(K_upper)
+        self.iterations = []
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=np.float64)
+        if b.ndim == 2:
+            return np.column_stack([self.solve(b[:, j]) for j in range(b.shape[1])]) if b.shape[1] else \
+                np.zeros((b.shape[0], 0))
+        s = self._solver
+        x = _pcg(self._A, self._M.solve, b, s.tolerance, s.max_cg_iterations)
+        if x is None:   # too slow (or a direction of non-positive curvature): refactorise now
+            s.rule.invalidate("cg iterations")
+            fresh = s.factorize(self._K, self._pattern_id)
+            if fresh.indefinite:
+                raise SolverDivergedError("pardiso_pcg: the matrix is not positive definite (its stale "
+                                          "preconditioner hid it); use linear_solver='stale' or 'pardiso'")
+            self._M = fresh
+            self.iterations.append(-1)
+            return fresh.solve(b)
+        self.iterations.append(x[1])
+        s.cg_iterations += x[1]
+        return x[0]
+
+
+def _pcg(A, precondition, b, tolerance, max_iterations):
+    """Preconditioned CG from x = 0 to ‖b − A x‖ ≤ tolerance ‖b‖: (x, iterations), or None when
+    it needs more than ``max_iterations`` or meets non-positive curvature."""
+    bnorm = float(np.linalg.norm(b))
+    if bnorm == 0.0:
+        return np.zeros_like(b), 0
+    x = np.zeros_like(b)
+    r = b.copy()
+    z = precondition(r)
+    p = z.copy()
+    rz = float(r @ z)
+    for it in range(1, max_iterations + 1):
+        q = A @ p
+        pq = float(p @ q)
+        if not pq > 0.0:
+            return None
+        alpha = rz / pq
+        x += alpha * p
+        r -= alpha * q
+        if float(np.linalg.norm(r)) <= tolerance * bnorm:
+            return x, it
+        z = precondition(r)
+        rz_new = float(r @ z)
+        p *= rz_new / rz
+        p += z
+        rz = rz_new
+    return None
+
+
+class StalePreconditionedCG:
+    """CG on the current matrix, preconditioned by the factorisation of an earlier one.
+
+    ``factorize(K)`` factorises K exactly the first time (and whenever the rule of
+    :class:`ReuseRule` or a slow CG asks for it); otherwise it returns a factorisation whose
+    ``solve`` runs CG on K preconditioned by the stored factorisation, to a relative residual
+    ``tolerance``. Indefiniteness of K is detected by a fresh factorisation only (when CG meets
+    negative curvature, or needs more than ``max_cg_iterations``).
+
+    Parameters
+    ----------
+    base : str or solver
+        The direct solver of the preconditioner (default ``"auto"``).
+    tolerance : float
+        Relative residual ‖b − K x‖/‖b‖ of every CG solve.
+    max_cg_iterations : int
+        CG iterations beyond which the solve refactorises K and solves directly (the next
+        ``factorize`` then reuses that factorisation).
+    max_age : int or None
+        See :class:`ReuseRule`.
+    """
+
+    name = "pardiso_pcg"
+
+    @staticmethod
+    def is_available() -> bool:
+        return True
+
+    def __init__(self, base="auto", tolerance=1e-8, max_cg_iterations=8, max_age=None):
+        if not 0.0 < float(tolerance) < 1.0:
+            raise ValueError(f"tolerance must lie in (0, 1), got {tolerance}")
+        if int(max_cg_iterations) < 1:
+            raise ValueError(f"max_cg_iterations must be >= 1, got {max_cg_iterations}")
+        self.base = _direct(base)
+        self.tolerance = float(tolerance)
+        self.max_cg_iterations = int(max_cg_iterations)
+        self.rule = ReuseRule(0.5, max_age)
+        self.cg_iterations = 0
+
+    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
+        if indefinite:
+            self.rule.invalidate("indefinite")
+            fact = self.base.factorize(K_upper, pattern_id, indefinite=True)
+            self.rule.store(pattern_id, None)
+            return fact
+        entry = self.rule.reusable(pattern_id)
+        if entry is not None:
+            return _PCGFactorization(self, K_upper, entry[0], pattern_id)
+        fact = self.base.factorize(K_upper, pattern_id)
+        self.rule.store(pattern_id, fact, K_upper)
+        return fact
