@@ -1,0 +1,37 @@
+"""The combined-actuation scene: two chambers controlled independently and a cable, under
+force/pressure and displacement/volume control (the same state, the multipliers give back the
+pressures and the tension), then implicit dynamics."""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(f"scene_{name}", SCENES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_two_chambers_and_a_cable_in_static_and_dynamic_solves(tmp_path):
+    scene = load("multi_cavity")
+    summary = scene.run(tmp_path, steps=4)
+    table = np.loadtxt(tmp_path / "multi_cavity.csv", delimiter=",", skiprows=1)
+    assert table.shape == (1 + 3 + 1 + 4, 11)
+    assert np.array_equal(table[:, 0], [0, 1, 1, 1, 2, 3, 3, 3, 3])
+    rest, left, both, pulled, held = table[:5]
+    assert left[8] < rest[8] - 1.0                      # the left chamber alone bends the beam to the right
+    assert abs(both[8] - rest[8]) < 0.2                 # both: straight again
+    assert pulled[9] > both[9] + 2.0                    # the cable on top bends it up
+    assert held[1:3] == pytest.approx([scene.PRESSURE / 1e3] * 2, rel=1e-6)     # multipliers: the pressures
+    assert held[5] == pytest.approx(scene.TENSION, rel=1e-6)                    # and the tension
+    assert summary["volume_vs_pressure_state_mm"] < 1e-6
+    dynamic = table[5:]
+    assert np.allclose(dynamic[:, 10], scene.DT * np.arange(1, 5))
+    assert np.allclose(dynamic[:, 4], held[4], rtol=1e-8)                       # right chamber's volume held
+    assert dynamic[-1, 1] == 0.0 and np.all(np.abs(np.diff(dynamic[:, 9])) > 0)   # vented, moving
+    assert (tmp_path / "tip.png").stat().st_size > 0
