@@ -12,9 +12,9 @@ in the body's own frame depends on (l1, l2) only. So one simulated step per cand
 the rest pose, gives the exact outcome of that candidate from *any* state -- the same answer as
 restoring the scene's saved state (:meth:`get_checkpoint` / :meth:`set_checkpoint`, i.e.
 ``scene.state()`` / ``set_state()``) and simulating every candidate at every step, at 1/K of its
-cost. :func:`invariance_error` measures how exact that is (the inchworm: about 1e-7 mm and 1e-6
-deg, the solver tolerance), and the closed loop reports the oracle's one-step prediction error on
-every executed step.
+cost. :func:`invariance_error` measures how exact that is (the inchworm, default mesh: 2e-7 mm
+and 3e-7 deg between three start poses, the solver tolerance), and the closed loop reports the
+oracle's one-step prediction error on every executed step (2e-7 mm RMS on a 63-step circle).
 """
 from __future__ import annotations
 
