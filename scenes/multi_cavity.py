@@ -49,7 +49,7 @@ def _box(lo, hi):
     return trimesh.creation.box(hi - lo).apply_translation((lo + hi) / 2)
 
 
-def build_scene(target_tets=TARGET_TETS):
+def build_scene(target_tets=None):
     """(scene, {"left": cavity, "right": cavity}, cable, tip vertices)."""
     import trimesh
     voids = []
@@ -58,7 +58,7 @@ def build_scene(target_tets=TARGET_TETS):
         v.invert()
         voids.append(v)
     surface = trimesh.util.concatenate([_box((0.0, -HALF_MM, -HALF_MM), (LENGTH_MM, HALF_MM, HALF_MM))] + voids)
-    mesh = tetrahedralize(surface, target_tets=target_tets, units="mm")
+    mesh = tetrahedralize(surface, target_tets=target_tets or TARGET_TETS, units="mm")
     named = {}
     for name in (n for n in mesh.surfaces if n.startswith("cavity_")):
         side = "left" if mesh.vertices[mesh.surfaces[name]].mean(axis=(0, 1))[1] > 0 else "right"

@@ -69,7 +69,7 @@ def _box(lo, hi):
     return trimesh.creation.box(hi - lo).apply_translation((lo + hi) / 2)
 
 
-def build_mesh(target_tets=TARGET_TETS) -> TetMesh:
+def build_mesh(target_tets=None) -> TetMesh:
     """The finger's tet mesh (m): regions 0 (elastomer) and 1 (strain-limiting layer), surfaces
     ``cavity_0`` … ``cavity_5`` renamed in order of x (``chamber_0`` nearest the clamp)."""
     import trimesh
@@ -88,7 +88,7 @@ def build_mesh(target_tets=TARGET_TETS) -> TetMesh:
         void = _box(lo, hi)
         void.invert()
         voids.append(void)
-    mesh = tetrahedralize(trimesh.util.concatenate([outer] + voids), target_tets=target_tets, units="mm")
+    mesh = tetrahedralize(trimesh.util.concatenate([outer] + voids), target_tets=target_tets or TARGET_TETS, units="mm")
     centroid_z = mesh.vertices[mesh.tets].mean(axis=1)[:, 2]
     regions = np.where(centroid_z < LAYER_MM * MM, 1, 0)
     by_x = sorted((n for n in mesh.surfaces if n.startswith("cavity_")),
@@ -98,7 +98,7 @@ def build_mesh(target_tets=TARGET_TETS) -> TetMesh:
                                surfaces=surfaces)
 
 
-def build_scene(target_tets=TARGET_TETS, **solver_options):
+def build_scene(target_tets=None, **solver_options):
     """(scene, chambers, tip vertex indices): the clamped finger with one PressureCavity per chamber."""
     mesh = build_mesh(target_tets)
     scene = Scene(SoftBody(mesh, {0: ELASTOMER, 1: STRAIN_LAYER}), **solver_options)

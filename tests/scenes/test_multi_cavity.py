@@ -19,6 +19,7 @@ def load(name):
 
 def test_two_chambers_and_a_cable_in_static_and_dynamic_solves(tmp_path):
     scene = load("multi_cavity")
+    scene.TARGET_TETS = 1500                                        # a coarser beam: the same behaviour, faster
     summary = scene.run(tmp_path, steps=4)
     table = np.loadtxt(tmp_path / "multi_cavity.csv", delimiter=",", skiprows=1)
     assert table.shape == (1 + 3 + 1 + 4, 11)

@@ -18,6 +18,7 @@ def load(name):
 
 def test_pneunet_bends_toward_its_strain_limiting_layer_and_reports_pressures(tmp_path, capsys):
     scene = load("pneunet")
+    scene.TARGET_TETS = 2000                                        # a coarser finger: the same behaviour, faster
     summary = scene.run(tmp_path, steps=2)
     table = np.loadtxt(tmp_path / "pneunet_tip.csv", delimiter=",", skiprows=1)
     n = scene.CHAMBERS
