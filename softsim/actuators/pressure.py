@@ -155,8 +155,10 @@ class PressureCavity(Component):
                 raise MeshError(f"{self.name}: the cavity surface was built on a mesh of {surface.n_mesh_vertices} "
                                 f"vertices, the body has {body.mesh.n_vertices}")
         if getattr(body, "order", 1) != 1:
-            raise ActuationError(f"{self.name}: pressure cavities support linear (order 1) bodies only; the "
-                                 "wall of a quadratic body is curved and its volume needs its 6-node faces")
+            raise ActuationError(f"{self.name}: pressure cavities support linear (order 1) bodies only: the wall "
+                                 "of a quadratic body is curved, the corner triangles of its 6-node faces miss "
+                                 "part of the cavity's volume and would load the corner nodes, where a 6-node "
+                                 "face's consistent pressure load sits on the mid-edge nodes")
         if not surface.rest_volume > 0:
             raise MeshError(f"{self.name}: the cavity's rest volume is {surface.rest_volume * 1e9:.4g} mm^3; the "
                             "surface must enclose the cavity with its triangles pointing into it (out of the solid)")
