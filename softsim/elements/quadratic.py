@@ -249,6 +249,8 @@ def kernels_for(model_name: str) -> dict:
 
     @ti.kernel
     def hessian(u: arr, tets: arr, B: arr, W: arr, mu: arr, lam: arr, out: arr):
+        # node blocks (a, b ≥ a) accumulated over the points, then (b, a) = (a, b)ᵀ copied:
+        # 55 of the 100 blocks computed, and the element Hessian is exactly symmetric
         for e in range(tets.shape[0]):
             base = e * DOFS * DOFS
             for s in range(DOFS * DOFS):
@@ -257,20 +259,29 @@ def kernels_for(model_name: str) -> dict:
                 F = deformation_gradient(u, tets, B, e, q)
                 D = model.stress_derivative(F, mu[e], lam[e])
                 w = W[e, q]
+                Bl = ti.Matrix.zero(float, NODES, 3)      # this point's gradients, in registers
+                for c, j in ti.static(ti.ndrange(NODES, 3)):
+                    Bl[c, j] = B[e, q, c, j]
                 for a in range(NODES):
                     Ba = ti.Vector([B[e, q, a, 0], B[e, q, a, 1], B[e, q, a, 2]])
                     for i in ti.static(range(3)):
-                        G = ti.Matrix.zero(float, 3, 3)   # G[k, l] = Σ_j B[a,j] D[3i+j, 3k+l]
+                        G = ti.Matrix.zero(float, 3, 3)   # G[k, l] = w Σ_j B[a,j] D[3i+j, 3k+l]
                         for k, l in ti.static(ti.ndrange(3, 3)):
                             for j in ti.static(range(3)):
                                 G[k, l] += Ba[j] * D[3 * i + j, 3 * k + l]
+                        G *= w
                         row = base + (3 * a + i) * DOFS
-                        for b in range(NODES):
-                            for k in ti.static(range(3)):
-                                h = 0.0
-                                for l in ti.static(range(3)):
-                                    h += G[k, l] * B[e, q, b, l]
-                                out[row + 3 * b + k] = out[row + 3 * b + k] + w * h
+                        for b in ti.static(range(NODES)):
+                            if b >= a:
+                                for k in ti.static(range(3)):
+                                    h = 0.0
+                                    for l in ti.static(range(3)):
+                                        h += G[k, l] * Bl[b, l]
+                                    out[row + 3 * b + k] = out[row + 3 * b + k] + h
+            for a in range(NODES):
+                for b in range(a + 1, NODES):
+                    for i, k in ti.static(ti.ndrange(3, 3)):
+                        out[base + (3 * b + k) * DOFS + 3 * a + i] = out[base + (3 * a + i) * DOFS + 3 * b + k]
 
     @ti.kernel
     def corotate(u: arr, tets: arr, B: arr, W: arr, rest: arr, out: arr):
