@@ -1,13 +1,16 @@
 """The control run's figure (matplotlib, headless ``Agg``): executed paths against the reference.
 
 Left: the reference path, its waypoints and each planner's executed positions (mm). Right: each
-planner's distance to its waypoint after every step (mm).
+planner's distance to its waypoint after every step (mm). The oracle is drawn wide and pale, so a
+planner that makes its choices stays visible on top of it.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+
+from .report import ORACLE
 
 
 def plot_tracking(reference, runs: dict, path, dpi: int = 110, title: str = "") -> Path:
@@ -21,11 +24,13 @@ def plot_tracking(reference, runs: dict, path, dpi: int = 110, title: str = "") 
     ax.plot(reference.waypoints[:, 0], reference.waypoints[:, 1], "o", color="0.45", ms=2.5, label="waypoints")
     for i, (name, states) in enumerate(runs.items()):
         states = np.asarray(states, dtype=float)
+        # the oracle wide and pale underneath: a planner that makes the same choices lies on it
+        style = {"lw": 3.5, "alpha": 0.45, "ms": 6} if name == ORACLE else {"lw": 1.1, "ms": 4}
         color = f"C{i}"
-        ax.plot(states[:, 0], states[:, 1], ".-", color=color, lw=1.1, ms=4, label=name)
+        ax.plot(states[:, 0], states[:, 1], ".-", color=color, label=name, **style)
         k = np.arange(1, len(states))
         w, _ = reference.target(k)
-        ax_err.plot(k, np.linalg.norm(states[1:, :2] - w, axis=1), ".-", color=color, lw=1.0, ms=3, label=name)
+        ax_err.plot(k, np.linalg.norm(states[1:, :2] - w, axis=1), ".-", color=color, label=name, **style)
     start = reference.start_state
     ax.plot(*start[:2], "k*", ms=11, label="start")
     ax.set_aspect("equal", adjustable="datalim")
