@@ -140,15 +140,23 @@ class Friction(PotentialForce):
 
     # ------------------------------------------------------------------ the lag
     def begin_solve(self, x):
-        self.lag(x)
+        reference, self._held_reference = getattr(self, "_held_reference", None), None
+        self.lag(x, reference)
 
-    def lag(self, x):
-        """Freeze the normal forces, tangent bases and the reference positions at x (called at the
-        start of every solve)."""
+    def hold_reference(self, reference):
+        """Make the next solve lag the normal forces and tangent bases at its start but measure the
+        slip from ``reference`` (n, 3) m instead: one more *lagged iteration* of the same step
+        (IPC updates λ and T and solves again until they stop changing)."""
+        self._held_reference = np.array(reference, float)
+
+    def lag(self, x, reference=None):
+        """Freeze the normal forces and tangent bases at x and the slip's reference positions at
+        ``reference`` (default x); called at the start of every solve."""
         c = self.contact
-        x0 = np.array(x, float)
+        x0 = np.array(x if reference is None else reference, float)
+        x = np.asarray(x, float)
         planes = []
-        for p, (close, lam) in zip(c.planes, c.plane_normal_forces(x0)):
+        for p, (close, lam) in zip(c.planes, c.plane_normal_forces(x)):
             weight = self.vertex_mu(p.name)[close] * lam
             keep = weight > 0
             planes.append((close[keep], weight[keep]))
@@ -156,13 +164,13 @@ class Friction(PotentialForce):
         if c.ipc is not None:
             import ipctk
 
-            _, ipc = c._state(x0)
-            V0, collisions = ipc
+            _, ipc = c._state(x)
+            V, collisions = ipc
             tc = ipctk.TangentialCollisions()
             if len(collisions):
-                tc.build(c.ipc, V0, collisions, c._potential, 1.0)
+                tc.build(c.ipc, V, collisions, c._potential, 1.0)
                 self._set_collision_mu(tc)
-            tangential = (V0, tc, ipctk.FrictionPotential(self.slip_displacement))
+            tangential = (c._ipc_vertices(x0), tc, ipctk.FrictionPotential(self.slip_displacement))
         self._lag = (x0, planes, tangential)
 
     def _set_collision_mu(self, tc):

@@ -45,6 +45,9 @@ class FloorParams:
         Keep the lattice's struts off each other as well.
     slip_displacement_mm : float, optional
         Friction's ε in mm (default 0.1 d̂).
+    lagged_iterations : int
+        Solves per phase: the first lags λ and T at the phase's start, each further one at the
+        previous solution (the slip always from the phase's start).
     """
 
     contact_mode: str = "friction"
@@ -54,6 +57,7 @@ class FloorParams:
     activation_distance_mm: float = None
     self_contact: bool = False
     slip_displacement_mm: float = None
+    lagged_iterations: int = 1
 
     def __post_init__(self):
         if self.contact_mode not in CONTACT_MODES:
@@ -88,6 +92,22 @@ class FloorInchworm(Inchworm):
                                                 pairs={(FRONT, "floor"): f.mu_down, (REAR, "floor"): f.mu_up}))
         self._ready = True
         self.reset()
+
+    def _solve(self, phase, info):
+        """A phase: the quasi-static solve, then ``lagged_iterations − 1`` more with the normal
+        forces and tangent bases updated at the solution and the slip still measured from the
+        phase's start (IPC's lagged iterations)."""
+        start = self.body.positions
+        result = super()._solve(phase, info)
+        if self.params.mode != "quasi-static":
+            return result
+        for _ in range(self.floor_params.lagged_iterations - 1):
+            self.friction.hold_reference(start)
+            extra = self.scene.solve_static(f"{phase} phase (lagged friction): ")
+            info["phases"][phase]["iterations"] += extra.iterations
+        if info["frames"] is not None:
+            info["frames"][phase] = self.body.positions
+        return result
 
     def _legs(self, front_down: bool):
         f = self.floor_params
