@@ -12,7 +12,14 @@ Rows:
 * ``taichi (short)``: the fast path on the same short trajectory (checks weights vs dense);
 * ``taichi (workload)``: the fast path on the whole workload (``--quick``: 30 passes instead of
   300; ``--smoke``: 2 trajectories x 200 steps x 1 pass, a few seconds), split into the
-  sparse-activation precompute and the compiled recursion.
+  sparse-activation precompute and the compiled recursion;
+* ``rls info-form (workload)``: the RLS identifier of :mod:`learning.recursive` on the same
+  workload, one pass (its updates are the pairs), joint over the trajectories, including the
+  N x N Cholesky solve; ``rls solve`` is that solve alone.
+
+After the table: the error E (normalised, mean of the 3 states) of both on a held-out toy
+trajectory, so cost and accuracy are side by side (the NLMS law after the benchmarked passes
+against the RLS least-squares limit after one).
 
 Threads: Taichi's CPU backend uses ``--threads`` threads (default: all cores); trajectories run
 in parallel, one serial recursion each. NumPy/BLAS threads are left at their defaults.
@@ -120,6 +127,29 @@ def main(argv=None):
     cpu_total = time.process_time() - cpu0
     rows.append(("taichi (workload)", n_updates, t_total, None))
 
+    from learning.combination import combine_weights, trajectory_excitation
+    from learning.recursive import RecursiveLeastSquares
+    t0 = time.perf_counter()
+    rls = RecursiveLeastSquares(lattice, ridge=1e-3 * len(pairs), cutoff=settings.cutoff)
+    for Z, dX in pairs:
+        rls.update(Z, dX)
+    t_acc = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    W_rls = rls.weights()
+    t_solve = time.perf_counter() - t0
+    n_pairs = sum(len(Z) for Z, _ in pairs)
+    rows.append(("rls info-form (workload)", n_pairs, t_acc + t_solve, None))
+    rows.append(("rls solve", 1, t_solve, None))
+    test_traj = toy_trajectory(args.steps // 4 or 50, 10_000)
+    zin, zst = paper_input_normalizer(), fit_state_normalizer(trajs)
+    Zt, dXt = test_traj.pairs()
+    Zt, dXt = zin.transform(Zt), zst.transform_increment(dXt)
+    wbars = train_trajectories(pairs, lattice, settings)
+    W_dl = wbars[0] if len(wbars) == 1 else combine_weights(
+        wbars, [trajectory_excitation(lattice, Z, settings.cutoff) for Z, _ in pairs], "max")
+    err = {name: float(np.mean(np.sqrt(np.mean((lattice.evaluate(W, Zt, settings.cutoff) - dXt) ** 2, axis=0))))
+           for name, W in (("dl", W_dl), ("rls", W_rls))}
+
     us_dense = t_dense / n_short * 1e6
     us_fast = t_total / n_updates * 1e6
     print(f"learning benchmark: N={lattice.n_nodes}, {args.trajectories} trajectories x "
@@ -133,6 +163,8 @@ def main(argv=None):
     print(f"workload CPU time {cpu_total:.2f} s over {t_total:.2f} s wall "
           f"({cpu_total / t_total:.2f} cores busy); 1-min load average before it: {load_before:.2f} "
           "(other processes on the machine slow the wall time)")
+    print(f"held-out E (normalised, mean of 3 states): DL after {passes} passes {err['dl']:.3g}, "
+          f"RLS after 1 pass {err['rls']:.3g} (ratio DL / RLS {err['dl'] / err['rls']:.2f})")
     print(f"sparse-activation precompute (all trajectories): {t_csr:.3f} s; kernel compile/cache "
           f"load: {t_compile:.2f} s")
     if smoke:
@@ -149,7 +181,8 @@ def main(argv=None):
         "numpy_sparse_us_per_update": t_np / n_short * 1e6, "speedup_vs_dense": us_dense / us_fast,
         "csr_precompute_s": t_csr, "compile_s": t_compile, "max_abs_weight_diff_vs_dense": diff_short,
         "max_abs_weight_dense": float(np.abs(W_dense).max()), "full_workload_s_estimate": full_estimate,
-        "quick": args.quick,
+        "quick": args.quick, "rls_wall_s": t_acc + t_solve, "rls_solve_s": t_solve,
+        "heldout_error_dl": err["dl"], "heldout_error_rls": err["rls"],
     }
     write_json(args.json, "bench_learning", mode,
                [{"row": name, "updates": n, "wall_s": t, "us_per_update": t / n * 1e6, "max_abs_dw_vs_dense": d}

@@ -123,8 +123,10 @@ def train_trajectories(pairs, lattice: RBFLattice | None = None, settings: DLSet
     lattice : RBFLattice
         Default: the paper's 17^3 lattice.
     settings : DLSettings
-    W0 : array-like, shape (N, p), optional
-        Initial weights (default zero) for every trajectory.
+    W0 : array-like, shape (N, p), or a sequence of them, optional
+        Initial weights (default zero): one array for every trajectory, or one per trajectory
+        (e.g. the final weights of an earlier call: P passes then Q more from those weights give
+        exactly the weights of P + Q passes).
     return_final : bool
         Also return the last weights What (not averaged).
     backend : {"taichi", "numpy"}
@@ -147,7 +149,14 @@ def train_trajectories(pairs, lattice: RBFLattice | None = None, settings: DLSet
     if any(dX.shape[1] != p for _, dX in pairs):
         raise ValueError("all trajectories must have the same number of outputs")
     N = lattice.n_nodes
-    W0 = np.zeros((N, p)) if W0 is None else np.asarray(W0, dtype=float).reshape(N, p)
+    if W0 is None:
+        W0s = [np.zeros((N, p))] * len(pairs)
+    elif isinstance(W0, (list, tuple)):
+        if len(W0) != len(pairs):
+            raise ValueError(f"got {len(W0)} initial weight sets for {len(pairs)} trajectories")
+        W0s = [np.asarray(w, dtype=float).reshape(N, p) for w in W0]
+    else:
+        W0s = [np.asarray(W0, dtype=float).reshape(N, p)] * len(pairs)
 
     csr = _sparse_all(lattice, [Z for Z, _ in pairs], settings.cutoff)
     gains = []
@@ -157,9 +166,9 @@ def train_trajectories(pairs, lattice: RBFLattice | None = None, settings: DLSet
         gains.append(settings.alpha * settings.p / (1.0 + settings.p * ss))
 
     if backend == "numpy":
-        out = [_nlms_numpy(c, g, dX, W0, settings) for c, g, (_, dX) in zip(csr, gains, pairs)]
+        out = [_nlms_numpy(c, g, dX, w0, settings) for c, g, (_, dX), w0 in zip(csr, gains, pairs, W0s)]
     elif backend == "taichi":
-        out = _nlms_taichi(csr, gains, [dX for _, dX in pairs], W0, settings, split_dims)
+        out = _nlms_taichi(csr, gains, [dX for _, dX in pairs], W0s, settings, split_dims)
     else:
         raise ValueError(f"unknown backend {backend!r}; expected 'taichi' or 'numpy'")
     if return_final:
@@ -177,10 +186,10 @@ def _sparse_all(lattice, Zs, cutoff):
         return list(pool.map(lambda Z: lattice.sparse_csr(Z, cutoff), Zs))
 
 
-def _nlms_taichi(csr, gains, targets, W0, settings, split_dims):
+def _nlms_taichi(csr, gains, targets, W0s, settings, split_dims):
     from ._kernels import run_nlms
 
-    L, N, p = len(csr), W0.shape[0], W0.shape[1]
+    L, N, p = len(csr), W0s[0].shape[0], W0s[0].shape[1]
     rows = np.array([t.shape[0] for t in targets], dtype=np.int64)
     row0 = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
     nnz0 = np.concatenate([[0], np.cumsum([c[1].size for c in csr])[:-1]])
@@ -202,7 +211,7 @@ def _nlms_taichi(csr, gains, targets, W0, settings, split_dims):
     avg_start = settings.passes * task_rows - windows
     W = np.empty((L * n_blocks, N, block))
     for t, (l, c) in enumerate(zip(task_traj, task_col)):
-        W[t] = W0[:, c:c + block]
+        W[t] = W0s[l][:, c:c + block]
     Wsum = run_nlms(indptr, indices, values, row_gain, Y, row0[task_traj], task_rows, task_col,
                     avg_start, W, settings.ts, settings.passes, block)
     out = []

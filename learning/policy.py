@@ -61,6 +61,15 @@ class MapTrackingPolicy:
     one is returned (first on ties). The score is separable over the lattice axes, so a step costs
     a few small tensor contractions.
 
+    Planning (``lookahead`` > 0): the greedy step cannot choose the plane it excites next, since
+    theta[k+1] = theta[k] + f_theta(l1, l2) follows from the input. The policy then fits the turn
+    model f_theta by least squares on the history so far (quadratic in l1, l2: the measured turns
+    dtheta[i] against u[i]; once ``model_warmup`` steps are known) and adds to each candidate's
+    score ``lookahead`` x the best score available from the plane it leads to,
+    ``V(theta') = max_c' sum_j s_j(l1', l2', theta') (1 - k_j)``: a two-step plan towards the
+    least-excited region that the current model can reach. ``lookahead = 0`` is the paper's
+    greedy policy.
+
     Parameters
     ----------
     low_mm, high_mm : float
@@ -74,6 +83,12 @@ class MapTrackingPolicy:
     normalizer : Normalizer, optional
         Physical Z = (l1, l2, theta) -> lattice units; default
         :func:`learning.normalization.paper_input_normalizer` (l in the bounds, theta in +-180).
+    cutoff : float
+        Sparse activation radius of the excitation (units of the width).
+    lookahead : float
+        Weight of the next plane's best score (0: greedy, the paper's policy).
+    model_warmup : int
+        Steps of history before the turn model is fitted and the plan is used.
 
     Notes
     -----
@@ -86,7 +101,8 @@ class MapTrackingPolicy:
 
     def __init__(self, low_mm: float = 0.0, high_mm: float = 30.0, seed: int = 0,
                  n_grid: int | None = None, lattice: RBFLattice | None = None,
-                 normalizer: Normalizer | None = None, cutoff: float = 4.0):
+                 normalizer: Normalizer | None = None, cutoff: float = 4.0, lookahead: float = 0.0,
+                 model_warmup: int = 20):
         if not high_mm > low_mm:
             raise ValueError(f"high_mm ({high_mm}) must exceed low_mm ({low_mm})")
         self.low_mm, self.high_mm, self.seed = float(low_mm), float(high_mm), int(seed)
@@ -98,6 +114,11 @@ class MapTrackingPolicy:
         if self.n_grid < 2:
             raise ValueError("n_grid must be at least 2")
         self.cutoff = float(cutoff)
+        if not lookahead >= 0:
+            raise ValueError(f"lookahead must be >= 0, got {lookahead}")
+        if int(model_warmup) != model_warmup or model_warmup < 6:
+            raise ValueError(f"model_warmup must be an integer >= 6 (the turn model's features), got {model_warmup}")
+        self.lookahead, self.model_warmup = float(lookahead), int(model_warmup)
         self._reset()
 
     def _reset(self):
@@ -141,13 +162,40 @@ class MapTrackingPolicy:
         g = [np.exp(-(Zc[:, d, None] - lat.axis_values(d)[None, :]) ** 2 / eta2) for d in range(3)]
         need = (1.0 - np.minimum(k, 1.0)).reshape(lat.shape)
         score = np.einsum("aj,bk,jkl,l->ab", g[0], g[1], need, g[2][0], optimize=True)
+        if self.lookahead > 0 and n >= self.model_warmup:
+            score = score + self.lookahead * self._next_plane_value(history, c, theta, g[0], g[1], need)
         a, b = np.unravel_index(int(np.argmax(score)), score.shape)
         return float(c[0, a]), float(c[1, b])
+
+    def _features(self, l1, l2):
+        mid, half = 0.5 * (self.low_mm + self.high_mm), 0.5 * (self.high_mm - self.low_mm)
+        u1, u2 = (np.asarray(l1, float) - mid) / half, (np.asarray(l2, float) - mid) / half
+        return np.stack([np.ones_like(u1), u1, u2, u1 * u1, u2 * u2, u1 * u2], axis=-1)
+
+    def turn_model(self, history) -> np.ndarray:
+        """Least-squares coefficients of dtheta (deg) on the quadratic features of (l1, l2)."""
+        n = _n_steps(history)
+        U = np.asarray(history.inputs, float)[:n]
+        dtheta = wrap_degrees(np.diff(np.asarray(history.states, float)[:n + 1, 2]))
+        F = self._features(U[:, 0], U[:, 1])
+        return np.linalg.solve(F.T @ F + 1e-9 * n * np.eye(F.shape[1]), F.T @ dtheta)
+
+    def _next_plane_value(self, history, c, theta, g0, g1, need):
+        """``V(theta')`` (G, G) for the plane each candidate leads to (see the class docstring)."""
+        lat, eta2 = self.lattice, self.lattice.width ** 2
+        coef = self.turn_model(history)
+        grid1, grid2 = np.meshgrid(c[0], c[1], indexing="ij")
+        theta_next = wrap_degrees(theta + self._features(grid1, grid2) @ coef)          # (G, G)
+        z = self.normalizer.transform(np.column_stack([grid1.ravel(), grid2.ravel(), theta_next.ravel()]))[:, 2]
+        g2 = np.exp(-(z[:, None] - lat.axis_values(2)[None, :]) ** 2 / eta2)           # (G*G, n2)
+        T = np.einsum("aj,bk,jkl->abl", g0, g1, need, optimize=True).reshape(-1, lat.shape[2])
+        return np.max(T @ g2.T, axis=0).reshape(grid1.shape)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "low_mm": self.low_mm, "high_mm": self.high_mm,
                 "seed": self.seed, "n_grid": self.n_grid, "lattice": self.lattice.to_dict(),
-                "normalizer": self.normalizer.to_dict(), "cutoff": self.cutoff}
+                "normalizer": self.normalizer.to_dict(), "cutoff": self.cutoff,
+                **({"lookahead": self.lookahead, "model_warmup": self.model_warmup} if self.lookahead > 0 else {})}
 
 
 POLICIES = {"random": RandomPolicy, "map_tracking": MapTrackingPolicy}

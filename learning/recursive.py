@@ -63,7 +63,7 @@ class RecursiveLeastSquares:
     Attributes
     ----------
     information : ndarray (N, N)
-        A = sum_k S(Z[k]) S(Z[k])^T so far.
+        A = sum_k S(Z[k]) S(Z[k])^T so far (accumulated sparse, made dense when read).
     moment : ndarray (N, p) or None
         b = sum_k S(Z[k]) dx[k]^T so far.
     n_pairs : int
@@ -75,7 +75,7 @@ class RecursiveLeastSquares:
         if not ts > 0:
             raise ValueError(f"Ts must be positive, got {ts}")
         self.lattice, self.ridge, self.ts, self.cutoff = lattice, float(ridge), float(ts), float(cutoff)
-        self.information = np.zeros((lattice.n_nodes, lattice.n_nodes))
+        self._information = sp.csr_matrix((lattice.n_nodes, lattice.n_nodes))
         self.moment = None
         self.n_pairs = 0
 
@@ -94,10 +94,14 @@ class RecursiveLeastSquares:
             raise ValueError(f"dX has {dX.shape[1]} outputs, the identifier {self.moment.shape[1]}")
         for s in range(0, Zn.shape[0], CHUNK_ROWS):
             S = _features(self.lattice, Zn[s:s + CHUNK_ROWS], self.cutoff)
-            self.information += (S.T @ S).toarray()
+            self._information = self._information + (S.T @ S)
             self.moment += np.asarray(S.T @ dX[s:s + CHUNK_ROWS])
         self.n_pairs += Zn.shape[0]
         return self
+
+    @property
+    def information(self) -> np.ndarray:
+        return self._information.toarray()
 
     def information_matrix(self) -> np.ndarray:
         """M = Ts^2 A + ridge I: the inverse of the RLS covariance P after the pairs so far."""

@@ -66,3 +66,20 @@ def test_make_policy_by_name():
         make_policy("brownian")
     with pytest.raises(ValueError):
         RandomPolicy(low_mm=5, high_mm=5)
+
+
+def test_planning_policy_fits_the_known_turn_model_and_replays_exactly():
+    from toy_robot import toy_increment
+
+    policy = MapTrackingPolicy(seed=4, lookahead=1.0, model_warmup=10)
+    traj = run_policy(policy, 40)
+    coef = policy.turn_model(traj)
+    grid = np.random.default_rng(0).uniform(0, 30, (50, 2))
+    truth = toy_increment(grid[:, 0], grid[:, 1], 0.0)[:, 2]   # quadratic in (l1, l2): exactly representable
+    np.testing.assert_allclose(policy._features(grid[:, 0], grid[:, 1]) @ coef, truth, atol=1e-6)
+    again = run_policy(MapTrackingPolicy(seed=4, lookahead=1.0, model_warmup=10), 40)
+    np.testing.assert_array_equal(traj.inputs, again.inputs)
+    greedy = run_policy(MapTrackingPolicy(seed=4), 40)
+    assert not np.array_equal(traj.inputs[10:], greedy.inputs[10:])   # the plan changes the inputs
+    np.testing.assert_array_equal(traj.inputs[:10], greedy.inputs[:10])  # ... only after the warm-up
+    assert policy.to_dict()["lookahead"] == 1.0 and "lookahead" not in MapTrackingPolicy().to_dict()

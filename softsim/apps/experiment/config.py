@@ -57,6 +57,9 @@ naming the valid keys.
     ``validation_fraction`` (float) -- fraction of each training trajectory's steps held out (whole
                                  blocks) to choose eta and the ridge.
     ``validation_block`` (int) -- consecutive steps per held-out block.
+    ``convergence`` (bool)    -- run the convergence study (E vs passes and vs trajectory length of
+                                 the DL models against ridge-on-RBF; about twice the faithful DL's
+                                 training time) and draw its figure.
 ``[measurement]``
     The measurement model of :mod:`softsim.apps.experiment.measurement` (what separates a real
     robot's log from the simulator's truth). With ``enabled = true`` every trajectory is collected
@@ -164,6 +167,7 @@ class LearningSection:
     improved_cutoff: float = 3.0
     validation_fraction: float = 0.2
     validation_block: int = 20
+    convergence: bool = True
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,9 @@
   random-input and a map-tracking-input trajectory of equal length, coverage in the titles;
 * :func:`plot_increments` -- paper Fig 6: actual vs predicted one-step increments;
 * :func:`plot_rollout` -- open-loop rollout of the learned model vs the simulator;
-* :func:`plot_paths` -- the robot's paths in the plane.
+* :func:`plot_paths` -- the robot's paths in the plane;
+* :func:`plot_convergence` -- E vs passes and vs trajectory length, DL against its LS limit;
+* :func:`plot_coverage_curves` -- coverage of the theta = 0 plane vs steps, per policy.
 
 Every function takes physical units (mm, degrees), writes one PNG and returns its path.
 """
@@ -141,6 +143,82 @@ def plot_paths(paths, path, dpi=120):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     ax.set_title("robot paths (centre of the body)")
+    return _save(fig, path, dpi)
+
+
+MODEL_STYLES = {"rls_same_lattice": ("RLS, DL's lattice (1 pass)", "tab:green", "--"),
+                "ridge_rbf": ("ridge on RBF (DL's lattice)", "tab:gray", ":"),
+                "DL_rls": ("improved DL (RLS, paper's lattice, validated η)", "tab:purple", "-.")}
+
+
+def plot_convergence(study, path, title="", dpi=120):
+    """Two panels: E vs passes (faithful DL, with the one-pass limits as lines) and E vs steps.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`softsim.apps.experiment.convergence.convergence_study`.
+    """
+    plt = _pyplot()
+    fig, (ax_p, ax_n) = plt.subplots(1, 2, figsize=(12, 4.6), layout="constrained")
+    passes = study["passes"]
+    ax_p.plot(passes["passes"], [e["mean"] for e in passes["dl"]], "o-", color="tab:red",
+              label="faithful DL (eqs 3/4/9/11)")
+    for name, lim in study["limits"].items():
+        label, color, style = MODEL_STYLES.get(name, (name, "k", "--"))
+        ax_p.axhline(lim["E"]["mean"], color=color, ls=style, label=f"{label}: {lim['wall_s']:.2g} s")
+    ax_p.set_xscale("log")
+    ax_p.set_yscale("log")
+    ax_p.set_xlabel("passes over each training trajectory")
+    ax_p.set_ylabel("E on the test pairs (normalised, mean of 3 states)")
+    ax_p.set_title(f"E vs passes (DL: {passes['dl_wall_s'][-1]:.2g} s for {passes['passes'][-1]})")
+    ax_p.grid(alpha=0.3, which="both")
+    ax_p.legend(fontsize=7)
+    length = study["length"]
+    for name in ["DL", *study["limits"]]:
+        if name not in length:
+            continue
+        label, color, style = MODEL_STYLES.get(name, ("faithful DL", "tab:red", "-"))
+        ax_n.plot(length["steps"], [e["mean"] for e in length[name]], marker="o", color=color, ls=style, label=label)
+    ax_n.set_xscale("log")
+    ax_n.set_yscale("log")
+    ax_n.set_xlabel("steps per training trajectory")
+    ax_n.set_title("E vs trajectory length")
+    ax_n.grid(alpha=0.3, which="both")
+    ax_n.legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path, dpi)
+
+
+def plot_coverage_curves(curves, threshold, path, title="", dpi=120):
+    """Coverage of the theta = 0 plane vs steps; one line per trajectory, coloured by policy.
+
+    Parameters
+    ----------
+    curves : dict label -> {"policy", "steps", "slice"} or {"steps", "slice_mean", "slice_min", "slice_max"}
+        One trajectory's curve, or a multi-seed band (:func:`softsim.apps.experiment.coverage.coverage_study`).
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), layout="constrained")
+    from .policies import POLICIES
+
+    colors = dict(zip(POLICIES, ("tab:orange", "tab:green")))
+    for i, (label, c) in enumerate(curves.items()):
+        color = colors.get(c.get("policy"), plt.cm.tab10(i % 10))
+        if "slice_mean" in c:
+            ax.plot(c["steps"], 100 * np.asarray(c["slice_mean"]), "-", color=color,
+                    label=f"{label} (mean of {len(c['slice'])} seeds)")
+            ax.fill_between(c["steps"], 100 * np.asarray(c["slice_min"]), 100 * np.asarray(c["slice_max"]),
+                            color=color, alpha=0.2)
+        else:
+            ax.plot(c["steps"], 100 * np.asarray(c["slice"]), "-", color=color, label=label)
+    ax.set_xlabel("steps")
+    ax.set_ylabel(f"θ = 0 plane excited (%), k ≥ {threshold:g}")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title or "coverage of the θ = 0 plane vs steps")
     return _save(fig, path, dpi)
 
 

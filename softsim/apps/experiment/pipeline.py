@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import time
 from contextlib import contextmanager
+
+import numpy as np
 from pathlib import Path
 
 from ...errors import ConfigError
@@ -33,10 +35,11 @@ from .collect import check_existing, collect_many
 from .config import ExperimentConfig, dump_toml, load_config
 from .executors import make_executor
 from .plan import coverage_lattice, trajectory_plan
+from .table import PAPER_BASELINES, ratios_to_best
 
-STAGES = ("collect", "train", "evaluate", "figures", "report")
+STAGES = ("collect", "train", "evaluate", "figures", "convergence", "report")
 #: The models of the paper's Table I: DL and the five Matlab baselines (ridge_rbf is ours).
-PAPER_MODELS = ("DL", "tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear")
+PAPER_MODELS = ("DL", *PAPER_BASELINES)
 #: Regime -> the view of the trajectory files it reads (:func:`learning.data.read_trajectory`).
 REGIMES = {"clean": "truth", "realistic": "measured"}
 
@@ -126,6 +129,29 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     lattice = coverage_lattice(config)
     coverage = {name: coverage_of(model, traj, config.learning.coverage_threshold, lattice)
                 for name, traj in {**train_trajs, **test_trajs}.items()}
+    curves = coverage_curves(config, train_trajs, lattice)
+    convergence = {}
+    with stage("convergence"):
+        if config.learning.convergence:
+            from .convergence import convergence_study
+            from .figures import plot_convergence
+
+            for regime, r in regimes.items():
+                convergence[regime] = convergence_study(r["train"], r["test"], config, r["model"].state_normalizer,
+                                                        r["training_improved"])
+                if config.figures.enabled:
+                    suffix = regime_suffix(regime)
+                    figures[f"convergence{suffix}"] = {
+                        "path": plot_convergence(convergence[regime], out / "figures" / f"convergence{suffix}.png",
+                                                 f"{regime} data: DL against its least-squares limit", config.figures.dpi),
+                        "title": f"Convergence, {regime} data: E vs passes and vs trajectory length"}
+    if config.figures.enabled and curves:
+        from .figures import plot_coverage_curves
+
+        figures["coverage_curves"] = {
+            "path": plot_coverage_curves(curves, config.learning.coverage_threshold,
+                                         out / "figures" / "coverage_curves.png", dpi=config.figures.dpi),
+            "title": "Coverage of the θ = 0 plane vs steps, per training trajectory"}
     with stage("report"):
         summary = {
             "name": config.experiment.name,
@@ -140,6 +166,8 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
                              for role in ("train", "test") for s in plan[role]],
             "coverage": coverage,
             "coverage_threshold": config.learning.coverage_threshold,
+            "coverage_curves": curves,
+            "convergence": convergence,
             "coverage_lattice": {"nodes": lattice.n_nodes, "spacing": config.learning.coverage_lattice_spacing},
             "training": train_info,
             "regimes": {regime: {"view": REGIMES[regime], "table1": r["evaluation"]["table1"],
@@ -166,6 +194,22 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     return summary
 
 
+def coverage_curves(config, trajectories: dict, lattice) -> dict:
+    """θ = 0 coverage vs steps of each trajectory (:func:`softsim.apps.experiment.coverage.coverage_curve`)."""
+    from learning.normalization import paper_input_normalizer
+
+    from .coverage import coverage_curve
+
+    c = config.collection
+    normalizer = paper_input_normalizer(c.input_low_mm, c.input_high_mm)
+    out = {}
+    for name, traj in trajectories.items():
+        checkpoints = np.unique(np.linspace(0, traj.n_steps, 21).astype(int))
+        curve = coverage_curve(traj, lattice, normalizer, config.learning.coverage_threshold, checkpoints)
+        out[name] = {"policy": traj.metadata.get("policy"), **curve}
+    return out
+
+
 def _collect(config, plan, data_dir, progress):
     """Collect all trajectories in worker processes (never in this process: Taichi and threads)."""
     c = config.collection
@@ -187,25 +231,6 @@ def _read(directory, specs, view="measured"):
     from learning.data import read_trajectory
 
     return {s.name: read_trajectory(directory / f"{s.name}.csv", view=view) for s in specs}
-
-
-def ratios_to_best(table1, model: str, reference=None) -> list[dict]:
-    """Per row of Table I: ``model``'s error over the best reference model's.
-
-    ``reference``: the models to compare with (default: the paper's five baselines that were
-    run, i.e. :data:`PAPER_MODELS` without DL). Rows where ``model`` or every reference is
-    missing are left out.
-    """
-    reference = [m for m in PAPER_MODELS if m != "DL"] if reference is None else list(reference)
-    out = []
-    for row in table1:
-        values = {m: row[m] for m in reference if row.get(m) is not None}
-        if row.get(model) is None or not values:
-            continue
-        best = min(values, key=values.get)
-        out.append({"trajectory": row["trajectory"], "state": row["state"], "best": best,
-                    "ratio": row[model] / values[best] if values[best] > 0 else float("inf")})
-    return out
 
 
 def _ratio_check(ratios, factor, who, against, regime):

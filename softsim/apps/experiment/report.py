@@ -127,7 +127,7 @@ def _measurement_text(m):
 
 def _regime_lines(s):
     """The regimes side by side: each DL model's error over the best baseline, per row."""
-    from .pipeline import ratios_to_best
+    from .table import ratios_to_best
 
     regimes = s.get("regimes", {})
     if not regimes:

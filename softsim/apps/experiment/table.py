@@ -17,6 +17,8 @@ from learning.names import BASELINE_NAMES, DL_MODELS
 MODEL_COLUMNS = (*DL_MODELS, *BASELINE_NAMES)
 TABLE_COLUMNS = ("trajectory", "steps", "state") + MODEL_COLUMNS
 STATE_ORDER = ("theta", "y1", "y2")
+#: The paper's five Matlab baselines (``ridge_rbf`` is ours: DL's own least-squares limit).
+PAPER_BASELINES = tuple(b for b in BASELINE_NAMES if b != "ridge_rbf")
 MODEL_TITLES = {"DL": "DL model", "DL_rls": "DL (RLS, joint)", "tree": "1) tree", "tree_ensemble": "2) tree ensemble", "gpr": "3) GPR",
                 "svr_rbf": "4) SVR Gaussian", "svr_linear": "5) SVR linear", "ridge_rbf": "ridge on RBF"}
 
@@ -25,6 +27,25 @@ def best_model(row) -> str | None:
     """Name of the model with the lowest error in ``row`` (None if none has a value)."""
     values = {m: row[m] for m in MODEL_COLUMNS if row.get(m) is not None and np.isfinite(row[m])}
     return min(values, key=values.get) if values else None
+
+
+def ratios_to_best(table1, model: str, reference=None) -> list[dict]:
+    """Per row of Table I: ``model``'s error over the best reference model's.
+
+    ``reference``: the models to compare with (default: the paper's five baselines that were
+    run, :data:`PAPER_BASELINES`). Rows where ``model`` or every reference is
+    missing are left out.
+    """
+    reference = list(PAPER_BASELINES) if reference is None else list(reference)
+    out = []
+    for row in table1:
+        values = {m: row[m] for m in reference if row.get(m) is not None}
+        if row.get(model) is None or not values:
+            continue
+        best = min(values, key=values.get)
+        out.append({"trajectory": row["trajectory"], "state": row["state"], "best": best,
+                    "ratio": row[model] / values[best] if values[best] > 0 else float("inf")})
+    return out
 
 
 def table_csv(rows) -> str:

@@ -55,7 +55,8 @@ def test_output_folder_holds_data_model_tables_figures_and_report(tiny_run):
     assert sorted(p.name for p in (out / "data" / "train").iterdir()) == [
         "train-map-1.csv", "train-map-1.json", "train-random-1.csv", "train-random-1.json"]
     assert sorted(p.name for p in (out / "data" / "test").glob("*.csv")) == ["test-1.csv", "test-2.csv"]
-    for fig in ("excitation_theta0.png", "increments_shortest_test.png", "rollout.png", "paths.png"):
+    for fig in ("excitation_theta0.png", "increments_shortest_test.png", "rollout.png", "paths.png",
+                "convergence.png", "convergence_realistic.png", "coverage_curves.png"):
         assert (out / "figures" / fig).stat().st_size > 1000, fig
 
 
@@ -80,7 +81,7 @@ def test_report_embeds_existing_figures_and_states_settings_seeds_versions_times
     out, _ = tiny_run
     report = (out / "report.md").read_text()
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    assert len(images) == 4 and all((out / path).is_file() for path in images)
+    assert len(images) == 7 and all((out / path).is_file() for path in images)
     for fragment in ("Wall time per stage", "| collect |", "| train |", "| evaluate |", "seed", "1006",
                      "numpy", "taichi", "Table I", "lattice_spacing = 0.3"):
         assert fragment in report, fragment
@@ -89,7 +90,7 @@ def test_report_embeds_existing_figures_and_states_settings_seeds_versions_times
 def test_summary_json_has_the_key_figures(tiny_run):
     out, _ = tiny_run
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["wall_s"]) == {"collect", "train", "evaluate", "figures", "report"}
+    assert set(summary["wall_s"]) == {"collect", "train", "evaluate", "figures", "convergence", "report"}
     assert set(summary["coverage"]) == {"train-random-1", "train-map-1", "test-1", "test-2"}
     assert all(0 <= c["slice"] <= 1 for c in summary["coverage"].values())
     assert len(summary["table1"]) == 6 and summary["seed"] == 5
@@ -191,3 +192,21 @@ def test_every_file_of_a_run_has_the_mode_open_gives(tiny_run):
     assert "model.npz" in modes and "data/train/train-map-1.csv" in modes
     assert modes == {name: oct(default_file_mode()) for name in modes}
     assert not [p for p in out.rglob("*.lock")] and not [p for p in out.rglob(".*.tmp")]
+
+
+def test_convergence_study_and_coverage_curves_are_in_the_summary(tiny_run):
+    out, _ = tiny_run
+    summary = json.loads((out / "summary.json").read_text())
+    study = summary["convergence"]["clean"]
+    assert study["passes"]["passes"] == [1, 2, 5]            # up to [learning] passes = 5
+    assert set(study["limits"]) == {"rls_same_lattice", "ridge_rbf", "DL_rls"}
+    # the RLS identifier on DL's own lattice is its least-squares limit: ridge on the same features
+    rls, ridge = study["limits"]["rls_same_lattice"]["E"]["mean"], study["limits"]["ridge_rbf"]["E"]["mean"]
+    assert abs(rls - ridge) <= 0.05 * ridge
+    assert len(study["length"]["steps"]) == len(study["length"]["DL"]) >= 3
+    curves = summary["coverage_curves"]
+    assert set(curves) == {"train-random-1", "train-map-1"}
+    for c in curves.values():
+        assert c["steps"][0] == 0 and c["steps"][-1] == 80 and c["slice"][0] == 0.0
+        assert all(a <= b for a, b in zip(c["slice"], c["slice"][1:]))   # coverage never decreases
+    assert curves["train-map-1"]["slice"][-1] == summary["coverage"]["train-map-1"]["slice"]

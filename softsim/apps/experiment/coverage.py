@@ -1,0 +1,116 @@
+"""Coverage curves: how fast an input policy excites the RBF lattice (paper VI-A, Figs 4-5).
+
+The coverage after k steps is the fraction of the lattice's nodes whose maximum activation
+along the first k inputs Z = (l1, l2, theta) is at least the threshold
+(:func:`learning.excitation.coverage`), on the whole lattice and on its theta = 0 plane.
+
+* :func:`coverage_curve` -- the curve of one recorded trajectory (incremental: one sparse
+  evaluation of the whole trajectory, then running maxima per node);
+* :func:`drive` -- run a policy on a robot in memory (no files; the fake robot makes a
+  3000-step trajectory take seconds), for studies over many seeds;
+* :func:`coverage_study` -- curves of several policies over several seeds, with mean and spread.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ...units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
+
+
+def coverage_curve(trajectory, lattice, normalizer, threshold: float, checkpoints, cutoff: float = 4.0) -> dict:
+    """Coverage of ``lattice`` after each number of steps in ``checkpoints``.
+
+    Parameters
+    ----------
+    trajectory : learning.data.Trajectory
+    lattice : learning.rbf.RBFLattice
+    normalizer : learning.normalization.Normalizer
+        Physical Z (l1 mm, l2 mm, theta deg) -> lattice units.
+    threshold : float
+        Activation at which a node counts as excited.
+    checkpoints : sequence of int
+        Step counts (clipped to the trajectory's length).
+
+    Returns
+    -------
+    dict
+        ``steps`` (list of int), ``slice`` and ``whole`` (fractions, one per checkpoint).
+    """
+    Z, _ = trajectory.pairs()
+    Zn = normalizer.transform(Z)
+    indptr, indices, values = lattice.sparse_csr(Zn, cutoff)
+    rows = np.repeat(np.arange(Zn.shape[0]), np.diff(indptr))
+    # the first step at which each (node) activation reaches the threshold
+    hit = values >= threshold
+    first = np.full(lattice.n_nodes, np.iinfo(np.int64).max)
+    np.minimum.at(first, indices[hit].astype(np.int64), rows[hit])
+    plane = lattice.slice_nodes(axis=2, value=0.0)
+    steps = [int(min(max(int(c), 0), Zn.shape[0])) for c in checkpoints]
+    return {"steps": steps,
+            "slice": [float(np.mean(first[plane] < k)) for k in steps],
+            "whole": [float(np.mean(first < k)) for k in steps]}
+
+
+def drive(robot, policy, steps: int, start_pose=(0.0, 0.0, 0.0), low_mm: float = 0.0, high_mm: float = 30.0):
+    """Run ``policy`` on ``robot`` for ``steps`` gait steps in memory; a Trajectory (mm, deg).
+
+    The same loop as the collector's (row k: state at the start of step k, input during it) without
+    files, checkpoints or measurement model.
+    """
+    from learning.data import Trajectory
+
+    y1, y2, theta = start_pose
+    robot.reset(y1=mm_to_m(y1), y2=mm_to_m(y2), theta=np.deg2rad(theta))
+    inputs, states = np.zeros((steps, 2)), np.zeros((steps + 1, 3))
+
+    def mm_deg(s):
+        return [m_to_mm(s[0]), m_to_mm(s[1]), wrap_degrees(rad_to_deg(s[2]))]
+
+    states[0] = mm_deg(robot.state())
+    for k in range(steps):
+        l1, l2 = policy(states[k].copy(), Trajectory(inputs[:k], states[:k + 1]))
+        inputs[k] = np.clip((l1, l2), low_mm, high_mm)
+        states[k + 1] = mm_deg(robot.step(mm_to_m(inputs[k, 0]), mm_to_m(inputs[k, 1])).state)
+    return Trajectory(inputs, states, {"policy": getattr(policy, "name", "?")})
+
+
+def coverage_study(policies: dict, seeds, steps: int, robot_settings: dict, lattice, threshold: float,
+                   checkpoints=None, low_mm: float = 0.0, high_mm: float = 30.0) -> dict:
+    """Coverage curves of several policies over several seeds.
+
+    Parameters
+    ----------
+    policies : dict label -> callable(seed) returning a policy
+    seeds : sequence of int
+    steps : int
+    robot_settings : dict
+        ``[robot]`` settings (:func:`softsim.apps.experiment.robots.make_robot`).
+    lattice : learning.rbf.RBFLattice
+        The lattice whose coverage is measured (the paper's 17^3).
+    threshold : float
+    checkpoints : sequence of int, optional
+        Default: 20 points from 0 to ``steps``.
+
+    Returns
+    -------
+    dict label -> ``{"steps", "slice": (n_seeds, n_checkpoints) list, "whole": ..., "slice_mean",
+    "slice_min", "slice_max", "whole_mean"}``.
+    """
+    from learning.normalization import paper_input_normalizer
+
+    from .robots import make_robot
+
+    checkpoints = list(checkpoints) if checkpoints is not None else [int(s) for s in np.linspace(0, steps, 21)]
+    normalizer = paper_input_normalizer(low_mm, high_mm)
+    out = {}
+    for label, factory in policies.items():
+        curves = []
+        for seed in seeds:
+            traj = drive(make_robot(robot_settings), factory(seed), steps, low_mm=low_mm, high_mm=high_mm)
+            curves.append(coverage_curve(traj, lattice, normalizer, threshold, checkpoints))
+        sl = np.array([c["slice"] for c in curves])
+        wh = np.array([c["whole"] for c in curves])
+        out[label] = {"steps": checkpoints, "seeds": list(seeds), "slice": sl.tolist(), "whole": wh.tolist(),
+                      "slice_mean": sl.mean(0).tolist(), "slice_min": sl.min(0).tolist(),
+                      "slice_max": sl.max(0).tolist(), "whole_mean": wh.mean(0).tolist()}
+    return out
