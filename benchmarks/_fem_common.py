@@ -110,3 +110,65 @@ class PhaseTimer:
             return f
 
         linear.factorize = factorize
+
+
+class NewtonPhaseTimer:
+    """Wall time of the phases of one Newton solver, by wrapping that instance's objects (not
+    classes: several solvers can be timed side by side): ``damping`` (a time integrator's
+    stiffness-damping matrix at the start of each step), ``assembly`` (``problem.assemble``:
+    Hessian kernels, gather into CSR values), ``factorization`` (``linear.factorize``), ``solve``
+    (``Factorization.solve``, incl. CG iterations), ``evaluation`` (``problem.evaluate``:
+    energies and gradients, incl. the line search). Nested timed calls count once, in the
+    outermost phase."""
+
+    def __init__(self):
+        import time
+        self.clock = time.perf_counter
+        self.t = {"damping": 0.0, "assembly": 0.0, "factorization": 0.0, "solve": 0.0, "evaluation": 0.0}
+        self.installed = False
+        self._depth = 0
+
+    def wrap(self, obj, name, phase):
+        fn = getattr(obj, name)
+        timer = self
+
+        def wrapped(*a, **k):
+            if timer._depth:
+                return fn(*a, **k)
+            timer._depth += 1
+            t0 = timer.clock()
+            try:
+                return fn(*a, **k)
+            finally:
+                timer.t[phase] += timer.clock() - t0
+                timer._depth -= 1
+
+        setattr(obj, name, wrapped)
+
+    def install(self, newton, damping=None):
+        if damping is not None:
+            self.wrap(damping, "begin_solve", "damping")
+        self.wrap(newton.problem, "assemble", "assembly")
+        self.wrap(newton.problem, "evaluate", "evaluation")
+        linear = newton.linear
+        orig_factorize = linear.factorize
+        timer = self
+        timed = set()
+
+        def factorize(*a, **k):
+            if timer._depth:
+                return orig_factorize(*a, **k)
+            timer._depth += 1
+            t0 = timer.clock()
+            try:
+                f = orig_factorize(*a, **k)
+            finally:
+                timer.t["factorization"] += timer.clock() - t0
+                timer._depth -= 1
+            if getattr(f, "solve", None) is not None and id(f) not in timed:
+                timed.add(id(f))
+                timer.wrap(f, "solve", "solve")
+            return f
+
+        linear.factorize = factorize
+        self.installed = True

@@ -1,18 +1,45 @@
-"""Implicit-Euler dynamics: steps per second on a ~19k-tet beam (SOFA's 18,954-tet beam benchmark:
-~30 steps/s on CPU, ~300 on GPU).
+"""Implicit-Euler dynamics: steps per second on a ~19k-tet beam, linear-solver strategies side by
+side (SOFA's 18,954-tet beam benchmark: ~30 steps/s on CPU, ~300 on GPU).
 
-    python benchmarks/bench_dynamics.py [--smoke | --quick] [--json PATH] [--solvers pardiso,cg,splu]
-                                        [--steps N] [--mkl-threads N] [--taichi-threads N]
+    python benchmarks/bench_dynamics.py [--smoke | --quick] [--json PATH] [--solvers a,b,...]
+                                        [--steps N] [--arch cpu|cuda|...] [--no-scaling]
+                                        [--mkl-threads N] [--taichi-threads N]
 
 Beam 0.1 × 0.01 × 0.01 m as 88 × 6 × 6 hex cells = 19,008 tets (stable neo-Hookean, E = 5 MPa,
 ν = 0.3, ρ = 1100 kg/m³), clamped at x = 0, gravity, dt = 0.01 s, Rayleigh mass 0.1 /s and
-stiffness 0.01 s, plus a tip load of ±(beam weight) at 2 Hz so the beam keeps moving. Per step: exactly one Newton iteration (SOFA's linearised EulerImplicitSolver: one
-assembly, factorisation and solve per step, whatever the residual) with the linear system solved
-by PARDISO (exact), splu (exact), or CG to relative residual 1e-5; and a "newton ≤ 3, tol 1e-5"
-variant that solves the nonlinear step to a relative residual of 1e-5 (0 iterations once the beam
-is at rest). The first steps (pattern build,
-symbolic analysis, kernel compile) are excluded. ``--quick``: 20 steps, PARDISO and CG;
-``--smoke``: a 288-tet beam, 3 steps, PARDISO only (a few seconds; proves the script runs).
+stiffness 0.01 s, plus a tip load of ±(beam weight) at 2 Hz so the beam keeps moving.
+
+Strategies (``--solvers``, names of :data:`STRATEGIES`):
+
+- ``exact1``: today's step, exactly one Newton iteration per step with a fresh PARDISO
+  factorisation (SOFA's linearised EulerImplicitSolver);
+- ``stale``: stale-Hessian (modified) Newton, ``linear_solver="stale"``: the factorisation of an
+  earlier iteration or step is reused until an iteration contracts by less than 4
+  (‖dx_k‖/‖dx_(k−1)‖ > 0.25), a line search fails or the pattern changes
+  (:mod:`softsim.solver.linear.reuse`); iterations until the relative residual is 1e-3 (≤ 6);
+- ``pcg1``: one Newton iteration per step, the system solved by CG preconditioned with the
+  PARDISO factorisation of an earlier step (``"pardiso_pcg"``, relative residual 1e-6,
+  refactorised when CG needs more than 8 iterations);
+- ``exact3``: exact Newton to a relative residual 1e-5 (≤ 3 iterations);
+- ``cg1``: one iteration, Taichi block-Jacobi CG to 1e-5 (the solver that also runs on a GPU);
+- ``amg1``: one iteration, CG preconditioned by pyamg smoothed aggregation to 1e-6 (hierarchy
+  reused until iterations grow by 1.5×); ``splu1``: one iteration with SuperLU.
+
+The strategies are stepped *interleaved* (a few steps of each in turn, each on its own scene),
+so that the load of a shared machine hits them alike. Accuracy: the tip's mean displacement
+(x, y, z) over the run against a reference run (exact Newton to a relative residual 1e-9 every
+step), as max |tip − tip_ref| / max |tip_ref| in %; the target is 1 % over 1 s (100 steps, the
+full run). Per phase (ms per step): ``damping`` (the Rayleigh stiffness matrix at the start of a
+step: corotation kernel and gather), ``assembly`` (Hessian kernels and gather into the CSR
+values), ``factor``, ``solve`` (incl. CG), ``eval`` (energies and gradients, incl. the line
+search). The first two steps (pattern build, symbolic analysis, kernel compilation) are not
+timed. Then the scaling of ms/step with the mesh size (2k to 100k tets; ``--quick`` stops at
+10k) for the exact step and the chosen default. ``--quick``: 20 steps of exact1, stale, pcg1,
+exact3; ``--smoke``: a 288-tet beam, 3 steps, exact1 and stale, no scaling (a few seconds).
+
+GPU: ``--arch cuda`` runs the Taichi kernels on the device (PARDISO, SuperLU and pyamg stay on
+the host; ``cg1`` is the all-device solver); the run is skipped with a message, exit code 0, when
+the arch is not available here.
 """
 import sys
 
@@ -27,73 +54,166 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from _fem_common import PhaseTimer, cantilever_scene, load_average  # noqa: E402
+from _fem_common import NewtonPhaseTimer, cantilever_scene, load_average  # noqa: E402
+
+DT = 0.01
+#: strategy -> (linear solver, Newton iterations at most, tolerance, solver options)
+STRATEGIES = {
+    "exact1": ("pardiso", 1, 0.0, {}),
+    "stale": ("stale", 6, 1e-3, {}),
+    "pcg1": ("pardiso_pcg", 1, 0.0, {"tolerance": 1e-6, "max_cg_iterations": 8}),
+    "exact3": ("pardiso", 3, 1e-5, {}),
+    "cg1": ("cg", 1, 0.0, {"tolerance": 1e-5}),
+    "amg1": ("amg", 1, 0.0, {"tolerance": 1e-6}),
+    "splu1": ("splu", 1, 0.0, {}),
+}
+REFERENCE = ("pardiso", 30, 1e-9, {})
+SIZES = {"2k": (24, 4, 4), "10k": (46, 6, 6), "19k": (88, 6, 6), "50k": (84, 10, 10), "100k": (116, 12, 12)}
 
 
-def bench(solver_name, steps, newton_iterations=1, tolerance=0.0, cells=(88, 6, 6)):
-    from softsim.solver import ImplicitEuler
-    scene = cantilever_scene(cells)
-    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
-                               newton_iterations=newton_iterations, tolerance=tolerance, linear_solver=solver_name)
-    if solver_name == "cg":
-        integrator.newton.linear.tolerance = 1e-5
-    from softsim.forces import PointLoad
-    tip_vertices = np.flatnonzero(np.isclose(scene.body.rest_positions[:, 0], 0.1))
-    weight = float(scene.body.masses.sum()) * 9.81
-    load = scene.add(PointLoad(tip_vertices, (0.0, 0.0, 0.0)))
+class Run:
+    """One strategy on its own driven beam."""
 
-    def drive(integrator, result):  # tip load ±weight at 2 Hz: the beam never comes to rest
-        load.force[:, 2] = weight / len(tip_vertices) * np.sin(2 * np.pi * 2.0 * integrator.time)
+    def __init__(self, name, cells, strategy):
+        from softsim.forces import PointLoad
+        from softsim.solver import ImplicitEuler
+        from softsim.solver.linear.registry import SOLVERS
+        solver, iterations, tolerance, options = strategy
+        self.name, self.solver = name, solver
+        self.scene = scene = cantilever_scene(cells)
+        self.integrator = ImplicitEuler(scene, DT, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
+                                        newton_iterations=iterations, tolerance=tolerance, linear_solver=solver)
+        if options:
+            self.integrator.newton.linear = SOLVERS[solver](**options)
+        self.tip = np.flatnonzero(np.isclose(scene.body.rest_positions[:, 0], 0.1))
+        self.weight = float(scene.body.masses.sum()) * 9.81
+        self.load = scene.add(PointLoad(self.tip, (0.0, 0.0, 0.0)))
+        self.timer = NewtonPhaseTimer()
+        self.path, self.wall, self.timed_steps, self.iterations, self.factorizations = [], 0.0, 0, 0, 0
 
-    integrator.run(2, drive)  # warm-up: pattern, symbolic analysis, kernels
-    timer = PhaseTimer()
-    timer.install(integrator.newton)
-    its = 0
+    def step(self, n, timed=True):
+        integ = self.integrator
+        if timed and not self.timer.installed:
+            self.timer.install(integ.newton, integ._damping)
+            rule = getattr(integ.newton.linear, "rule", None)   # reuse solvers count real factorisations
+            self._rule_start = None if rule is None else rule.factorizations
+        for _ in range(n):
+            # tip load ±weight at 2 Hz: the beam never comes to rest
+            self.load.force[:, 2] = self.weight / len(self.tip) * np.sin(2 * np.pi * 2.0 * integ.time)
+            t0 = time.perf_counter()
+            r = integ.step()
+            if timed:
+                self.wall += time.perf_counter() - t0
+                self.timed_steps += 1
+                self.iterations += r.iterations
+                self.factorizations += r.factorizations
+            self.path.append(self.scene.displacements[self.tip].mean(axis=0))
+
+    def row(self, reference=None):
+        n = max(self.timed_steps, 1)
+        path = np.array(self.path)
+        err = float("nan")
+        if reference is not None:
+            ref = np.array(reference[:len(path)])
+            err = float(np.abs(path - ref).max() / np.abs(ref).max() * 100)
+        return dict(solver=self.name, linear_solver=self.solver, tets=self.scene.body.n_tets,
+                    newton_max=self.integrator.newton.max_iterations, tolerance=self.integrator.newton.tolerance,
+                    steps=self.timed_steps, steps_per_s=self.timed_steps / max(self.wall, 1e-12),
+                    ms_per_step=1e3 * self.wall / n, newton_per_step=self.iterations / n,
+                    factorizations_per_step=(self.factorizations if getattr(self, "_rule_start", None) is None
+                                             else self.integrator.newton.linear.rule.factorizations -
+                                             self._rule_start) / n,
+                    **{f"{k}_ms_per_step": 1e3 * v / n for k, v in self.timer.t.items()},
+                    tip_mm=float(-path[-1, 2] * 1e3), error_pct=err, sim_time_s=self.integrator.time)
+
+
+def compare(names, cells, steps, chunk, reference_steps):
+    runs = [Run(name, cells, STRATEGIES[name]) for name in names]
+    for r in runs:
+        r.step(2, timed=False)                      # pattern, symbolic analysis, kernels
+    done = 0
+    while done < steps:
+        k = min(chunk, steps - done)
+        for r in runs:
+            r.step(k)
+        done += k
+    ref = Run("reference", cells, REFERENCE)
     t0 = time.perf_counter()
-    for r in integrator.run(steps, drive):
-        its += r.iterations
-    wall = time.perf_counter() - t0
-    tip = np.isclose(scene.body.rest_positions[:, 0], 0.1)
-    return dict(solver=solver_name, tets=scene.body.n_tets, newton_max=newton_iterations, steps=steps,
-                steps_per_s=steps / wall, ms_per_step=1e3 * wall / steps, newton_per_step=its / steps,
-                **{f"{k}_ms_per_step": 1e3 * v / steps for k, v in timer.t.items()},
-                tip_mm=float(-scene.displacements[tip, 2].mean() * 1e3), sim_time_s=integrator.time)
+    ref.step(reference_steps + 2, timed=False)
+    ref_ms = 1e3 * (time.perf_counter() - t0) / (reference_steps + 2)
+    return [r.row(ref.path) for r in runs], ref_ms
+
+
+def scaling(names, sizes, steps):
+    rows = []
+    for label in sizes:
+        for name in names:
+            run = Run(name, SIZES[label], STRATEGIES[name])
+            run.step(2, timed=False)
+            run.step(steps)
+            row = run.row()
+            rows.append({k: row[k] for k in ("solver", "tets", "steps", "ms_per_step", "newton_per_step",
+                                              "factorizations_per_step", "factorization_ms_per_step")})
+            print(f"  scaling {label:>4} {name:7} {row['tets']:>7,} tets {row['ms_per_step']:8.1f} ms/step", flush=True)
+    return rows
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    add_mode_arguments(parser, quick_help="20 steps, pardiso and cg, < 1 min",
-                       smoke_help="288-tet beam, 3 steps, pardiso, a few seconds")
-    parser.add_argument("--solvers", default=None, help="comma list (default pardiso,cg,splu; quick: "
-                                                        "pardiso,cg; smoke: pardiso)")
-    parser.add_argument("--steps", type=int, default=None)
+    add_mode_arguments(parser, quick_help="20 steps of exact1, stale, pcg1, exact3; scaling 2k-10k; < 1 min idle",
+                       smoke_help="288-tet beam, 3 steps, exact1 and stale, a few seconds")
+    parser.add_argument("--solvers", default=None, help=f"comma list of {', '.join(STRATEGIES)} (default: full "
+                                                        "exact1,stale,pcg1,exact3,cg1; quick: exact1,stale,pcg1,"
+                                                        "exact3; smoke: exact1,stale)")
+    parser.add_argument("--steps", type=int, default=None, help="timed steps per strategy (default full 100 = 1 s, "
+                                                                "quick 20, smoke 3)")
+    parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
+    parser.add_argument("--no-scaling", action="store_true", help="skip the mesh-size scaling table")
+    parser.add_argument("--default", default="exact1", help="the strategy whose scaling is reported next to exact1")
     add_thread_arguments(parser)
     args = parser.parse_args()
     mode = mode_of(args)
     import softsim
-    softsim.init(num_threads=THREADS["taichi_cpu_max_num_threads"])
+    from softsim.backend import BackendError
+    try:
+        softsim.init(arch=args.arch, num_threads=THREADS["taichi_cpu_max_num_threads"])
+    except BackendError as exc:
+        print(f"skipped: {exc}")
+        write_json(args.json, "bench_dynamics", mode, [], threads=THREADS, skipped=str(exc), arch=args.arch)
+        return
     steps = args.steps or {"smoke": 3, "quick": 20, "full": 100}[mode]
-    cells = (12, 2, 2) if mode == "smoke" else (88, 6, 6)
-    default_solvers = {"smoke": "pardiso", "quick": "pardiso,cg", "full": "pardiso,cg,splu"}[mode]
-    solvers = (args.solvers or default_solvers).split(",")
-    print(f"threads: {THREADS}, load average at start {load_average():.2f}")
+    cells = (12, 2, 2) if mode == "smoke" else SIZES["19k"]
+    default = {"smoke": "exact1,stale", "quick": "exact1,stale,pcg1,exact3", "full": "exact1,stale,pcg1,exact3,cg1"}
+    names = (args.solvers or default[mode]).split(",")
+    unknown = [n for n in names if n not in STRATEGIES]
+    if unknown:
+        parser.error(f"unknown strategy {unknown[0]!r}; expected one of {', '.join(STRATEGIES)}")
+    print(f"threads: {THREADS}, arch {softsim.backend.settings()['arch']}, load average at start {load_average():.2f}")
     if mode != "smoke":
-        bench("pardiso", 1, cells=(6, 1, 1))  # compile kernels
-    rows = []
-    for s in solvers:
-        rows.append(bench(s, steps if s != "splu" else max(5, steps // 5), cells=cells))
-        print(f"  {s}: {rows[-1]['steps_per_s']:.1f} steps/s", flush=True)
-    rows.append(bench("pardiso", steps if mode == "smoke" else max(5, steps // 2), newton_iterations=3,
-                      tolerance=1e-5, cells=cells))
-    print(f"\nimplicit Euler, dt = 0.01 s, {rows[0]['tets']:,}-tet beam (times per step in ms)")
-    print(f"{'solver':8} {'newton≤':>7} {'steps':>5} {'steps/s':>8} {'ms/step':>8} {'newton/step':>11} "
-          f"{'assembly':>9} {'factor':>7} {'solve':>7} {'eval':>7} {'tip mm':>8}")
+        Run("warm-up", (6, 1, 1), STRATEGIES["exact1"]).step(2, timed=False)  # compile kernels
+    rows, ref_ms = compare(names, cells, steps, chunk=1 if mode == "smoke" else 5, reference_steps=steps)
+    print(f"\nimplicit Euler, dt = {DT} s, {rows[0]['tets']:,}-tet beam, {steps} steps ({steps * DT:.2g} s), "
+          f"interleaved; ms per step; error: tip path vs exact Newton (1e-9), % of its largest |tip|")
+    print(f"{'strategy':9} {'solver':11} {'newton≤':>7} {'steps/s':>8} {'ms/step':>8} {'speed-up':>8} {'newton':>6} "
+          f"{'factor/st':>9} {'damping':>8} {'assembly':>8} {'factor':>7} {'solve':>7} {'eval':>7} {'error %':>8} "
+          f"{'tip mm':>8}")
+    base = next((r["ms_per_step"] for r in rows if r["solver"] == "exact1"), rows[0]["ms_per_step"])
     for r in rows:
-        print(f"{r['solver']:8} {r['newton_max']:>7} {r['steps']:>5} {r['steps_per_s']:>8.1f} {r['ms_per_step']:>8.1f} "
-              f"{r['newton_per_step']:>11.2f} {r['assembly_ms_per_step']:>9.1f} {r['factorization_ms_per_step']:>7.1f} "
-              f"{r['solve_ms_per_step']:>7.1f} {r['evaluation_ms_per_step']:>7.1f} {r['tip_mm']:>8.4f}")
+        r["speedup_vs_exact1"] = base / r["ms_per_step"]
+        print(f"{r['solver']:9} {r['linear_solver']:11} {r['newton_max']:>7} {r['steps_per_s']:>8.1f} "
+              f"{r['ms_per_step']:>8.1f} {r['speedup_vs_exact1']:>7.2f}x {r['newton_per_step']:>6.2f} "
+              f"{r['factorizations_per_step']:>9.2f} {r['damping_ms_per_step']:>8.1f} {r['assembly_ms_per_step']:>8.1f} "
+              f"{r['factorization_ms_per_step']:>7.1f} {r['solve_ms_per_step']:>7.1f} "
+              f"{r['evaluation_ms_per_step']:>7.1f} {r['error_pct']:>8.3f} {r['tip_mm']:>8.4f}")
+    print(f"reference (exact Newton to 1e-9): {ref_ms:.1f} ms/step")
+    scale = []
+    if mode != "smoke" and not args.no_scaling:
+        print("\nscaling (ms per step; 10 timed steps each)")
+        sizes = ("2k", "10k") if mode == "quick" else tuple(SIZES)
+        scale = scaling(sorted({"exact1", args.default}), sizes, 5 if mode == "quick" else 10)
     print(f"load average at end {load_average():.2f}")
-    write_json(args.json, "bench_dynamics", mode, rows, threads=THREADS)
+    write_json(args.json, "bench_dynamics", mode, rows, threads=THREADS, reference_ms_per_step=ref_ms,
+               scaling=scale, arch=softsim.backend.settings()["arch"], dt_s=DT)
 
 
 if __name__ == "__main__":

@@ -60,7 +60,11 @@ class ImplicitEuler:
     tolerance : float
         Relative residual at which a step's Newton loop stops early.
     linear_solver : str
-        See :func:`~softsim.solver.linear.make_linear_solver`.
+        See :func:`~softsim.solver.linear.make_linear_solver`. ``"stale"`` reuses the
+        factorisation of an earlier iteration or step while its iterations contract (a
+        stale-Hessian Newton, :mod:`softsim.solver.linear.reuse`); use it with several
+        ``newton_iterations`` and a ``tolerance`` (e.g. 6 and 1e-3), since one iteration with
+        a stale matrix is a cruder step than one exact iteration.
     require_convergence : bool
         Raise :class:`~softsim.errors.SolverDivergedError` when a step does not reach
         ``tolerance`` within ``newton_iterations``.
@@ -149,8 +153,12 @@ class ImplicitEuler:
             at_roundoff = bool(history) and history[-1] <= ROUNDOFF_RESIDUAL
             if not at_roundoff and (self.require_convergence or not out_of_iterations):
                 raise
+            done = getattr(exc, "result", None)
             result = SolveResult(converged=bool(history) and history[-1] <= self.newton.tolerance,
-                                 iterations=len(history) - 1, residual_history=history)
+                                 iterations=len(history) - 1, residual_history=history,
+                                 factorizations=getattr(done, "factorizations", 0),
+                                 reused_factorizations=getattr(done, "reused_factorizations", 0),
+                                 projected_iterations=getattr(done, "projected_iterations", 0))
             result.energy = self._incremental_potential()
         x = self.body.positions
         if not np.all(np.isfinite(x)):

@@ -214,7 +214,9 @@ class Newton:
         for i, c in enumerate(p.constraints):
             result.multipliers[getattr(c, "name", f"constraint{i}")] = c.multiplier
         if not result.converged:
-            raise SolverDivergedError(
+            error = SolverDivergedError(
                 f"{where}Newton did not converge in {self.max_iterations} iterations "
                 f"(relative residual {history[-1]:.3e}, tolerance {self.tolerance:.1e})", history)
+            error.result = result   # what the solve did (a time step may accept it unconverged)
+            raise error
         return result

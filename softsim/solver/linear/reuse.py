@@ -130,8 +130,18 @@ class ReuseRule:
 
 
 def _direct(base):
-    from .registry import make_linear_solver
-    return make_linear_solver(base) if isinstance(base, str) else base
+    """The direct solver that factorises: ``base`` itself, or (None) PARDISO where MKL loads,
+    else SuperLU (the preference of ``"auto"``)."""
+    if base is not None:
+        if not callable(getattr(base, "factorize", None)):
+            raise TypeError(f"base must be a linear solver with factorize(), got {type(base).__name__}")
+        return base
+    from .pardiso import PardisoSolver
+    from .splu import ScipySolver
+    try:
+        return PardisoSolver()
+    except (ImportError, OSError):
+        return ScipySolver()
 
 
 class StaleFactorSolver:
@@ -144,10 +154,10 @@ class StaleFactorSolver:
 
     Parameters
     ----------
-    base : str or solver
-        The direct solver that factorises (default ``"auto"``: PARDISO where MKL loads, else
-        SuperLU; SuperLU cannot tell an indefinite matrix, so reuse then relies on the
-        contraction and line-search rules alone).
+    base : linear solver or None
+        The direct solver that factorises (default None: PARDISO where MKL loads, else SuperLU;
+        SuperLU cannot tell an indefinite matrix, so reuse then relies on the contraction and
+        line-search rules alone).
     max_contraction, max_age
         See :class:`ReuseRule`.
     """
@@ -159,7 +169,7 @@ class StaleFactorSolver:
     def is_available() -> bool:
         return True
 
-    def __init__(self, base="auto", max_contraction=0.25, max_age=None):
+    def __init__(self, base=None, max_contraction=0.25, max_age=None):
         self.base = _direct(base)
         self.rule = ReuseRule(max_contraction, max_age)
 
@@ -267,8 +277,9 @@ class StalePreconditionedCG:
 
     Parameters
     ----------
-    base : str or solver
-        The direct solver of the preconditioner (default ``"auto"``).
+    base : linear solver or None
+        The direct solver of the preconditioner (default None: PARDISO where MKL loads, else
+        SuperLU).
     tolerance : float
         Relative residual ‖b − K x‖/‖b‖ of every CG solve.
     max_cg_iterations : int
@@ -284,7 +295,7 @@ class StalePreconditionedCG:
     def is_available() -> bool:
         return True
 
-    def __init__(self, base="auto", tolerance=1e-8, max_cg_iterations=8, max_age=None):
+    def __init__(self, base=None, tolerance=1e-8, max_cg_iterations=8, max_age=None):
         if not 0.0 < float(tolerance) < 1.0:
             raise ValueError(f"tolerance must lie in (0, 1), got {tolerance}")
         if int(max_cg_iterations) < 1:

@@ -11,7 +11,8 @@ import scipy.sparse.linalg as spla
 from _solver_helpers import cantilever, tip_deflection
 from softsim.errors import SolverDivergedError
 from softsim.solver import ImplicitEuler
-from softsim.solver.linear import ReuseRule, StaleFactorSolver, StalePreconditionedCG, make_linear_solver
+from softsim.solver.linear import (ReuseRule, ScipySolver, StaleFactorSolver, StalePreconditionedCG,
+                                   make_linear_solver)
 from softsim.solver.linear.base import Factorization
 
 
@@ -26,7 +27,7 @@ def laplacian_3d(n=6, shift=0.1, seed=0):
 
 
 def test_the_stale_preconditioned_cg_solution_equals_the_direct_solve_to_its_tolerance():
-    solver = StalePreconditionedCG(base="splu", tolerance=1e-10, max_cg_iterations=50)
+    solver = StalePreconditionedCG(base=ScipySolver(), tolerance=1e-10, max_cg_iterations=50)
     K0u, _ = laplacian_3d(seed=0)
     solver.factorize(K0u, pattern_id="p")                      # exact: the preconditioner
     K1u, K1 = laplacian_3d(seed=1)                             # a different matrix, same pattern
@@ -42,7 +43,7 @@ def test_the_stale_preconditioned_cg_solution_equals_the_direct_solve_to_its_tol
 
 
 def test_a_slow_stale_cg_refactorises_and_solves_exactly():
-    solver = StalePreconditionedCG(base="splu", tolerance=1e-12, max_cg_iterations=1)
+    solver = StalePreconditionedCG(base=ScipySolver(), tolerance=1e-12, max_cg_iterations=1)
     K0u, _ = laplacian_3d(seed=0, shift=5.0)
     solver.factorize(K0u, pattern_id="p")
     K1u, K1 = laplacian_3d(seed=1, shift=0.01)                 # far from K0: one CG iteration is not enough
@@ -204,7 +205,7 @@ def test_a_static_solve_with_the_stale_solver_converges_to_the_same_equilibrium(
 
 
 def test_pardiso_pcg_rejects_an_indefinite_matrix_it_cannot_precondition():
-    solver = StalePreconditionedCG(base="auto", tolerance=1e-10, max_cg_iterations=3)
+    solver = StalePreconditionedCG(tolerance=1e-10, max_cg_iterations=3)
     K0u, _ = laplacian_3d(seed=0)
     solver.factorize(K0u, pattern_id="p")
     Kneg = laplacian_3d(seed=0)[1].tolil()
