@@ -49,6 +49,11 @@ the diagonal of the consistent matrix scaled to the element mass, ρV/36 per cor
 mid-edge node on a straight element (all positive, Σ = ρV). A uniform body force (gravity) is
 applied with the consistent nodal weights ∫ ρ N_a dV (−ρV/20 per corner, ρV/5 per mid-edge node),
 the only weights that keep the load variationally consistent (and the static deflection optimal).
+With HRZ inertia that pairing is not exact in free fall (the node accelerations g·∫N_a/m_a are
+−1.8 g at corners and 1.35 g at mid-edge nodes: a self-equilibrated load whose strain is of order
+ρ g h / E, vanishing with the element size h); with the consistent mass matrix it is exact.
+Measured on the cantilever scene: gravity on the HRZ masses instead moves the tip by +0.09 % of
+Timoshenko on 10×1×1 cells and +0.02 % on 20×2×2.
 """
 import math
 
