@@ -87,3 +87,32 @@ def test_replace_validates_keys():
     assert config.replace(collection={"workers": 1}).collection.workers == 1
     with pytest.raises(ConfigError, match="valid keys"):
         config.replace(collection={"worker": 1})
+
+
+@pytest.mark.parametrize("table, key, value, message", [
+    ("measurement", "history", 1.0, "history must be in"),
+    ("measurement", "sensor_position_mm", -0.5, "sensor_position_mm must be >= 0"),
+    ("learning", "improved_lattice_spacing", 0.7, "improved_lattice_spacing"),
+    ("learning", "improved_ridges", [], "improved_ridges"),
+    ("learning", "validation_fraction", 0.6, "validation_fraction"),
+    ("evaluation", "dl_factor", 0.9, "dl_factor"),
+])
+def test_issue14_keys_are_validated(table, key, value, message):
+    from softsim.apps.experiment.config import load_config
+    from softsim.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=message):
+        load_config("quick").replace(**{table: {key: value}})
+
+
+def test_the_presets_collect_through_the_motion_capture_measurement_model():
+    from softsim.apps.experiment.config import load_config
+    from softsim.apps.experiment.plan import trajectory_plan
+
+    for preset in ("quick", "paper"):
+        config = load_config(preset)
+        settings = config.measurement.model_settings()
+        assert settings["sensor_position_mm"] == 0.5 and settings["sensor_angle_deg"] == 0.5
+        assert all(s.measurement == settings for s in trajectory_plan(config)["train"])
+        off = config.replace(measurement={"enabled": False})
+        assert all(s.measurement == {} for s in trajectory_plan(off)["test"])
