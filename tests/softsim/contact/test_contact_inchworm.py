@@ -6,6 +6,8 @@ import pytest
 from softsim.apps.inchworm.floor import FloorInchworm, FloorParams
 from softsim.units import MM
 
+pytestmark = pytest.mark.slow     # two robots settled and stepped: ~1 min on the shared 2-core machine
+
 
 @pytest.fixture(scope="module", params=["friction", "fixed-box"])
 def walked(request):

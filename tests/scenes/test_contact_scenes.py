@@ -1,0 +1,44 @@
+"""The contact scenes (issue 12) run as a user runs them and write what they promise."""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(f"contact_scene_{name}", SCENES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.slow
+def test_cube_drop_lands_without_passing_through_the_floor(tmp_path):
+    summary = load("cube_drop").run(tmp_path, steps=40)
+    table = np.loadtxt(tmp_path / "cube_drop.csv", delimiter=",", skiprows=1)
+    assert table.shape == (40, 6)
+    assert summary["lowest_point_ever_mm"] > 0 and np.all(table[:, 2] > 0)
+    assert table[0, 4] == 0.0 and summary["final_contact_force_over_weight"] == pytest.approx(1.0, abs=0.05)
+    assert (tmp_path / "cube_drop.pvd").is_file()
+
+
+def test_finger_presses_on_the_block_and_stays_out_of_it(tmp_path):
+    summary = load("finger_obstacle").run(tmp_path, steps=2)
+    table = np.loadtxt(tmp_path / "finger_obstacle.csv", delimiter=",", skiprows=1)
+    assert table.shape == (2, 10)
+    assert table[-1, 6] < -0.1, "the block pushes the finger back (−y) at 20 mm"
+    assert 0 < summary["smallest_distance_to_block_mm"] < 0.2
+
+
+@pytest.mark.slow
+def test_inchworm_floor_compares_the_modes_and_draws_the_pull(tmp_path):
+    module = load("inchworm_floor")
+    module.INPUTS_MM = ((10.0, 10.0),)
+    summary = module.run(tmp_path, steps=1)
+    rows = (tmp_path / "modes.csv").read_text().splitlines()[1:]
+    assert len(rows) == 3 and (tmp_path / "pull.png").is_file() and (tmp_path / "modes.md").is_file()
+    assert summary["lowest_point_in_any_pull_mm"] > 0 > summary["lowest_point_no_floor_mm"]
+    assert summary["walk_dy1_mm_per_step"][0] > 10
