@@ -1,7 +1,8 @@
 """Pneumatic actuation benchmark: the PneuNet finger (scenes/pneunet.py) inflated to full
 pressure in one static solve, and the cost of a cavity's volume term against the size of its wall.
 
-1. **finger**: six chambers at full pressure (20 kPa; 5 kPa in --smoke) from rest: wall time,
+1. **finger**: six chambers at full pressure (20 kPa; 5 kPa in --smoke) from rest (after a
+   warm-up solve that compiles the Taichi kernels): wall time,
    Newton iterations, load steps; then, at the solution, the per-iteration cost of the six
    cavity terms (energy, gradient, Hessian values in the per-face pattern and their scatter into
    the stiffness values) against the elastic term's (energy, gradient, element Hessians and their
@@ -41,6 +42,20 @@ def median_time(f, repeat):
         f()
         times.append(time.perf_counter() - t)
     return float(np.median(times))
+
+
+def warm_up():
+    """Compile the Taichi kernels (a hollow cube inflated once) so that no timing below includes them."""
+    from softsim import FixedBox, Material, PressureCavity, Scene, SoftBody, box_mesh
+    from softsim.actuators import CavitySurface
+    from softsim.mesh import TetMesh
+    cube = box_mesh(hi=(0.03, 0.03, 0.03), divisions=(3, 3, 3))
+    keep = np.any(np.abs(cube.vertices[cube.tets].mean(axis=1) - 0.015) > 0.005, axis=1)
+    mesh = TetMesh.from_arrays(cube.vertices, cube.tets[keep])
+    scene = Scene(SoftBody(mesh, Material(1e5, 0.45)))
+    scene.add(FixedBox((-1e-3, -1e-3, -1e-3), (1e-3, 0.031, 0.031)))
+    scene.add(PressureCavity(CavitySurface.from_box(mesh, (0.0099,) * 3, (0.0201,) * 3))).set_pressure(1e3)
+    scene.solve_static()
 
 
 def bench_finger(target_tets, pressure, repeat):
@@ -125,6 +140,7 @@ def main(argv=None):
     mode = mode_of(args)
     from softsim.backend import ensure_initialized
     ensure_initialized()
+    warm_up()
     if mode == "smoke":
         fingers, sizes, repeat = [(1500, 5e3)], [400], 1
     elif mode == "quick":
