@@ -209,3 +209,18 @@ def test_a_quadratic_body_is_refused_until_curved_walls_are_supported():
     surface = CavitySurface.from_box(quadratic, VOID_LO, VOID_HI)
     with pytest.raises(ActuationError, match="linear .order 1. bodies only"):
         Scene(body).add(PressureCavity(surface))
+
+
+@pytest.mark.parametrize("hessian", ["projected", "shift"])
+def test_every_regularisation_reaches_the_same_inflated_state(hessian):
+    """The pressure term's Hessian is indefinite; projected (per-face 9×9 blocks made PSD) or
+    shifted, Newton still converges to the state the exact Hessian gives."""
+    exact, cavity = hollow_block()
+    cavity.set_pressure(8e3)
+    assert exact.solve_static().converged
+    cube = exact.body.mesh
+    scene = Scene(SoftBody(cube, Material(1e5, 0.45, 1070.0)), tolerance=1e-10, hessian=hessian)
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    scene.add(PressureCavity(CavitySurface.from_box(cube, VOID_LO, VOID_HI))).set_pressure(8e3)
+    assert scene.solve_static().converged
+    assert np.abs(scene.body.positions - exact.body.positions).max() <= 1e-7 * np.abs(exact.displacements).max()
