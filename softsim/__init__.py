@@ -40,11 +40,13 @@ _LAZY = {
     "StaticSolver": "softsim.solver", "ImplicitEuler": "softsim.solver", "SolveResult": "softsim.solver",
     "make_linear_solver": "softsim.solver",
     "write_vtu": "softsim.io", "VTUSeries": "softsim.io",
+    "Contact": "softsim.contact", "Friction": "softsim.contact", "Plane": "softsim.contact", "MeshObstacle": "softsim.contact",
 }
 
 if TYPE_CHECKING:  # the same names, for type checkers and the import-rule test (tests/test_layering.py)
     from .actuators import Cable, PressureCavity
     from .body import SoftBody
+    from .contact import Contact, Friction, MeshObstacle, Plane
     from .constraints import FixedBox, FixedRegion
     from .embedding import EmbeddedPoints
     from .forces import Gravity, PointLoad
@@ -58,7 +60,7 @@ __all__ = ["init",
            "TetMesh", "box_mesh", "beam_mesh", "load_mesh", "save_mesh",
            "SoftBody", "Material", "Scene", "FixedBox", "FixedRegion", "Gravity", "PointLoad", "Cable", "PressureCavity",
            "EmbeddedPoints", "SimState", "Control", "StaticSolver", "ImplicitEuler", "SolveResult", "make_linear_solver",
-           "write_vtu", "VTUSeries", "MM",
+           "write_vtu", "VTUSeries", "MM", "Contact", "Friction", "Plane", "MeshObstacle",
            "SoftsimError", "MeshError", "SolverDivergedError", "InvertedElementError", "ActuationError",
            "ConfigError"]
 
