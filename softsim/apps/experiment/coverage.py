@@ -114,3 +114,46 @@ def coverage_study(policies: dict, seeds, steps: int, robot_settings: dict, latt
                       "slice_mean": sl.mean(0).tolist(), "slice_min": sl.min(0).tolist(),
                       "slice_max": sl.max(0).tolist(), "whole_mean": wh.mean(0).tolist()}
     return out
+
+
+def main(argv=None) -> int:
+    """``python -m softsim.apps.experiment.coverage``: random vs map-tracking over seeds (JSON + figure)."""
+    import argparse
+    import json
+    from pathlib import Path
+
+    from learning.policy import MapTrackingPolicy, RandomPolicy
+    from learning.rbf import RBFLattice
+
+    from .figures import plot_coverage_curves
+
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("--robot", default="fake", help="[robot] factory (default fake: seconds per trajectory)")
+    ap.add_argument("--params", default="{}", help="[robot] params as JSON, e.g. '{\"turn_gain\": 3}'")
+    ap.add_argument("--seeds", type=int, default=4, help="seeds 1..N per policy")
+    ap.add_argument("--steps", type=int, default=3000, help="steps per trajectory (the paper: 3000)")
+    ap.add_argument("--threshold", type=float, default=0.5, help="activation at which a node is excited")
+    ap.add_argument("--lookahead", type=float, nargs="*", default=[], help="also map-tracking with these look-aheads")
+    ap.add_argument("--out", required=True, help="output folder")
+    args = ap.parse_args(argv)
+    policies = {"random": lambda s: RandomPolicy(seed=s), "map-tracking": lambda s: MapTrackingPolicy(seed=s)}
+    for la in args.lookahead:
+        policies[f"map-tracking, look-ahead {la:g}"] = (lambda la: lambda s: MapTrackingPolicy(seed=s, lookahead=la))(la)
+    robot = {"factory": args.robot, "params": json.loads(args.params)}
+    study = coverage_study(policies, range(1, args.seeds + 1), args.steps, robot, RBFLattice(), args.threshold)
+    for label, c in study.items():
+        c["policy"] = "random" if label == "random" else "map-tracking"
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "coverage_study.json").write_text(json.dumps({"robot": robot, "threshold": args.threshold, **study}, indent=1))
+    plot_coverage_curves(study, args.threshold, out / "coverage_study.png",
+                         f"{args.robot} robot, {args.seeds} seeds, paper lattice 17^3, k ≥ {args.threshold:g}")
+    for label, c in study.items():
+        print(f"{label}: θ = 0 coverage at {args.steps} steps {100 * c['slice_mean'][-1]:.1f}% "
+              f"(min {100 * c['slice_min'][-1]:.1f}%, max {100 * c['slice_max'][-1]:.1f}%); whole lattice "
+              f"{100 * c['whole_mean'][-1]:.1f}%")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

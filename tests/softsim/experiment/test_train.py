@@ -72,15 +72,21 @@ def test_pipeline_train_command_and_evaluate_command_give_the_same_model(run_0_2
     assert piped.input_normalizer.high.tolist() == [20.0, 20.0, 180.0]
 
     assert main(["train", "--data", str(out / "data" / "train"), "--out", str(root / "trained.npz"),
-                 "--config", str(config)]) == 0
+                 "--config", str(config), "--view", "truth"]) == 0   # model.npz: the clean regime
     trained = load_model(root / "trained.npz")
     assert trained.input_normalizer == piped.input_normalizer
     assert trained.lattice == piped.lattice
     assert np.array_equal(trained.weights, piped.weights)
 
     assert main(["evaluate", "--train", str(out / "data" / "train"), "--test", str(out / "data" / "test"),
-                 "--config", str(config), "--baselines", "none", "--out", str(root / "eval")]) == 0
+                 "--config", str(config), "--baselines", "none", "--out", str(root / "eval"),
+                 "--view", "truth"]) == 0
     assert _dl_column(root / "eval" / "table1.csv") == _dl_column(out / "table1.csv")
+    capsys.readouterr()
+    # the measured record gives the realistic regime's model
+    assert main(["train", "--data", str(out / "data" / "train"), "--out", str(root / "measured.npz"),
+                 "--config", str(config)]) == 0
+    assert np.array_equal(load_model(root / "measured.npz").weights, load_model(out / "model_realistic.npz").weights)
     capsys.readouterr()
 
 
