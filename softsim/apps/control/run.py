@@ -12,12 +12,15 @@ keeps what it finished):
 
 ``trajectories/PLANNER.csv`` (+ ``.json``)
     the executed trajectory, one row per step as it happens, in the trajectory format of
-    :mod:`learning.data` (mm, deg; ``softsim train`` reads it);
+    :mod:`learning.data` (mm, deg; ``softsim train`` reads it); if the robot cannot take a step
+    (``ActuationError``, a diverged solve) the file ends at the last measured state, the failure
+    is recorded in ``control.json`` and the next planner runs;
 ``reference.csv``
     the waypoints: ``step,y1_mm,y2_mm,heading_deg``;
 ``control.json``
-    settings, the candidates' count, the oracle's cost, and per finished planner its errors
-    (rewritten after every planner);
+    settings, the candidates' count, the oracle's cost and whether it predicted its own executed
+    steps exactly (``oracle.exact``), and per finished planner its errors (rewritten after every
+    planner);
 ``control.md``, ``control.csv``
     the table (:mod:`softsim.apps.control.report`), after every planner;
 ``path.png``
@@ -37,6 +40,9 @@ from .report import ORACLE, with_oracle_ratio, write_json, write_table
 
 #: Target of issue 14: the DL-planned path within this factor of the oracle's tracking error.
 DL_TARGET_FACTOR = 2.0
+#: The oracle counts as exact when its one-step predictions of the executed steps are within
+#: these RMS errors (the inchworm: 2e-7 mm, 1e-7 deg; ``control.json`` oracle ``exact``).
+ORACLE_EXACT_MM, ORACLE_EXACT_DEG = 1e-3, 1e-3
 
 
 @dataclass(frozen=True)
@@ -142,9 +148,11 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
                 "settings": asdict(settings), "robot": getattr(plant, "settings", {})}
         writer = TrajectoryCSVWriter(path, meta)
         every = max(1, n_steps // 10)
+        last = {"steps": 0, "state": x0}   # the last measured state, to end the file if the robot fails
 
-        def on_step(k, x, u, x_new, _name=name, _writer=writer):
+        def on_step(k, x, u, x_new, _name=name, _writer=writer, _last=last):
             _writer.append(k, u[0], u[1], x[0], x[1], x[2])
+            _last.update(steps=k + 1, state=x_new)
             if (k + 1) % every == 0:
                 log(f"{_name}: step {k + 1}/{n_steps}")
 
@@ -155,8 +163,8 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
         except SoftsimError as exc:  # the robot could not take a step: keep what was executed
             failure = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
             log(f"{name}: stopped: {failure}")
-            writer.close()
-            runs[name] = {"failure": failure}
+            writer.finish(last["steps"], *last["state"])   # the steps it executed, a whole trajectory file
+            runs[name] = {"failure": failure, "executed_steps": last["steps"], "csv": str(path)}
             summary["runs"][name] = runs[name]
             write_json(summary, out / "control.json")
             continue
@@ -168,6 +176,13 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
                       "plan_ms": float(np.median(result.plan_wall_s) * 1e3),
                       "robot_s": float(np.median(result.step_wall_s)), "wall_s": time.perf_counter() - t0,
                       "csv": str(path)}
+        if name == ORACLE:  # the premise of the table, checked on every executed step
+            exact = pred["prediction_rms_mm"] <= ORACLE_EXACT_MM and pred["prediction_rms_deg"] <= ORACLE_EXACT_DEG
+            summary["oracle"]["exact"] = bool(exact)
+            if not exact:
+                log(f"warning: the oracle mispredicted its own steps by {pred['prediction_rms_mm']:.3g} mm, "
+                    f"{pred['prediction_rms_deg']:.3g} deg RMS: this robot's step is not the same rigid motion from "
+                    "every state (history, a floor), so the oracle is not exact here")
         summary["runs"][name] = {k: v for k, v in runs[name].items() if k != "states"}
         summary["rows"] = with_oracle_ratio([_row(n, r) for n, r in runs.items() if "states" in r])
         write_json(summary, out / "control.json")

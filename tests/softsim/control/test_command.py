@@ -53,7 +53,7 @@ def test_control_tracks_a_line_with_dl_a_baseline_and_the_oracle_and_writes_its_
     assert list(rows) == ["oracle", "DL", "tree"]
     assert rows["oracle"]["vs_oracle"] == 1.0
     assert rows["oracle"]["prediction_rms_mm"] < 1e-9   # the oracle predicts what the robot does
-    assert summary["oracle"]["simulated_steps"] == 46
+    assert summary["oracle"]["simulated_steps"] == 46 and summary["oracle"]["exact"] is True
     for name in rows:
         assert rows[name]["vs_oracle"] == pytest.approx(rows[name]["position_rms_mm"] / rows["oracle"]["position_rms_mm"])
     assert summary["target"]["factor"] == 2.0 and isinstance(summary["target"]["met"], bool)
