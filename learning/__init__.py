@@ -19,6 +19,8 @@ _EXPORTS = {
     "policy": ["MapTrackingPolicy", "RandomPolicy", "make_policy"],
     "deterministic": ["DeterministicLearningRegressor", "DLSettings", "train_trajectories",
                       "train_trajectory", "train_trajectory_dense"],
+    "recursive": ["RecursiveLeastSquares", "RLSDeterministicRegressor", "RLSDeterministicRegressorCV",
+                  "combine_information", "rls_covariance"],
     "model": ["DynamicsModel", "load_model", "save_model"],
     "metrics": ["paper_error", "physical_error", "rmse", "rollout_error"],
     "baselines": ["BASELINE_NAMES", "make_baselines"],
