@@ -170,6 +170,8 @@ def main():
     parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
     parser.add_argument("--no-scaling", action="store_true", help="skip the mesh-size scaling table")
     parser.add_argument("--default", default="exact1", help="the strategy whose scaling is reported next to exact1")
+    parser.add_argument("--scaling-sizes", default=None, help=f"comma list of {', '.join(SIZES)} (default: full all, "
+                                                              "quick 2k,10k)")
     add_thread_arguments(parser)
     args = parser.parse_args()
     mode = mode_of(args)
@@ -208,8 +210,11 @@ def main():
     print(f"reference (exact Newton to 1e-9): {ref_ms:.1f} ms/step")
     scale = []
     if mode != "smoke" and not args.no_scaling:
-        print("\nscaling (ms per step; 10 timed steps each)")
-        sizes = ("2k", "10k") if mode == "quick" else tuple(SIZES)
+        print(f"\nscaling (ms per step; {5 if mode == 'quick' else 10} timed steps each)")
+        sizes = (args.scaling_sizes.split(",") if args.scaling_sizes else ("2k", "10k") if mode == "quick" else
+                 tuple(SIZES))
+        if any(size not in SIZES for size in sizes):
+            parser.error(f"--scaling-sizes: expected names among {', '.join(SIZES)}, got {args.scaling_sizes!r}")
         scale = scaling(sorted({"exact1", args.default}), sizes, 5 if mode == "quick" else 10)
     print(f"load average at end {load_average():.2f}")
     write_json(args.json, "bench_dynamics", mode, rows, threads=THREADS, reference_ms_per_step=ref_ms,
