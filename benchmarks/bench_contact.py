@@ -7,7 +7,8 @@ robots stepped in turn on the same random inputs (interleaved, so machine load h
 Per configuration: median and p90 wall time of a gait step, the ratio to the fixed-box step
 (goal ≤ 3×), Newton iterations per phase (mean), contact pairs within d̂ at the end of a step
 (``collisions``), self-contact broad-phase candidates, CCD calls and CCD time per step.
-``--quick``: 3k tets, 4 steps; ``--smoke``: 600 tets, 1 step, the baseline (no warm-start
+Full run: the shipped 3,344-tet robot, 6 steps (about 15 min on the loaded 2-core machine);
+``--quick``: the 600-tet robot, 2 steps; ``--smoke``: 600 tets, 1 step, the baseline (no warm-start
 library) and the friction legs only (proves the script runs).
 Inputs: l1, l2 uniform in [0, 25] mm (seed 0).
 """
@@ -41,8 +42,8 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, help="gait steps per configuration")
     args = parser.parse_args(argv)
     mode = mode_of(args)
-    tets = 600 if mode == "smoke" else 3000
-    steps = args.steps or {"smoke": 1, "quick": 4, "full": 15}[mode]
+    tets = 3000 if mode == "full" else 600
+    steps = args.steps or {"smoke": 1, "quick": 2, "full": 6}[mode]
     t0 = time.perf_counter()
     robots = {}
     configs = configurations(tets, self_contact=mode != "smoke", warm_start=mode != "smoke")
