@@ -156,7 +156,6 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
             if (k + 1) % every == 0:
                 log(f"{_name}: step {k + 1}/{n_steps}")
 
-        failure = None
         t0 = time.perf_counter()
         try:
             result = run_closed_loop(planner, plant.step, x0, reference, n_steps, on_step=on_step)
@@ -168,8 +167,8 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
             summary["runs"][name] = runs[name]
             write_json(summary, out / "control.json")
             continue
-        last = result.states[-1]
-        writer.finish(n_steps, last[0], last[1], last[2])
+        final = result.states[-1]
+        writer.finish(n_steps, final[0], final[1], final[2])
         errors = tracking_errors(result.states, reference)
         pred = _prediction_errors(result.predicted, result.states[1:])
         runs[name] = {"states": result.states, **errors, **pred,
