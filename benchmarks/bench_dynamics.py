@@ -19,7 +19,8 @@ Strategies (``--solvers``, names of :data:`STRATEGIES`):
   (:mod:`softsim.solver.linear.reuse`); iterations until the relative residual is 1e-3 (≤ 6);
 - ``pcg1``: one Newton iteration per step, the system solved by CG preconditioned with the
   PARDISO factorisation of an earlier step (``"pardiso_pcg"``, relative residual 1e-6,
-  refactorised when CG needs more than 8 iterations);
+  refactorised when CG needs more than 8 iterations); ``pcg1_1e3``: the same to 1e-3 (an
+  inexact linear solve);
 - ``exact3``: exact Newton to a relative residual 1e-5 (≤ 3 iterations);
 - ``cg1``: one iteration, Taichi block-Jacobi CG to 1e-5 (the solver that also runs on a GPU);
 - ``amg1``: one iteration, CG preconditioned by pyamg smoothed aggregation to 1e-6 (hierarchy
@@ -34,8 +35,8 @@ step: corotation kernel and gather), ``assembly`` (Hessian kernels and gather in
 values), ``factor``, ``solve`` (incl. CG), ``eval`` (energies and gradients, incl. the line
 search). The first two steps (pattern build, symbolic analysis, kernel compilation) are not
 timed. Then the scaling of ms/step with the mesh size (2k to 100k tets; ``--quick`` stops at
-10k) for the exact step and the chosen default. ``--quick``: 20 steps of exact1, stale, pcg1,
-exact3; ``--smoke``: a 288-tet beam, 3 steps, exact1 and stale, no scaling (a few seconds).
+10k) for the exact step and ``--default``. ``--quick``: 20 steps of exact1, stale, pcg1,
+pcg1_1e3, exact3; ``--smoke``: a 288-tet beam, 3 steps, exact1 and stale, no scaling (a few seconds).
 
 GPU: ``--arch cuda`` runs the Taichi kernels on the device (PARDISO, SuperLU and pyamg stay on
 the host; ``cg1`` is the all-device solver); the run is skipped with a message, exit code 0, when
@@ -62,6 +63,7 @@ STRATEGIES = {
     "exact1": ("pardiso", 1, 0.0, {}),
     "stale": ("stale", 6, 1e-3, {}),
     "pcg1": ("pardiso_pcg", 1, 0.0, {"tolerance": 1e-6, "max_cg_iterations": 8}),
+    "pcg1_1e3": ("pardiso_pcg", 1, 0.0, {"tolerance": 1e-3, "max_cg_iterations": 8}),
     "exact3": ("pardiso", 3, 1e-5, {}),
     "cg1": ("cg", 1, 0.0, {"tolerance": 1e-5}),
     "amg1": ("amg", 1, 0.0, {"tolerance": 1e-6}),
@@ -160,11 +162,11 @@ def scaling(names, sizes, steps):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    add_mode_arguments(parser, quick_help="20 steps of exact1, stale, pcg1, exact3; scaling 2k-10k; < 1 min idle",
+    add_mode_arguments(parser, quick_help="20 steps of exact1, stale, pcg1, pcg1_1e3, exact3; scaling 2k-10k",
                        smoke_help="288-tet beam, 3 steps, exact1 and stale, a few seconds")
     parser.add_argument("--solvers", default=None, help=f"comma list of {', '.join(STRATEGIES)} (default: full "
-                                                        "exact1,stale,pcg1,exact3,cg1; quick: exact1,stale,pcg1,"
-                                                        "exact3; smoke: exact1,stale)")
+                                                        "exact1,stale,pcg1,pcg1_1e3,exact3,cg1; quick: the same "
+                                                        "without cg1; smoke: exact1,stale)")
     parser.add_argument("--steps", type=int, default=None, help="timed steps per strategy (default full 100 = 1 s, "
                                                                 "quick 20, smoke 3)")
     parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
@@ -185,7 +187,8 @@ def main():
         return
     steps = args.steps or {"smoke": 3, "quick": 20, "full": 100}[mode]
     cells = (12, 2, 2) if mode == "smoke" else SIZES["19k"]
-    default = {"smoke": "exact1,stale", "quick": "exact1,stale,pcg1,exact3", "full": "exact1,stale,pcg1,exact3,cg1"}
+    default = {"smoke": "exact1,stale", "quick": "exact1,stale,pcg1,pcg1_1e3,exact3",
+               "full": "exact1,stale,pcg1,pcg1_1e3,exact3,cg1"}
     names = (args.solvers or default[mode]).split(",")
     unknown = [n for n in names if n not in STRATEGIES]
     if unknown:
@@ -204,8 +207,8 @@ def main():
         r["speedup_vs_exact1"] = base / r["ms_per_step"]
         print(f"{r['solver']:9} {r['linear_solver']:11} {r['newton_max']:>7} {r['steps_per_s']:>8.1f} "
               f"{r['ms_per_step']:>8.1f} {r['speedup_vs_exact1']:>7.2f}x {r['newton_per_step']:>6.2f} "
-              f"{r['factorizations_per_step']:>9.2f} {r['damping_ms_per_step']:>8.1f} {r['assembly_ms_per_step']:>8.1f} "
-              f"{r['factorization_ms_per_step']:>7.1f} {r['solve_ms_per_step']:>7.1f} "
+              f"{r['factorizations_per_step']:>9.2f} {r['damping_ms_per_step']:>8.1f} "
+              f"{r['assembly_ms_per_step']:>8.1f} {r['factorization_ms_per_step']:>7.1f} {r['solve_ms_per_step']:>7.1f} "
               f"{r['evaluation_ms_per_step']:>7.1f} {r['error_pct']:>8.3f} {r['tip_mm']:>8.4f}")
     print(f"reference (exact Newton to 1e-9): {ref_ms:.1f} ms/step")
     scale = []
