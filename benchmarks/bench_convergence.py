@@ -11,7 +11,7 @@ both error and cost are marked ``*``):
   the shipped meshes (target 600, 2,000, 3,000, 4,000, 6,000, 20,000 tets) with linear tets and
   on the quadratic (10-node) versions of the coarse ones (``softsim.mesh.to_quadratic``; the body
   is polyhedral, so no node moves when snapped to its surface). Errors are against the finest
-  mesh run (quadratic, tolerance 1e-9, the mesh-converged reference): Δy = |(Δy1, Δy2) − ref| over
+  mesh run (quadratic, tolerance 1e-8, the mesh-converged reference): Δy = |(Δy1, Δy2) − ref| over
   the reference step length |(Δy1, Δy2)_ref| (%), Δθ in degrees, the two cable tensions after the
   pull (%, relative); the worst of the five inputs is shown. Cost: the median wall time of a gait
   step over random inputs (l1, l2 uniform in [0, 30] mm) with the robot's default warm start, the
@@ -29,8 +29,9 @@ script ends with the cheapest configuration that meets them.
 ``--smoke``: two coarse cantilever meshes per order; the gait on the coarsest linear and quadratic
 meshes for a 3 mm pull, against the linear default, no warm start (seconds; the numbers mean
 little). ``--quick``: four cantilever meshes per order; the gait on linear 3,000 / 6,000 and quadratic
-600 against quadratic 3,000, 3 timed steps, warm-started from a 3 × 3 library
-(built once per mesh, then cached; the default robot's is 7 × 7). Full: every shipped size
+600 against quadratic 3,000, 3 timed steps; pulls start from the rest shape (no library is
+built), releases from their answer (the rest shape on the rear foot), so the cost is that of a
+cold pull (the robot's 7 × 7 library cuts the pull's iterations). Full: every shipped size
 linear, quadratic 600 / 2,000 / 3,000 / 4,000, reference quadratic 6,000 (``--reference 20000`` for
 the finest), 20 timed steps with the robot's 7 × 7 library. The quick and full runs take long on
 quadratic meshes (each library is built once, by continuation, and cached on disk).
@@ -51,16 +52,20 @@ from _common import add_mode_arguments, mode_of, write_json  # noqa: E402
 INPUTS_MM = [(10, 10), (30, 30), (25, 5), (5, 25), (18, 27)]
 #: The issue's targets: Δy (% of the step length), Δθ (deg), tension (%), cost (× today's default).
 TARGETS = {"dy_percent": 2.0, "dtheta_deg": 0.5, "tension_percent": 5.0, "cost_ratio": 1.0}
+#: Relative residual of the reference's solves (1e-9 stalls in the quadratic 3,000 mesh's one-sided 30 mm pull).
+REFERENCE_TOLERANCE = 1e-8
 #: Today's default robot: linear tets on the shipped 3,000-target mesh.
 DEFAULT = (1, 3000)
 
 #: (element order, shipped target tets) of each mode's gait configurations, and its reference.
 #: ``library``: the warm-start library's grid of the compared robots (None: no warm start; 7 is the
-#: robot's default); ``max_mm``: the range of the timed steps' random inputs.
+#: robot's default; "rest": a library of rest shapes, so pulls start cold from the rest shape and
+#: releases warm from the rest shape placed on the rear foot); ``max_mm``: the range of the timed
+#: steps' random inputs.
 GAIT = {"smoke": {"configs": [(1, 600), (2, 600)], "reference": (1, 3000), "inputs": [(3, 3)], "library": None,
                   "max_mm": 3.0},
         "quick": {"configs": [(1, 3000), (1, 6000), (2, 600)], "reference": (2, 3000),
-                  "inputs": INPUTS_MM, "library": 3, "max_mm": 30.0},
+                  "inputs": INPUTS_MM, "library": "rest", "max_mm": 30.0},
         "full": {"configs": [(1, 600), (1, 2000), (1, 3000), (1, 4000), (1, 6000), (1, 20000),
                              (2, 600), (2, 2000), (2, 3000), (2, 4000)], "reference": (2, 6000), "inputs": INPUTS_MM,
                  "library": 7, "max_mm": 30.0}}
@@ -105,9 +110,19 @@ def cantilever_study(mode):
 
 
 # ------------------------------------------------------------------ gait
-def make_robot(order, target, **overrides):
+def make_robot(order, target, rest_library=False, **overrides):
+    """The inchworm on the shipped mesh of ``target`` tets with elements of ``order``. With
+    ``rest_library`` its warm-start library holds only rest shapes (nothing is solved to build it):
+    every pull starts from the rest shape (as without warm start) and every release from the rest
+    shape placed on the rear foot, which is its answer (a cold release takes 70-100 Newton iterations)."""
     from softsim.apps.inchworm import Inchworm, InchwormParams
-    return Inchworm(InchwormParams(target_tets=target, element_order=order, **overrides))
+    from softsim.units import MM
+    robot = Inchworm(InchwormParams(target_tets=target, element_order=order, **overrides))
+    if rest_library:
+        grid = np.array([0.0, robot.params.max_shortening_mm * MM])
+        robot._library = (grid, np.broadcast_to(robot.mesh.vertices, (2, 2) + robot.mesh.vertices.shape).copy())
+        robot.library_source = "rest shapes (benchmark)"
+    return robot
 
 
 def gait_outputs(robot, inputs_mm):
@@ -142,23 +157,29 @@ def timed_steps(robots, steps, max_mm=30.0, seed=0):
     rng = np.random.default_rng(seed)
     inputs = rng.uniform(0, max_mm * MM, (steps + 1, 2))
     times = {k: [] for k in robots}
+    from softsim.errors import ActuationError
     for i, (l1, l2) in enumerate(inputs):
         for k, robot in robots.items():
-            r = robot.step(l1, l2)
+            try:
+                r = robot.step(l1, l2)
+            except ActuationError as exc:  # a pull the mesh cannot reach: say so, time the others
+                print(f"  {label(*k)}: step ({l1 / MM:.1f}, {l2 / MM:.1f}) mm failed: {str(exc)[:160]}", flush=True)
+                continue
             if i:
                 times[k].append(r.info["time"])
-    return {k: 1e3 * float(np.median(v)) for k, v in times.items()}
+    return {k: 1e3 * float(np.median(v)) if v else float("nan") for k, v in times.items()}
 
 
 def gait_study(mode, steps, reference_target=None):
     spec = GAIT[mode]
     inputs = spec["inputs"]
-    warm = {"warm_start": False} if spec["library"] is None else {"warm_start": True, "warm_start_grid": spec["library"]}
+    warm = ({"warm_start": False} if spec["library"] is None else {"rest_library": True} if spec["library"] == "rest"
+            else {"warm_start": True, "warm_start_grid": spec["library"]})
     ref_key = spec["reference"] if reference_target is None else (2, int(reference_target))
     t0 = time.perf_counter()
-    # the reference: a 2 x 2 library (its releases start from the rest shape, which is the warm start
-    # that matters; a cold release takes 70-100 Newton iterations)
-    ref_robot = make_robot(*ref_key, tolerance=1e-9, warm_start=spec["library"] is not None, warm_start_grid=2)
+    # the reference: pulls from the rest shape, releases from their answer (see make_robot)
+    ref_robot = make_robot(*ref_key, rest_library=spec["library"] is not None, tolerance=REFERENCE_TOLERANCE,
+                           warm_start=spec["library"] is not None)
     reference = gait_outputs(ref_robot, inputs)
     ref_info = {"configuration": label(*ref_key), "order": ref_key[0], "target_tets": ref_key[1],
                 "tets": ref_robot.mesh.n_tets, "dofs": ref_robot.body.n_dofs, "wall_s": time.perf_counter() - t0,
@@ -199,8 +220,8 @@ def gait_study(mode, steps, reference_target=None):
 
 def print_gait(rows, ref_info, default_ms, steps, library):
     print(f"\ninchworm gait, {len(rows[0]['outputs'])} regression input(s), reference {ref_info['configuration']} "
-          f"({ref_info['tets']} tets, {ref_info['dofs']} dofs, tolerance 1e-9); {steps} timed steps per configuration "
-          f"({f'warm start, {library}x{library} library' if library else 'cold: no warm start'}), "
+          f"({ref_info['tets']} tets, {ref_info['dofs']} dofs, tolerance {REFERENCE_TOLERANCE:g}); {steps} timed steps per configuration "
+          f"({'pulls from rest, releases warm' if library == 'rest' else f'warm start, {library}x{library} library' if library else 'cold: no warm start'}), "
           f"{platform.processor() or platform.machine()}, "
           f"load average {os.getloadavg()[0]:.1f}")
     print(f"{'':1s} {'configuration':>16s} {'tets':>6s} {'dofs':>6s} {'dy err %':>9s} {'dth err deg':>11s} "
@@ -233,6 +254,8 @@ def main(argv=None):
     ap.add_argument("--part", choices=("cantilever", "gait", "all"), default="all", help="which study to run")
     ap.add_argument("--steps", type=int, default=None, help="timed gait steps per configuration "
                                                             "(default: smoke 1, quick 3, full 20)")
+    ap.add_argument("--inputs", default=None, metavar="L1,L2;...",
+                    help="gait inputs in mm instead of the five regression ones, e.g. '10,10;25,5'")
     ap.add_argument("--reference", type=int, default=None, metavar="TARGET",
                     help="shipped target size of the quadratic reference mesh (default: quick 4000, full 6000)")
     args = ap.parse_args(argv)
@@ -240,6 +263,11 @@ def main(argv=None):
     steps = args.steps or {"smoke": 1, "quick": 3, "full": 20}[mode]
     if steps < 1:
         ap.error(f"--steps must be at least 1, got {steps}")
+    if args.inputs:
+        try:
+            GAIT[mode]["inputs"] = [tuple(float(v) for v in pair.split(",")) for pair in args.inputs.split(";")]
+        except ValueError:
+            ap.error(f"--inputs must look like '10,10;25,5' (mm), got {args.inputs!r}")
     payload = {"steps": steps, "targets": TARGETS, "inputs_mm": GAIT[mode]["inputs"]}
     rows = []
     if args.part in ("cantilever", "all"):
