@@ -148,7 +148,7 @@ def plot_paths(paths, path, dpi=120):
 
 MODEL_STYLES = {"rls_same_lattice": ("RLS, DL's lattice (1 pass)", "tab:green", "--"),
                 "ridge_rbf": ("ridge on RBF (DL's lattice)", "tab:gray", ":"),
-                "DL_rls": ("improved DL (RLS, paper's lattice, validated η)", "tab:purple", "-.")}
+                "DL_rls": ("improved DL (RLS, validated η and ridge)", "tab:purple", "-.")}
 
 
 def plot_convergence(study, path, title="", dpi=120):
