@@ -26,8 +26,8 @@ script ends with the cheapest configuration that meets them.
     python benchmarks/bench_convergence.py [--smoke | --quick] [--json PATH] [--part cantilever|gait|all]
                                            [--steps N] [--reference TARGET]
 
-``--smoke``: two coarse cantilever meshes per order; the gait on the coarsest linear and quadratic
-meshes for a 3 mm pull, against the linear default, no warm start (seconds; the numbers mean
+``--smoke``: two coarse cantilever meshes per order; the gait on the coarsest linear mesh for a
+3 mm pull (the quadratic robot is tested in tests/softsim/robot/test_inchworm_quadratic.py), against the linear default, no warm start (seconds; the numbers mean
 little). ``--quick``: four cantilever meshes per order; the gait on linear 3,000 / 6,000 and quadratic
 600 against quadratic 3,000, 3 timed steps; pulls start from the rest shape (no library is
 built), releases from their answer (the rest shape on the rear foot), so the cost is that of a
@@ -62,7 +62,7 @@ DEFAULT = (1, 3000)
 #: robot's default; "rest": a library of rest shapes, so pulls start cold from the rest shape and
 #: releases warm from the rest shape placed on the rear foot); ``max_mm``: the range of the timed
 #: steps' random inputs.
-GAIT = {"smoke": {"configs": [(1, 600), (2, 600)], "reference": (1, 3000), "inputs": [(3, 3)], "library": None,
+GAIT = {"smoke": {"configs": [(1, 600)], "reference": (1, 3000), "inputs": [(3, 3)], "library": None,
                   "max_mm": 3.0},
         "quick": {"configs": [(1, 3000), (1, 6000), (2, 600)], "reference": (2, 3000),
                   "inputs": INPUTS_MM, "library": "rest", "max_mm": 30.0},
@@ -250,7 +250,7 @@ def print_gait(rows, ref_info, default_ms, steps, library):
 def main(argv=None):
     ap = add_mode_arguments(argparse.ArgumentParser(description=__doc__.split("\n\n")[0]),
                             quick_help="4 cantilever meshes per order, 5 gait configurations, cold steps",
-                            smoke_help="2 cantilever meshes per order, the coarsest gait meshes, one input")
+                            smoke_help="2 cantilever meshes per order, the coarsest linear gait mesh, one input")
     ap.add_argument("--part", choices=("cantilever", "gait", "all"), default="all", help="which study to run")
     ap.add_argument("--steps", type=int, default=None, help="timed gait steps per configuration "
                                                             "(default: smoke 1, quick 3, full 20)")

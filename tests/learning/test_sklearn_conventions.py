@@ -21,6 +21,7 @@ the NumPy namespace, since the estimators declare no array-API support) needs th
 variable ``SCIPY_ARRAY_API=1``; it is set for that check alone, because SciPy reads it only at
 import, so the rest of the suite keeps SciPy's default mode. No check is skipped.
 """
+import pytest
 from sklearn.linear_model import Ridge
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
@@ -30,10 +31,15 @@ from learning.recursive import RLSDeterministicRegressor, RLSDeterministicRegres
 
 SMALL_LATTICE = dict(lattice_spacing=2.4, width=1.2, cutoff=2.0)
 
-ESTIMATORS = [
-    RLSDeterministicRegressor(**SMALL_LATTICE),                         # the RLS identifier (issue 14)
+#: The cross-validated RLS estimator refits on every held-out split inside each check (about 100 s
+#: of the ~45 checks on a 2-core machine): its checks run in the slow selection only.
+SLOW_ESTIMATORS = [
     RLSDeterministicRegressorCV(eta_factors=(1.0,), ridges=(1e-3, 1e-1), validation_block=2,
                                 lattice_spacing=2.4, cutoff=2.0),
+]
+
+ESTIMATORS = [
+    RLSDeterministicRegressor(**SMALL_LATTICE),                         # the RLS identifier (issue 14)
     DeterministicLearningRegressor(passes=2, **SMALL_LATTICE),           # the Taichi recursion
     RBFRidgeRegressor(**SMALL_LATTICE),
     IQRScaledSVR(kernel="rbf"),
@@ -52,3 +58,9 @@ def test_sklearn_estimator_checks(estimator, check, monkeypatch):
     if "check_array_api_input" in repr(check):
         monkeypatch.setenv("SCIPY_ARRAY_API", "1")
     check(estimator)
+
+
+@pytest.mark.slow
+@parametrize_with_checks(SLOW_ESTIMATORS, expected_failed_checks=expected_failed_checks)
+def test_sklearn_estimator_checks_of_the_cross_validated_rls(estimator, check, monkeypatch):
+    test_sklearn_estimator_checks(estimator, check, monkeypatch)

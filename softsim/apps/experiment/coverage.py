@@ -122,7 +122,7 @@ def main(argv=None) -> int:
     import json
     from pathlib import Path
 
-    from learning.policy import MapTrackingPolicy, RandomPolicy
+    from learning.policy import POLICIES, MapTrackingPolicy, make_policy
     from learning.rbf import RBFLattice
 
     from .figures import plot_coverage_curves
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
     ap.add_argument("--lookahead", type=float, nargs="*", default=[], help="also map-tracking with these look-aheads")
     ap.add_argument("--out", required=True, help="output folder")
     args = ap.parse_args(argv)
-    policies = {"random": lambda s: RandomPolicy(seed=s), "map-tracking": lambda s: MapTrackingPolicy(seed=s)}
+    policies = {name.replace("_", "-"): (lambda n: lambda s: make_policy(n, seed=s))(name) for name in POLICIES}
     for la in args.lookahead:
         policies[f"map-tracking, look-ahead {la:g}"] = (lambda la: lambda s: MapTrackingPolicy(seed=s, lookahead=la))(la)
     robot = {"factory": args.robot, "params": json.loads(args.params)}
