@@ -1,18 +1,10 @@
 """The contact scenes (issue 12) run as a user runs them and write what they promise."""
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-SCENES = Path(__file__).resolve().parents[2] / "scenes"
+from _scene_loader import load
 
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(f"contact_scene_{name}", SCENES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.mark.slow

@@ -1,20 +1,12 @@
 """The combined-actuation scene: two chambers controlled independently and a cable, under
 force/pressure and displacement/volume control (the same state, the multipliers give back the
 pressures and the tension), then implicit dynamics."""
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-SCENES = Path(__file__).resolve().parents[2] / "scenes"
+from _scene_loader import load
 
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(f"scene_{name}", SCENES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_two_chambers_and_a_cable_in_static_and_dynamic_solves(tmp_path):

@@ -1,19 +1,11 @@
 """The PneuNet scene: six chambers inflated under pressure control bend the finger toward its
 strain-limiting layer; per-chamber volume control then reports the pressures it takes."""
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-SCENES = Path(__file__).resolve().parents[2] / "scenes"
+from _scene_loader import load
 
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(f"scene_{name}", SCENES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_pneunet_bends_toward_its_strain_limiting_layer_and_reports_pressures(tmp_path, capsys):

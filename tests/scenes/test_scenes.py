@@ -1,18 +1,11 @@
 """The shipped scene scripts run as a user runs them and write what they promise."""
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-SCENES = Path(__file__).resolve().parents[2] / "scenes"
+from _scene_loader import SCENES, load
 
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(f"scene_{name}", SCENES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_inchworm_walk_writes_states_series_and_pictures(tmp_path):
