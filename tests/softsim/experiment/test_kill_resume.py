@@ -103,7 +103,10 @@ def setup(tmp_path_factory):
     return root, config, _files(root / "straight")
 
 
-@pytest.mark.parametrize("executor", list(EXECUTORS))
+# The process pool in the default run; the Dask variants (about 85 s on 2 cores) in the slow
+# selection -- test_executors.py checks in the default run that Dask collects the same files.
+@pytest.mark.parametrize("executor", [pytest.param(name, marks=pytest.mark.slow) if name == "dask" else name
+                                      for name in EXECUTORS])
 @pytest.mark.parametrize("victim", ["main", "worker", "both"])
 def test_kill_9_leaves_no_orphan_and_the_rerun_equals_an_uninterrupted_run(setup, executor, victim):
     root, config, expected = setup
