@@ -300,7 +300,26 @@ except ImportError:  # pragma: no cover
     BaseEstimator, RegressorMixin = object, object
 
 
-class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
+class RBFNetworkPredictor:
+    """What every fitted RBF network regressor shares: normalise Z, then predict Ts W^T S(Z).
+
+    Needs ``lattice_``, ``weights_``, ``normalizer_`` (or None), ``ts``, ``cutoff`` and ``_y_1d``.
+    """
+
+    def _norm(self, X):
+        return X if self.normalizer_ is None else self.normalizer_.transform(X)
+
+    def predict(self, X):
+        """One-step increments Ts W^T S(X), shape (n,) or (n, p) like the training y."""
+        from ._sklearn import check_is_fitted, validate_data
+
+        check_is_fitted(self, "weights_")
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        out = self.ts * self.lattice_.evaluate(self.weights_, self._norm(X), self.cutoff)
+        return out[:, 0] if self._y_1d else out
+
+
+class DeterministicLearningRegressor(RBFNetworkPredictor, RegressorMixin, BaseEstimator):
     """Deterministic learning (eqs 3, 4, 9, 11) with scikit-learn's estimator conventions.
 
     ``fit(X, y)`` treats the rows of X (inputs Z) and y (increments dx) as ONE trajectory, in the
@@ -382,9 +401,6 @@ class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
             self.normalizer_ = None
         self.n_features_in_ = dim
 
-    def _norm(self, X):
-        return X if self.normalizer_ is None else self.normalizer_.transform(X)
-
     def __sklearn_tags__(self):
         from ._sklearn import set_regressor_tags
 
@@ -437,15 +453,6 @@ class DeterministicLearningRegressor(RegressorMixin, BaseEstimator):
         self.excitation_ = np.max([k["max"] for k in self.excitations_list_], axis=0)
         self.n_outputs_ = self.weights_.shape[1]
         return self
-
-    def predict(self, X):
-        """One-step increments Ts W^T S(X), shape (n,) or (n, p) like the training y."""
-        from ._sklearn import check_is_fitted, validate_data
-
-        check_is_fitted(self, "weights_")
-        X = validate_data(self, X, reset=False, dtype=np.float64)
-        out = self.ts * self.lattice_.evaluate(self.weights_, self._norm(X), self.cutoff)
-        return out[:, 0] if self._y_1d else out
 
     def to_model(self, state_normalizer=None):
         """The fitted network as a :class:`~learning.model.DynamicsModel` (for rollout/save).

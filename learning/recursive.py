@@ -36,6 +36,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from .deterministic import RBFNetworkPredictor
 from .rbf import RBFLattice
 
 #: Rows accumulated per sparse update of the information form.
@@ -172,7 +173,7 @@ except ImportError:  # pragma: no cover
     BaseEstimator, RegressorMixin = object, object
 
 
-class RLSDeterministicRegressor(RegressorMixin, BaseEstimator):
+class RLSDeterministicRegressor(RBFNetworkPredictor, RegressorMixin, BaseEstimator):
     """Deterministic learning with the RLS law and the information-weighted combination.
 
     ``fit(X, y)`` treats the rows as ONE trajectory; :meth:`fit_trajectories` runs one identifier
@@ -256,9 +257,6 @@ class RLSDeterministicRegressor(RegressorMixin, BaseEstimator):
             self.normalizer_ = None
         self.n_features_in_ = X_all.shape[1]
 
-    def _norm(self, X):
-        return X if self.normalizer_ is None else self.normalizer_.transform(X)
-
     def fit(self, X, y):
         """Learn from one trajectory: X (K, q) inputs Z, y (K,) or (K, p) increments."""
         return self.fit_trajectories([(X, y)])
@@ -280,15 +278,6 @@ class RLSDeterministicRegressor(RegressorMixin, BaseEstimator):
         self.weights_ = joint.weights()
         self.n_trajectories_ = len(normed)
         self.n_outputs_ = self.weights_.shape[1]
-
-    def predict(self, X):
-        """One-step increments Ts W^T S(X), shape (n,) or (n, p) like the training y."""
-        from ._sklearn import check_is_fitted, validate_data
-
-        check_is_fitted(self, "weights_")
-        X = validate_data(self, X, reset=False, dtype=np.float64)
-        out = self.ts * self.lattice_.evaluate(self.weights_, self._norm(X), self.cutoff)
-        return out[:, 0] if self._y_1d else out
 
     def to_model(self, state_normalizer=None):
         """The fitted network as a :class:`~learning.model.DynamicsModel` (see the DL regressor's)."""
