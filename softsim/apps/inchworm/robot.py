@@ -68,9 +68,13 @@ class InchwormParams:
     max_shortening_mm : float
         Largest cable shortening accepted (the paper's inputs are 0-30 mm).
     eyelet_radius_mm, anchor_radius_mm : float
-        Each cable point acts on the material within this radius (a cable channel); the end
-        points, which carry the whole tension, act on the larger radius (the motor mount and the
-        anchor plate). Point eyelets crush single elements of fine meshes at large pulls.
+        Each cable point is the average of the material in a ball of this radius
+        (:class:`~softsim.embedding.EmbeddedPoints`: the same footprint on every mesh). 2.5 mm:
+        the eyelets are 5 mm apart along the channel, so each ball covers its own 5 mm of channel
+        wall, and it fits in the 7 mm bottom plate around the channel (z 2.0-7.0 mm, 5 mm from
+        the side). The end points, which carry the whole tension, act on the larger radius (the
+        motor mount and the anchor plate). Point eyelets crush single elements of fine meshes at
+        large pulls and make the gait mesh-dependent.
     mode : {"quasi-static", "dynamic"}
         Quasi-static solves each phase to equilibrium; dynamic integrates each phase with
         implicit Euler for ``phase_duration`` seconds.
@@ -109,7 +113,7 @@ class InchwormParams:
     poisson_ratio: float = 0.45
     density: float = 1070.0
     max_shortening_mm: float = 30.0
-    eyelet_radius_mm: float = 3.0
+    eyelet_radius_mm: float = 2.5
     anchor_radius_mm: float = 7.0
     mode: str = "quasi-static"
     tolerance: float = 1e-6

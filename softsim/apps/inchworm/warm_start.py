@@ -17,13 +17,16 @@ from pathlib import Path
 import numpy as np
 
 from ... import __version__
+from ...embedding import EYELET_MODEL
 from ...mesh.cache import cache_dir
 from .shipped import shipped_library_path
 
 
 def library_key(mesh, params) -> str:
     """Hex SHA-256 that identifies a warm-start library: the mesh, the materials and the solver
-    settings of ``params`` (an :class:`~softsim.apps.inchworm.InchwormParams`), and the softsim version."""
+    settings of ``params`` (an :class:`~softsim.apps.inchworm.InchwormParams`), the softsim version
+    and the eyelet model (:data:`softsim.embedding.EYELET_MODEL`: a library solved with other
+    eyelets is other physics, so a changed model must miss every old cache file)."""
     p = params
     h = hashlib.sha256()
     for a in (mesh.vertices, mesh.tets, mesh.regions):
@@ -33,6 +36,7 @@ def library_key(mesh, params) -> str:
                    p.body)).encode())
     if p.material_model != "stable_neo_hookean":  # (keeps the shipped default library's key)
         h.update(p.material_model.encode())
+    h.update(f"eyelets {EYELET_MODEL}".encode())
     return h.hexdigest()
 
 

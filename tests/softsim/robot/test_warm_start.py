@@ -36,3 +36,14 @@ def test_the_key_changes_with_the_settings_that_decide_the_shapes(change):
     mesh, params = box_mesh((0, 0, 0), (0.01, 0.01, 0.01)), InchwormParams()
     assert warm_start.library_key(mesh, params) == warm_start.library_key(mesh, InchwormParams())
     assert warm_start.library_key(mesh, dataclasses.replace(params, **change)) != warm_start.library_key(mesh, params)
+
+
+@pytest.mark.parametrize("change", [{"eyelet_radius_mm": 3.0}, {"anchor_radius_mm": 6.0}])
+def test_the_key_changes_with_the_eyelets(change, monkeypatch):
+    """Another eyelet radius, or another eyelet *model* (softsim.embedding.EYELET_MODEL) with the
+    same radii, is other physics: an old cache file must not be found."""
+    mesh, params = box_mesh((0, 0, 0), (0.01, 0.01, 0.01)), InchwormParams()
+    key = warm_start.library_key(mesh, params)
+    assert warm_start.library_key(mesh, dataclasses.replace(params, **change)) != key
+    monkeypatch.setattr(warm_start, "EYELET_MODEL", warm_start.EYELET_MODEL + " (changed)")
+    assert warm_start.library_key(mesh, params) != key
