@@ -14,8 +14,18 @@ dissipative potential
 is added to the objective: its force μ λ f₀'(y) û is Coulomb's μλ opposing the slip once the slip
 exceeds ε (``slip_displacement``) and grows smoothly from zero below it (static friction as a
 stiff, smoothed spring). Quasi-statically the slip is the solve's displacement; in implicit Euler
-it is h v, so ε = ε_v h for a velocity threshold ε_v (IPC suggests ε_v ≈ 1e-3 m/s). One lag per
-solve: λ and T are those of x⁰ (IPC's single lagged iteration).
+it is h v, so ε = ε_v h for a velocity threshold ε_v (IPC suggests ε_v ≈ 1e-3 m/s). A contact
+that should stick (tangential load F_t < μλ) settles at the slip y = ε(1 − √(1 − F_t/μλ)) ≤ ε:
+ε is the creep budget, choose it from the step's expected displacement. One lag per solve:
+λ and T are those of the solve's start; :meth:`Friction.hold_reference` keeps the slip's
+reference at a step's start over several solves, so that a step can be re-solved with λ and T
+lagged at its last solution (IPC's lagged iterations, :meth:`Friction.lag_change` says when
+they have settled).
+
+Where every contact of a body slides, nothing resists its rigid slide along the surface but the
+friction, which has no stiffness along the slip: the Hessian is singular there and the Newton
+step unbounded. :meth:`Friction.max_step` caps the line search's first trial at a tangential
+move of ``max_slip_step`` (the body's size), and backtracking finds where a contact sticks.
 
 μ per pair: ``pairs={(region, obstacle): μ}`` with a body region label (int) or region name and
 an obstacle name or ``"self"``; ``"*"`` matches any; other pairs use ``mu``. A boundary vertex
@@ -66,6 +76,15 @@ class Friction(PotentialForce):
     slip_displacement : float, optional
         ε in m, the slip below which friction is a smoothed stiff spring (default 0.1 d̂ of the
         contact; for implicit Euler use ε_v · h).
+    max_slip_step : float, optional
+        Trust region of the line search, m: no Newton step moves a vertex that carries friction
+        tangentially further than this (default: the body's rest bounding-box diagonal). A
+        contact that slides (slip > ε) has no stiffness along its slip, so when every contact of
+        a free body slides (a foot whose lagged normal forces are small, a re-lagged step), the
+        rigid translation along the floor is a zero mode of the Hessian and the Newton step
+        along it is unbounded (10⁸ m measured on the inchworm): not a prediction, only a
+        direction. The cap lets the backtracking line search find the point where a contact
+        sticks again (its smoothed stiffness 2μλ/ε then fixes the mode).
     name : str
 
     Examples
@@ -80,7 +99,7 @@ class Friction(PotentialForce):
     0.8
     """
 
-    def __init__(self, contact, mu=0.5, pairs=None, slip_displacement=None, name="friction"):
+    def __init__(self, contact, mu=0.5, pairs=None, slip_displacement=None, max_slip_step=None, name="friction"):
         if not isinstance(contact, Contact):
             raise TypeError(f"friction needs the softsim.contact.Contact term it acts on, got {type(contact).__name__}")
         self.contact = contact
@@ -91,8 +110,12 @@ class Friction(PotentialForce):
         if slip_displacement is not None and not (np.isfinite(slip_displacement) and slip_displacement > 0):
             raise ValueError(f"friction slip_displacement must be a positive length (m), got {slip_displacement!r}")
         self._eps = slip_displacement
+        if max_slip_step is not None and not (np.isfinite(max_slip_step) and max_slip_step > 0):
+            raise ValueError(f"friction max_slip_step must be a positive length (m), got {max_slip_step!r}")
+        self._max_slip = max_slip_step
         self.name = str(name)
         self._lag = None
+        self.slip_reference = None
 
     @staticmethod
     def _key(region, obstacle):
@@ -105,6 +128,8 @@ class Friction(PotentialForce):
             raise ValueError("friction: add its Contact term to the same scene first")
         c = self.contact
         self.slip_displacement = float(self._eps if self._eps is not None else 0.1 * c.activation_distance)
+        lo, hi = body.mesh.bounding_box()
+        self.max_slip_step = float(self._max_slip if self._max_slip is not None else np.linalg.norm(hi - lo))
         self.dynamic = c.dynamic
         self.needs_projection = c.needs_projection
         names = body.mesh.region_names
@@ -140,14 +165,20 @@ class Friction(PotentialForce):
 
     # ------------------------------------------------------------------ the lag
     def begin_solve(self, x):
-        reference, self._held_reference = getattr(self, "_held_reference", None), None
-        self.lag(x, reference)
+        self.lag(x, self.slip_reference)
 
     def hold_reference(self, reference):
-        """Make the next solve lag the normal forces and tangent bases at its start but measure the
-        slip from ``reference`` (n, 3) m instead: one more *lagged iteration* of the same step
-        (IPC updates λ and T and solves again until they stop changing)."""
-        self._held_reference = np.array(reference, float)
+        """Measure the slip of every following solve from ``reference`` (n, 3) m instead of the
+        solve's start, until :meth:`release_reference`: the normal forces and tangent bases are
+        still lagged at each solve's start (every load increment's too). A quasi-static step
+        (a gait phase) holds its start, so that its load increments and its further *lagged
+        iterations* (IPC updates λ and T at the last solution and solves again until they stop
+        changing) all measure the slip over the whole step."""
+        self.slip_reference = np.array(reference, float)
+
+    def release_reference(self):
+        """Measure the slip from each solve's start again (the default)."""
+        self.slip_reference = None
 
     def lag(self, x, reference=None):
         """Freeze the normal forces and tangent bases at x and the slip's reference positions at
@@ -172,6 +203,44 @@ class Friction(PotentialForce):
                 self._set_collision_mu(tc)
             tangential = (c._ipc_vertices(x0), tc, ipctk.FrictionPotential(self.slip_displacement))
         self._lag = (x0, planes, tangential)
+
+    def _plane_weights(self, x):
+        """μλ (N) of every contact-surface vertex against every plane at x, (planes, k)."""
+        c = self.contact
+        out = np.zeros((len(c.planes), len(c.surface.vertices)))
+        for i, (p, (close, lam)) in enumerate(zip(c.planes, c.plane_normal_forces(x))):
+            out[i, close] = self.vertex_mu(p.name)[close] * lam
+        return out
+
+    def lag_change(self, x) -> float:
+        """How much the lagged friction bounds μλ would change if they were lagged at x instead:
+        Σ|μλ(x) − μλ_lagged| / Σ μλ(x) over the plane contacts, and the relative change of
+        Σ μλ over the mesh and self-contact pairs (0 before any lag). A lagged iteration
+        (:meth:`hold_reference`) is worth it while this is not small."""
+        if self._lag is None:
+            return 0.0
+        c = self.contact
+        change = 0.0
+        if c.planes:
+            now = self._plane_weights(x)
+            lagged = np.zeros_like(now)
+            for i, (close, weight) in enumerate(self._lag[1]):
+                lagged[i, close] = weight
+            change = float(np.abs(now - lagged).sum() / max(now.sum(), 1e-300))
+        if self._lag[2] is not None:
+            import ipctk
+
+            _, ipc = c._state(x)
+            V, collisions = ipc
+            tc = ipctk.TangentialCollisions()
+            if len(collisions):
+                tc.build(c.ipc, V, collisions, c._potential, 1.0)
+                self._set_collision_mu(tc)
+            total = lambda t: sum(col.mu_k * col.normal_force_magnitude for col in t)   # noqa: E731
+            now, lagged = total(tc), total(self._lag[2][1])
+            if now > 0 or lagged > 0:
+                change = max(change, abs(now - lagged) / max(now, lagged))
+        return change
 
     def _set_collision_mu(self, tc):
         c = self.contact
@@ -253,6 +322,24 @@ class Friction(PotentialForce):
                 cols.append(c.surface.dofs[H.col[keep]])
                 vals.append(H.data[keep])
         return c.pattern_values(rows, cols, vals)
+
+    # ------------------------------------------------------------------ line search
+    def max_step(self, x, dx):
+        """The fraction of ``dx`` that moves no friction-carrying vertex tangentially further
+        than ``max_slip_step`` (1 for every ordinary step; see the class docstring)."""
+        if self._lag is None:
+            return 1.0
+        c = self.contact
+        verts = c.surface.vertices
+        largest = 0.0
+        for p, (close, _) in zip(c.planes, self._lag[1]):
+            if len(close):
+                d = dx[verts[close]]
+                t = d - np.outer(d @ p.normal, p.normal)
+                largest = max(largest, float(np.sqrt((t * t).sum(axis=1).max())))
+        if self._lag[2] is not None and not self._lag[2][1].empty():
+            largest = max(largest, float(np.linalg.norm(dx[verts], axis=1).max()))
+        return 1.0 if largest <= self.max_slip_step else self.max_slip_step / largest
 
     def friction_forces(self, x) -> np.ndarray:
         """Friction forces on every vertex at x, (n, 3) N (−∂D/∂x)."""

@@ -44,10 +44,18 @@ class FloorParams:
     self_contact : bool
         Keep the lattice's struts off each other as well.
     slip_displacement_mm : float, optional
-        Friction's ε in mm (default 0.1 d̂).
+        Friction's ε in mm. Default: 1e-3 × the largest cable shortening (0.03 mm), chosen
+        from the step's expected displacement: a gripping foot whose tangential load F_t is
+        below μλ creeps y = ε(1 − √(1 − F_t/μλ)) ≤ ε per phase, so at most 0.1 % of the
+        largest stride (0.3 % of a 10 mm pull's). A smaller ε stiffens the static friction
+        (2μλ/ε: 3e4 N/m for half the robot's weight at 0.03 mm, already 25× a boundary
+        element's E ℓ̄) and costs Newton iterations.
     lagged_iterations : int
-        Solves per phase: the first lags λ and T at the phase's start, each further one at the
-        previous solution (the slip always from the phase's start).
+        Most solves per phase: the first lags λ and T at the phase's start, each further one at
+        the previous solution (the slip always from the phase's start).
+    lag_tolerance : float
+        No further lagged iteration once the lagged friction bounds μλ would change by less
+        than this (relative, :meth:`~softsim.contact.Friction.lag_change`).
     """
 
     contact_mode: str = "friction"
@@ -57,7 +65,8 @@ class FloorParams:
     activation_distance_mm: float = None
     self_contact: bool = False
     slip_displacement_mm: float = None
-    lagged_iterations: int = 1
+    lagged_iterations: int = 3
+    lag_tolerance: float = 0.05
 
     def __post_init__(self):
         if self.contact_mode not in CONTACT_MODES:
@@ -87,24 +96,40 @@ class FloorInchworm(Inchworm):
         dhat = None if f.activation_distance_mm is None else f.activation_distance_mm * MM
         self.floor = Plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), name="floor")
         self.contact = self.scene.add(Contact([self.floor], self_contact=f.self_contact, activation_distance=dhat))
-        eps = None if f.slip_displacement_mm is None else f.slip_displacement_mm * MM
+        eps = (1e-3 * params.max_shortening_mm if f.slip_displacement_mm is None else f.slip_displacement_mm) * MM
         self.friction = self.scene.add(Friction(self.contact, mu=f.mu_grid, slip_displacement=eps,
                                                 pairs={(FRONT, "floor"): f.mu_down, (REAR, "floor"): f.mu_up}))
         self._ready = True
         self.reset()
 
     def _solve(self, phase, info):
-        """A phase: the quasi-static solve, then ``lagged_iterations − 1`` more with the normal
-        forces and tangent bases updated at the solution and the slip still measured from the
-        phase's start (IPC's lagged iterations)."""
-        start = self.body.positions
-        result = super()._solve(phase, info)
+        """A phase: the quasi-static solve, then up to ``lagged_iterations − 1`` more with the
+        normal forces and tangent bases lagged at the last solution (IPC's lagged iterations),
+        until they change by less than ``lag_tolerance``. The slip of every solve of the phase
+        (its load increments included) is measured from the phase's start."""
         if self.params.mode != "quasi-static":
-            return result
-        for _ in range(self.floor_params.lagged_iterations - 1):
-            self.friction.hold_reference(start)
-            extra = self.scene.solve_static(f"{phase} phase (lagged friction): ")
-            info["phases"][phase]["iterations"] += extra.iterations
+            return super()._solve(phase, info)
+        f = self.floor_params
+        self.friction.hold_reference(self.body.positions)
+        try:
+            result = super()._solve(phase, info)
+            record = info["phases"][phase]
+            record["lagged_iterations"] = 1
+            for _ in range(f.lagged_iterations - 1):
+                change = self.friction.lag_change(self.body.positions)
+                record["lag_change"] = change
+                if change <= f.lag_tolerance:
+                    break
+                t0 = time.perf_counter()
+                extra = self.scene.solve_static(f"{phase} phase (lagged friction): ")
+                record["iterations"] += extra.iterations
+                record["time"] += time.perf_counter() - t0
+                record["lagged_iterations"] += 1
+            else:
+                if f.lagged_iterations > 1:
+                    record["lag_change"] = self.friction.lag_change(self.body.positions)
+        finally:
+            self.friction.release_reference()
         if info["frames"] is not None:
             info["frames"][phase] = self.body.positions
         return result

@@ -1,5 +1,6 @@
 """The inchworm on a floor (softsim.apps.inchworm.floor): both gait modes walk forward with every
-vertex above the floor in every phase; with the friction legs the gripping foot does not slide."""
+vertex above the floor in every phase; with the friction legs the gripping foot does not slide
+(by more than the friction's ε) and the largest pull is reached."""
 import numpy as np
 import pytest
 
@@ -33,18 +34,44 @@ def test_a_symmetric_pull_walks_straight_ahead(walked):
     assert abs(d[1]) < 0.05 * MM and abs(np.degrees(d[2])) < 0.1
 
 
-def test_the_gripping_front_foot_does_not_slide_during_the_pull(walked, request):
-    mode, robot, start, _, result = walked
-    if mode == "friction":
-        request.applymarker(pytest.mark.xfail(strict=True, reason=(
-            "known defect: the front foot pitches nose-down during the pull and its edge vertices, which "
-            "carried little normal force at the lag point (the flat start), creep 0.3-1.6 mm; more lagged "
-            "iterations did not cure it")))
-    front = robot.front.vertices
-    pulled = result.info["frames"]["pull"]
-    slip = np.linalg.norm(pulled[front, :2] - result.info["frames"]["fix_front"][front, :2], axis=1)
-    # friction legs: only the smoothed-static creep (ε) at the foot's edge; fixed box: held exactly
-    assert np.median(slip) < (robot.friction.slip_displacement if mode == "friction" else 1e-12)
+def _loaded(robot, x, vertices):
+    """Those of ``vertices`` within d̂ of the floor at x: the ones the floor pushes on."""
+    return vertices[x[vertices, 2] < robot.contact.activation_distance]
+
+
+def test_the_gripping_front_foot_does_not_slide_during_the_pull(walked):
+    """Every vertex of the front foot that stands on the floor at the start and at the end of the
+    pull moved along the floor by less than the friction's ε: the smoothed static friction's
+    bound, a contact whose tangential load F_t is below μλ settles at the slip
+    y = ε(1 − √(1 − F_t/μλ)) ≤ ε (:mod:`softsim.contact.friction`), with λ lagged at the pulled
+    state (a lagged iteration). With the fixed boxes the front foot is held exactly. (The foot's
+    lifted vertices do move, by up to 2.5 mm: the foot pitches nose-down about the edge it
+    stands on.)"""
+    mode, robot, _, _, result = walked
+    frames = result.info["frames"]
+    x0, x1 = frames["fix_front"], frames["pull"]
+    legs = robot.front.vertices
+    standing = np.intersect1d(_loaded(robot, x0, legs), _loaded(robot, x1, legs))
+    assert len(standing), f"{mode}: the front foot does not stand on the floor in the pull"
+    slip = np.linalg.norm(x1[standing, :2] - x0[standing, :2], axis=1)
+    bound = robot.friction.slip_displacement if mode == "friction" else 1e-12
+    assert slip.max() < bound, f"{mode}: the front foot slid {slip.max() / MM:.4f} mm (bound {bound / MM:.4f} mm)"
+
+
+def test_the_friction_legs_reach_the_largest_pull():
+    """(30, 30) mm, the largest regression input, with the friction legs: the step ends on the
+    floor (every vertex above it), walking straight ahead. The stride is longer than the pull:
+    the feet stand on their outer edges, so the chord between them shortens by more than the
+    bottom cables. It used to fail: the re-lagged
+    solves' Newton steps along the free rigid slide were unbounded (see ``Friction.max_slip_step``)."""
+    robot = FloorInchworm(floor=FloorParams(contact_mode="friction"), target_tets=600)
+    before = robot.state()
+    result = robot.step(30 * MM, 30 * MM, record=True)
+    d = result.state - before
+    for phase, x in result.info["frames"].items():
+        assert x[:, 2].min() > 0, f"{phase}: a vertex below the floor"
+    assert 25 * MM < d[0] < 45 * MM, f"stride {d[0] / MM:.2f} mm for a 30 mm pull"
+    assert abs(d[1]) < 0.05 * MM and abs(np.degrees(d[2])) < 0.1
 
 
 def test_bad_floor_settings_are_refused():
