@@ -23,11 +23,22 @@ keeps what it finished):
     planner);
 ``control.md``, ``control.csv``
     the table (:mod:`softsim.apps.control.report`), after every planner;
+``oracle_table.npz``
+    the oracle's simulated steps (inputs, body-frame increments), once they are all simulated;
 ``path.png``
     the figure (:func:`softsim.apps.control.figures.plot_tracking`), at the end.
+
+Resuming (``resume=True``, what the experiment's control stage does): ``control.json`` carries a
+fingerprint of everything that decides the results (reference, settings, steps, the plant's
+settings, the planners and the caller's ``identity`` of the models). A run into a folder whose
+``control.json`` has the same fingerprint keeps what was finished -- the oracle's table and every
+planner whose trajectory file is complete -- and runs only the rest; any other content of the
+folder is replaced.
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -83,7 +94,8 @@ class PlannerSettings:
 
 def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerSettings = PlannerSettings(),
                 n_steps: int | None = None, oracle: bool = True, record: dict | None = None,
-                log=None, dpi: int = 110) -> dict:
+                log=None, dpi: int = 110, resume: bool = False, identity: str = "",
+                figure: bool = True) -> dict:
     """Track ``reference`` closed loop with each step model (and the oracle); write the results.
 
     Parameters
@@ -102,12 +114,21 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
         Anything else to keep in ``control.json`` (model file, robot settings, command line).
     log : callable, optional
         ``log(message)`` for progress lines (default: stderr).
+    resume : bool
+        Keep what a previous run with the same fingerprint finished in ``out_dir`` (see the
+        module docstring); otherwise every planner runs.
+    identity : str
+        Identifies the step models beyond their names (e.g. a hash of the model files), part of
+        the fingerprint.
+    figure : bool
+        Draw ``path.png`` at the end.
 
     Returns
     -------
     dict
         The summary written to ``control.json``: ``rows`` (the table), ``runs`` (per planner),
-        ``oracle`` (its cost), ``settings``, ``target``.
+        ``oracle`` (its cost), ``settings``, ``target``, ``fingerprint``, ``resumed`` (the planners
+        taken from the previous run).
     """
     from learning.data import TrajectoryCSVWriter
     from learning.planning import SamplingPlanner, run_closed_loop, tracking_errors
@@ -121,24 +142,48 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
     n_steps = reference.n_steps if n_steps is None else int(n_steps)
     candidates = settings.candidates()
     _write_reference(reference, out / "reference.csv")
+    names = ([ORACLE] if oracle else []) + list(step_models)
+    fingerprint = run_fingerprint(reference, settings, n_steps, getattr(plant, "settings", {}), names, identity)
+    previous = _previous_run(out, fingerprint) if resume else None
     summary = {"reference": {"name": reference.name, "waypoints": int(len(reference.waypoints)),
                              "length_mm": reference.length_mm, "spacing_mm": _spacing(reference)},
                "steps": n_steps, "settings": asdict(settings), "candidates": int(len(candidates)),
-               "record": dict(record or {}), "oracle": None, "runs": {}, "rows": [], "status": "running"}
+               "record": dict(record or {}), "fingerprint": fingerprint, "oracle": None, "runs": {}, "rows": [],
+               "resumed": [], "status": "running"}
+    runs = {}
+    if previous is not None:   # keep the finished planners (their trajectory files are complete)
+        for name, run in previous["summary"].get("runs", {}).items():
+            finished = _finished_run(out, name, run, n_steps)
+            if name in names and finished is not None:
+                runs[name] = finished
+                summary["runs"][name] = run
+                summary["resumed"].append(name)
+        summary["rows"] = with_oracle_ratio([_row(n, r) for n, r in runs.items() if "states" in r])
+    if not (out / "trajectories").is_dir():
+        (out / "trajectories").mkdir(parents=True)
     write_json(summary, out / "control.json")
 
     models = dict(step_models)
     if oracle:
-        log(f"oracle: simulating {len(candidates)} candidate steps")
-        every = max(1, len(candidates) // 10)
-        table, cost = simulate_step_table(plant, candidates, reference.start_state,
-                                          progress=lambda i, n: i % every == 0 and log(f"oracle: {i}/{n} simulated"))
-        summary["oracle"] = {**cost, "method": "one simulated step per candidate from rest, moved rigidly to each "
-                                               "state (exact for a rigid-invariant gait step)"}
+        table = None if previous is None else previous["oracle_table"]
+        if table is not None:
+            summary["oracle"] = previous["summary"]["oracle"]
+            log(f"oracle: {len(candidates)} simulated candidate steps kept from the previous run")
+        else:
+            log(f"oracle: simulating {len(candidates)} candidate steps")
+            every = max(1, len(candidates) // 10)
+            table, cost = simulate_step_table(plant, candidates, reference.start_state,
+                                              progress=lambda i, n: i % every == 0 and log(f"oracle: {i}/{n} simulated"))
+            summary["oracle"] = {**cost, "method": "one simulated step per candidate from rest, moved rigidly to each "
+                                                   "state (exact for a rigid-invariant gait step)"}
+            _save_oracle_table(table, out / ORACLE_TABLE)
+        write_json(summary, out / "control.json")
         models = {ORACLE: table, **models}
 
-    runs = {}
     for name, model in models.items():
+        if name in runs:
+            log(f"{name}: kept from the previous run")
+            continue
         planner = SamplingPlanner(model, candidates, settings.horizon, settings.heading_weight_mm, settings.beam)
         x0 = plant.reset(reference.start_state)
         path = out / "trajectories" / f"{name}.csv"
@@ -189,7 +234,7 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
         log(f"{name}: position RMS {errors['position_rms_mm']:.3g} mm, heading RMS {errors['heading_rms_deg']:.3g} deg")
 
     done = {n: r["states"] for n, r in runs.items() if "states" in r}
-    if done:
+    if done and figure:
         summary["figure"] = str(plot_tracking(reference, done, out / "path.png", dpi=dpi))
     summary["target"] = _target(summary["rows"])
     summary["status"] = "done"
@@ -197,6 +242,71 @@ def run_control(reference, step_models: dict, plant, out_dir, settings: PlannerS
     write_table(summary["rows"], out, _caption(reference, settings, n_steps, len(candidates)) +
                 ("\n\n" + summary["target"]["text"] if summary["target"] else ""))
     return summary
+
+
+#: The oracle's simulated steps in a control folder (kept for a resumed run).
+ORACLE_TABLE = "oracle_table.npz"
+
+
+def run_fingerprint(reference, settings: PlannerSettings, n_steps: int, plant_settings: dict, planners,
+                    identity: str = "") -> str:
+    """SHA-256 of what decides a control run's results (see :func:`run_control`'s ``resume``)."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(reference.waypoints, dtype=float).tobytes())
+    h.update(np.ascontiguousarray(reference.headings_deg, dtype=float).tobytes())
+    h.update(json.dumps({"reference": reference.name, "settings": asdict(settings), "steps": int(n_steps),
+                         "plant": plant_settings, "planners": list(planners), "identity": identity},
+                        sort_keys=True, default=str).encode())
+    return h.hexdigest()
+
+
+def _previous_run(out: Path, fingerprint: str):
+    """The previous run's summary and oracle table in ``out`` when its fingerprint matches, else None."""
+    from learning.planning import RigidStepTable
+
+    try:
+        summary = json.loads((out / "control.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if summary.get("fingerprint") != fingerprint:
+        return None
+    table = None
+    if summary.get("oracle") and (out / ORACLE_TABLE).is_file():
+        try:
+            with np.load(out / ORACLE_TABLE, allow_pickle=False) as f:
+                table = RigidStepTable(f["inputs"], f["increments"])
+        except (OSError, ValueError, KeyError):
+            table = None
+    return {"summary": summary, "oracle_table": table}
+
+
+def _finished_run(out: Path, name: str, run: dict, n_steps: int):
+    """A previous planner's run with its states (from its trajectory file), or None if unfinished."""
+    from learning.data import read_trajectory
+    from learning.errors import DataError
+
+    path = out / "trajectories" / f"{name}.csv"
+    if "failure" in run:   # deterministic: the same planner fails again at the same step
+        return dict(run) if path.is_file() else None
+    if "position_rms_mm" not in run:
+        return None
+    try:
+        traj = read_trajectory(path)
+    except DataError:
+        return None
+    if traj.n_steps != n_steps:
+        return None
+    return {**run, "states": np.asarray(traj.states, dtype=float)}
+
+
+def _save_oracle_table(table, path: Path) -> None:
+    import io
+
+    from tiruntime.atomic import atomic_write
+
+    buf = io.BytesIO()
+    np.savez(buf, inputs=table.inputs, increments=table.increments)
+    atomic_write(path, buf.getvalue())
 
 
 def _row(name, run) -> dict:

@@ -1,6 +1,6 @@
 """Experiment configuration: a TOML file (stdlib ``tomllib``) with documented, checked keys.
 
-A configuration has seven tables. Every key is optional; a missing key takes the value of the
+A configuration has eight tables. Every key is optional; a missing key takes the value of the
 preset named by ``experiment.base`` (``"quick"`` or ``"paper"``) or, without a base, the
 default listed below (the defaults are the paper's scale, section VI of the paper).
 Unknown tables or keys, and values of the wrong type, raise :class:`~softsim.errors.ConfigError`
@@ -86,6 +86,28 @@ naming the valid keys.
 ``[figures]``
     ``enabled`` (bool)        -- draw the figures.
     ``dpi`` (int)             -- resolution of the PNG files.
+``[control]``
+    Closed-loop path tracking with the learned models, after the evaluation
+    (:mod:`softsim.apps.experiment.control_stage`; the same run as ``softsim control``): the
+    simulated robot follows a reference path, planned by sampling MPC with the clean-data DL
+    model, the improved DL, the best baseline and an oracle that plans with the simulator.
+    ``enabled`` (bool)        -- run the stage.
+    ``path`` (str)            -- ``"circle"``, ``"line"`` or a CSV file of points ``y1_mm,y2_mm``.
+    ``radius_mm``, ``turns`` (float) -- the circle (centred at (0, radius): starts at the origin).
+    ``length_mm``, ``direction_deg`` (float) -- the line.
+    ``spacing_mm`` (float)    -- waypoint spacing = the length of one step (mm).
+    ``steps`` (int)           -- steps per planner (0: the path's own).
+    ``grid`` (int)            -- candidate inputs on a grid x grid lattice of the input box (0: none).
+    ``samples`` (int)         -- further seeded random candidates.
+    ``seed`` (int)            -- their seed.
+    ``horizon`` (int)         -- steps scored ahead; ``beam`` (int) -- first inputs continued over it (0: all).
+    ``heading_weight_mm`` (float) -- mm of position error worth one radian of heading error.
+    ``baseline`` (str)        -- the baseline that plans too: ``"best"`` (the paper's baseline with
+                                 the lowest geometric-mean error over the clean Table I), a name of
+                                 ``[evaluation] baselines``, or ``""`` (none).
+    ``improved`` (bool)       -- also plan with the improved DL (when ``[learning] improved``).
+    ``dl_factor`` (float)     -- the report's check fails when a DL model's position RMS error is
+                                 more than this factor times the oracle's (issue 14: 2).
 """
 from __future__ import annotations
 
@@ -201,6 +223,27 @@ class FiguresSection:
     dpi: int = 120
 
 
+@dataclass(frozen=True)
+class ControlSection:
+    enabled: bool = True
+    path: str = "circle"
+    radius_mm: float = 100.0
+    turns: float = 1.0
+    length_mm: float = 200.0
+    direction_deg: float = 0.0
+    spacing_mm: float = 10.0
+    steps: int = 0
+    grid: int = 11
+    samples: int = 80
+    seed: int = 0
+    horizon: int = 2
+    beam: int = 24
+    heading_weight_mm: float = 10.0
+    baseline: str = "best"
+    improved: bool = True
+    dl_factor: float = 2.0
+
+
 SECTIONS = {
     "experiment": ExperimentSection,
     "robot": RobotSection,
@@ -209,6 +252,7 @@ SECTIONS = {
     "measurement": MeasurementSection,
     "evaluation": EvaluationSection,
     "figures": FiguresSection,
+    "control": ControlSection,
 }
 
 # Element types of list-valued keys and exact lengths where fixed.
@@ -228,6 +272,7 @@ class ExperimentConfig:
     measurement: MeasurementSection = field(default_factory=MeasurementSection)
     evaluation: EvaluationSection = field(default_factory=EvaluationSection)
     figures: FiguresSection = field(default_factory=FiguresSection)
+    control: ControlSection = field(default_factory=ControlSection)
     source: str = "defaults"
 
     def to_dict(self) -> dict:
@@ -448,6 +493,36 @@ def _check_values(cfg, source):
         fail("[evaluation] gpr_max_samples must be >= 10")
     if cfg.figures.dpi < 10:
         fail("[figures] dpi must be >= 10")
+    _check_control(cfg.control, cfg.evaluation, fail)
+
+
+#: The analytic reference paths of ``[control] path`` (anything else is a points file).
+CONTROL_PATHS = ("circle", "line")
+
+
+def _check_control(co, evaluation, fail):
+    if co.path not in CONTROL_PATHS and co.enabled and not Path(co.path).is_file():
+        fail(f"[control] path = {co.path!r} is neither {' nor '.join(CONTROL_PATHS)} nor an existing points file")
+    for key in ("radius_mm", "turns", "length_mm", "spacing_mm"):
+        if not getattr(co, key) > 0:
+            fail(f"[control] {key} must be > 0, got {getattr(co, key)}")
+    if co.heading_weight_mm < 0:
+        fail(f"[control] heading_weight_mm must be >= 0, got {co.heading_weight_mm}")
+    if co.steps < 0:
+        fail(f"[control] steps must be >= 0 (0: the path's own), got {co.steps}")
+    if co.grid < 0 or co.grid == 1:
+        fail(f"[control] grid must be 0 (no grid) or at least 2 (the box's corners), got {co.grid}")
+    if co.samples < 0 or co.seed < 0 or co.beam < 0:
+        fail("[control] samples, seed and beam must be >= 0")
+    if co.grid == 0 and co.samples == 0:
+        fail("[control] grid = 0 and samples = 0 leave the planner no candidate inputs")
+    if not 1 <= co.horizon <= 5:
+        fail(f"[control] horizon must be in 1..5, got {co.horizon}")
+    if co.baseline not in ("best", "") and co.baseline not in evaluation.baselines:
+        fail(f"[control] baseline = {co.baseline!r}; valid: \"best\", \"\" (none) or one of [evaluation] "
+             f"baselines ({', '.join(evaluation.baselines)})")
+    if co.dl_factor < 1.0:
+        fail(f"[control] dl_factor must be >= 1, got {co.dl_factor}")
 
 
 def _toml_value(value):

@@ -1,4 +1,4 @@
-"""``run_experiment(config, out_dir)``: collect -> train -> evaluate -> figures -> report.
+"""``run_experiment(config, out_dir)``: collect -> train -> evaluate -> figures -> convergence -> control -> report.
 
 The output folder::
 
@@ -10,7 +10,11 @@ The output folder::
     OUT/table1.csv, table1.md  Table I: error E per test trajectory and state (normalised units)
     OUT/table1_physical.*      the same errors in mm and degrees
     OUT/*_realistic.*          the same for the realistic regime (with [measurement] enabled)
-    OUT/figures/*.png          excitation maps (Figs 4-5), increments (Fig 6), rollout, paths
+    OUT/figures/*.png          excitation maps (Figs 4-5), increments (Fig 6), rollout, paths,
+                               convergence, coverage curves
+    OUT/control/               closed-loop tracking with DL, DL_rls, the best baseline and the
+                               oracle (``[control]``, :mod:`softsim.apps.experiment.control_stage`):
+                               control.md/.csv/.json, path.png, the executed trajectories
     OUT/report.md              the report; OUT/summary.json the key numbers for scripts
 
 Regimes: *clean* trains and tests on the simulator's truth; with ``[measurement] enabled`` the
@@ -18,7 +22,8 @@ same trajectories also give the *realistic* regime, trained and tested on the me
 (commanded inputs, noisy poses; :mod:`softsim.apps.experiment.measurement`). Both are reported
 side by side, with the ratio of each DL model's error to the best baseline per row.
 
-Every stage is restartable: collection resumes (see :mod:`softsim.apps.experiment.collect`), so
+Every stage is restartable: collection resumes (see :mod:`softsim.apps.experiment.collect`), and
+so does the control stage (the oracle's simulated steps and every finished planner are kept), so
 re-running an interrupted experiment with the same settings continues where it stopped.
 """
 from __future__ import annotations
@@ -37,7 +42,7 @@ from .executors import make_executor
 from .plan import coverage_lattice, trajectory_plan
 from .table import PAPER_BASELINES, ratios_to_best
 
-STAGES = ("collect", "train", "evaluate", "figures", "convergence", "report")
+STAGES = ("collect", "train", "evaluate", "figures", "convergence", "control", "report")
 #: The models of the paper's Table I: DL and the five Matlab baselines (ridge_rbf is ours).
 PAPER_MODELS = ("DL", *PAPER_BASELINES)
 #: Regime -> the view of the trajectory files it reads (:func:`learning.data.read_trajectory`).
@@ -152,6 +157,19 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             "path": plot_coverage_curves(curves, config.learning.coverage_threshold,
                                          out / "figures" / "coverage_curves.png", dpi=config.figures.dpi),
             "title": "Coverage of the θ = 0 plane vs steps, per training trajectory"}
+    control = None
+    with stage("control"):
+        if config.control.enabled:
+            from .control_stage import run_control_stage
+
+            control = run_control_stage(config, out, evaluation["table1"], log)
+            if control.get("figure") and config.figures.enabled:
+                figures["control_path"] = {"path": control["figure"],
+                                           "title": f"Closed-loop tracking of the {control['reference']['name']} path"}
+    checks = qualitative_checks(coverage, {k: r["evaluation"]["table1"] for k, r in regimes.items()},
+                                plan, config.evaluation.dl_factor, config.evaluation.dl_ridge_factor)
+    if control is not None:
+        checks.update(control["checks"])
     with stage("report"):
         summary = {
             "name": config.experiment.name,
@@ -183,8 +201,8 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             "evaluation_wall_s": evaluation.get("wall_s", {}),
             "collection_timing": collection,
             "figures": {k: {**v, "path": str(Path(v["path"]).relative_to(out))} for k, v in figures.items()},
-            "checks": qualitative_checks(coverage, {k: r["evaluation"]["table1"] for k, r in regimes.items()},
-                                         plan, config.evaluation.dl_factor, config.evaluation.dl_ridge_factor),
+            "checks": checks,
+            "control": control,
             "versions": software_versions(),
             "wall_s": wall,
         }
@@ -324,6 +342,9 @@ def check_run_folder(config: ExperimentConfig, out_dir) -> None:
         for d in (old, new):
             for key in EXECUTION_KEYS:
                 d["collection"].pop(key, None)
+        if "[control]" not in existing.read_text():   # a run from before the control stage existed
+            old.pop("control")
+            new.pop("control")
         diffs = [f"[{t}] {k}: {old[t].get(k)!r} -> {new[t].get(k)!r}"
                  for t in new for k in sorted(set(old.get(t, {})) | set(new[t])) if old.get(t, {}).get(k) != new[t].get(k)]
         if diffs:

@@ -106,6 +106,7 @@ def write_report(summary: dict, out_dir) -> Path:
             lines.append(f"| {r['trajectory']} | {r['steps']} | {r['final_position_error_mm']:.3g} | "
                          f"{r['final_theta_error_deg']:.3g} | {r['rms_position_error_mm']:.3g} |")
         lines.append("")
+    lines += _control_lines(s.get("control"))
     if s.get("figures"):
         lines += ["## Figures", ""]
         for key, fig in s["figures"].items():
@@ -116,6 +117,36 @@ def write_report(summary: dict, out_dir) -> Path:
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _control_lines(c):
+    """The control stage's table (mm, degrees), its baseline choice and its checks."""
+    if not c:
+        return []
+    from ..control.report import table_markdown as control_table
+
+    lines = ["## Closed-loop control with the learned models", "",
+             control_table(c["rows"], c.get("caption", "")).rstrip(), ""]
+    b = c.get("baseline")
+    if b:
+        scores = ", ".join(f"{k} {v:.3g}" for k, v in sorted(b.get("geometric_mean_E", {}).items(), key=lambda kv: kv[1]))
+        lines.append(f"- Baseline `{b['name']}`: {b['why']}{f' ({scores})' if scores else ''}.")
+    o = c.get("oracle") or {}
+    if o:
+        exact = o.get("exact")
+        lines.append(f"- Oracle: {o.get('simulated_steps')} simulated candidate steps in {o.get('wall_s', 0):.1f} s; "
+                     + ("it predicted its own executed steps exactly (the gait step is the same rigid motion from "
+                        "every state)." if exact else "its predictions of its own steps were NOT exact (see "
+                        "control/control.json)." if exact is False else "not run to the end."))
+    for name, failure in (c.get("failures") or {}).items():
+        lines.append(f"- ⚠ `{name}` stopped early: {failure[:300]}")
+    if c.get("resumed"):
+        lines.append(f"- Kept from a previous run of this folder: {', '.join(c['resumed'])}.")
+    for check in (c.get("checks") or {}).values():
+        lines.append(f"- {'✅' if check['passed'] else '❌'} {check['text']}")
+    lines += [f"- Files: `{Path(c['folder']).name}/` (control.md, control.csv, control.json, path.png, "
+              f"trajectories/); stage wall time {_duration(c['wall_s'])}.", ""]
+    return lines
 
 
 def _measurement_text(m):

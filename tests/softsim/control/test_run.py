@@ -68,3 +68,55 @@ def test_a_failing_robot_keeps_the_executed_steps_and_the_other_planners_run(tmp
     np.testing.assert_allclose([replay.reset(executed.states[0])] + [replay.step(u) for u in executed.inputs],
                                executed.states, atol=1e-12)
     assert json.loads((tmp_path / "control.json").read_text())["runs"]["DL"]["failure"]
+
+
+def scores(rows):
+    """The table without its wall-time columns."""
+    return [{k: v for k, v in r.items() if k not in ("plan_ms", "robot_s")} for r in rows]
+
+
+class Interrupt(Exception):
+    """A kill stand-in: raised by the plant after a number of steps."""
+
+
+class CountingPlant(Plant):
+    """Counts the steps it simulates; raises Interrupt at step ``stop_after`` (once)."""
+
+    def __init__(self, stop_after=None):
+        super().__init__()
+        self.simulated, self.stop_after = 0, stop_after
+
+    def step(self, u):
+        if self.stop_after is not None and self.simulated == self.stop_after:
+            self.stop_after = None
+            raise Interrupt()
+        self.simulated += 1
+        return super().step(u)
+
+
+RESUME = {**QUIET, "resume": True, "figure": False}
+
+
+def test_a_resumed_run_keeps_the_oracle_table_and_the_finished_planners_and_ends_equal(tmp_path):
+    path, models = line_path(40.0, spacing_mm=8.0), {"DL": model_of(Plant()), "other": model_of(Plant())}
+    whole = run_control(path, models, CountingPlant(), tmp_path / "whole", SETTINGS, **{**QUIET, "figure": False})
+    n_candidates, n_steps = whole["candidates"], whole["steps"]
+    # killed during "DL" (the second planner): the oracle's table and the oracle's run are finished
+    plant = CountingPlant(stop_after=n_candidates + n_steps + 2)
+    try:
+        run_control(path, models, plant, tmp_path / "killed", SETTINGS, **RESUME)
+    except Interrupt:
+        pass
+    again = CountingPlant()
+    resumed = run_control(path, models, again, tmp_path / "killed", SETTINGS, **RESUME)
+    assert resumed["resumed"] == ["oracle"]
+    assert again.simulated == 2 * n_steps                        # DL and other only: no oracle step again
+    assert scores(resumed["rows"]) == scores(whole["rows"])
+    # everything finished: a third run simulates nothing
+    idle = CountingPlant()
+    third = run_control(path, models, idle, tmp_path / "killed", SETTINGS, **RESUME)
+    assert idle.simulated == 0 and third["resumed"] == ["oracle", "DL", "other"] and scores(third["rows"]) == scores(whole["rows"])
+    # another model identity (or settings) is another run: everything runs again
+    fresh = CountingPlant()
+    run_control(path, models, fresh, tmp_path / "killed", SETTINGS, identity="retrained", **RESUME)
+    assert fresh.simulated == n_candidates + 3 * n_steps

@@ -116,3 +116,27 @@ def test_the_presets_collect_through_the_motion_capture_measurement_model():
         assert all(s.measurement == settings for s in trajectory_plan(config)["train"])
         off = config.replace(measurement={"enabled": False})
         assert all(s.measurement == {} for s in trajectory_plan(off)["test"])
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("path", "nowhere.csv", "neither circle nor line nor an existing points file"),
+    ("grid", 1, "grid must be 0"),
+    ("grid", 0, "no candidate inputs"),        # with samples = 0 below
+    ("horizon", 6, "horizon must be in 1..5"),
+    ("spacing_mm", 0.0, "spacing_mm must be > 0"),
+    ("baseline", "gpr_fast", "baseline = 'gpr_fast'"),
+    ("dl_factor", 0.5, "dl_factor must be >= 1"),
+    ("steps", -1, "steps must be >= 0"),
+])
+def test_control_keys_are_validated(key, value, message):
+    extra = {"samples": 0} if key == "grid" and value == 0 else {}
+    with pytest.raises(ConfigError, match=message):
+        load_config("quick").replace(control={key: value, **extra})
+
+
+def test_both_presets_run_the_control_stage_the_paper_one_at_softsim_controls_size():
+    quick, paper = load_config("quick").control, load_config("paper").control
+    assert quick.enabled and paper.enabled and quick.baseline == paper.baseline == "best"
+    assert (paper.grid, paper.samples, paper.radius_mm, paper.spacing_mm) == (11, 80, 100.0, 10.0)
+    assert quick.grid ** 2 + quick.samples < paper.grid ** 2 + paper.samples
+    assert load_config("quick").replace(control={"baseline": "gpr"}).control.baseline == "gpr"

@@ -34,6 +34,10 @@ improved_ridges = [0.01, 0.1]
 baselines = ["tree", "svr_linear", "ridge_rbf"]
 [figures]
 dpi = 40
+[control]
+steps = 6
+grid = 4
+samples = 4
 """
 
 
@@ -81,8 +85,8 @@ def test_report_embeds_existing_figures_and_states_settings_seeds_versions_times
     out, _ = tiny_run
     report = (out / "report.md").read_text()
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    assert len(images) == 7 and all((out / path).is_file() for path in images)
-    for fragment in ("Wall time per stage", "| collect |", "| train |", "| evaluate |", "seed", "1006",
+    assert len(images) == 8 and all((out / path).is_file() for path in images)
+    for fragment in ("Wall time per stage", "| collect |", "| train |", "| evaluate |", "| control |", "seed", "1006",
                      "numpy", "taichi", "Table I", "lattice_spacing = 0.3"):
         assert fragment in report, fragment
 
@@ -90,12 +94,12 @@ def test_report_embeds_existing_figures_and_states_settings_seeds_versions_times
 def test_summary_json_has_the_key_figures(tiny_run):
     out, _ = tiny_run
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["wall_s"]) == {"collect", "train", "evaluate", "figures", "convergence", "report"}
+    assert set(summary["wall_s"]) == {"collect", "train", "evaluate", "figures", "convergence", "control", "report"}
     assert set(summary["coverage"]) == {"train-random-1", "train-map-1", "test-1", "test-2"}
     assert all(0 <= c["slice"] <= 1 for c in summary["coverage"].values())
     assert len(summary["table1"]) == 6 and summary["seed"] == 5
     assert set(summary["checks"]) == {"coverage", "dl_clean", "dl_rls_clean", "dl_rls_vs_ridge_clean",
-                                      "dl_realistic", "dl_rls_realistic"}
+                                      "dl_realistic", "dl_rls_realistic", "control_dl", "control_dl_rls"}
     assert set(summary["regimes"]) == {"clean", "realistic"}
     for check in summary["checks"].values():   # a ratio check passes exactly when every ratio is within its factor
         if "ratios" in check:
@@ -128,6 +132,8 @@ def test_rerun_resumes_nothing_and_reproduces_the_table(tiny_run, tmp_path):
     assert (out / "table1.csv").read_bytes() == before
     collection = json.loads((out / "summary.json").read_text())["collection_timing"]
     assert all(t["skipped"] for t in collection["trajectories"])
+    control = json.loads((out / "summary.json").read_text())["control"]
+    assert control["resumed"] == ["oracle", "DL", "DL_rls", control["baseline"]["name"]]   # nothing simulated again
 
 
 def test_train_and_evaluate_commands_work_on_the_csv_files(tiny_run, tmp_path, capsys):
@@ -210,3 +216,26 @@ def test_convergence_study_and_coverage_curves_are_in_the_summary(tiny_run):
         assert c["steps"][0] == 0 and c["steps"][-1] == 80 and c["slice"][0] == 0.0
         assert all(a <= b for a, b in zip(c["slice"], c["slice"][1:]))   # coverage never decreases
     assert curves["train-map-1"]["slice"][-1] == summary["coverage"]["train-map-1"]["slice"]
+
+
+def test_the_report_carries_the_control_table_with_dl_the_best_baseline_and_the_oracle(tiny_run):
+    from softsim.apps.experiment.table import PAPER_BASELINES
+
+    out, _ = tiny_run
+    summary = json.loads((out / "summary.json").read_text())
+    control = summary["control"]
+    # the best baseline: the lowest geometric-mean E over the clean Table I among the paper's ones run here
+    ran = [b for b in PAPER_BASELINES if b in summary["table1"][0]]
+    gm = {b: float(np.exp(np.mean(np.log([r[b] for r in summary["table1"]])))) for b in ran}
+    assert control["baseline"]["name"] == min(gm, key=gm.get) and set(control["baseline"]["geometric_mean_E"]) == set(ran)
+    rows = {r["planner"]: r for r in control["rows"]}
+    assert list(rows) == ["oracle", "DL", "DL_rls", control["baseline"]["name"]]
+    assert all(r["steps"] == 6 for r in rows.values())
+    check = summary["checks"]["control_dl"]
+    assert check["ratio"] == pytest.approx(rows["DL"]["position_rms_mm"] / rows["oracle"]["position_rms_mm"])
+    assert check["passed"] == (check["ratio"] <= 2.0) and "x the oracle's" in check["text"]
+    assert "control_dl_rls" in summary["checks"]
+    report = (out / "report.md").read_text()
+    assert "## Closed-loop control with the learned models" in report and "| × oracle |" in report
+    assert check["text"] in report and "](control/path.png)" in report and (out / "control" / "path.png").is_file()
+    assert (out / "control" / "trajectories" / "DL.csv").is_file()
