@@ -24,6 +24,8 @@ PULL_MM = (20.0, 20.0)
 #: The modes drawn: (FloorParams.contact_mode, panel label).
 MODES = (("fixed-box", "fixed boxes + floor"), ("friction", "friction legs + floor"))
 PHASES = ("fix_front", "pull", "switch", "release")
+#: Size of the robot's mesh (the default 3,000 picks the shipped 3,344-tet mesh).
+TARGET_TETS = 3000
 
 
 def pull_frames(pull_mm=PULL_MM, modes=MODES):
@@ -31,7 +33,7 @@ def pull_frames(pull_mm=PULL_MM, modes=MODES):
     {phase: lowest node height m})]``."""
     out = []
     for mode, label in modes:
-        robot = FloorInchworm(floor=FloorParams(contact_mode=mode))
+        robot = FloorInchworm(floor=FloorParams(contact_mode=mode), target_tets=TARGET_TETS)
         robot.reset()
         result = robot.step(pull_mm[0] * MM, pull_mm[1] * MM, record=True)
         frames = result.info["frames"]
