@@ -17,6 +17,9 @@ Strategies (``--solvers``, names of :data:`STRATEGIES`):
   earlier iteration or step is reused until an iteration contracts by less than 4
   (‖dx_k‖/‖dx_(k−1)‖ > 0.25), a line search fails or the pattern changes
   (:mod:`softsim.solver.linear.reuse`); iterations until the relative residual is 1e-3 (≤ 6);
+- ``warp``: the same with ``linear_solver="stale_warp"``: the stored factorisation is turned by
+  the node rotations since it was made (W K⁰⁻¹ Wᵀ, W = diag(R_v R⁰_vᵀ)), so the rotation of a
+  moving beam does not spoil it;
 - ``pcg1``: one Newton iteration per step, the system solved by CG preconditioned with the
   PARDISO factorisation of an earlier step (``"pardiso_pcg"``, relative residual 1e-6,
   refactorised when CG needs more than 8 iterations); ``pcg1_1e3``: the same to 1e-3 (an
@@ -35,8 +38,8 @@ step: corotation kernel and gather), ``assembly`` (Hessian kernels and gather in
 values), ``factor``, ``solve`` (incl. CG), ``eval`` (energies and gradients, incl. the line
 search). The first two steps (pattern build, symbolic analysis, kernel compilation) are not
 timed. Then the scaling of ms/step with the mesh size (2k to 100k tets; ``--quick`` stops at
-10k) for the exact step and ``--default``. ``--quick``: 20 steps of exact1, stale, pcg1,
-pcg1_1e3, exact3; ``--smoke``: a 288-tet beam, 3 steps, exact1 and stale, no scaling (a few seconds).
+10k) for the exact step and ``--default``. ``--quick``: 20 steps of exact1, stale, warp, pcg1,
+exact3; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale and warp, no scaling (a few seconds).
 
 GPU: ``--arch cuda`` runs the Taichi kernels on the device (PARDISO, SuperLU and pyamg stay on
 the host; ``cg1`` is the all-device solver); the run is skipped with a message, exit code 0, when
@@ -62,6 +65,7 @@ DT = 0.01
 STRATEGIES = {
     "exact1": ("pardiso", 1, 0.0, {}),
     "stale": ("stale", 6, 1e-3, {}),
+    "warp": ("stale_warp", 6, 1e-3, {}),
     "pcg1": ("pardiso_pcg", 1, 0.0, {"tolerance": 1e-6, "max_cg_iterations": 8}),
     "pcg1_1e3": ("pardiso_pcg", 1, 0.0, {"tolerance": 1e-3, "max_cg_iterations": 8}),
     "exact3": ("pardiso", 3, 1e-5, {}),
@@ -162,11 +166,11 @@ def scaling(names, sizes, steps):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    add_mode_arguments(parser, quick_help="20 steps of exact1, stale, pcg1, pcg1_1e3, exact3; scaling 2k-10k",
-                       smoke_help="288-tet beam, 3 steps, exact1 and stale, a few seconds")
+    add_mode_arguments(parser, quick_help="20 steps of exact1, stale, warp, pcg1, exact3; scaling 2k-10k",
+                       smoke_help="288-tet beam, 3 steps, exact1, stale and warp, a few seconds")
     parser.add_argument("--solvers", default=None, help=f"comma list of {', '.join(STRATEGIES)} (default: full "
-                                                        "exact1,stale,pcg1,pcg1_1e3,exact3,cg1; quick: the same "
-                                                        "without cg1; smoke: exact1,stale)")
+                                                        "exact1,stale,warp,pcg1,pcg1_1e3,exact3,cg1; quick: "
+                                                        "exact1,stale,warp,pcg1,exact3; smoke: exact1,stale,warp)")
     parser.add_argument("--steps", type=int, default=None, help="timed steps per strategy (default full 100 = 1 s, "
                                                                 "quick 20, smoke 3)")
     parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
@@ -187,8 +191,8 @@ def main():
         return
     steps = args.steps or {"smoke": 3, "quick": 20, "full": 100}[mode]
     cells = (12, 2, 2) if mode == "smoke" else SIZES["19k"]
-    default = {"smoke": "exact1,stale", "quick": "exact1,stale,pcg1,pcg1_1e3,exact3",
-               "full": "exact1,stale,pcg1,pcg1_1e3,exact3,cg1"}
+    default = {"smoke": "exact1,stale,warp", "quick": "exact1,stale,warp,pcg1,exact3",
+               "full": "exact1,stale,warp,pcg1,pcg1_1e3,exact3,cg1"}
     names = (args.solvers or default[mode]).split(",")
     unknown = [n for n in names if n not in STRATEGIES]
     if unknown:

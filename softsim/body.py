@@ -270,6 +270,75 @@ class SoftBody:
         g = self.elem_grad.to_numpy().astype(np.float64)[self._grad_src]
         return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
 
+    def elastic_energy_and_gradient(self):
+        """Elastic energy (J) and ∂E/∂x ((n, 3) N) at the current positions, from one kernel pass
+        over the elements for linear tets (F, Ψ and P computed once per element; quadratic
+        elements: the energy and gradient kernels). The same values as :meth:`elastic_energy` and
+        :meth:`elastic_gradient` (same per-element arithmetic, same fixed-order sums)."""
+        fused = self._kernels.get("energy_gradient")
+        if fused is None:
+            return self.elastic_energy(), self.elastic_gradient()
+        out_e, out_g = self._host_buffers("elastic")
+        fused(self.u, self.tets, *self._geometry, self.mu, self.lam, out_e, out_g)   # written in place
+        return float(np.sum(out_e.astype(np.float64, copy=False))), self._gather_gradient(out_g)
+
+    def _host_buffers(self, name):
+        """Preallocated host arrays (m,) and (m·3k,) that kernels write element energies and
+        gradients into directly (no device buffer, no copy), one pair per use."""
+        buffers = self.__dict__.setdefault("_host", {})
+        if name not in buffers:
+            buffers[name] = (np.zeros(self.n_tets, dtype=self.dtype), np.zeros(self.n_tets * self._block, dtype=self.dtype))
+        return buffers[name]
+
+    def _gather_gradient(self, elem_grad) -> np.ndarray:
+        """Sum per-element (3k)-vectors laid out as ``elem_grad`` (a Taichi ndarray or a host
+        array) into the vertex dofs, (n, 3), in the fixed order of the mesh (bit-reproducible)."""
+        values = elem_grad if isinstance(elem_grad, np.ndarray) else elem_grad.to_numpy()
+        g = values.astype(np.float64, copy=False)[self._grad_src]
+        return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
+
+    # ------------------------------------------------------------------ rotations (damping, warping)
+    @property
+    def has_rotation_kernels(self) -> bool:
+        """Whether the per-element rotation kernels (:meth:`compute_element_rotations`,
+        :meth:`corotated_rest_product`) exist for this element (linear tets; quadratic elements
+        use :meth:`compute_corotated_rest_hessians`)."""
+        return self.order == 1
+
+    def compute_element_rotations(self):
+        """The polar rotation R_e of every element's F at the current positions (identity where F
+        is near singular, |det F| ≤ 1e-8), left in a Taichi (m, 3, 3) ndarray (reused, overwritten
+        on the next call) for :meth:`corotated_rest_product` and
+        :meth:`compute_corotated_rest_hessians` (``rotations=``). Linear tets only."""
+        if not self.has_rotation_kernels:
+            raise NotImplementedError("element rotations are computed for linear tets; quadratic bodies use "
+                                      "compute_corotated_rest_hessians()")
+        if getattr(self, "_rotations", None) is None:
+            self._rotations = ti.Matrix.ndarray(3, 3, self.u.dtype, shape=self.n_tets)
+        _ROTATION_KERNELS["rotations"](self.u, self.tets, self.B, self._rotations)
+        return self._rotations
+
+    def corotated_rest_product(self, reference, rotations, scale=1.0):
+        """½ s dᵀ K d (J) and s K d ((n_dofs,) N), d = x − x_ref the displacement from a reference
+        configuration, for the corotated rest stiffness K = Σ_e Q_e K⁰_e Q_eᵀ (Q_e = diag(R_e,
+        R_e, R_e, R_e), R_e from ``rotations``, a :meth:`compute_element_rotations` result),
+        matrix-free at the current positions x: one kernel over the elements (d_e from the
+        displacements on the device) and the fixed-order gather of the gradient
+        (bit-reproducible). ``reference``: displacements u_ref = x_ref − X, a Taichi vector
+        ndarray of :meth:`device_displacements`; ``scale`` s. Linear tets only."""
+        out_e, out_g = self._host_buffers("rotated")
+        _ROTATION_KERNELS["product"](self.u, reference, self.tets, rotations, self._rest_hessians_ndarray(),
+                                     float(scale), out_e, out_g)
+        return float(np.sum(out_e.astype(np.float64, copy=False))), self._gather_gradient(out_g).ravel()
+
+    def device_displacements(self, displacements, out=None):
+        """Displacements (n, 3) m in a Taichi vector ndarray (``out`` if given, overwritten), e.g.
+        the reference state of :meth:`corotated_rest_product`."""
+        if out is None:
+            out = ti.Vector.ndarray(3, self.u.dtype, shape=self.n_vertices)
+        out.from_numpy(np.ascontiguousarray(displacements, dtype=self.dtype).reshape(self.n_vertices, 3))
+        return out
+
     def compute_element_hessians(self):
         """Fill ``elem_hess`` with each element's 12×12 (quadratic: 30×30) ∂²E/∂x² (local dof =
         3 a + axis, a the element's node)."""
@@ -306,11 +375,16 @@ class SoftBody:
         k = self._block
         return self.compute_corotated_rest_hessians().to_numpy().astype(np.float64).reshape(self.n_tets, k, k)
 
-    def compute_corotated_rest_hessians(self):
+    def compute_corotated_rest_hessians(self, rotations=None):
         """As :meth:`corotated_rest_hessians`, left in a Taichi ndarray of m·144 (m·900) values (laid out
-        as ``elem_hess``, which stays untouched) for :meth:`StiffnessAssembler.element_data`."""
+        as ``elem_hess``, which stays untouched) for :meth:`StiffnessAssembler.element_data`.
+        ``rotations``: element rotations of :meth:`compute_element_rotations` (linear tets), used
+        instead of the polar rotations at the current positions (the same values when taken there)."""
         rest = self._rest_hessians_ndarray()
-        self._kernels["corotate"](self.u, self.tets, *self._corotation_geometry, rest, self._corot_hess)
+        if rotations is not None:
+            _ROTATION_KERNELS["corotate_with"](self.tets, rotations, rest, self._corot_hess)
+        else:
+            self._kernels["corotate"](self.u, self.tets, *self._corotation_geometry, rest, self._corot_hess)
         return self._corot_hess
 
     def element_hessians_array(self) -> np.ndarray:
@@ -344,6 +418,39 @@ class SoftBody:
             w, V = np.linalg.eigh(H[idx])
             H[idx] = np.einsum("eij,ej,ekj->eik", V, np.maximum(w, 0.0), V)
         return H
+
+    def nodal_rotations(self) -> np.ndarray:
+        """A rotation per node, (n, 3, 3): the polar rotation of the volume-weighted mean
+        deformation gradient of the node's elements (F_v = Σ_e∋v V_e F_e / Σ_e∋v V_e; the
+        identity where F_v is near singular). The rotation field a warped (corotated)
+        factorisation is turned by (:mod:`softsim.solver.linear.reuse`)."""
+        if self.order == 1:
+            if getattr(self, "_node_elements", None) is None:
+                k = self.nodes_per_element
+                nodes = self.mesh.tets.ravel()
+                order = np.argsort(nodes, kind="stable")
+                ptr = np.searchsorted(nodes[order], np.arange(self.n_vertices + 1)).astype(np.int32)
+                self._node_elements = (ptr, (order // k).astype(np.int32))
+                self._node_rotations = np.zeros((self.n_vertices, 3, 3), dtype=self.dtype)
+            ptr, elements = self._node_elements
+            _ROTATION_KERNELS["nodal"](self.u, self.tets, self.B, self.vol, ptr, elements, self._node_rotations)
+            return self._node_rotations.astype(np.float64)
+        if getattr(self, "_node_average", None) is None:
+            import scipy.sparse as sp
+            k = self.nodes_per_element
+            rows = self.mesh.tets.ravel()
+            cols = np.repeat(np.arange(self.n_tets), k)
+            weights = np.repeat(self.rest_volumes, k)
+            A = sp.csr_matrix((weights, (rows, cols)), shape=(self.n_vertices, self.n_tets))
+            self._node_average = sp.diags(1.0 / np.maximum(np.asarray(A.sum(axis=1)).ravel(), 1e-300)) @ A
+        Fv = (self._node_average @ self.deformation_gradients().reshape(self.n_tets, 9)).reshape(-1, 3, 3)
+        U, _, Vt = np.linalg.svd(Fv)
+        flip = np.linalg.det(U) * np.linalg.det(Vt) < 0
+        U[flip, :, 2] *= -1.0
+        R = U @ Vt
+        singular = ~(np.abs(np.linalg.det(Fv)) > 1e-8)
+        R[singular] = np.eye(3)
+        return R
 
     def deformation_gradients(self) -> np.ndarray:
         """F of every element, (m, 3, 3). Quadratic elements: the volume average of F over the
@@ -469,6 +576,111 @@ def _kernels_for(model_name: str) -> dict:
                         acc += R[i, j] * rest[base + j * 12 + l] * R[k, l]
                     out[base + i * 12 + k] = acc
 
-    kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate)
+    @ti.kernel
+    def energy_gradient(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out_e: arr, out_g: arr):
+        # energy and gradient in one pass (F once per element): the arithmetic of energy and gradient
+        for e in range(tets.shape[0]):
+            F = deformation_gradient(x, tets, B, e)
+            out_e[e] = vol[e] * model.energy_density(F, mu[e], lam[e])
+            P = model.first_piola(F, mu[e], lam[e])
+            Bm = B[e]
+            for a, i in ti.static(ti.ndrange(4, 3)):
+                g = 0.0
+                for j in ti.static(range(3)):
+                    g += P[i, j] * Bm[a, j]
+                out_g[e * 12 + 3 * a + i] = vol[e] * g
+
+    kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate,
+                   energy_gradient=energy_gradient)
     _KERNEL_CACHE[key] = kernels
     return kernels
+
+
+def _rotation_kernels() -> dict:
+    """Model-independent kernels of linear tets: element polar rotations, the corotated rest
+    stiffness from given rotations, and its matrix-free product (one thread per element, each
+    writing its own slots: bit-reproducible whatever the number of threads)."""
+    arr = ti.types.ndarray()
+
+    @ti.kernel
+    def rotations(x: arr, tets: arr, B: arr, out: arr):
+        for e in range(tets.shape[0]):
+            t = tets[e]
+            Bm = B[e]
+            F = ti.Matrix.identity(float, 3)
+            for a in ti.static(range(4)):
+                ua = x[t[a]]
+                for i, j in ti.static(ti.ndrange(3, 3)):
+                    F[i, j] += ua[i] * Bm[a, j]
+            R = ti.Matrix.identity(float, 3)
+            if ti.abs(F.determinant()) > 1e-8:
+                R = polar_rotation(F)
+            out[e] = R
+
+    @ti.kernel
+    def corotate_with(tets: arr, rot: arr, rest: arr, out: arr):
+        # out_e = Q K⁰_e Qᵀ, Q = diag(R, R, R, R) with R = rot[e]
+        for e in range(tets.shape[0]):
+            R = rot[e]
+            for a, b in ti.ndrange(4, 4):
+                base = e * 144 + 3 * a * 12 + 3 * b
+                for i, k in ti.static(ti.ndrange(3, 3)):
+                    acc = 0.0
+                    for j, l in ti.static(ti.ndrange(3, 3)):
+                        acc += R[i, j] * rest[base + j * 12 + l] * R[k, l]
+                    out[base + i * 12 + k] = acc
+
+    @ti.kernel
+    def product(u: arr, u_ref: arr, tets: arr, rot: arr, rest: arr, scale: ti.f64, out_e: arr, out_g: arr):
+        # d_e = u_e − u_ref,e; y_e = s Q K⁰_e Qᵀ d_e (12-vector), energy ½ s d_eᵀ Q K⁰_e Qᵀ d_e
+        for e in range(tets.shape[0]):
+            t = tets[e]
+            R = rot[e]
+            local = ti.Vector.zero(float, 12)       # Qᵀ d_e
+            for a in ti.static(range(4)):
+                da = R.transpose() @ (u[t[a]] - u_ref[t[a]])
+                for i in ti.static(range(3)):
+                    local[3 * a + i] = da[i]
+            energy = 0.0
+            for a in ti.static(range(4)):
+                ya = ti.Vector.zero(float, 3)
+                for i in ti.static(range(3)):
+                    acc = 0.0
+                    for c in ti.static(range(12)):
+                        acc += rest[e * 144 + (3 * a + i) * 12 + c] * local[c]
+                    ya[i] = acc
+                    energy += local[3 * a + i] * acc
+                ga = R @ ya
+                for i in ti.static(range(3)):
+                    out_g[e * 12 + 3 * a + i] = scale * ga[i]
+            out_e[e] = 0.5 * scale * energy
+
+    @ti.kernel
+    def nodal(x: arr, tets: arr, B: arr, vol: arr, ptr: arr, elements: arr, out: arr):
+        # R_v = polar(Σ_e∋v V_e F_e), the node's elements in a fixed order; identity if near singular
+        for v in range(ptr.shape[0] - 1):
+            F = ti.Matrix.zero(float, 3, 3)
+            w = 0.0
+            for p in range(ptr[v], ptr[v + 1]):
+                e = elements[p]
+                t = tets[e]
+                Bm = B[e]
+                Fe = ti.Matrix.identity(float, 3)
+                for a in ti.static(range(4)):
+                    ua = x[t[a]]
+                    for i, j in ti.static(ti.ndrange(3, 3)):
+                        Fe[i, j] += ua[i] * Bm[a, j]
+                F += vol[e] * Fe
+                w += vol[e]
+            R = ti.Matrix.identity(float, 3)
+            if w > 0.0:
+                F /= w
+                if ti.abs(F.determinant()) > 1e-8:
+                    R = polar_rotation(F)
+            for i, j in ti.static(ti.ndrange(3, 3)):
+                out[v, i, j] = R[i, j]
+
+    return dict(rotations=rotations, corotate_with=corotate_with, product=product, nodal=nodal)
+
+
+_ROTATION_KERNELS = _rotation_kernels()

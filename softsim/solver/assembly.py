@@ -23,6 +23,19 @@ def _gather(data: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.nda
         data[s] = acc
 
 
+@ti.kernel
+def _gather2(data: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.ndarray(),
+             first: ti.types.ndarray(), second: ti.types.ndarray(), scale: ti.f64):
+    # two element sources in one pass: each sum in the fixed order of _gather, then first + scale·second
+    for s in range(data.shape[0]):
+        a = 0.0
+        b = 0.0
+        for p in range(ptr[s], ptr[s + 1]):
+            a += first[src[p]]
+            b += second[src[p]]
+        data[s] = a + scale * b
+
+
 class ReducedPattern:
     """The free-dof sub-matrix of the global pattern for one set of fixed dofs."""
 
@@ -111,8 +124,27 @@ class StiffnessAssembler:
         stays untouched)."""
         if element_hessians is not None:
             self.body.elem_hess.from_numpy(np.ascontiguousarray(element_hessians, dtype=self.body.dtype).ravel())
+        if self.body.dtype == np.float64:   # the kernel writes the float64 values straight into the result
+            out = np.empty(self.nnz)
+            _gather(out, self._src, self._ptr, self.body.elem_hess if source is None else source)
+            return out
         _gather(self._data, self._src, self._ptr, self.body.elem_hess if source is None else source)
         return self._data.to_numpy().astype(np.float64)
+
+    def element_data_sum(self, first, second, scale=1.0) -> np.ndarray:
+        """CSR values (upper triangle) of first + ``scale`` × second, two sources of per-element
+        blocks (Taichi ndarrays laid out as ``elem_hess``, or None for ``elem_hess`` itself), in one
+        pass over the pattern: each sum in the fixed order of :meth:`element_data`, the same values
+        as ``element_data(first) + scale * element_data(second)`` up to the rounding of that
+        final multiply-add."""
+        body = self.body
+        first = body.elem_hess if first is None else first
+        second = body.elem_hess if second is None else second
+        if body.dtype != np.float64:
+            return self.element_data(source=first) + float(scale) * self.element_data(source=second)
+        out = np.empty(self.nnz)
+        _gather2(out, self._src, self._ptr, first, second, float(scale))
+        return out
 
     def gather(self, source) -> np.ndarray:
         """CSR values (upper triangle) of per-element (3k)×(3k) blocks in ``source``, a Taichi ndarray

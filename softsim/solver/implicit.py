@@ -136,10 +136,14 @@ class ImplicitEuler:
         """Advance one time step; returns the step's :class:`SolveResult`."""
         # Prescribed (Dirichlet) positions take effect at the start of the step, so the
         # damping matrix is captured at the configuration Newton starts from.
-        x_n = self.body.positions
+        # (set as displacements: the free vertices keep theirs bit for bit, so the step starts at
+        # exactly the state the last step ended in and its evaluation there is reused)
+        X = self.body.rest_positions
+        u_n = self.body.displacements
         for part in self.scene.fixed_regions():
-            x_n[part.vertices] = part.targets
-        self.body.positions = x_n
+            u_n[part.vertices] = part.targets - X[part.vertices]
+        self.body.displacements = u_n
+        x_n = self.body.positions
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)

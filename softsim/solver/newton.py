@@ -135,12 +135,17 @@ class Newton:
         if any(t.dynamic for t in p.terms):
             self.linear.invalidate("pattern")
             return None
+        if getattr(self.linear, "warps", False):   # turned by the node rotations since it was made
+            return self.linear.stale(p.pattern.id, rotations=self.body.nodal_rotations(), free=p.pattern.free)
         return self.linear.stale(p.pattern.id)
 
     def _factorize(self, p, x, T, active, it, result, where):
         """Assemble K at x and factorise it (regularised as needed)."""
         result.factorizations += 1
-        return self.regularization.factorize(p, self.linear, x, T, active, it, result, where)
+        fact = self.regularization.factorize(p, self.linear, x, T, active, it, result, where)
+        if getattr(self.linear, "warps", False):
+            self.linear.record_rotations(self.body.nodal_rotations())
+        return fact
 
     def _iterate(self, fact, u, x, T, energy, g, vals, jacs, active, rel, cviol, it, where, history):
         """The KKT step with ``fact`` and its line search: (accepted trial point, new active set,

@@ -230,19 +230,24 @@ class Problem:
         constraint's; for diagnostics and tests)."""
         assembler = self.assembler
         data = None
+        blocks = []   # element-block sources still to gather: (Taichi ndarray or None, scale)
         for t in self._hessian_terms if terms is None else [t for t in self._hessian_terms if t in terms]:
             h = t.hessian(x, True) if project and t.needs_projection else t.hessian(x)
             if h is None:
                 continue
             if isinstance(h, ElementBlocks):
                 src = h.source
-                vals = (assembler.element_data() if src is None else
-                        assembler.element_data(src) if isinstance(src, np.ndarray) else assembler.element_data(source=src))
-                if data is None:
-                    data = vals
+                if isinstance(src, np.ndarray):   # explicit blocks are written into elem_hess first
+                    vals = assembler.element_data(src)
+                    if h.scale != 1.0:
+                        vals *= h.scale
+                    data = vals if data is None else data + vals
                 else:
-                    data += vals
+                    blocks.append((src, h.scale))
                 continue
+            if blocks:
+                data = self._gather_blocks(blocks, data)
+                blocks = []
             if data is None:
                 data = np.zeros(assembler.nnz)
             if isinstance(h, Assembled):
@@ -250,6 +255,8 @@ class Problem:
             else:
                 slots, pattern = self._slots[id(t)]
                 data[slots] += pattern.take(h)
+        if blocks:
+            data = self._gather_blocks(blocks, data)
         if data is None:
             data = np.zeros(assembler.nnz)
         if terms is not None:
@@ -261,6 +268,25 @@ class Problem:
                 if H is not None:
                     slots, pattern = entry
                     data[slots] += pattern.take(T[i] * H)
+        return data
+
+    def _gather_blocks(self, blocks, data):
+        """Gather element-block sources [(source, scale), ...] into the CSR values and add them to
+        ``data`` (None: start from them): two sources (elasticity and stiffness damping) in one
+        pass over the pattern, in term order."""
+        assembler = self.assembler
+        i = 0
+        while i < len(blocks):
+            (src, scale) = blocks[i]
+            if i + 1 < len(blocks) and scale == 1.0:
+                vals = assembler.element_data_sum(src, blocks[i + 1][0], blocks[i + 1][1])
+                i += 2
+            else:
+                vals = assembler.element_data(source=src) if src is not None else assembler.element_data()
+                if scale != 1.0:
+                    vals *= scale
+                i += 1
+            data = vals if data is None else data + vals
         return data
 
     def full_matrix(self, data):

@@ -3,7 +3,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .base import ALL_DOFS, Term
-from .pattern import Assembled, ElementPattern
+from .pattern import Assembled, ElementBlocks, ElementPattern
 
 
 class RayleighDampingTerm(Term):
@@ -15,9 +15,15 @@ class RayleighDampingTerm(Term):
     semi-definite whatever Hessian regularisation the solver uses (the tangent stiffness at xₙ
     is indefinite where elements are compressed or buckle, and as a damping matrix it would add
     energy to those modes), and rigid motions of the current configuration stay undamped to
-    first order. Kₙ is gathered once per step (:meth:`begin_solve`, at xₙ: one corotation kernel
-    and one gather) into the stiffness pattern the term is bound to; its Hessian β/h Kₙ is
-    added to the solver's matrix as a whole.
+    first order.
+
+    Linear tets (``body.has_rotation_kernels``): the rotations Rₑ are computed once per step
+    (:meth:`begin_solve`, at xₙ: one small kernel), and the energy and gradient are matrix-free,
+    one kernel over the elements (Qₑ K⁰ₑ Qₑᵀ (x − xₙ)ₑ) and the fixed-order gather; Kₙ itself is
+    assembled only when the solver asks for the Hessian (a fresh factorisation: a stale-Hessian
+    Newton that reuses its factorisation never does), from the stored rotations, at most once
+    per step. Quadratic elements: Kₙ is gathered once per step (one corotation kernel and one
+    gather) and applied as a sparse matrix.
 
     Parameters
     ----------
@@ -32,12 +38,18 @@ class RayleighDampingTerm(Term):
         self._assembly = None
         self._upper = self._diag = None
         self._pattern = None
+        self._rotations = None          # element rotations at x_n (linear tets), Taichi (m, 3, 3)
+        self._matrix_free = bool(getattr(body, "has_rotation_kernels", False))
+        self._cache = None              # (x, energy, gradient) of the last evaluation
+        self._by_matrix = False         # set_matrix gave Kₙ: energy and gradient use that matrix
 
     def set_step(self, x_n, scale):
         """Start a step at ``x_n`` (m) with ``scale`` = β/h (dimensionless: β in s, h in s)."""
         self.x_n = x_n.ravel().copy()
         self.scale = float(scale)
         self.K_data = None
+        self._rotations = None
+        self._cache = None
 
     def corotated_stiffness(self):
         """Element blocks Qₑ K⁰ₑ Qₑᵀ at the body's current positions, (m, 12, 12) N/m ((m, 30, 30)
@@ -51,36 +63,82 @@ class RayleighDampingTerm(Term):
             self.K_data = None
 
     def begin_solve(self, x):
-        """Take Kₙ at the start of the step (the body is at xₙ)."""
-        if self.scale and self.K_data is None and self._assembly is not None:
+        """Take Kₙ at the start of the step (the body is at xₙ): its element rotations (linear
+        tets), or the gathered matrix (quadratic elements)."""
+        if not self.scale:
+            return
+        if self._matrix_free:
+            if self._rotations is None:
+                self._rotations = self.body.compute_element_rotations()
+                self._reference = self.body.device_displacements(
+                    self.x_n.reshape(-1, 3) - self.body.rest_positions, getattr(self, "_reference", None))
+        elif self.K_data is None and self._assembly is not None:
             self.set_matrix(self._assembly, self._assembly.gather(self.body.compute_corotated_rest_hessians()))
 
     def set_matrix(self, assembly, data):
-        """Use ``data`` (values in the layout of ``assembly``'s pattern) as Kₙ."""
+        """Use ``data`` (values in the layout of ``assembly``'s pattern) as Kₙ (the energy and
+        gradient then use this matrix)."""
         self.K_data = data.copy()
         n = len(assembly.indptr) - 1
         self._upper = sp.csr_matrix((self.K_data, assembly.cols, assembly.indptr), shape=(n, n))
         self._diag = np.zeros(n)
         self._diag[assembly.rows[assembly.diagonal_slots]] = self.K_data[assembly.diagonal_slots]
+        self._cache = None
+        self._by_matrix = True
+
+    def stiffness_matrix(self) -> sp.csr_matrix:
+        """Kₙ of this step over all dofs (symmetric, N/m): for tests and diagnostics."""
+        data = self._assembled_data()
+        a = self._assembly
+        n = len(a.indptr) - 1
+        U = sp.csr_matrix((data, a.cols, a.indptr), shape=(n, n))
+        return (U + sp.triu(U, 1).T).tocsr()
+
+    def _assembled_data(self):
+        """Kₙ's values in the bound pattern (gathered once per step, from the stored rotations)."""
+        if self.K_data is None:
+            rotations = self._rotations if self._matrix_free else None
+            data = self._assembly.gather(self.body.compute_corotated_rest_hessians(rotations))
+            self.K_data = data
+        return self.K_data
 
     def _matvec(self, u):
         """Kₙ u from the upper triangle: U u + Uᵀ u − diag(U) u."""
         return self._upper @ u + self._upper.T @ u - self._diag * u
 
+    def _evaluate(self, x):
+        """(energy, gradient) at x, once per x (the solver asks for both at each point)."""
+        c = self._cache
+        if c is not None and np.array_equal(c[0], x):
+            return c[1], c[2]
+        if self._by_matrix or not self._matrix_free:
+            u = x.ravel() - self.x_n
+            g = self.scale * self._matvec(u)
+            energy = 0.5 * float(np.dot(u, g))
+        else:   # matrix-free, at the body's positions (the solver has set x on the body already)
+            if not np.array_equal(x, self.body._positions):
+                self.body.positions = x
+            energy, g = self.body.corotated_rest_product(self._reference, self._rotations, self.scale)
+        self._cache = (np.array(x, copy=True), energy, g)
+        return energy, g
+
+    def _ready(self):
+        if self._matrix_free and not self._by_matrix:
+            return self._rotations is not None
+        return self.K_data is not None
+
     def energy(self, x):
-        if self.K_data is None:
+        if not self.scale or not self._ready():
             return 0.0
-        u = x.ravel() - self.x_n
-        return 0.5 * self.scale * float(np.dot(u, self._matvec(u)))
+        return self._evaluate(x)[0]
 
     def gradient(self, x):
-        if self.K_data is None:
+        if not self.scale or not self._ready():
             u = x.ravel() - (self.x_n if self.x_n is not None else x.ravel())
             if self.scale and np.any(u):
                 raise RuntimeError("stiffness damping evaluated away from x_n before its matrix was assembled")
             return ALL_DOFS, np.zeros_like(u)
-        u = x.ravel() - self.x_n
-        return ALL_DOFS, self.scale * self._matvec(u)
+        return ALL_DOFS, self._evaluate(x)[1]
 
     def pattern(self):
         if self._pattern is None:
@@ -88,6 +146,9 @@ class RayleighDampingTerm(Term):
         return self._pattern
 
     def hessian(self, x, project=False):
-        if not self.scale or self.K_data is None:
+        if not self.scale or not self._ready():
             return None
-        return Assembled(self.scale * self.K_data)
+        if self._matrix_free and not self._by_matrix:
+            if self.K_data is None:     # not gathered yet this step: join the elastic gather
+                return ElementBlocks(self.body.compute_corotated_rest_hessians(self._rotations), self.scale)
+        return Assembled(self.scale * self._assembled_data())

@@ -25,19 +25,31 @@ class ElasticTerm(Term):
         self.body = body
         self._hessian_held = None   # the body's position buffer elem_hess was last computed for
         self._pattern = None
+        self._evaluated = None      # (displacements, energy, gradient) of the last evaluation
 
     def _at(self, x):
         """Make sure the body holds x (the solver has set it already, at full precision)."""
         if not np.array_equal(x, self.body._positions):
             self.body.positions = x
 
+    def _evaluate(self):
+        """Energy and gradient at the body's displacements, from one fused kernel pass, once per
+        state: the solver asks for both at every point, and a time step starts where the last
+        one's line search ended (the same displacements: nothing is recomputed)."""
+        u = self.body._displacements
+        c = self._evaluated
+        if c is None or not (c[0] is u or np.array_equal(c[0], u)):
+            energy, g = self.body.elastic_energy_and_gradient()
+            c = self._evaluated = (u, energy, g.ravel())
+        return c[1], c[2]
+
     def energy(self, x):
         self._at(x)
-        return self.body.elastic_energy()
+        return self._evaluate()[0]
 
     def gradient(self, x):
         self._at(x)
-        return ALL_DOFS, self.body.elastic_gradient().ravel()
+        return ALL_DOFS, self._evaluate()[1]
 
     def pattern(self):
         if self._pattern is None:

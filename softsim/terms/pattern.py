@@ -102,12 +102,15 @@ class ElementBlocks:
     source : None, Taichi ndarray or (m, 3k, 3k) array
         None: the body's ``elem_hess`` buffer (already computed); a Taichi ndarray of m·(3k)²
         values laid out as ``elem_hess`` (left untouched); an array (written into ``elem_hess``).
+    scale : float
+        Factor of the blocks (the solver multiplies the gathered values by it).
     """
 
-    __slots__ = ("source",)
+    __slots__ = ("source", "scale")
 
-    def __init__(self, source=None):
+    def __init__(self, source=None, scale=1.0):
         self.source = source
+        self.scale = float(scale)
 
 
 class Assembled:

@@ -5,8 +5,9 @@
 - :mod:`.splu` -- :class:`ScipySolver`: SciPy's SuperLU (fallback);
 - :mod:`.cg` -- :class:`CGSolver`: block-Jacobi preconditioned CG in Taichi kernels;
 - :mod:`.reuse` -- factorisations reused across Newton iterations and time steps:
-  :class:`StaleFactorSolver` (a stale-Hessian Newton) and :class:`StalePreconditionedCG` (CG
-  preconditioned by an earlier factorisation), with the refactorisation rule :class:`ReuseRule`;
+  :class:`StaleFactorSolver` (a stale-Hessian Newton), :class:`WarpedStaleFactorSolver` (the
+  same, its factorisation turned by the node rotations since) and :class:`StalePreconditionedCG`
+  (CG preconditioned by an earlier factorisation), with the refactorisation rule :class:`ReuseRule`;
 - :mod:`.amg` -- :class:`AMGSolver`: CG preconditioned by algebraic multigrid (pyamg).
 
 :mod:`.base` defines the interface (:class:`Factorization`, :class:`LinearSolver`) and how a
@@ -18,9 +19,9 @@ from .base import Factorization, LinearSolver
 from .cg import CGFactorization, CGSolver
 from .pardiso import PardisoSolver
 from .registry import available, make_linear_solver, register_linear_solver, unregister_linear_solver
-from .reuse import ReuseRule, StaleFactorSolver, StalePreconditionedCG
+from .reuse import ReuseRule, StaleFactorSolver, StalePreconditionedCG, WarpedStaleFactorSolver
 from .splu import ScipySolver
 
 __all__ = ["Factorization", "LinearSolver", "PardisoSolver", "ScipySolver", "CGSolver", "CGFactorization",
-           "StaleFactorSolver", "StalePreconditionedCG", "ReuseRule", "AMGSolver", "make_linear_solver", "available",
+           "StaleFactorSolver", "StalePreconditionedCG", "WarpedStaleFactorSolver", "ReuseRule", "AMGSolver", "make_linear_solver", "available",
            "register_linear_solver", "unregister_linear_solver"]

@@ -7,12 +7,12 @@ where it loads, else SuperLU.
 from .amg import AMGSolver
 from .cg import CGSolver
 from .pardiso import PardisoSolver
-from .reuse import StaleFactorSolver, StalePreconditionedCG
+from .reuse import StaleFactorSolver, StalePreconditionedCG, WarpedStaleFactorSolver
 from .splu import ScipySolver
 
 #: name -> solver class, in order of preference for ``"auto"`` (the first that loads).
 SOLVERS = {"pardiso": PardisoSolver, "splu": ScipySolver, "cg": CGSolver, "stale": StaleFactorSolver,
-           "pardiso_pcg": StalePreconditionedCG, "amg": AMGSolver}
+           "pardiso_pcg": StalePreconditionedCG, "amg": AMGSolver, "stale_warp": WarpedStaleFactorSolver}
 #: other names accepted for a registered solver.
 ALIASES = {"scipy": "splu"}
 _AUTO = ("pardiso", "splu")
@@ -57,7 +57,8 @@ def make_linear_solver(name: str = "auto"):
     ``"splu"`` (alias ``"scipy"``), ``"cg"`` (block-Jacobi preconditioned CG in Taichi kernels,
     :mod:`softsim.solver.linear.cg`), ``"stale"`` (the ``"auto"`` direct solver whose
     factorisations Newton reuses across iterations and time steps: a stale-Hessian Newton,
-    :mod:`softsim.solver.linear.reuse`), ``"pardiso_pcg"`` (CG on the current matrix
+    :mod:`softsim.solver.linear.reuse`), ``"stale_warp"`` (the same, its stored factorisation
+    turned by the node rotations since it was made), ``"pardiso_pcg"`` (CG on the current matrix
     preconditioned by the factorisation of an earlier one), ``"amg"`` (CG preconditioned by
     pyamg's smoothed-aggregation multigrid, :mod:`softsim.solver.linear.amg`), or any name added
     with :func:`register_linear_solver`.

@@ -37,6 +37,17 @@ The refactorisation rule (:class:`ReuseRule`). A factorisation of K(x_k) is reus
 :attr:`ReuseRule.reasons` counts which rule triggered each refactorisation (``"first"``,
 ``"pattern"``, ``"contraction"``, ``"line search"``, ``"age"``, ``"cg iterations"``,
 ``"indefinite"``, ``"requested"``).
+
+Warping (:class:`WarpedStaleFactorSolver`, registry name ``"stale_warp"``). On a slender body
+in motion most of the change of K between steps is rotation: an element turned by R has the
+stiffness Q K Qᵀ (Q = diag(R, ...)), and a turn of a few milliradians mixes the axial stiffness
+into the soft bending directions, so an unrotated stale matrix soon contracts poorly. The
+warped solver keeps the node rotations R⁰_v (:meth:`SoftBody.nodal_rotations
+<softsim.body.SoftBody.nodal_rotations>`) of the configuration it factorised and solves a
+stale step with W K⁰⁻¹ Wᵀ, W = diag(R_v R⁰_vᵀ) over the free nodes — the stored factor turned
+by the rotation since (SOFA's ``WarpPreconditioner`` idea, here as the matrix of a modified
+Newton step). The solve is still an inexact Newton step, judged by the same rule; on the
+19k-tet beam of ``bench_dynamics.py`` it needs fewer refactorisations at the same tolerance.
 """
 from collections import Counter
 
@@ -318,3 +329,75 @@ class StalePreconditionedCG:
         fact = self.base.factorize(K_upper, pattern_id)
         self.rule.store(pattern_id, fact, K_upper)
         return fact
+
+
+class WarpedFactorization(Factorization):
+    """A stored factorisation of K⁰ turned by node rotations: solve(b) = W K⁰⁻¹ Wᵀ b with
+    W = diag(ΔR_v) over the free nodes (ΔR_v = R_v R⁰_vᵀ, the rotation of node v since K⁰ was
+    factorised). Positive definite where K⁰ is."""
+
+    negative_eigenvalues = 0
+
+    def __init__(self, factorization, rotations, free):
+        self._fact = factorization
+        self._R = rotations[np.asarray(free)[::3] // 3]     # (free nodes, 3, 3)
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=np.float64)
+        n = b.shape[0]
+        y = self._fact.solve(_turn(self._R, b.reshape(n // 3, 3, -1), transpose=True).reshape(b.shape))
+        return _turn(self._R, np.asarray(y, dtype=np.float64).reshape(n // 3, 3, -1)).reshape(b.shape)
+
+
+def _turn(R, v, transpose=False):
+    """R_v v_v (or R_vᵀ v_v) for every node: R (nodes, 3, 3), v (nodes, 3, k) -> (nodes, 3, k)."""
+    if transpose:   # (Rᵀ v)_i = Σ_j R_ji v_j
+        return R[:, 0, :, None] * v[:, 0, None, :] + R[:, 1, :, None] * v[:, 1, None, :] + \
+            R[:, 2, :, None] * v[:, 2, None, :]
+    return R[:, :, 0, None] * v[:, 0, None, :] + R[:, :, 1, None] * v[:, 1, None, :] + \
+        R[:, :, 2, None] * v[:, 2, None, :]
+
+
+def _whole_nodes(free) -> bool:
+    """Whether the free dofs are whole nodes (3 v, 3 v + 1, 3 v + 2 in order): warping needs it."""
+    free = np.asarray(free)
+    if len(free) % 3:
+        return False
+    triples = free.reshape(-1, 3)
+    return bool(np.all(triples[:, 0] % 3 == 0) and np.all(triples - triples[:, :1] == np.arange(3)))
+
+
+class WarpedStaleFactorSolver(StaleFactorSolver):
+    """A stale-Hessian Newton whose stored factorisation is turned by the node rotations since it
+    was made (see *Warping* in the module docstring; the reuse rule is :class:`ReuseRule`'s).
+
+    Newton records the node rotations at every fresh factorisation (:meth:`record_rotations`)
+    and passes the current ones to :meth:`stale`. Where a fixed set leaves part of a node free
+    the stored factorisation is used unturned.
+
+    Parameters
+    ----------
+    base, max_contraction, max_age
+        See :class:`StaleFactorSolver`.
+    """
+
+    name = "stale_warp"
+    warps = True   #: Newton passes node rotations to :meth:`stale` and :meth:`record_rotations`
+
+    def __init__(self, base=None, max_contraction=0.25, max_age=None):
+        super().__init__(base, max_contraction, max_age)
+        self._reference = None   # node rotations of the stored factorisation, (n, 3, 3)
+
+    def record_rotations(self, rotations):
+        """The node rotations (n, 3, 3) of the configuration just factorised."""
+        self._reference = np.array(rotations, dtype=np.float64, copy=True)
+
+    def stale(self, pattern_id, rotations=None, free=None):
+        """The stored factorisation of ``pattern_id`` turned by ``rotations`` (n, 3, 3, the node
+        rotations now) relative to those recorded with it, if the rule allows its reuse; else
+        None. ``free``: the free dofs of the pattern (whole nodes)."""
+        fact = super().stale(pattern_id)
+        if fact is None or rotations is None or self._reference is None or free is None or not _whole_nodes(free):
+            return fact
+        turn = np.einsum("vij,vkj->vik", rotations, self._reference)
+        return WarpedFactorization(fact, turn, free)

@@ -138,7 +138,6 @@ def test_the_stiffness_damping_matrix_is_positive_semidefinite(hessian):
     cable.set_shortening(0.025)
     integrator.step()
     damping = integrator._damping
-    U = damping._upper.toarray()
-    K = U + U.T - np.diag(np.diag(U))
+    K = damping.stiffness_matrix().toarray()
     w = np.linalg.eigvalsh(K)
     assert w.min() >= -1e-12 * w.max()

@@ -1,0 +1,189 @@
+"""The fused and matrix-free hot path of an implicit-Euler step (issue 15) gives the values of the
+unfused one: the fused elastic energy + gradient kernel, the matrix-free corotated Rayleigh
+damping, the two-source CSR gather, the cached step-start evaluation; the node rotations turn a
+rigidly rotated body's factorisation exactly, and the warped stale-Hessian Newton
+(``"stale_warp"``) integrates the exact-Newton trajectory, refactorising when convergence slows."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.spatial.transform import Rotation
+
+from _solver_helpers import cantilever, tip_deflection
+from softsim.solver import ImplicitEuler
+from softsim.solver.linear import ScipySolver, WarpedStaleFactorSolver, make_linear_solver
+from softsim.solver.linear.reuse import WarpedFactorization
+
+
+def _deformed(cells=(6, 2, 2), seed=0, amplitude=2e-4):
+    """A clamped cantilever scene whose body is bent and randomly perturbed (m)."""
+    scene = cantilever(cells, youngs_modulus=1e6, poisson_ratio=0.3)
+    body = scene.body
+    X = body.rest_positions
+    rng = np.random.default_rng(seed)
+    u = np.zeros_like(X)
+    u[:, 2] = -0.02 * (X[:, 0] / 0.1) ** 2          # bent by 2 mm at the tip
+    u += amplitude * rng.standard_normal(X.shape)
+    body.displacements = u
+    return scene
+
+
+def _rotated(body, angles=(0.3, -0.5, 0.8)):
+    R = Rotation.from_euler("xyz", angles).as_matrix()
+    body.positions = body.rest_positions @ R.T
+    return R
+
+
+def test_the_fused_energy_gradient_kernel_gives_the_separate_kernels_values():
+    body = _deformed().body
+    energy, gradient = body.elastic_energy_and_gradient()
+    scale = np.abs(gradient).max()
+    assert energy == pytest.approx(body.elastic_energy(), rel=1e-14)
+    assert np.abs(gradient - body.elastic_gradient()).max() <= 1e-13 * scale
+    again = body.elastic_energy_and_gradient()                 # reproducible: the fixed-order gather
+    assert again[0] == energy and np.array_equal(again[1], gradient)
+
+
+def _damped_step(cells=(6, 2, 2), linear_solver="auto", **kw):
+    scene = _deformed(cells)
+    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.02, linear_solver=linear_solver, **kw)
+    return scene, integrator
+
+
+def test_the_matrix_free_damping_equals_the_assembled_corotated_stiffness():
+    """Energy ½ s dᵀKₙd and gradient s Kₙ d of the matrix-free kernel (rotations taken once at
+    xₙ) against Kₙ assembled from the corotated rest blocks (the earlier path), d = x − xₙ."""
+    scene, integrator = _damped_step()
+    body, damping = scene.body, integrator._damping
+    x_n = body.positions
+    integrator._inertia.set_step(x_n, integrator.velocities, integrator.dt, integrator.rayleigh_mass)
+    damping.set_step(x_n, integrator.rayleigh_stiffness / integrator.dt)
+    integrator.newton.problem.begin()
+    K = damping.stiffness_matrix()
+    blocks = body.corotated_rest_hessians()                    # rotations at xₙ, the unfused kernel
+    reference = integrator.newton.problem.assembler.full_matrix(integrator.newton.problem.assembler.element_data(blocks))
+    assert abs(K - reference).max() <= 1e-12 * abs(reference).max()
+    d = 1e-4 * np.random.default_rng(1).standard_normal(x_n.shape)
+    x = x_n + d
+    body.positions = x
+    _, g = damping.gradient(x)
+    expected = damping.scale * (K @ d.ravel())
+    assert np.abs(g - expected).max() <= 1e-12 * np.abs(expected).max()
+    assert damping.energy(x) == pytest.approx(0.5 * float(d.ravel() @ expected), rel=1e-12)
+    # the matrix (Hessian) is s Kₙ, whether it joins the elastic gather or comes assembled
+    p = integrator.newton.problem
+    H = p.full_matrix(p.assemble(x, np.zeros(0), np.zeros(0, bool), terms=[damping]))
+    assert abs(H - damping.scale * K).max() <= 1e-12 * abs(damping.scale * K).max()
+
+
+def test_the_two_source_gather_equals_the_sum_of_two_gathers():
+    scene, integrator = _damped_step()
+    p = integrator.newton.problem
+    p.begin()
+    body = scene.body
+    body.compute_element_hessians()
+    rotated = body.compute_corotated_rest_hessians(body.compute_element_rotations())
+    fused = p.assembler.element_data_sum(None, rotated, 0.7)
+    separate = p.assembler.element_data() + 0.7 * p.assembler.element_data(source=rotated)
+    assert np.abs(fused - separate).max() <= 1e-14 * np.abs(separate).max()
+    assert np.array_equal(fused, p.assembler.element_data_sum(None, rotated, 0.7))
+
+
+def test_the_step_start_evaluation_reuses_the_last_line_search_evaluation():
+    """A step starts where the last one ended: the elastic energy and gradient there are not
+    computed again (one fused kernel launch fewer per step), and the values are the same."""
+    scene, integrator = _damped_step(newton_iterations=1)
+    integrator.step()
+    body = scene.body
+    calls = []
+    fused = body._kernels["energy_gradient"]
+    body._kernels["energy_gradient"] = lambda *a: (calls.append(1), fused(*a))[1]
+    try:
+        integrator.step()
+    finally:
+        body._kernels["energy_gradient"] = fused
+    assert len(calls) == 1                                     # the line search's trial point only
+    elastic = integrator.newton.problem.terms[0]
+    assert elastic.energy(body.positions) == pytest.approx(body.elastic_energy(), rel=1e-14)
+
+
+def test_node_rotations_are_the_rigid_rotation_and_turn_a_factorisation_exactly():
+    """For a rigidly rotated body every node rotation is R, and the rest stiffness turned by it,
+    Q K⁰ Qᵀ, is the stiffness of the rotated body: the warped factorisation of K⁰ solves it."""
+    scene = cantilever((4, 1, 1), youngs_modulus=1e6, poisson_ratio=0.3)
+    body = scene.body
+    p = ImplicitEuler(scene, 0.01).newton.problem
+    p.begin()
+    free = p.pattern.free
+    K0 = p.matrix(p.assemble(body.positions, np.zeros(0), np.zeros(0, bool)))
+    R = _rotated(body)
+    assert np.abs(body.nodal_rotations() - R).max() <= 1e-12
+    K = p.matrix(p.assemble(body.positions, np.zeros(0), np.zeros(0, bool)))
+    Kfull = (K + sp.triu(K, 1).T).tocsc()
+    fact = ScipySolver().factorize(K0)
+    warped = WarpedFactorization(fact, np.repeat(R[None], body.n_vertices, axis=0), free)
+    b = np.random.default_rng(2).standard_normal(len(free))
+    x = warped.solve(b)
+    exact = spla.spsolve(Kfull, b)
+    assert np.linalg.norm(x - exact) <= 1e-9 * np.linalg.norm(exact)
+    X = warped.solve(np.column_stack([b, 2 * b]))              # several right-hand sides
+    assert np.allclose(X[:, 1], 2 * x, rtol=0, atol=1e-12 * np.abs(x).max())
+
+
+def test_node_rotations_of_a_general_deformation_are_the_polar_rotation_of_the_mean_f():
+    body = _deformed(amplitude=5e-4).body
+    F = body.deformation_gradients()
+    tets = body.mesh.tets
+    Fv = np.zeros((body.n_vertices, 3, 3))
+    weight = np.zeros(body.n_vertices)
+    for a in range(4):
+        np.add.at(Fv, tets[:, a], body.rest_volumes[:, None, None] * F)
+        np.add.at(weight, tets[:, a], body.rest_volumes)
+    U, _, Vt = np.linalg.svd(Fv / weight[:, None, None])
+    expected = U @ Vt
+    R = body.nodal_rotations()
+    assert np.abs(R - expected).max() <= 1e-10
+    assert np.abs(np.einsum("vji,vjk->vik", R, R) - np.eye(3)).max() <= 1e-12
+
+
+def _driven_beam(linear_solver, steps, newton_iterations, tolerance, kick_at=None):
+    """A damped beam under gravity, tip pushed up by a load that switches at ``kick_at``."""
+    from softsim.forces import PointLoad
+    scene = cantilever((10, 2, 2), youngs_modulus=1e6, poisson_ratio=0.3)
+    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
+                               newton_iterations=newton_iterations, tolerance=tolerance,
+                               linear_solver=linear_solver)
+    tip = np.flatnonzero(np.isclose(scene.body.rest_positions[:, 0], 0.1))
+    load = scene.add(PointLoad(tip, (0.0, 0.0, 0.0)))
+    path, results = [], []
+    for k in range(steps):
+        if k == kick_at:
+            load.force[:, 2] = 2.0 / len(tip)                 # N: a sudden large push
+        results.append(integrator.step())
+        path.append(tip_deflection(scene))
+    return np.array(path), results, integrator
+
+
+def test_the_warped_stale_newton_integrates_the_exact_trajectory_and_refactorises_when_convergence_slows():
+    exact, _, _ = _driven_beam("auto", 30, 20, 1e-9, kick_at=15)
+    warped, results, integrator = _driven_beam("stale_warp", 30, 20, 1e-9, kick_at=15)
+    assert np.abs(warped - exact).max() <= 1e-6 * np.abs(exact).max()
+    linear = integrator.newton.linear
+    assert isinstance(linear, WarpedStaleFactorSolver)
+    reused = sum(r.reused_factorizations for r in results)
+    fresh = sum(r.factorizations for r in results)
+    assert reused > 2 * fresh and linear.rule.reasons["contraction"] >= 1
+    assert results[15].factorizations >= 1                     # the kicked step refactorised
+
+
+def test_the_warped_solver_is_registered_and_leaves_partly_fixed_nodes_unturned():
+    assert isinstance(make_linear_solver("stale_warp"), WarpedStaleFactorSolver)
+    solver = WarpedStaleFactorSolver(base=ScipySolver())
+    K = sp.triu(sp.diags([np.full(5, -1.0), np.full(6, 4.0), np.full(5, -1.0)], [-1, 0, 1])).tocsr()
+    solver.factorize(K, pattern_id="p")
+    solver.record_rotations(np.repeat(np.eye(3)[None], 3, axis=0))
+    turned = Rotation.from_euler("z", 0.4).as_matrix()
+    rotations = np.repeat(turned[None], 3, axis=0)
+    assert isinstance(solver.stale("p", rotations=rotations, free=np.arange(6)), WarpedFactorization)
+    partial = solver.stale("p", rotations=rotations, free=np.array([0, 1, 2, 3, 4, 6]))   # node 1 half fixed
+    assert partial is not None and not isinstance(partial, WarpedFactorization)
