@@ -29,7 +29,7 @@ Measured F / F_Hertz (`press(**DEFAULT_MESH)` and `press(**FINE_MESH)`; loaded 2
 
   | mesh (h_pole, h_equator, ∛(max tet volume)) | tets | δ/R = 2 % | 3 % | 4 % | exponent | time |
   |---|---|---|---|---|---|---|
-  | default: 0.02 R, 0.2 R, 0.15 R | 4,169 | 1.300 | 1.297 | 1.314 | 1.514 | 54 s loaded, ~15 s unloaded |
+  | default: 0.02 R, 0.2 R, 0.15 R | 4,169 | 1.300 | 1.297 | 1.314 | 1.514 | 34–54 s loaded (21 s wall at light load) |
   | slow: 0.01 R, 0.1 R, 0.08 R | 19,700 | 1.193 | 1.211 | 1.224 | 1.538 | 94 s loaded |
 
   Patch radius (default mesh): 1.25 / 1.59 / 1.97 mm against a = 1.41 / 1.73 / 2.00 mm; the pole
