@@ -325,21 +325,37 @@ class Friction(PotentialForce):
 
     # ------------------------------------------------------------------ line search
     def max_step(self, x, dx):
-        """The fraction of ``dx`` that moves no friction-carrying vertex tangentially further
-        than ``max_slip_step`` (1 for every ordinary step; see the class docstring)."""
+        """The fraction of ``dx`` at which the line search starts: no further than the first
+        point where a sliding plane contact's slip passes through zero, and no friction-carrying
+        vertex moved tangentially further than ``max_slip_step`` (1 for an ordinary step; see
+        the class docstring)."""
         if self._lag is None:
             return 1.0
         c = self.contact
         verts = c.surface.vertices
-        largest = 0.0
-        for p, (close, _) in zip(c.planes, self._lag[1]):
-            if len(close):
-                d = dx[verts[close]]
-                t = d - np.outer(d @ p.normal, p.normal)
-                largest = max(largest, float(np.sqrt((t * t).sum(axis=1).max())))
+        eps = self.slip_displacement
+        alpha, largest = 1.0, 0.0
+        for p, close, _, u, y in self._plane_terms(x):
+            if not len(close):
+                continue
+            du = dx[verts[close]] @ p.tangents                    # (k, 2) tangential step
+            n2 = (du * du).sum(axis=1)
+            largest = max(largest, float(np.sqrt(n2.max())))
+            # Coulomb's kink: a sliding contact (y ≥ ε) whose slip the step turns back through
+            # |u| < ε at α* = −u·du/|du|²; the Newton model (no curvature along the slip) misses it
+            with np.errstate(divide="ignore", invalid="ignore"):
+                at = -(u * du).sum(axis=1) / n2
+            turn = (y >= eps) & (n2 > 0) & (at > 0) & (at < alpha)
+            if np.any(turn):
+                closest = np.linalg.norm(u[turn] + at[turn, None] * du[turn], axis=1)
+                crossing = at[turn][closest < eps]
+                if len(crossing):
+                    alpha = min(alpha, float(crossing.min()))
         if self._lag[2] is not None and not self._lag[2][1].empty():
             largest = max(largest, float(np.linalg.norm(dx[verts], axis=1).max()))
-        return 1.0 if largest <= self.max_slip_step else self.max_slip_step / largest
+        if alpha * largest > self.max_slip_step:
+            alpha = self.max_slip_step / largest
+        return alpha
 
     def friction_forces(self, x) -> np.ndarray:
         """Friction forces on every vertex at x, (n, 3) N (−∂D/∂x)."""

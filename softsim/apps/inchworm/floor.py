@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...contact import Contact, Friction, Plane
+from ...errors import InvertedElementError, SolverDivergedError
 from ...units import MM
 from .robot import Inchworm, InchwormParams
 
@@ -56,6 +57,13 @@ class FloorParams:
     lag_tolerance : float
         No further lagged iteration once the lagged friction bounds μλ would change by less
         than this (relative, :meth:`~softsim.contact.Friction.lag_change`).
+    lagged_phases : tuple of str
+        The phases that get lagged iterations (default the pull, where the gripping foot's
+        load moves to its edge as it pitches).
+    lag_newton_iterations : int
+        Newton iterations a lagged iteration may take; one that does not converge in them is
+        dropped (the phase keeps the previous lag's equilibrium, ``lag_failed`` in the step's
+        phase record).
     """
 
     contact_mode: str = "friction"
@@ -67,6 +75,8 @@ class FloorParams:
     slip_displacement_mm: float = None
     lagged_iterations: int = 3
     lag_tolerance: float = 0.05
+    lagged_phases: tuple = ("pull",)
+    lag_newton_iterations: int = 12
 
     def __post_init__(self):
         if self.contact_mode not in CONTACT_MODES:
@@ -110,29 +120,62 @@ class FloorInchworm(Inchworm):
         if self.params.mode != "quasi-static":
             return super()._solve(phase, info)
         f = self.floor_params
-        self.friction.hold_reference(self.body.positions)
+        start = self.body.positions
+        self.friction.hold_reference(start)
         try:
             result = super()._solve(phase, info)
             record = info["phases"][phase]
             record["lagged_iterations"] = 1
-            for _ in range(f.lagged_iterations - 1):
+            for _ in range(f.lagged_iterations - 1 if phase in f.lagged_phases else 0):
                 change = self.friction.lag_change(self.body.positions)
                 record["lag_change"] = change
                 if change <= f.lag_tolerance:
                     break
                 t0 = time.perf_counter()
-                extra = self.scene.solve_static(f"{phase} phase (lagged friction): ")
+                solved = self.scene.snapshot()
+                self.body.positions = self._slid_back(self.body.positions, start)
+                newton = self.scene.static_solver.newton
+                most, newton.max_iterations = newton.max_iterations, f.lag_newton_iterations
+                try:     # one Newton solve: nothing to ramp (the settings are those just solved)
+                    extra = newton.minimize(f"{phase} phase (lagged friction): ")
+                    self.scene.commit()
+                except (SolverDivergedError, InvertedElementError):   # keep the last lag's equilibrium
+                    self.scene.restore(solved)
+                    record["lag_failed"] = True
+                    record["time"] += time.perf_counter() - t0
+                    break
+                finally:
+                    newton.max_iterations = most
                 record["iterations"] += extra.iterations
                 record["time"] += time.perf_counter() - t0
                 record["lagged_iterations"] += 1
             else:
-                if f.lagged_iterations > 1:
+                if f.lagged_iterations > 1 and phase in f.lagged_phases:
                     record["lag_change"] = self.friction.lag_change(self.body.positions)
         finally:
             self.friction.release_reference()
         if info["frames"] is not None:
             info["frames"][phase] = self.body.positions
         return result
+
+    def _slid_back(self, x, start):
+        """The start of a lagged iteration: x slid rigidly along the floor so that the contact
+        with the largest friction bound μλ at x is back where the phase started, if it slid
+        (slip ≥ ε). The last lag's small normal force let that contact slide (a foot's edge that
+        takes the load as the foot pitches); with λ lagged at x it sticks, and the body's
+        equilibrium is then close to x moved back by that slip (every other contact still
+        slides the same way, gravity and the floor are invariant under the slide). From x
+        itself Newton needs tens of iterations to undo the slide."""
+        bound = self.friction._plane_weights(x)[0]
+        if not np.any(bound > 0):
+            return x
+        vertex = self.contact.surface.vertices[int(np.argmax(bound))]
+        slip = x[vertex, :2] - start[vertex, :2]
+        if np.linalg.norm(slip) < self.friction.slip_displacement:
+            return x
+        moved = x.copy()
+        moved[:, :2] -= slip
+        return moved
 
     def _legs(self, front_down: bool):
         f = self.floor_params

@@ -30,7 +30,9 @@ def test_the_body_stays_above_the_floor_in_every_phase(walked):
 def test_a_symmetric_pull_walks_straight_ahead(walked):
     mode, robot, _, before, result = walked
     d = result.state - before
-    assert 5 * MM < d[0] < 12 * MM, f"{mode}: stride {d[0] / MM:.2f} mm for a 10 mm pull"
+    # friction legs: up to ~1.3x the pull (the feet stand on their outer edges, whose chord
+    # shortens by more than the bottom cables)
+    assert 5 * MM < d[0] < 15 * MM, f"{mode}: stride {d[0] / MM:.2f} mm for a 10 mm pull"
     assert abs(d[1]) < 0.05 * MM and abs(np.degrees(d[2])) < 0.1
 
 
