@@ -606,7 +606,7 @@ def test_max_step_and_validity_defaults(setup):
     terms, _ = solver_terms(newton)
     dx = np.random.default_rng(3).standard_normal(x.shape) * 1e-3
     for t in terms:
-        if isinstance(t, Contact):   # CCD limits the step (issue 12)
+        if isinstance(t, (Contact, Friction)):   # CCD, Coulomb's kink limit the step (issue 12)
             assert 0.0 < t.max_step(x, dx) <= 1.0, type(t).__name__
         else:
             assert t.max_step(x, dx) == 1.0, type(t).__name__
