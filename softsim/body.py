@@ -305,30 +305,30 @@ class SoftBody:
         use :meth:`compute_corotated_rest_hessians`)."""
         return self.order == 1
 
-    def compute_element_rotations(self):
+    def compute_element_rotations(self, out=None):
         """The polar rotation R_e of every element's F at the current positions (identity where F
-        is near singular, |det F| ≤ 1e-8), left in a Taichi (m, 3, 3) ndarray (reused, overwritten
-        on the next call) for :meth:`corotated_rest_product` and
+        is near singular, |det F| ≤ 1e-8), left in a Taichi (m, 3, 3) ndarray (``out`` if given,
+        else a new one) for :meth:`corotated_rest_product` and
         :meth:`compute_corotated_rest_hessians` (``rotations=``). Linear tets only."""
         if not self.has_rotation_kernels:
             raise NotImplementedError("element rotations are computed for linear tets; quadratic bodies use "
                                       "compute_corotated_rest_hessians()")
-        if getattr(self, "_rotations", None) is None:
-            self._rotations = ti.Matrix.ndarray(3, 3, self.u.dtype, shape=self.n_tets)
-        _ROTATION_KERNELS["rotations"](self.u, self.tets, self.B, self._rotations)
-        return self._rotations
+        if out is None:
+            out = ti.Matrix.ndarray(3, 3, self.u.dtype, shape=self.n_tets)
+        _ROTATION_KERNELS["rotations"](self.u, self.tets, self.B, out)
+        return out
 
     def corotated_rest_product(self, reference, rotations, scale=1.0):
         """½ s dᵀ K d (J) and s K d ((n_dofs,) N), d = x − x_ref the displacement from a reference
         configuration, for the corotated rest stiffness K = Σ_e Q_e K⁰_e Q_eᵀ (Q_e = diag(R_e,
         R_e, R_e, R_e), R_e from ``rotations``, a :meth:`compute_element_rotations` result),
         matrix-free at the current positions x: one kernel over the elements (d_e from the
-        displacements on the device) and the fixed-order gather of the gradient
-        (bit-reproducible). ``reference``: displacements u_ref = x_ref − X, a Taichi vector
+        displacements on the device; K⁰_e = V Bᵀ D⁰ B applied through D⁰ = ∂P/∂F at F = I,
+        never formed) and the fixed-order gather of the gradient (bit-reproducible). ``reference``: displacements u_ref = x_ref − X, a Taichi vector
         ndarray of :meth:`device_displacements`; ``scale`` s. Linear tets only."""
         out_e, out_g = self._host_buffers("rotated")
-        _ROTATION_KERNELS["product"](self.u, reference, self.tets, rotations, self._rest_hessians_ndarray(),
-                                     float(scale), out_e, out_g)
+        self._kernels["rest_product"](self.u, reference, self.tets, self.B, self.vol, self.mu, self.lam, rotations,
+                                      float(scale), out_e, out_g)
         return float(np.sum(out_e.astype(np.float64, copy=False))), self._gather_gradient(out_g).ravel()
 
     def device_displacements(self, displacements, out=None):
@@ -375,17 +375,20 @@ class SoftBody:
         k = self._block
         return self.compute_corotated_rest_hessians().to_numpy().astype(np.float64).reshape(self.n_tets, k, k)
 
-    def compute_corotated_rest_hessians(self, rotations=None):
+    def compute_corotated_rest_hessians(self, rotations=None, out=None):
         """As :meth:`corotated_rest_hessians`, left in a Taichi ndarray of m·144 (m·900) values (laid out
         as ``elem_hess``, which stays untouched) for :meth:`StiffnessAssembler.element_data`.
         ``rotations``: element rotations of :meth:`compute_element_rotations` (linear tets), used
-        instead of the polar rotations at the current positions (the same values when taken there)."""
+        instead of the polar rotations at the current positions (the same values when taken there).
+        ``out``: a Taichi ndarray of that layout to write into (default: a buffer of the body,
+        overwritten by the next call)."""
         rest = self._rest_hessians_ndarray()
+        out = self._corot_hess if out is None else out
         if rotations is not None:
-            _ROTATION_KERNELS["corotate_with"](self.tets, rotations, rest, self._corot_hess)
+            _ROTATION_KERNELS["corotate_with"](self.tets, rotations, rest, out)
         else:
-            self._kernels["corotate"](self.u, self.tets, *self._corotation_geometry, rest, self._corot_hess)
-        return self._corot_hess
+            self._kernels["corotate"](self.u, self.tets, *self._corotation_geometry, rest, out)
+        return out
 
     def element_hessians_array(self) -> np.ndarray:
         """The element Hessians last computed, as an (m, 12, 12) array ((m, 30, 30) quadratic)."""
@@ -590,15 +593,49 @@ def _kernels_for(model_name: str) -> dict:
                     g += P[i, j] * Bm[a, j]
                 out_g[e * 12 + 3 * a + i] = vol[e] * g
 
+    @ti.kernel
+    def rest_product(u: arr, u_ref: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, rot: arr, scale: ti.f64,
+                     out_e: arr, out_g: arr):
+        # y_e = s Q K⁰_e Qᵀ d_e with K⁰_e = V Bᵀ D⁰ B (D⁰ = ∂P/∂F at F = I, the rest Hessian's
+        # arithmetic), applied without forming K⁰: G = Σ_a (Rᵀ d_a) ⊗ B_a, P = D⁰ : G,
+        # y_a = V R P B_a; energy ½ s d_eᵀ y_e / s
+        for e in range(tets.shape[0]):
+            t = tets[e]
+            R = rot[e]
+            Bm = B[e]
+            G = ti.Matrix.zero(float, 3, 3)
+            for a in ti.static(range(4)):
+                da = R.transpose() @ (u[t[a]] - u_ref[t[a]])
+                for i, j in ti.static(ti.ndrange(3, 3)):
+                    G[i, j] += da[i] * Bm[a, j]
+            D = model.stress_derivative(ti.Matrix.identity(float, 3), mu[e], lam[e])
+            P = ti.Matrix.zero(float, 3, 3)
+            for i, j in ti.static(ti.ndrange(3, 3)):
+                acc = 0.0
+                for k, l in ti.static(ti.ndrange(3, 3)):
+                    acc += D[3 * i + j, 3 * k + l] * G[k, l]
+                P[i, j] = acc
+            V = vol[e]
+            energy = 0.0
+            for i, j in ti.static(ti.ndrange(3, 3)):
+                energy += P[i, j] * G[i, j]
+            RP = R @ P
+            for a, i in ti.static(ti.ndrange(4, 3)):
+                g = 0.0
+                for j in ti.static(range(3)):
+                    g += RP[i, j] * Bm[a, j]
+                out_g[e * 12 + 3 * a + i] = scale * V * g
+            out_e[e] = 0.5 * scale * V * energy
+
     kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate,
-                   energy_gradient=energy_gradient)
+                   energy_gradient=energy_gradient, rest_product=rest_product)
     _KERNEL_CACHE[key] = kernels
     return kernels
 
 
 def _rotation_kernels() -> dict:
     """Model-independent kernels of linear tets: element polar rotations, the corotated rest
-    stiffness from given rotations, and its matrix-free product (one thread per element, each
+    stiffness from given rotations, node rotations (one thread per element or node, each
     writing its own slots: bit-reproducible whatever the number of threads)."""
     arr = ti.types.ndarray()
 
@@ -631,31 +668,6 @@ def _rotation_kernels() -> dict:
                     out[base + i * 12 + k] = acc
 
     @ti.kernel
-    def product(u: arr, u_ref: arr, tets: arr, rot: arr, rest: arr, scale: ti.f64, out_e: arr, out_g: arr):
-        # d_e = u_e − u_ref,e; y_e = s Q K⁰_e Qᵀ d_e (12-vector), energy ½ s d_eᵀ Q K⁰_e Qᵀ d_e
-        for e in range(tets.shape[0]):
-            t = tets[e]
-            R = rot[e]
-            local = ti.Vector.zero(float, 12)       # Qᵀ d_e
-            for a in ti.static(range(4)):
-                da = R.transpose() @ (u[t[a]] - u_ref[t[a]])
-                for i in ti.static(range(3)):
-                    local[3 * a + i] = da[i]
-            energy = 0.0
-            for a in ti.static(range(4)):
-                ya = ti.Vector.zero(float, 3)
-                for i in ti.static(range(3)):
-                    acc = 0.0
-                    for c in ti.static(range(12)):
-                        acc += rest[e * 144 + (3 * a + i) * 12 + c] * local[c]
-                    ya[i] = acc
-                    energy += local[3 * a + i] * acc
-                ga = R @ ya
-                for i in ti.static(range(3)):
-                    out_g[e * 12 + 3 * a + i] = scale * ga[i]
-            out_e[e] = 0.5 * scale * energy
-
-    @ti.kernel
     def nodal(x: arr, tets: arr, B: arr, vol: arr, ptr: arr, elements: arr, out: arr):
         # R_v = polar(Σ_e∋v V_e F_e), the node's elements in a fixed order; identity if near singular
         for v in range(ptr.shape[0] - 1):
@@ -680,7 +692,7 @@ def _rotation_kernels() -> dict:
             for i, j in ti.static(ti.ndrange(3, 3)):
                 out[v, i, j] = R[i, j]
 
-    return dict(rotations=rotations, corotate_with=corotate_with, product=product, nodal=nodal)
+    return dict(rotations=rotations, corotate_with=corotate_with, nodal=nodal)
 
 
 _ROTATION_KERNELS = _rotation_kernels()

@@ -76,6 +76,7 @@ class Newton:
         self.line_search = BacktrackingLineSearch(max_backtracks)
         self.linear = make_linear_solver(linear_solver)
         self.problem = Problem(scene, terms)
+        self._solve_rotations = None
 
     # ------------------------------------------------------------------ options
     @property
@@ -135,16 +136,21 @@ class Newton:
         if any(t.dynamic for t in p.terms):
             self.linear.invalidate("pattern")
             return None
-        if getattr(self.linear, "warps", False):   # turned by the node rotations since it was made
-            return self.linear.stale(p.pattern.id, rotations=self.body.nodal_rotations(), free=p.pattern.free)
+        if getattr(self.linear, "warps", False):
+            # turned by the node rotations since it was made: those at the start of the solve (a
+            # time step), taken once per solve (within one step they change by its small increment)
+            if self._solve_rotations is None:
+                self._solve_rotations = self.body.nodal_rotations()
+            return self.linear.stale(p.pattern.id, rotations=self._solve_rotations, free=p.pattern.free)
         return self.linear.stale(p.pattern.id)
 
     def _factorize(self, p, x, T, active, it, result, where):
         """Assemble K at x and factorise it (regularised as needed)."""
         result.factorizations += 1
         fact = self.regularization.factorize(p, self.linear, x, T, active, it, result, where)
-        if getattr(self.linear, "warps", False):
-            self.linear.record_rotations(self.body.nodal_rotations())
+        if getattr(self.linear, "warps", False):   # this solve's later stale steps turn by nothing
+            self._solve_rotations = self.body.nodal_rotations()
+            self.linear.record_rotations(self._solve_rotations)
         return fact
 
     def _iterate(self, fact, u, x, T, energy, g, vals, jacs, active, rel, cviol, it, where, history):
@@ -164,6 +170,7 @@ class Newton:
         t0 = time.perf_counter()
         p = self.problem
         u, T, active = p.begin(where)
+        self._solve_rotations = None    # node rotations of a warped stale factorisation, once per solve
         result = SolveResult()
         history = result.residual_history
         try:

@@ -39,6 +39,7 @@ class RayleighDampingTerm(Term):
         self._upper = self._diag = None
         self._pattern = None
         self._rotations = None          # element rotations at x_n (linear tets), Taichi (m, 3, 3)
+        self._blocks = None             # Qₑ K⁰ₑ Qₑᵀ at x_n in the term's own buffer, once asked for
         self._matrix_free = bool(getattr(body, "has_rotation_kernels", False))
         self._cache = None              # (x, energy, gradient) of the last evaluation
         self._by_matrix = False         # set_matrix gave Kₙ: energy and gradient use that matrix
@@ -49,6 +50,7 @@ class RayleighDampingTerm(Term):
         self.scale = float(scale)
         self.K_data = None
         self._rotations = None
+        self._blocks = None
         self._cache = None
 
     def corotated_stiffness(self):
@@ -69,7 +71,9 @@ class RayleighDampingTerm(Term):
             return
         if self._matrix_free:
             if self._rotations is None:
-                self._rotations = self.body.compute_element_rotations()
+                self._blocks = None
+                self._rotations = self._rotation_buffer = self.body.compute_element_rotations(
+                    getattr(self, "_rotation_buffer", None))
                 self._reference = self.body.device_displacements(
                     self.x_n.reshape(-1, 3) - self.body.rest_positions, getattr(self, "_reference", None))
         elif self.K_data is None and self._assembly is not None:
@@ -149,6 +153,13 @@ class RayleighDampingTerm(Term):
         if not self.scale or not self._ready():
             return None
         if self._matrix_free and not self._by_matrix:
-            if self.K_data is None:     # not gathered yet this step: join the elastic gather
-                return ElementBlocks(self.body.compute_corotated_rest_hessians(self._rotations), self.scale)
+            if self.K_data is None:     # not gathered: the blocks join the elastic gather
+                if self._blocks is None:   # computed once per step, in the term's own buffer
+                    buffer = getattr(self, "_block_buffer", None)
+                    if buffer is None:
+                        import taichi as ti
+                        buffer = self._block_buffer = ti.ndarray(self.body.elem_hess.dtype,
+                                                                 shape=self.body.elem_hess.shape)
+                    self._blocks = self.body.compute_corotated_rest_hessians(self._rotations, out=buffer)
+                return ElementBlocks(self._blocks, self.scale)
         return Assembled(self.scale * self._assembled_data())
