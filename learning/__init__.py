@@ -24,6 +24,10 @@ _EXPORTS = {
     "model": ["DynamicsModel", "load_model", "save_model"],
     "metrics": ["paper_error", "physical_error", "rmse", "rollout_error"],
     "baselines": ["BASELINE_NAMES", "make_baselines"],
+    "planning": ["ClosedLoopResult", "PlannedStep", "ReferencePath", "RigidStepTable", "SamplingPlanner",
+                 "StepModel", "body_increments", "candidate_inputs", "circle_path", "compose",
+                 "distance_to_curve", "increment_step_model", "lattice_increment_model", "line_path",
+                 "polyline_path", "read_points_csv", "run_closed_loop", "tracking_errors"],
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 __all__ = sorted(_WHERE)

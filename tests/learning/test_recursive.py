@@ -129,3 +129,28 @@ def test_cv_chooses_the_width_and_ridge_on_held_out_steps():
     chosen = scores[(best["eta_factor"], best["ridge"])]
     assert chosen <= 1.25 * min(scores.values()), (chosen, scores)   # near the best on fresh data
     assert chosen <= 0.25 * max(scores.values()), (chosen, scores)   # far from the worst
+
+
+def test_rls_averages_white_measurement_noise_away_like_one_over_root_n():
+    """Known dynamics, states measured with white noise (sigma 0.5 mm / 0.5 deg): the targets' noise
+    has std sigma*sqrt(2) per increment, yet the noisy fit stays close to the noise-free fit on the
+    same features (its least-squares limit), and 4x the data halves the gap (1/sqrt(n))."""
+    from learning.data import wrap_degrees
+
+    sigma, test = 0.5, _random_traj(400, 9)
+    Zt, _ = test.pairs()
+    settings = dict(ridge=0.1, lattice_spacing=0.4, width=0.4, input_low=[0, 0, -180], input_high=[30, 30, 180])
+    gap = {}
+    for n in (1000, 4000):
+        train = _random_traj(n, 8)
+        noisy = train.states + np.random.default_rng(3).normal(size=train.states.shape) * sigma
+        noisy[:, 2] = wrap_degrees(noisy[:, 2])
+        Z = np.column_stack([train.inputs, noisy[:-1, 2]])
+        dX = np.diff(noisy, axis=0)
+        dX[:, 2] = wrap_degrees(dX[:, 2])
+        fit_noisy = RLSDeterministicRegressor(**settings).fit(Z, dX)
+        fit_clean = RLSDeterministicRegressor(**settings).fit(*train.pairs())
+        gap[n] = np.sqrt(np.mean((fit_noisy.predict(Zt) - fit_clean.predict(Zt)) ** 2, axis=0))
+    target_noise = np.sqrt(2) * sigma
+    assert np.all(gap[4000] < 0.35 * target_noise), (gap, target_noise)
+    assert np.all(gap[4000] < 0.7 * gap[1000]), gap          # 1/sqrt(4) = 0.5, with room for the ridge

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -95,8 +96,8 @@ def model_files(config, out_dir) -> dict:
     return {name: path for name, path in files.items() if path.is_file()}
 
 
-def run_control_stage(config, out_dir, table1, log=print) -> dict:
-    """Run the control stage of ``config`` for the experiment in ``out_dir``.
+def run_control_stage(config, out_dir, table1, log=print, progress: bool = True) -> dict:
+    """Run the control stage of ``config`` for the experiment in ``out_dir`` (and wait for it).
 
     Parameters
     ----------
@@ -106,7 +107,9 @@ def run_control_stage(config, out_dir, table1, log=print) -> dict:
     table1 : list of dict
         The clean Table I (to choose the best baseline).
     log : callable
-        One line per event.
+        Receives the stage's result lines (the DL models' ratios to the oracle).
+    progress : bool
+        Progress lines from the worker (oracle candidates simulated, steps per planner) on stderr.
 
     Returns
     -------
@@ -114,32 +117,68 @@ def run_control_stage(config, out_dir, table1, log=print) -> dict:
         ``rows`` (the control table), ``target`` (DL vs oracle), ``checks`` (one per DL model:
         position RMS / the oracle's, against ``[control] dl_factor``), ``baseline`` (the choice),
         ``figure``, ``folder``, ``resumed`` (planners kept from a previous run), ``oracle``
-        (its cost and whether it was exact), ``wall_s``, ``caption``.
+        (its cost and whether it was exact), ``wall_s`` (the worker's time), ``caption``.
+    """
+    return start_control_stage(config, out_dir, table1, progress).result(log)
+
+
+def start_control_stage(config, out_dir, table1, progress: bool = True) -> "ControlStage":
+    """Start the control stage in a worker process and return at once (see :class:`ControlStage`).
+
+    The experiment starts it after the evaluation and collects it after the convergence study,
+    which runs in this process meanwhile: on two cores the stage then adds little wall time. The
+    fake robot runs here and now (no Taichi, no threads; a spawn would cost more than the stage).
     """
     from .config import dump_toml
-    from .executors import make_executor
 
     out = Path(out_dir)
     baseline = choose_baseline(config, table1)
     files = model_files(config, out)
-    t0 = time.perf_counter()
     task = (dump_toml(config), str(out), {k: str(v) for k, v in files.items()},
-            None if baseline is None else baseline["name"])
-    if config.robot.factory == "fake":   # no Taichi, no threads: this process is fine (and saves a spawn)
-        summary = _control_task(*task)
-    else:
-        with make_executor(workers=1) as executor:
-            summary = executor.submit(_control_task, *task).result()
-    wall = time.perf_counter() - t0
-    checks = control_checks(summary["rows"], config.control.dl_factor)
-    for line in summary.get("log", []):
-        log(f"[control] {line}")
-    return {"rows": summary["rows"], "target": summary.get("target"), "checks": checks, "baseline": baseline,
-            "figure": summary.get("figure"), "folder": str(out / CONTROL_DIR), "resumed": summary.get("resumed", []),
-            "oracle": summary.get("oracle"), "failures": {n: r["failure"] for n, r in summary["runs"].items()
-                                                          if "failure" in r},
-            "steps": summary["steps"], "candidates": summary["candidates"], "reference": summary["reference"],
-            "caption": summary.get("caption", ""), "wall_s": wall}
+            None if baseline is None else baseline["name"], progress)
+    return ControlStage(config, out, baseline, task, in_process=config.robot.factory == "fake")
+
+
+class ControlStage:
+    """A control stage under way: :meth:`result` waits for it and returns its summary."""
+
+    def __init__(self, config, out: Path, baseline, task, in_process: bool):
+        self.config, self.out, self.baseline = config, out, baseline
+        self._executor = self._future = self._summary = None
+        if in_process:
+            self._summary = _control_task(*task)
+        else:
+            from .executors import make_executor
+
+            self._executor = make_executor(workers=1)
+            try:
+                self._future = self._executor.submit(_control_task, *task, True)
+            except BaseException:
+                self._executor.shutdown(wait=False, cancel_futures=True)
+                raise
+
+    def result(self, log=print) -> dict:
+        """Wait for the stage; its summary (see :func:`run_control_stage`)."""
+        if self._summary is None:
+            try:
+                self._summary = self._future.result()
+            finally:
+                self._executor.shutdown()
+        summary, out = self._summary, self.out
+        checks = control_checks(summary["rows"], self.config.control.dl_factor)
+        for check in checks.values():
+            log(f"[control] {check['text']}")
+        return {"rows": summary["rows"], "target": summary.get("target"), "checks": checks, "baseline": self.baseline,
+                "figure": summary.get("figure"), "folder": str(out / CONTROL_DIR), "resumed": summary.get("resumed", []),
+                "oracle": summary.get("oracle"), "failures": {n: r["failure"] for n, r in summary["runs"].items()
+                                                              if "failure" in r},
+                "steps": summary["steps"], "candidates": summary["candidates"], "reference": summary["reference"],
+                "caption": summary.get("caption", ""), "wall_s": summary["worker_wall_s"]}
+
+    def cancel(self) -> None:
+        """Stop waiting (an error elsewhere): the worker is shut down; what it finished is on disk."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
 
 
 def control_checks(rows, factor: float) -> dict:
@@ -181,8 +220,15 @@ def _model_hash(path) -> str:
     return h.hexdigest()
 
 
-def _control_task(config_toml: str, out_dir: str, files: dict, baseline: str | None) -> dict:
-    """Worker entry point: fit the baseline, build the robot, run the closed loops (resuming)."""
+def _control_task(config_toml: str, out_dir: str, files: dict, baseline: str | None, progress: bool = True,
+                  single_threaded: bool = False) -> dict:
+    """Worker entry point: fit the baseline, build the robot, run the closed loops (resuming).
+
+    ``single_threaded``: limit this worker to one thread (it runs beside the convergence study)."""
+    t0 = time.perf_counter()
+    if single_threaded:
+        from .threads import limit_threads
+        limit_threads()
     from learning.data import read_trajectory
     from learning.model import load_model
 
@@ -194,10 +240,10 @@ def _control_task(config_toml: str, out_dir: str, files: dict, baseline: str | N
 
     config = parse_config(config_toml, "control stage")
     out = Path(out_dir)
-    messages = []
 
-    def log(message):
-        messages.append(message)
+    def log(message):   # live, from the worker: the stage takes minutes on the FEM robot
+        if progress:
+            print(f"[control] {message}", file=sys.stderr, flush=True)
 
     models = {name: load_model(path) for name, path in files.items()}
     step_models = {name: dl_step_model(m) for name, m in models.items()}
@@ -218,6 +264,6 @@ def _control_task(config_toml: str, out_dir: str, files: dict, baseline: str | N
     summary = run_control(reference, step_models, plant, out / CONTROL_DIR, settings, n_steps=n_steps,
                           oracle=True, record=record, log=log, dpi=config.figures.dpi, resume=True,
                           identity=str(sorted(identity.items())))
-    summary["log"] = messages
     summary["caption"] = _caption(reference, settings, n_steps, summary["candidates"])
+    summary["worker_wall_s"] = time.perf_counter() - t0
     return summary

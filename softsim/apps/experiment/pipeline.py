@@ -135,8 +135,14 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     coverage = {name: coverage_of(model, traj, config.learning.coverage_threshold, lattice)
                 for name, traj in {**train_trajs, **test_trajs}.items()}
     curves = coverage_curves(config, train_trajs, lattice)
+    running_control = None
+    if config.control.enabled:   # in a worker process, beside the convergence study (see control_stage)
+        from .control_stage import start_control_stage
+
+        log("[control] started (beside the convergence study)")
+        running_control = start_control_stage(config, out, evaluation["table1"], progress)
     convergence = {}
-    with stage("convergence"):
+    with stage("convergence"), _cancel_on_error(running_control):
         if config.learning.convergence:
             from .convergence import convergence_study
             from .figures import plot_convergence
@@ -159,10 +165,8 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             "title": "Coverage of the θ = 0 plane vs steps, per training trajectory"}
     control = None
     with stage("control"):
-        if config.control.enabled:
-            from .control_stage import run_control_stage
-
-            control = run_control_stage(config, out, evaluation["table1"], log)
+        if running_control is not None:
+            control = running_control.result(log)
             if control.get("figure") and config.figures.enabled:
                 figures["control_path"] = {"path": control["figure"],
                                            "title": f"Closed-loop tracking of the {control['reference']['name']} path"}
@@ -210,6 +214,17 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     summary["wall_s"] = wall  # now with the report stage's own time
     write_report(summary, out)
     return summary
+
+
+@contextmanager
+def _cancel_on_error(running):
+    """Shut a running control stage's worker down if the block fails (what it finished is on disk)."""
+    try:
+        yield
+    except BaseException:
+        if running is not None:
+            running.cancel()
+        raise
 
 
 def coverage_curves(config, trajectories: dict, lattice) -> dict:

@@ -145,7 +145,8 @@ def _control_lines(c):
     for check in (c.get("checks") or {}).values():
         lines.append(f"- {'✅' if check['passed'] else '❌'} {check['text']}")
     lines += [f"- Files: `{Path(c['folder']).name}/` (control.md, control.csv, control.json, path.png, "
-              f"trajectories/); stage wall time {_duration(c['wall_s'])}.", ""]
+              f"trajectories/). The stage's worker ran {_duration(c['wall_s'])} beside the convergence study; the "
+              "wall-time table's `control` row is the wait for it after that study.", ""]
     return lines
 
 

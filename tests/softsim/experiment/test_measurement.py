@@ -129,3 +129,19 @@ def test_a_model_with_zero_amplitudes_leaves_the_clean_files_unchanged(tmp_path,
     for name in ("traj.csv", "traj.json"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
     assert "measurement" not in json.loads((tmp_path / "a" / "traj.json").read_text())
+
+
+def test_sensor_noise_is_white_so_the_measured_increments_carry_twice_its_variance():
+    """What a learner sees: noise independent from step to step (lag-1 autocorrelation 0), so the
+    noise of a measured increment x[k+1] - x[k] has variance 2 sigma^2 and lag-1 autocorrelation -1/2."""
+    model = MeasurementModel(sensor_position_mm=0.5, sensor_angle_deg=0.8, seed=7)
+    true = np.cumsum(np.full((5001, 3), [1.0, 0.5, 0.0]), axis=0)   # a straight walk
+    noise = model.observe(true, trajectory_seed=3) - true
+    def lag1(v):
+        v = v - v.mean()
+        return float(np.dot(v[1:], v[:-1]) / np.dot(v, v))
+    for axis, sigma in enumerate([0.5, 0.5, 0.8]):   # standard errors: a correlation 1/71, a std 1 %
+        assert abs(lag1(noise[:, axis])) < 0.06
+        d = np.diff(noise[:, axis])
+        np.testing.assert_allclose(d.std(), np.sqrt(2) * sigma, rtol=0.05)
+        assert abs(lag1(d) + 0.5) < 0.06
