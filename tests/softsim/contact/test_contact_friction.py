@@ -90,3 +90,55 @@ def test_bad_friction_settings_are_refused(kwargs, message):
 def test_friction_needs_a_contact_term():
     with pytest.raises(TypeError, match="needs the softsim.contact.Contact term"):
         Friction(Plane())
+
+
+def _block_with_friction(mu=0.8, **kwargs):
+    """A 10 mm block resting on the floor (settled) with friction lagged there."""
+    body = SoftBody(box_mesh((0, 0, 5e-5), (0.01, 0.01, 0.01005), (2, 2, 2)), Material(1e5, 0.45, 1000.0))
+    scene = Scene(body, gravity=(0.0, 0.0, -G))
+    contact = scene.add(Contact([Plane(name="floor")], activation_distance=1e-4))
+    friction = scene.add(Friction(contact, mu=mu, slip_displacement=1e-5, **kwargs))
+    assert scene.solve_static().converged
+    return scene, body, friction
+
+
+def test_a_newton_step_along_a_free_slide_starts_no_further_than_the_trust_region():
+    """A sideways step 10⁴ × the block's size (what Newton predicts along the rigid slide when
+    every contact slides) is cut to ``max_slip_step``; a small step is taken whole."""
+    scene, body, friction = _block_with_friction(max_slip_step=2e-3)
+    x = body.positions
+    assert friction.max_step(x, np.tile([1e-5, 0.0, 0.0], (len(x), 1))) == 1.0
+    alpha = friction.max_step(x, np.tile([100.0, 0.0, 0.0], (len(x), 1)))
+    assert alpha == pytest.approx(2e-3 / 100.0)
+
+
+def test_a_step_that_turns_a_sliding_contact_back_stops_at_coulombs_kink():
+    """Lagged where the block had slid 1 mm in +x, a step of −3 mm starts at α = 1/3: where the
+    slip passes through zero (the Newton model, linear in a sliding contact's slip, misses the
+    kink of |u| there)."""
+    scene, body, friction = _block_with_friction()
+    x = body.positions
+    friction.lag(x, reference=x - [1e-3, 0.0, 0.0])
+    assert friction.max_step(x, np.tile([-3e-3, 0.0, 0.0], (len(x), 1))) == pytest.approx(1 / 3)
+    assert friction.max_step(x, np.tile([3e-3, 0.0, 0.0], (len(x), 1))) == 1.0   # sliding on: no kink
+
+
+def test_a_held_reference_measures_the_slip_over_several_solves():
+    """hold_reference keeps the slip's origin for every solve until release_reference: the
+    lag's reference is the held positions, not the solve's start."""
+    scene, body, friction = _block_with_friction()
+    start = body.positions
+    friction.hold_reference(start - [2e-4, 0.0, 0.0])
+    body.positions = start + [1e-4, 0.0, 0.0]
+    friction.begin_solve(body.positions)
+    assert np.allclose(friction._lag[0], start - [2e-4, 0.0, 0.0])
+    assert friction.lag_change(body.positions) == pytest.approx(0.0, abs=1e-12)
+    friction.release_reference()
+    friction.begin_solve(body.positions)
+    assert np.allclose(friction._lag[0], body.positions)
+
+
+def test_a_bad_trust_region_is_refused():
+    contact = Contact([Plane(name="floor")])
+    with pytest.raises(ValueError, match="max_slip_step must be a positive length"):
+        Friction(contact, max_slip_step=-1.0)
