@@ -13,7 +13,10 @@ other, and self-contact could not prevent it; a 6 mm eyelet radius (anchors unch
 same 3 / 4 inverted tets. With the ball-of-material eyelets (commit 036eff5) the same pull keeps
 det F ≥ 0.290 (the worst tet now at the front box's edge, x = 56.5 mm) with self-contact on or
 off, and no self-contact pair is active at the end (the holes stay open with a margin above d̂).
-Direct 30 mm pull with self-contact: 22 Newton iterations, ~80 s loaded.
+Direct 30 mm pull with self-contact: 22 Newton iterations, ~80 s loaded. On the floor
+(``FloorInchworm``, fixed boxes, ``self_contact=True``, same mesh) the whole (30, 0) mm gait step
+keeps det F ≥ 0.382 (pull), 0.504 (switch), 0.500 (release), the lowest node 0.0998 mm above the
+floor (94 s, 43 Newton iterations, 16 s of CCD, loaded).
 """
 import numpy as np
 import pytest
