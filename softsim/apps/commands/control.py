@@ -120,11 +120,15 @@ def run(args) -> int:
     settings = PlannerSettings(input_low_mm=low, input_high_mm=high, grid=args.grid, samples=args.samples,
                                seed=args.seed, horizon=args.horizon, heading_weight_mm=args.heading_weight,
                                beam=args.beam)
-    plant = RobotPlant(robot_settings(config))
+    from ..experiment.evaluate import fit_baselines
+    from ..experiment.robots import make_robot
+
+    plant = RobotPlant(robot_settings(config), make_robot)
     step_models = {"DL": dl_step_model(model)}
     fit_wall = {}
     if baselines:
-        fitted, fit_wall = baseline_step_models(model, train, baselines, config.evaluation.gpr_max_samples)
+        fitted, fit_wall = baseline_step_models(model, train, baselines, fit_baselines,
+                                                 config.evaluation.gpr_max_samples)
         step_models.update(fitted)
     record = {"model": str(args.model), "robot": robot_settings(config), "train": list(train),
               "baseline_fit_wall_s": fit_wall}

@@ -4,7 +4,7 @@ A trained DL model (``softsim train``, :class:`learning.model.DynamicsModel`) pr
 physical increment ``dx = f(l1, l2, theta)`` directly (its input normaliser maps Z to the lattice
 box, its state normaliser scales the normalised increments back to mm and deg). A baseline of
 Table I is fitted exactly as ``softsim evaluate`` fits it
-(:func:`softsim.apps.experiment.evaluate.fit_baselines`): on the training pairs, inputs
+(:func:`softsim.apps.experiment.evaluate.fit_baselines`, passed in by the caller): on the training pairs, inputs
 normalised with the DL model's input normaliser, targets the increments normalised with its state
 normaliser -- so its predictions are scaled back with that same normaliser here.
 """
@@ -21,9 +21,15 @@ def dl_step_model(model):
     return increment_step_model(lattice_increment_model(model))
 
 
-def baseline_step_models(model, train_trajectories: dict, names, gpr_max_samples: int = 2000,
+def baseline_step_models(model, train_trajectories: dict, names, fit_baselines, gpr_max_samples: int = 2000,
                          random_state: int = 0) -> tuple[dict, dict]:
     """Fit the named baselines on ``train_trajectories`` and wrap each as a step model.
+
+    Parameters
+    ----------
+    fit_baselines : callable
+        How the evaluation fits them: :func:`softsim.apps.experiment.evaluate.fit_baselines`
+        (passed in, so that this package never imports the experiment, which runs it as a stage).
 
     Returns
     -------
@@ -32,8 +38,6 @@ def baseline_step_models(model, train_trajectories: dict, names, gpr_max_samples
     """
     from learning.normalization import fit_state_normalizer
     from learning.planning import increment_step_model
-
-    from ..experiment.evaluate import fit_baselines
 
     state_normalizer = model.state_normalizer or fit_state_normalizer(list(train_trajectories.values()))
     fitted, wall = fit_baselines(model, train_trajectories, list(names), state_normalizer,

@@ -32,12 +32,13 @@ class RobotPlant:
     ----------
     robot_settings : dict
         The ``[robot]`` table (``factory``, ``target_tets``, ``mode``, ``params``), as
-        :func:`softsim.apps.experiment.robots.make_robot` takes it.
+        ``make_robot`` takes it.
+    make_robot : callable
+        ``make_robot(robot_settings) -> robot``: :func:`softsim.apps.experiment.robots.make_robot`
+        (passed in, so that this package never imports the experiment, which runs it as a stage).
     """
 
-    def __init__(self, robot_settings: dict):
-        from ..experiment.robots import make_robot
-
+    def __init__(self, robot_settings: dict, make_robot):
         self.settings = dict(robot_settings)
         self.robot = make_robot(self.settings)
         self.steps = 0

@@ -173,7 +173,9 @@ class ControlStage:
                 "oracle": summary.get("oracle"), "failures": {n: r["failure"] for n, r in summary["runs"].items()
                                                               if "failure" in r},
                 "steps": summary["steps"], "candidates": summary["candidates"], "reference": summary["reference"],
-                "caption": summary.get("caption", ""), "wall_s": summary["worker_wall_s"]}
+                "caption": summary.get("caption", ""), "wall_s": summary["worker_wall_s"],
+                "setup_s": summary.get("setup_s"),
+                "planner_wall_s": {n: r.get("wall_s") for n, r in summary["runs"].items()}}
 
     def cancel(self) -> None:
         """Stop waiting (an error elsewhere): the worker is shut down; what it finished is on disk."""
@@ -236,7 +238,9 @@ def _control_task(config_toml: str, out_dir: str, files: dict, baseline: str | N
     from ..control.plant import RobotPlant
     from ..control.run import _caption, run_control
     from .config import parse_config
+    from .evaluate import fit_baselines
     from .plan import robot_settings, trajectory_plan
+    from .robots import make_robot
 
     config = parse_config(config_toml, "control stage")
     out = Path(out_dir)
@@ -252,18 +256,21 @@ def _control_task(config_toml: str, out_dir: str, files: dict, baseline: str | N
     if baseline is not None and "DL" in models:
         train = {s.name: read_trajectory(out / "data" / "train" / f"{s.name}.csv", view="truth")
                  for s in trajectory_plan(config)["train"]}
-        fitted, fit_wall = baseline_step_models(models["DL"], train, [baseline], config.evaluation.gpr_max_samples)
+        fitted, fit_wall = baseline_step_models(models["DL"], train, [baseline], fit_baselines,
+                                               config.evaluation.gpr_max_samples)
         step_models.update(fitted)
         identity[baseline] = f"fitted on {sorted(train)} with the DL model's normalisers"
     reference = reference_path(config.control)
     settings = planner_settings(config)
     n_steps = config.control.steps or reference.n_steps
-    plant = RobotPlant(robot_settings(config))
+    plant = RobotPlant(robot_settings(config), make_robot)
     record = {"models": {k: str(v) for k, v in files.items()}, "baseline": baseline,
               "baseline_fit_wall_s": fit_wall, "source": "softsim experiment, control stage"}
+    setup_s = time.perf_counter() - t0
     summary = run_control(reference, step_models, plant, out / CONTROL_DIR, settings, n_steps=n_steps,
                           oracle=True, record=record, log=log, dpi=config.figures.dpi, resume=True,
                           identity=str(sorted(identity.items())))
     summary["caption"] = _caption(reference, settings, n_steps, summary["candidates"])
     summary["worker_wall_s"] = time.perf_counter() - t0
+    summary["setup_s"] = setup_s   # imports, models, the baseline's fit, the robot
     return summary

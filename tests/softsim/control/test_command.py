@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from learning.data import Trajectory, read_trajectory, write_trajectory
 
+from softsim.apps.experiment.robots import make_robot
 from softsim.apps.control.plant import RobotPlant
 from softsim.cli import main
 
@@ -20,7 +21,7 @@ def fake_study(tmp_path_factory):
     from softsim.apps.experiment.train import make_dl_estimator, save_model, training_pairs
 
     root = tmp_path_factory.mktemp("fake_study")
-    plant = RobotPlant({"factory": "fake"})
+    plant = RobotPlant({"factory": "fake"}, make_robot)
     rng = np.random.default_rng(0)
     trajectories = {}
     for name in ("a", "b"):
@@ -58,7 +59,7 @@ def test_control_tracks_a_line_with_dl_a_baseline_and_the_oracle_and_writes_its_
         assert rows[name]["vs_oracle"] == pytest.approx(rows[name]["position_rms_mm"] / rows["oracle"]["position_rms_mm"])
     assert summary["target"]["factor"] == 2.0 and isinstance(summary["target"]["met"], bool)
     # the executed trajectories are trajectory files: replaying their inputs on the robot gives their states
-    plant = RobotPlant({"factory": "fake"})
+    plant = RobotPlant({"factory": "fake"}, make_robot)
     for name in rows:
         traj = read_trajectory(out / "trajectories" / f"{name}.csv")
         assert traj.n_steps == 6
