@@ -208,7 +208,7 @@ def plot_coverage_curves(curves, threshold, path, title="", dpi=120):
         color = colors.get(c.get("policy"), plt.cm.tab10(i % 10))
         if "slice_mean" in c:
             ax.plot(c["steps"], 100 * np.asarray(c["slice_mean"]), "-", color=color,
-                    label=f"{label} (mean of {len(c['slice'])} seeds)")
+                    label=f"{label} (mean of {len(c['slice'])} seeds)" if len(c["slice"]) > 1 else f"{label} (1 seed)")
             ax.fill_between(c["steps"], 100 * np.asarray(c["slice_min"]), 100 * np.asarray(c["slice_max"]),
                             color=color, alpha=0.2)
         else:
