@@ -163,7 +163,11 @@ class ImplicitEuler:
                                  factorizations=getattr(done, "factorizations", 0),
                                  reused_factorizations=getattr(done, "reused_factorizations", 0),
                                  projected_iterations=getattr(done, "projected_iterations", 0))
-            result.energy = self._incremental_potential()
+            # Newton's objective at its last point is the incremental potential there (no second
+            # evaluation of the energies)
+            energy = getattr(done, "energy", None)
+            result.energy = float(energy) if energy is not None and np.isfinite(energy) else \
+                self._incremental_potential()
         x = self.body.positions
         if not np.all(np.isfinite(x)):
             raise SolverDivergedError(f"{where}non-finite positions", result.residual_history)

@@ -187,3 +187,11 @@ def test_the_warped_solver_is_registered_and_leaves_partly_fixed_nodes_unturned(
     assert isinstance(solver.stale("p", rotations=rotations, free=np.arange(6)), WarpedFactorization)
     partial = solver.stale("p", rotations=rotations, free=np.array([0, 1, 2, 3, 4, 6]))   # node 1 half fixed
     assert partial is not None and not isinstance(partial, WarpedFactorization)
+
+
+def test_a_one_iteration_step_reports_the_incremental_potential_without_evaluating_it_again():
+    scene, integrator = _damped_step(newton_iterations=1)
+    integrator.step()
+    result = integrator.step()
+    assert not result.converged and result.iterations == 1     # tolerance not met: accepted after 1
+    assert result.energy == pytest.approx(integrator._incremental_potential(), rel=1e-12)
