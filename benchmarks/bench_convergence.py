@@ -125,15 +125,49 @@ def make_robot(order, target, rest_library=False, **overrides):
     return robot
 
 
-def gait_outputs(robot, inputs_mm):
-    """(Δy1 mm, Δy2 mm, Δθ deg, T_left N, T_right N) of one step from rest for each input, (k, 5)."""
+def continued_pull(robot, l1, l2, increments):
+    """The pulled shape at ``(increments - 1) / increments`` of (l1, l2) m, reached from rest by
+    continuation along the straight path (front fixed at the rest placement); the robot is left
+    reset. The body has more than one equilibrium at large asymmetric pulls (a cold pull from
+    rest to (25, 5) mm lands on another branch on some meshes: Δy2 −17.7 mm against −8.8 mm along
+    a path), so the study follows the path the motors take."""
+    robot.reset()
+    for t in np.arange(1, increments) / increments:
+        robot.cables[0].set_shortening(t * l1)
+        robot.cables[1].set_shortening(t * l2)
+        robot.scene.solve_static(f"continuation {t:.2f} of ({l1 * 1e3:g}, {l2 * 1e3:g}) mm: ")
+    shape = robot.body.positions.copy()
+    robot.reset()
+    return shape
+
+
+def gait_outputs(robot, inputs_mm, times=None, increments=1):
+    """(Δy1 mm, Δy2 mm, Δθ deg, T_left N, T_right N) of one step from rest for each input, (k, 5);
+    a pull the mesh cannot reach gives a row of NaN (and says so). ``times``: a list that gets
+    each step's wall time (s). ``increments`` > 1: the pull is reached by continuation
+    (:func:`continued_pull`; its time is counted in the step's)."""
+    from softsim.errors import ActuationError, SolverDivergedError
     from softsim.units import MM
     out = []
     for l1, l2 in inputs_mm:
         robot.reset()
         s0 = robot.state()
-        r = robot.step(l1 * MM, l2 * MM)
+        try:
+            t0 = time.perf_counter()
+            if increments > 1:
+                shape = continued_pull(robot, l1 * MM, l2 * MM, increments)
+                robot._pull_guess = lambda a, b, shape=shape: shape  # the step's pull starts there
+            r = robot.step(l1 * MM, l2 * MM)
+            wall = time.perf_counter() - t0
+        except (ActuationError, SolverDivergedError) as exc:
+            print(f"  step ({l1:g}, {l2:g}) mm failed: {str(exc)[:160]}", flush=True)
+            out.append([np.nan] * 5)
+            continue
+        finally:
+            robot.__dict__.pop("_pull_guess", None)
         s1 = r.state
+        if times is not None:
+            times.append(wall)
         out.append([(s1[0] - s0[0]) / MM, (s1[1] - s0[1]) / MM, np.degrees(s1[2] - s0[2]), *r.info["tensions"]])
     return np.array(out)
 
@@ -144,10 +178,10 @@ def gait_errors(values, reference):
     dy = np.linalg.norm(values[:, :2] - reference[:, :2], axis=1) / step
     dtheta = np.abs(values[:, 2] - reference[:, 2])
     t_ref = reference[:, 3:]
-    carrying = t_ref > 1e-3 * t_ref.max()  # a slack cable has no relative error
+    carrying = t_ref > 1e-3 * np.nanmax(t_ref)  # a slack cable has no relative error
     tension = np.abs(values[:, 3:] - t_ref)[carrying] / t_ref[carrying]
-    return {"dy_percent": 100 * float(dy.max()), "dtheta_deg": float(dtheta.max()),
-            "tension_percent": 100 * float(tension.max())}
+    worst = lambda e: float(np.max(e)) if np.all(np.isfinite(e)) else float("inf")  # noqa: E731  (a failed pull: inf)
+    return {"dy_percent": 100 * worst(dy), "dtheta_deg": worst(dtheta), "tension_percent": 100 * worst(tension)}
 
 
 def timed_steps(robots, steps, max_mm=30.0, seed=0):
@@ -170,43 +204,68 @@ def timed_steps(robots, steps, max_mm=30.0, seed=0):
     return {k: 1e3 * float(np.median(v)) if v else float("nan") for k, v in times.items()}
 
 
-def gait_study(mode, steps, reference_target=None):
-    spec = GAIT[mode]
-    inputs = spec["inputs"]
-    warm = ({"warm_start": False} if spec["library"] is None else {"rest_library": True} if spec["library"] == "rest"
-            else {"warm_start": True, "warm_start_grid": spec["library"]})
-    ref_key = spec["reference"] if reference_target is None else (2, int(reference_target))
+def reference_outputs(spec, inputs, ref_key, cache=None):
+    """The reference's outputs (see :func:`gait_outputs`) and a description; with ``cache`` (a JSON
+    path) read from it when it holds the same configuration, inputs and tolerance, else computed
+    and written there (the reference is the longest part of a run)."""
+    import json
+    wanted = {"configuration": label(*ref_key), "inputs_mm": [list(map(float, i)) for i in inputs],
+              "tolerance": REFERENCE_TOLERANCE}  # (every mode solves the reference the same way)
+    if cache is not None and Path(cache).is_file():
+        stored = json.loads(Path(cache).read_text())
+        if all(stored.get(k) == v for k, v in wanted.items()):
+            print(f"reference {stored['configuration']} read from {cache}", flush=True)
+            return np.array(stored["outputs"], float), stored
     t0 = time.perf_counter()
     # the reference: pulls from the rest shape, releases from their answer (see make_robot)
     ref_robot = make_robot(*ref_key, rest_library=spec["library"] is not None, tolerance=REFERENCE_TOLERANCE,
                            warm_start=spec["library"] is not None)
     reference = gait_outputs(ref_robot, inputs)
-    ref_info = {"configuration": label(*ref_key), "order": ref_key[0], "target_tets": ref_key[1],
-                "tets": ref_robot.mesh.n_tets, "dofs": ref_robot.body.n_dofs, "wall_s": time.perf_counter() - t0,
-                "outputs": reference.tolist()}
+    ref_info = {**wanted, "order": ref_key[0], "target_tets": ref_key[1], "tets": ref_robot.mesh.n_tets,
+                "dofs": ref_robot.body.n_dofs, "wall_s": time.perf_counter() - t0, "outputs": reference.tolist()}
+    if cache is not None:
+        Path(cache).write_text(json.dumps(ref_info, indent=1) + "\n")
+    return reference, ref_info
+
+
+def gait_study(mode, steps, reference_target=None, configs=None, reference_cache=None, increments=1):
+    spec = GAIT[mode]
+    inputs = spec["inputs"]
+    warm = ({"warm_start": False} if spec["library"] is None else {"rest_library": True} if spec["library"] == "rest"
+            else {"warm_start": True, "warm_start_grid": spec["library"]})
+    ref_key = spec["reference"] if reference_target is None else (2, int(reference_target))
+    reference, ref_info = reference_outputs(spec, inputs, ref_key, reference_cache)
     print(f"reference {ref_info['configuration']}: {ref_info['tets']} tets, {ref_info['dofs']} dofs, "
           f"{ref_info['wall_s']:.0f} s; (dy1 mm, dy2 mm, dth deg, T_left N, T_right N) per input:", flush=True)
     for (l1, l2), v in zip(inputs, reference):
         print(f"  {l1:>4.0f},{l2:>3.0f} mm: " + " ".join(f"{x:10.5f}" for x in v), flush=True)
-    del ref_robot
-    robots, rows = {}, []
-    for key in spec["configs"]:
+    robots, rows, accuracy_times = {}, [], {}
+    for key in configs or spec["configs"]:
         t0 = time.perf_counter()
         robot = make_robot(*key, **warm)
-        values = gait_outputs(robot, inputs)  # (warm start: builds or loads the library first)
+        accuracy_times[key] = []
+        values = gait_outputs(robot, inputs, accuracy_times[key], increments)  # (warm start: builds or loads the library first)
         startup = time.perf_counter() - t0
-        robots[key] = robot
+        if steps:
+            robots[key] = robot
         rows.append({"configuration": label(*key), "order": key[0], "target_tets": key[1], "tets": robot.mesh.n_tets,
                      "nodes": robot.mesh.n_vertices, "dofs": robot.body.n_dofs, "library": spec["library"],
                      "outputs": values.tolist(), "setup_and_accuracy_s": startup, **gait_errors(values, reference)})
         e = rows[-1]
-        print(f"{e['configuration']}: {e['tets']} tets, {e['dofs']} dofs, setup + accuracy {startup:.0f} s: dy "
+        print(f"{e['configuration']}: {e['tets']} tets, {e['dofs']} dofs, setup + accuracy {startup:.0f} s "
+              f"(median step {1e3 * np.median(accuracy_times[key]) if accuracy_times[key] else float('nan'):.0f} ms): dy "
               f"{e['dy_percent']:.2f} % of the step, dth {e['dtheta_deg']:.3f} deg, tensions {e['tension_percent']:.2f} %; "
               "outputs " + "; ".join(" ".join(f"{x:.4f}" for x in v) for v in values), flush=True)
-    baseline = DEFAULT if DEFAULT in robots else None
-    if baseline is None:  # the smoke run times today's default too, for the ratio
-        robots[DEFAULT] = make_robot(*DEFAULT, **warm)
-    medians = timed_steps(robots, steps, spec["max_mm"])
+        del robot
+    if steps:
+        if DEFAULT not in robots:  # (the smoke run) times today's default too, for the ratio
+            robots[DEFAULT] = make_robot(*DEFAULT, **warm)
+        medians = timed_steps(robots, steps, spec["max_mm"])
+    else:  # the cost of the accuracy steps themselves (the regression inputs, each from rest)
+        if DEFAULT not in accuracy_times:
+            accuracy_times[DEFAULT] = []
+            gait_outputs(make_robot(*DEFAULT, **warm), inputs, accuracy_times[DEFAULT], increments)
+        medians = {k: 1e3 * float(np.median(v)) if v else float("nan") for k, v in accuracy_times.items()}
     for r in rows:
         key = (r["order"], r["target_tets"])
         r["step_ms"] = medians[key]
@@ -253,16 +312,33 @@ def main(argv=None):
                             smoke_help="2 cantilever meshes per order, the coarsest linear gait mesh, one input")
     ap.add_argument("--part", choices=("cantilever", "gait", "all"), default="all", help="which study to run")
     ap.add_argument("--steps", type=int, default=None, help="timed gait steps per configuration "
-                                                            "(default: smoke 1, quick 3, full 20)")
+                                                            "(default: smoke 1, quick 3, full 20; 0: the cost is "
+                                                            "the median wall time of the accuracy steps)")
     ap.add_argument("--inputs", default=None, metavar="L1,L2;...",
                     help="gait inputs in mm instead of the five regression ones, e.g. '10,10;25,5'")
     ap.add_argument("--reference", type=int, default=None, metavar="TARGET",
-                    help="shipped target size of the quadratic reference mesh (default: quick 4000, full 6000)")
+                    help="shipped target size of the quadratic reference mesh (default: quick 3000, full 6000)")
+    ap.add_argument("--configs", default=None, metavar="ORDER:TARGET,...",
+                    help="gait configurations instead of the mode's, e.g. '1:600,1:3000,2:600' (element order: "
+                         "shipped target tets)")
+    ap.add_argument("--continuation", type=int, default=1, metavar="N",
+                    help="reach each accuracy pull from rest in N increments along the straight path (default 1: "
+                         "one cold pull; the body has several equilibria at large asymmetric pulls)")
+    ap.add_argument("--reference-cache", type=Path, default=None, metavar="PATH",
+                    help="JSON file for the reference's outputs: read if it matches, else written")
     args = ap.parse_args(argv)
     mode = mode_of(args)
-    steps = args.steps or {"smoke": 1, "quick": 3, "full": 20}[mode]
-    if steps < 1:
-        ap.error(f"--steps must be at least 1, got {steps}")
+    steps = {"smoke": 1, "quick": 3, "full": 20}[mode] if args.steps is None else args.steps
+    if steps < 0:
+        ap.error(f"--steps must be >= 0 (0: the cost is the median of the accuracy steps), got {steps}")
+    configs = None
+    if args.configs:
+        try:
+            configs = [tuple(int(v) for v in c.split(":")) for c in args.configs.split(",")]
+        except ValueError:
+            configs = []
+        if not configs or any(len(c) != 2 or c[0] not in (1, 2) for c in configs):
+            ap.error(f"--configs must look like '1:600,2:2000' (order 1 or 2 : shipped target tets), got {args.configs!r}")
     if args.inputs:
         try:
             GAIT[mode]["inputs"] = [tuple(float(v) for v in pair.split(",")) for pair in args.inputs.split(";")]
@@ -275,7 +351,10 @@ def main(argv=None):
         payload["cantilever"] = {"rows": cantilever_rows, **summary}
         rows += [{"study": "cantilever", **r} for r in cantilever_rows]
     if args.part in ("gait", "all"):
-        gait_rows, ref_info, default_ms = gait_study(mode, steps, args.reference)
+        if args.continuation < 1:
+            ap.error(f"--continuation must be >= 1, got {args.continuation}")
+        gait_rows, ref_info, default_ms = gait_study(mode, steps, args.reference, configs, args.reference_cache,
+                                                     args.continuation)
         best = print_gait(gait_rows, ref_info, default_ms, steps, GAIT[mode]["library"])
         payload["gait"] = {"rows": gait_rows, "reference": ref_info, "default_step_ms": default_ms,
                            "recommended": best["configuration"], "load_average": os.getloadavg()[0]}
