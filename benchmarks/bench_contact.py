@@ -10,7 +10,9 @@ Per configuration: median and p90 wall time of a gait step, the ratio to the fix
 Full run: the shipped 3,344-tet robot, 6 steps (about 15 min on the loaded 2-core machine);
 ``--quick``: the 600-tet robot, 2 steps; ``--smoke``: 600 tets, 1 step, the baseline (no warm-start
 library) and the friction legs only (proves the script runs).
-Inputs: l1, l2 uniform in [0, 25] mm (seed 0).
+Inputs: l1, l2 uniform in [0, 25] mm (seed 0). The "(warm start)" floor configurations start each
+phase from the floor library of :class:`~softsim.apps.inchworm.floor.FloorParams` ``warm_start``
+(25 cold steps to build on first use, then cached on disk: the start-up column shows which).
 """
 import argparse
 import time
@@ -30,7 +32,11 @@ def configurations(tets, self_contact=True, warm_start=True):
     configs = {BASELINE: lambda: Inchworm(params.replace(warm_start=warm_start)),
                "fixed boxes, no floor (cold start)": lambda: Inchworm(params.replace(warm_start=False)),
                "fixed boxes + floor": lambda: FloorInchworm(params, FloorParams(contact_mode="fixed-box")),
-               "friction legs + floor": lambda: FloorInchworm(params, FloorParams(contact_mode="friction"))}
+               "friction legs + floor": lambda: FloorInchworm(params, FloorParams(contact_mode="friction")),
+               "fixed boxes + floor (warm start)": lambda: FloorInchworm(
+                   params, FloorParams(contact_mode="fixed-box", warm_start=True)),
+               "friction legs + floor (warm start)": lambda: FloorInchworm(
+                   params, FloorParams(contact_mode="friction", warm_start=True))}
     if self_contact:
         configs["friction legs + floor + self-contact"] = lambda: FloorInchworm(
             params, FloorParams(contact_mode="friction", self_contact=True))
@@ -97,14 +103,17 @@ def main(argv=None):
         rows.append(row)
     print(f"inchworm gait step with floor contact ({mode}, {steps} steps, loaded 2-core machine; "
           f"total {time.perf_counter() - t0:.0f} s)")
-    head = f"{'configuration':40s} {'ms/step':>9s} {'ratio':>6s} {'pull':>5s} {'switch':>6s} {'release':>7s} " \
-           f"{'CCD ms':>7s} {'pairs':>6s} {'cand.':>6s} {'fail':>4s}"
+    print("Newton iterations per phase (mean; a phase's lagged friction iterations included); start-up: "
+          "robot, kernels, the warm-start library (loaded, or built once and cached)")
+    head = f"{'configuration':42s} {'ms/step':>9s} {'ratio':>6s} {'fix':>4s} {'pull':>5s} {'switch':>6s} " \
+           f"{'release':>7s} {'CCD ms':>7s} {'pairs':>6s} {'cand.':>6s} {'start s':>7s} {'fail':>4s}"
     print(head)
     for r in rows:
-        print(f"{r['configuration']:40s} {r['median_step_ms']:9.0f} {r['ratio_to_fixed_box']:6.2f} "
-              f"{r.get('iterations_pull', 0):5.1f} {r.get('iterations_switch', 0):6.1f} "
-              f"{r.get('iterations_release', 0):7.1f} {r.get('ccd_ms_per_step', 0):7.1f} "
-              f"{r.get('pairs_within_dhat', 0):6.0f} {r.get('self_candidates', 0):6.0f} {r['failed']:4d}")
+        print(f"{r['configuration']:42s} {r['median_step_ms']:9.0f} {r['ratio_to_fixed_box']:6.2f} "
+              f"{r.get('iterations_fix_front', 0):4.1f} {r.get('iterations_pull', 0):5.1f} "
+              f"{r.get('iterations_switch', 0):6.1f} {r.get('iterations_release', 0):7.1f} "
+              f"{r.get('ccd_ms_per_step', 0):7.1f} {r.get('pairs_within_dhat', 0):6.0f} "
+              f"{r.get('self_candidates', 0):6.0f} {r['startup_s']:7.1f} {r['failed']:4d}")
     write_json(args.json, "bench_contact", mode, rows, inputs_mm=(inputs / MM).tolist())
     return rows
 

@@ -11,9 +11,14 @@ in the lattice), smoothed Coulomb friction — in two modes of the four-phase ga
   front up for the release (the front slides forward). The body stands on the floor under its
   weight in every phase.
 
-Both are quasi-static (each phase solved to equilibrium; friction acts over each solve's
-displacement from the committed state, :mod:`softsim.contact.friction`). The state (y1, y2, θ)
-is read as in :class:`~softsim.apps.inchworm.robot.Inchworm`.
+Both are quasi-static (each phase solved to equilibrium; friction acts over the phase's
+displacement, :mod:`softsim.contact.friction`, its slip measured from the phase's start in every
+solve of the phase). The pull is re-solved with the normal forces lagged at its solution
+(``lagged_iterations``): as the front foot pitches nose-down its load moves to its front edge,
+which carried almost nothing at the flat start, so with the start's λ that edge slid 0.44 mm;
+re-lagged, it stays within the friction's ε (0.3 µm measured). ``warm_start`` starts every phase
+from a library of solved steps (see :class:`FloorParams`). The state (y1, y2, θ) is read as in
+:class:`~softsim.apps.inchworm.robot.Inchworm`.
 """
 import time
 from dataclasses import dataclass
@@ -23,9 +28,13 @@ import numpy as np
 from ...contact import Contact, Friction, Plane
 from ...errors import InvertedElementError, SolverDivergedError
 from ...units import MM
+from . import warm_start
+from .pose import rigid_fit, yaw_of, yaw_rotation
 from .robot import Inchworm, InchwormParams
 
 CONTACT_MODES = ("fixed-box", "friction")
+#: The phases whose solutions the floor warm-start library holds.
+FLOOR_LIBRARY_PHASES = ("pull", "switch", "release")
 FRONT, GRID, REAR = 0, 1, 2        # region labels of the inchworm mesh
 
 
@@ -64,6 +73,25 @@ class FloorParams:
         Newton iterations a lagged iteration may take; one that does not converge in them is
         dropped (the phase keeps the previous lag's equilibrium, ``lag_failed`` in the step's
         phase record).
+    warm_start : bool
+        Start the pull, switch (fixed boxes only: with the friction legs only μ changes) and
+        release phases from the bilinear interpolation of a library
+        of those phases' solutions, from rest, on a ``warm_start_grid``² grid of (l1, l2) over
+        [0, max_shortening]² (placed at the step's start by the yaw and planar position of the
+        settled body). A step from rest on the floor is a function of (l1, l2) alone up to that
+        rigid motion, so the guess is close and Newton takes a few iterations; the friction is
+        lagged at the guess (near the phase's end: the gripping foot's normal forces are those of
+        the pitched foot) and its slip still measured from the phase's start. The library is
+        solved once (``warm_start_grid``² cold steps) and cached on disk
+        (:mod:`softsim.apps.inchworm.warm_start`); a guess the contact rejects is dropped (cold
+        start).
+    warm_start_grid : int
+    warm_start_hessian : str, optional
+        The Hessian regularisation of a phase started from its guess (see
+        :class:`softsim.solver.Newton`; its first iteration's Hessian is indefinite). Default:
+        ``"shift"`` with the fixed boxes (cheaper than projecting every element: 2.4 → 0.9 s a
+        step on the 2,076-tet robot), ``"auto"`` with the friction legs (the shift stalls their
+        pulls: 94 Newton iterations).
     """
 
     contact_mode: str = "friction"
@@ -77,10 +105,16 @@ class FloorParams:
     lag_tolerance: float = 0.05
     lagged_phases: tuple = ("pull",)
     lag_newton_iterations: int = 12
+    warm_start: bool = False
+    warm_start_grid: int = 5
+    warm_start_hessian: str = None
 
     def __post_init__(self):
         if self.contact_mode not in CONTACT_MODES:
             raise ValueError(f"contact_mode must be one of {CONTACT_MODES}, got {self.contact_mode!r}")
+        if self.warm_start_hessian not in (None, "auto", "exact", "projected", "shift"):
+            raise ValueError(f"warm_start_hessian must be None, 'auto', 'exact', 'projected' or 'shift', "
+                             f"got {self.warm_start_hessian!r}")
         for name in ("mu_down", "mu_up", "mu_grid"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -110,7 +144,10 @@ class FloorInchworm(Inchworm):
         self.friction = self.scene.add(Friction(self.contact, mu=f.mu_grid, slip_displacement=eps,
                                                 pairs={(FRONT, "floor"): f.mu_down, (REAR, "floor"): f.mu_up}))
         self._ready = True
+        self._floor_library = None
+        self._guesses = {}
         self.reset()
+        self._settled = self.body.positions   # the library's start (rest, settled at the origin)
 
     def _solve(self, phase, info):
         """A phase: the quasi-static solve, then up to ``lagged_iterations − 1`` more with the
@@ -123,7 +160,7 @@ class FloorInchworm(Inchworm):
         start = self.body.positions
         self.friction.hold_reference(start)
         try:
-            result = super()._solve(phase, info)
+            result = self._solve_from_guess(phase, info, start)
             record = info["phases"][phase]
             record["lagged_iterations"] = 1
             for _ in range(f.lagged_iterations - 1 if phase in f.lagged_phases else 0):
@@ -157,6 +194,92 @@ class FloorInchworm(Inchworm):
         if info["frames"] is not None:
             info["frames"][phase] = self.body.positions
         return result
+
+    def _solve_from_guess(self, phase, info, start):
+        """The phase's solve, from its library guess when there is one (a guess that a term
+        rejects, or that Newton cannot finish from, is dropped: the phase is solved from its
+        start)."""
+        guess = self._guesses.pop(phase, None)
+        if guess is None:
+            return super()._solve(phase, info)
+        saved = self.scene.snapshot()
+        self.body.positions = guess
+        try:
+            if not all(t.is_valid(guess) for t in self.scene.energy_terms()):
+                raise InvertedElementError("the warm-start guess is not a valid state")
+            regularization = self.scene.static_solver.newton.regularization
+            wanted = self.floor_params.warm_start_hessian or \
+                ("shift" if self.floor_params.contact_mode == "fixed-box" else self.params.hessian)
+            mode, regularization.mode = regularization.mode, wanted
+            try:       # the guess is off equilibrium: its Hessian is (almost always) indefinite
+                with regularization.using(regularize_first_iteration=True):
+                    result = super()._solve(phase, info)
+            finally:
+                regularization.mode = mode
+            info["phases"][phase]["warm_start"] = True
+            return result
+        except (SolverDivergedError, InvertedElementError):
+            self.scene.restore(saved)
+            self.body.positions = start
+            result = super()._solve(phase, info)
+            info["phases"][phase]["warm_start"] = "dropped"
+            return result
+
+    # ------------------------------------------------------------------ warm-start library
+    def _library_key(self) -> str:
+        import hashlib
+        f = self.floor_params
+        h = hashlib.sha256(warm_start.library_key(self.mesh, self.params).encode())
+        h.update(repr(("floor-library-1", f.contact_mode, f.mu_down, f.mu_up, f.mu_grid, f.activation_distance_mm,
+                       f.self_contact, self.friction.slip_displacement, f.lagged_iterations, f.lag_tolerance,
+                       tuple(f.lagged_phases), f.lag_newton_iterations, f.warm_start_grid)).encode())
+        return h.hexdigest()
+
+    def _floor_shapes(self):
+        """``(grid m, shapes (n, n, 3, vertices, 3) m)``: the pull, switch and release solutions of
+        a step from rest at the origin for every grid point, loaded or solved (and cached)."""
+        if self._floor_library is None:
+            shape = (len(FLOOR_LIBRARY_PHASES),) + self.mesh.vertices.shape
+            found = warm_start.load(self._library_key(), shape)
+            if found is not None:
+                self._floor_library = found[:2]
+                self.library_source = str(found[2])
+            else:
+                self._floor_library = self._build_floor_library()
+                self.library_source = "built"
+                warm_start.store(self._library_key(), *self._floor_library)
+        return self._floor_library
+
+    def _build_floor_library(self):
+        saved = self._save()
+        n = max(2, int(self.floor_params.warm_start_grid))
+        grid = np.linspace(0.0, self.params.max_shortening_mm * MM, n)
+        shapes = np.zeros((n, n, len(FLOOR_LIBRARY_PHASES)) + self.mesh.vertices.shape)
+        for i in range(n):
+            for j in range(n):
+                self.body.positions = self._settled
+                self.reset()
+                info = {"phases": {}, "frames": {}}
+                self._gait(float(grid[i]), float(grid[j]), info, guesses=False)
+                for k, phase in enumerate(FLOOR_LIBRARY_PHASES):
+                    shapes[i, j, k] = info["frames"][phase]
+        self._load(saved)
+        return grid, shapes
+
+    def _prepare_guesses(self, l1, l2):
+        """The library's phase solutions at (l1, l2), moved to the body's placement now."""
+        grid, shapes = self._floor_shapes()
+        rest = self._settled
+        x = self.body.positions
+        R, _ = rigid_fit(rest, x, self._weights)
+        Rz = yaw_rotation(yaw_of(R))
+        t = self._weights @ x - Rz @ (self._weights @ rest)
+        t[2] = 0.0
+        self._guesses = {}
+        for k, phase in enumerate(FLOOR_LIBRARY_PHASES):
+            if phase == "switch" and self.floor_params.contact_mode == "friction":
+                continue     # only μ changes: the pull's end is closer than any interpolation
+            self._guesses[phase] = warm_start.interpolate(grid, shapes[:, :, k], l1, l2) @ Rz.T + t
 
     def _slid_back(self, x, start):
         """The start of a lagged iteration: x slid rigidly along the floor so that the contact
@@ -198,8 +321,11 @@ class FloorInchworm(Inchworm):
             self.front.enable()       # held where it is now, clear of the floor
         self.scene.solve_static("settle on the floor: ")
 
-    def _gait(self, l1, l2, info):
+    def _gait(self, l1, l2, info, guesses=True):
         friction_mode = self.floor_params.contact_mode == "friction"
+        self._guesses = {}
+        if guesses and self.floor_params.warm_start and self.params.mode == "quasi-static":
+            self._prepare_guesses(l1, l2)
         # 1. front down: legs (friction) or the front box
         self._legs(front_down=True)
         self.rear.disable()
@@ -231,3 +357,4 @@ class FloorInchworm(Inchworm):
         info["rest_shape_error"] = self._rest_shape_error()
         info["newton_iterations"] = sum(ph.get("iterations", 0) for ph in info["phases"].values())
         info["contact"] = dict(self.contact.stats)
+        self._guesses = {}

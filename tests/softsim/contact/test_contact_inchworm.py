@@ -4,6 +4,7 @@ vertex above the floor in every phase; with the friction legs the gripping foot 
 import numpy as np
 import pytest
 
+from softsim.apps.inchworm import warm_start
 from softsim.apps.inchworm.floor import FloorInchworm, FloorParams
 from softsim.units import MM
 
@@ -74,6 +75,32 @@ def test_the_friction_legs_reach_the_largest_pull():
         assert x[:, 2].min() > 0, f"{phase}: a vertex below the floor"
     assert 25 * MM < d[0] < 45 * MM, f"stride {d[0] / MM:.2f} mm for a 30 mm pull"
     assert abs(d[1]) < 0.05 * MM and abs(np.degrees(d[2])) < 0.1
+
+
+def test_a_warm_started_floor_step_lands_where_the_cold_one_does(tmp_path, monkeypatch):
+    """Fixed boxes on the floor, (10, 20) mm: started from the floor library (a 2 × 2 grid here,
+    built into a temporary cache and loaded back by a second robot) every phase converges from
+    its guess, in fewer Newton iterations, to the state of the cold step within 0.1 mm and 0.5°
+    (measured: 0.02 mm, 0.06 mm, 0.17°). They differ by where friction is lagged, not by the
+    solver: a warm phase lags the dragging foot's normal forces at its guess, near the phase's
+    end, a cold one at its start."""
+    monkeypatch.setattr(warm_start, "cache_path", lambda key: tmp_path / f"{key}.npz")
+    floor = FloorParams(contact_mode="fixed-box", warm_start=True, warm_start_grid=2)
+    cold = FloorInchworm(floor=FloorParams(contact_mode="fixed-box"), target_tets=600)
+    before = cold.state()
+    reference = cold.step(10 * MM, 20 * MM)
+    built = FloorInchworm(floor=floor, target_tets=600)
+    built.step(5 * MM, 5 * MM)
+    assert built.library_source == "built" and len(list(tmp_path.iterdir())) == 1
+    warm = FloorInchworm(floor=floor, target_tets=600)
+    result = warm.step(10 * MM, 20 * MM)
+    assert warm.library_source == str(next(tmp_path.iterdir()))
+    for phase in ("pull", "switch", "release"):
+        assert result.info["phases"][phase]["warm_start"] is True, phase
+    assert result.info["newton_iterations"] < reference.info["newton_iterations"]
+    d_cold, d_warm = reference.state - before, result.state - before
+    scale = np.array([MM, MM, np.radians(1.0)])
+    assert np.all(np.abs(d_warm - d_cold) <= [0.1 * MM, 0.1 * MM, np.radians(0.5)]), (d_cold / scale, d_warm / scale)
 
 
 def test_bad_floor_settings_are_refused():
