@@ -175,7 +175,8 @@ def main():
                                                                 "quick 20, smoke 3)")
     parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
     parser.add_argument("--no-scaling", action="store_true", help="skip the mesh-size scaling table")
-    parser.add_argument("--default", default="exact1", help="the strategy whose scaling is reported next to exact1")
+    parser.add_argument("--default", default="warp", help="the strategy whose scaling is reported next to exact1 "
+                                                         "(default warp: the fastest that meets the 1 %% target)")
     parser.add_argument("--scaling-sizes", default=None, help=f"comma list of {', '.join(SIZES)} (default: full all, "
                                                               "quick 2k,10k)")
     add_thread_arguments(parser)
