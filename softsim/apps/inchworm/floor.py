@@ -16,7 +16,10 @@ displacement, :mod:`softsim.contact.friction`, its slip measured from the phase'
 solve of the phase). The pull is re-solved with the normal forces lagged at its solution
 (``lagged_iterations``): as the front foot pitches nose-down its load moves to its front edge,
 which carried almost nothing at the flat start, so with the start's λ that edge slid 0.44 mm;
-re-lagged, it stays within the friction's ε (0.3 µm measured). ``warm_start`` starts every phase
+re-lagged, it stays within the friction's ε (0.3 µm measured on the 2,076-tet robot; on the
+3,344-tet one the edge's middle vertex, half the foot's load, moves 8 µm while its two corners,
+pulled back by the cables, slip 1.1 mm: partial slip). A re-lagged solve that does not converge
+in ``lag_newton_iterations`` is dropped (``lag_failed``; measured at (18, 27) and (25, 5) mm). ``warm_start`` starts every phase
 from a library of solved steps (see :class:`FloorParams`). The state (y1, y2, θ) is read as in
 :class:`~softsim.apps.inchworm.robot.Inchworm`.
 """
