@@ -24,7 +24,18 @@ The issue's targets: every gait output within 2 % (Δy relative to the step leng
 script ends with the cheapest configuration that meets them.
 
     python benchmarks/bench_convergence.py [--smoke | --quick] [--json PATH] [--part cantilever|gait|all]
-                                           [--steps N] [--reference TARGET]
+                                           [--steps N] [--reference TARGET] [--configs 1:600,2:2000,...]
+                                           [--continuation N] [--reference-cache PATH]
+
+``--continuation 3`` reaches every accuracy pull from rest in three increments along the straight
+path (l1, l2) · t: at large asymmetric pulls the body has more than one equilibrium, and a single
+cold pull lands on another branch on some meshes (linear 4,000, (25, 5) mm: Δy2 −17.7 mm, against
+−8.8 mm along the path and with the robot's library). ``--steps 0`` takes the cost from those
+accuracy steps (not interleaved) instead of separate timed steps. The study of issue 11 (loaded
+2-core machine)::
+
+    python benchmarks/bench_convergence.py --quick --part gait --steps 0 --continuation 3 \
+        --configs 1:600,1:2000,1:3000,1:4000,1:6000,1:20000,2:2000,2:600 --reference-cache ref.json
 
 ``--smoke``: two coarse cantilever meshes per order; the gait on the coarsest linear mesh for a
 3 mm pull (the quadratic robot is tested in tests/softsim/robot/test_inchworm_quadratic.py), against the linear default, no warm start (seconds; the numbers mean
