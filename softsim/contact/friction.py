@@ -195,14 +195,22 @@ class Friction(PotentialForce):
         if c.ipc is not None:
             import ipctk
 
-            _, ipc = c._state(x)
-            V, collisions = ipc
-            tc = ipctk.TangentialCollisions()
-            if len(collisions):
-                tc.build(c.ipc, V, collisions, c._potential, 1.0)
-                self._set_collision_mu(tc)
-            tangential = (c._ipc_vertices(x0), tc, ipctk.FrictionPotential(self.slip_displacement))
+            tangential = (c._ipc_vertices(x0), self._tangential_collisions(x),
+                          ipctk.FrictionPotential(self.slip_displacement))
         self._lag = (x0, planes, tangential)
+
+    def _tangential_collisions(self, x):
+        """ipctk's tangential collisions (normal forces, tangent bases, per-pair μ) of the mesh and
+        self-contact pairs at x."""
+        import ipctk
+
+        c = self.contact
+        _, (V, collisions) = c._state(x)
+        tc = ipctk.TangentialCollisions()
+        if len(collisions):
+            tc.build(c.ipc, V, collisions, c._potential, 1.0)
+            self._set_collision_mu(tc)
+        return tc
 
     def _plane_weights(self, x):
         """μλ (N) of every contact-surface vertex against every plane at x, (planes, k)."""
@@ -228,14 +236,7 @@ class Friction(PotentialForce):
                 lagged[i, close] = weight
             change = float(np.abs(now - lagged).sum() / max(now.sum(), 1e-300))
         if self._lag[2] is not None:
-            import ipctk
-
-            _, ipc = c._state(x)
-            V, collisions = ipc
-            tc = ipctk.TangentialCollisions()
-            if len(collisions):
-                tc.build(c.ipc, V, collisions, c._potential, 1.0)
-                self._set_collision_mu(tc)
+            tc = self._tangential_collisions(x)
             total = lambda t: sum(col.mu_k * col.normal_force_magnitude for col in t)   # noqa: E731
             now, lagged = total(tc), total(self._lag[2][1])
             if now > 0 or lagged > 0:

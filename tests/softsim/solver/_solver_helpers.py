@@ -32,3 +32,24 @@ def timoshenko_tip_deflection(youngs_modulus=1e8, poisson_ratio=0.0, density=100
     kappa = 10 * (1 + poisson_ratio) / (12 + 11 * poisson_ratio)
     shear = w * L ** 2 / (2 * kappa * youngs_modulus / (2 * (1 + poisson_ratio)) * B * H)
     return bending + shear
+
+
+def driven_beam(linear_solver, steps, newton_iterations, tolerance, kick_at=None):
+    """A damped beam under gravity, tip pushed up by a load that switches at ``kick_at``.
+
+    Returns the tip path (m), the step results and the integrator."""
+    from softsim.forces import PointLoad
+    from softsim.solver import ImplicitEuler
+    scene = cantilever((10, 2, 2), youngs_modulus=1e6, poisson_ratio=0.3)
+    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
+                               newton_iterations=newton_iterations, tolerance=tolerance,
+                               linear_solver=linear_solver)
+    tip = np.flatnonzero(np.isclose(scene.body.rest_positions[:, 0], 0.1))
+    load = scene.add(PointLoad(tip, (0.0, 0.0, 0.0)))
+    path, results = [], []
+    for k in range(steps):
+        if k == kick_at:
+            load.force[:, 2] = 2.0 / len(tip)                 # N: a sudden large push
+        results.append(integrator.step())
+        path.append(tip_deflection(scene))
+    return np.array(path), results, integrator

@@ -9,7 +9,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial.transform import Rotation
 
-from _solver_helpers import cantilever, tip_deflection
+from _solver_helpers import cantilever, driven_beam
 from softsim.solver import ImplicitEuler
 from softsim.solver.linear import ScipySolver, WarpedStaleFactorSolver, make_linear_solver
 from softsim.solver.linear.reuse import WarpedFactorization
@@ -146,27 +146,9 @@ def test_node_rotations_of_a_general_deformation_are_the_polar_rotation_of_the_m
     assert np.abs(np.einsum("vji,vjk->vik", R, R) - np.eye(3)).max() <= 1e-12
 
 
-def _driven_beam(linear_solver, steps, newton_iterations, tolerance, kick_at=None):
-    """A damped beam under gravity, tip pushed up by a load that switches at ``kick_at``."""
-    from softsim.forces import PointLoad
-    scene = cantilever((10, 2, 2), youngs_modulus=1e6, poisson_ratio=0.3)
-    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
-                               newton_iterations=newton_iterations, tolerance=tolerance,
-                               linear_solver=linear_solver)
-    tip = np.flatnonzero(np.isclose(scene.body.rest_positions[:, 0], 0.1))
-    load = scene.add(PointLoad(tip, (0.0, 0.0, 0.0)))
-    path, results = [], []
-    for k in range(steps):
-        if k == kick_at:
-            load.force[:, 2] = 2.0 / len(tip)                 # N: a sudden large push
-        results.append(integrator.step())
-        path.append(tip_deflection(scene))
-    return np.array(path), results, integrator
-
-
 def test_the_warped_stale_newton_integrates_the_exact_trajectory_and_refactorises_when_convergence_slows():
-    exact, _, _ = _driven_beam("auto", 30, 20, 1e-9, kick_at=15)
-    warped, results, integrator = _driven_beam("stale_warp", 30, 20, 1e-9, kick_at=15)
+    exact, _, _ = driven_beam("auto", 30, 20, 1e-9, kick_at=15)
+    warped, results, integrator = driven_beam("stale_warp", 30, 20, 1e-9, kick_at=15)
     assert np.abs(warped - exact).max() <= 1e-6 * np.abs(exact).max()
     linear = integrator.newton.linear
     assert isinstance(linear, WarpedStaleFactorSolver)

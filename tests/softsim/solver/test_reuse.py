@@ -8,7 +8,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from _solver_helpers import cantilever, tip_deflection
+from _solver_helpers import cantilever, driven_beam, tip_deflection
 from softsim.errors import SolverDivergedError
 from softsim.solver import ImplicitEuler
 from softsim.solver.linear import (ReuseRule, ScipySolver, StaleFactorSolver, StalePreconditionedCG,
@@ -97,27 +97,9 @@ def test_the_refactorisation_rule_triggers_on_each_of_its_conditions():
         ReuseRule(max_age=0)
 
 
-def _driven_beam(linear_solver, steps, newton_iterations, tolerance, kick_at=None):
-    """A damped beam under gravity, tip pushed up by a load that switches at ``kick_at``."""
-    from softsim.forces import PointLoad
-    scene = cantilever((10, 2, 2), youngs_modulus=1e6, poisson_ratio=0.3)
-    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
-                               newton_iterations=newton_iterations, tolerance=tolerance,
-                               linear_solver=linear_solver)
-    tip = np.flatnonzero(np.isclose(scene.body.rest_positions[:, 0], 0.1))
-    load = scene.add(PointLoad(tip, (0.0, 0.0, 0.0)))
-    path, results = [], []
-    for k in range(steps):
-        if k == kick_at:
-            load.force[:, 2] = 2.0 / len(tip)                 # N: a sudden large push
-        results.append(integrator.step())
-        path.append(tip_deflection(scene))
-    return np.array(path), results, integrator
-
-
 def test_stale_newton_integrates_the_exact_newton_trajectory_and_refactorises_when_convergence_slows():
-    exact, _, _ = _driven_beam("auto", 30, 20, 1e-9, kick_at=15)
-    stale, results, integrator = _driven_beam("stale", 30, 20, 1e-9, kick_at=15)
+    exact, _, _ = driven_beam("auto", 30, 20, 1e-9, kick_at=15)
+    stale, results, integrator = driven_beam("stale", 30, 20, 1e-9, kick_at=15)
     assert np.abs(stale - exact).max() <= 1e-6 * np.abs(exact).max()
     rule = integrator.newton.linear.rule
     reused = sum(r.reused_factorizations for r in results)
