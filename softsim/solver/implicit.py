@@ -136,14 +136,14 @@ class ImplicitEuler:
         """Advance one time step; returns the step's :class:`SolveResult`."""
         # Prescribed (Dirichlet) positions take effect at the start of the step, so the
         # damping matrix is captured at the configuration Newton starts from.
-        # (set as displacements: the free vertices keep theirs bit for bit, so the step starts at
-        # exactly the state the last step ended in and its evaluation there is reused)
-        X = self.body.rest_positions
-        u_n = self.body.displacements
-        for part in self.scene.fixed_regions():
-            u_n[part.vertices] = part.targets - X[part.vertices]
-        self.body.displacements = u_n
+        # Set as positions, as a state restored from SimState (positions) is: a step then starts
+        # from the same bits whether the run went on or was restored, so a restored run repeats
+        # the original bit for bit (the last line search's evaluation is reused only where the
+        # displacements round-trip to the same bits).
         x_n = self.body.positions
+        for part in self.scene.fixed_regions():
+            x_n[part.vertices] = part.targets
+        self.body.positions = x_n
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
