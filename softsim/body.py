@@ -519,6 +519,15 @@ def _kernels_for(model_name: str) -> dict:
                 F[i, j] += ua[i] * Bm[a, j]
         return F
 
+    @ti.func
+    def scatter_gradient(P, Bm, factor, out: ti.template(), e):
+        # out_(e, a, i) = factor Σ_j P_ij B[a,j]  (∂E_e/∂x_(a,i) with factor = V)
+        for a, i in ti.static(ti.ndrange(4, 3)):
+            g = 0.0
+            for j in ti.static(range(3)):
+                g += P[i, j] * Bm[a, j]
+            out[e * 12 + 3 * a + i] = factor * g
+
     @ti.kernel
     def energy(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
         for e in range(tets.shape[0]):
@@ -535,13 +544,7 @@ def _kernels_for(model_name: str) -> dict:
         # ∂E_e/∂x_(a,i) = V Σ_j P_ij B[a,j]
         for e in range(tets.shape[0]):
             F = deformation_gradient(x, tets, B, e)
-            P = model.first_piola(F, mu[e], lam[e])
-            Bm = B[e]
-            for a, i in ti.static(ti.ndrange(4, 3)):
-                g = 0.0
-                for j in ti.static(range(3)):
-                    g += P[i, j] * Bm[a, j]
-                out[e * 12 + 3 * a + i] = vol[e] * g
+            scatter_gradient(model.first_piola(F, mu[e], lam[e]), B[e], vol[e], out, e)
 
     @ti.kernel
     def hessian(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
@@ -585,13 +588,7 @@ def _kernels_for(model_name: str) -> dict:
         for e in range(tets.shape[0]):
             F = deformation_gradient(x, tets, B, e)
             out_e[e] = vol[e] * model.energy_density(F, mu[e], lam[e])
-            P = model.first_piola(F, mu[e], lam[e])
-            Bm = B[e]
-            for a, i in ti.static(ti.ndrange(4, 3)):
-                g = 0.0
-                for j in ti.static(range(3)):
-                    g += P[i, j] * Bm[a, j]
-                out_g[e * 12 + 3 * a + i] = vol[e] * g
+            scatter_gradient(model.first_piola(F, mu[e], lam[e]), B[e], vol[e], out_g, e)
 
     @ti.kernel
     def rest_product(u: arr, u_ref: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, rot: arr, scale: ti.f64,
@@ -619,12 +616,7 @@ def _kernels_for(model_name: str) -> dict:
             energy = 0.0
             for i, j in ti.static(ti.ndrange(3, 3)):
                 energy += P[i, j] * G[i, j]
-            RP = R @ P
-            for a, i in ti.static(ti.ndrange(4, 3)):
-                g = 0.0
-                for j in ti.static(range(3)):
-                    g += RP[i, j] * Bm[a, j]
-                out_g[e * 12 + 3 * a + i] = scale * V * g
+            scatter_gradient(R @ P, Bm, scale * V, out_g, e)
             out_e[e] = 0.5 * scale * V * energy
 
     kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate,
