@@ -498,6 +498,40 @@ class SoftBody:
 _KERNEL_CACHE: dict = {}
 
 
+@ti.func
+def deformation_gradient(u: ti.template(), tets: ti.template(), B: ti.template(), e):
+    """F of linear tet e: F = Σ_a x_a ⊗ B_a = I + Σ_a u_a ⊗ B_a  (Σ_a X_a ⊗ B_a = I, Σ_a B_a = 0)."""
+    t = tets[e]
+    Bm = B[e]
+    F = ti.Matrix.identity(float, 3)
+    for a in ti.static(range(4)):
+        ua = u[t[a]]
+        for i, j in ti.static(ti.ndrange(3, 3)):
+            F[i, j] += ua[i] * Bm[a, j]
+    return F
+
+
+@ti.func
+def rotation_of(F):
+    """The polar rotation of F; the identity where F is near singular (|det F| <= 1e-8)."""
+    R = ti.Matrix.identity(float, 3)
+    if ti.abs(F.determinant()) > 1e-8:
+        R = polar_rotation(F)
+    return R
+
+
+@ti.func
+def turn_rest_block(R, rest: ti.template(), out: ti.template(), e):
+    """out_e = Q K⁰_e Qᵀ, Q = diag(R, R, R, R): (a i, b k) entry Σ_jl R_ij K⁰_(a j),(b l) R_kl."""
+    for a, b in ti.ndrange(4, 4):
+        base = e * 144 + 3 * a * 12 + 3 * b
+        for i, k in ti.static(ti.ndrange(3, 3)):
+            acc = 0.0
+            for j, l in ti.static(ti.ndrange(3, 3)):
+                acc += R[i, j] * rest[base + j * 12 + l] * R[k, l]
+            out[base + i * 12 + k] = acc
+
+
 def _kernels_for(model_name: str) -> dict:
     """Compile-once Taichi kernels for a material model."""
     model = get_model(model_name)
@@ -506,18 +540,6 @@ def _kernels_for(model_name: str) -> dict:
         return _KERNEL_CACHE[key]
 
     arr = ti.types.ndarray()
-
-    @ti.func
-    def deformation_gradient(u: ti.template(), tets: ti.template(), B: ti.template(), e):
-        # F = Σ_a x_a ⊗ B_a = I + Σ_a u_a ⊗ B_a  (Σ_a X_a ⊗ B_a = I, Σ_a B_a = 0)
-        t = tets[e]
-        Bm = B[e]
-        F = ti.Matrix.identity(float, 3)
-        for a in ti.static(range(4)):
-            ua = u[t[a]]
-            for i, j in ti.static(ti.ndrange(3, 3)):
-                F[i, j] += ua[i] * Bm[a, j]
-        return F
 
     @ti.func
     def scatter_gradient(P, Bm, factor, out: ti.template(), e):
@@ -570,17 +592,7 @@ def _kernels_for(model_name: str) -> dict:
         # out_e = Q K⁰_e Qᵀ, Q = diag(R, R, R, R), R the polar rotation of F (identity if F is
         # near singular): (a i, b k) entry Σ_jl R_ij K⁰_(a j),(b l) R_kl
         for e in range(tets.shape[0]):
-            F = deformation_gradient(x, tets, B, e)
-            R = ti.Matrix.identity(float, 3)
-            if ti.abs(F.determinant()) > 1e-8:
-                R = polar_rotation(F)
-            for a, b in ti.ndrange(4, 4):
-                base = e * 144 + 3 * a * 12 + 3 * b
-                for i, k in ti.static(ti.ndrange(3, 3)):
-                    acc = 0.0
-                    for j, l in ti.static(ti.ndrange(3, 3)):
-                        acc += R[i, j] * rest[base + j * 12 + l] * R[k, l]
-                    out[base + i * 12 + k] = acc
+            turn_rest_block(rotation_of(deformation_gradient(x, tets, B, e)), rest, out, e)
 
     @ti.kernel
     def energy_gradient(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out_e: arr, out_g: arr):
@@ -634,30 +646,13 @@ def _rotation_kernels() -> dict:
     @ti.kernel
     def rotations(x: arr, tets: arr, B: arr, out: arr):
         for e in range(tets.shape[0]):
-            t = tets[e]
-            Bm = B[e]
-            F = ti.Matrix.identity(float, 3)
-            for a in ti.static(range(4)):
-                ua = x[t[a]]
-                for i, j in ti.static(ti.ndrange(3, 3)):
-                    F[i, j] += ua[i] * Bm[a, j]
-            R = ti.Matrix.identity(float, 3)
-            if ti.abs(F.determinant()) > 1e-8:
-                R = polar_rotation(F)
-            out[e] = R
+            out[e] = rotation_of(deformation_gradient(x, tets, B, e))
 
     @ti.kernel
     def corotate_with(tets: arr, rot: arr, rest: arr, out: arr):
         # out_e = Q K⁰_e Qᵀ, Q = diag(R, R, R, R) with R = rot[e]
         for e in range(tets.shape[0]):
-            R = rot[e]
-            for a, b in ti.ndrange(4, 4):
-                base = e * 144 + 3 * a * 12 + 3 * b
-                for i, k in ti.static(ti.ndrange(3, 3)):
-                    acc = 0.0
-                    for j, l in ti.static(ti.ndrange(3, 3)):
-                        acc += R[i, j] * rest[base + j * 12 + l] * R[k, l]
-                    out[base + i * 12 + k] = acc
+            turn_rest_block(rot[e], rest, out, e)
 
     @ti.kernel
     def nodal(x: arr, tets: arr, B: arr, vol: arr, ptr: arr, elements: arr, out: arr):
@@ -667,14 +662,7 @@ def _rotation_kernels() -> dict:
             w = 0.0
             for p in range(ptr[v], ptr[v + 1]):
                 e = elements[p]
-                t = tets[e]
-                Bm = B[e]
-                Fe = ti.Matrix.identity(float, 3)
-                for a in ti.static(range(4)):
-                    ua = x[t[a]]
-                    for i, j in ti.static(ti.ndrange(3, 3)):
-                        Fe[i, j] += ua[i] * Bm[a, j]
-                F += vol[e] * Fe
+                F += vol[e] * deformation_gradient(x, tets, B, e)
                 w += vol[e]
             R = ti.Matrix.identity(float, 3)
             if w > 0.0:
