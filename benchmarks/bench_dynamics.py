@@ -23,7 +23,8 @@ Strategies (``--solvers``, names of :data:`STRATEGIES`):
 - ``pcg1``: one Newton iteration per step, the system solved by CG preconditioned with the
   PARDISO factorisation of an earlier step (``"pardiso_pcg"``, relative residual 1e-6,
   refactorised when CG needs more than 8 iterations); ``pcg1_1e3``: the same to 1e-3 (an
-  inexact linear solve);
+  inexact linear solve); ``wpcg1``, ``wpcg1_1e3``: the same with ``"warp_pcg"``, the stored
+  factorisation turned by the node rotations since it was made;
 - ``exact3``: exact Newton to a relative residual 1e-5 (≤ 3 iterations);
 - ``cg1``: one iteration, Taichi block-Jacobi CG to 1e-5 (the solver that also runs on a GPU);
 - ``amg1``: one iteration, CG preconditioned by pyamg smoothed aggregation to 1e-6 (hierarchy
@@ -68,6 +69,8 @@ STRATEGIES = {
     "warp": ("stale_warp", 6, 1e-3, {}),
     "pcg1": ("pardiso_pcg", 1, 0.0, {"tolerance": 1e-6, "max_cg_iterations": 8}),
     "pcg1_1e3": ("pardiso_pcg", 1, 0.0, {"tolerance": 1e-3, "max_cg_iterations": 8}),
+    "wpcg1": ("warp_pcg", 1, 0.0, {"tolerance": 1e-6, "max_cg_iterations": 8}),
+    "wpcg1_1e3": ("warp_pcg", 1, 0.0, {"tolerance": 1e-3, "max_cg_iterations": 8}),
     "exact3": ("pardiso", 3, 1e-5, {}),
     "cg1": ("cg", 1, 0.0, {"tolerance": 1e-5}),
     "amg1": ("amg", 1, 0.0, {"tolerance": 1e-6}),

@@ -147,6 +147,8 @@ class Newton:
     def _factorize(self, p, x, T, active, it, result, where):
         """Assemble K at x and factorise it (regularised as needed)."""
         result.factorizations += 1
+        if getattr(self.linear, "turns_preconditioner", False):   # a warped preconditioner: rotations at x
+            self.linear.turn_to(self.body.nodal_rotations(), p.pattern.free)
         fact = self.regularization.factorize(p, self.linear, x, T, active, it, result, where)
         if getattr(self.linear, "warps", False):   # this solve's later stale steps turn by nothing
             self._solve_rotations = self.body.nodal_rotations()

@@ -7,7 +7,8 @@
 - :mod:`.reuse` -- factorisations reused across Newton iterations and time steps:
   :class:`StaleFactorSolver` (a stale-Hessian Newton), :class:`WarpedStaleFactorSolver` (the
   same, its factorisation turned by the node rotations since) and :class:`StalePreconditionedCG`
-  (CG preconditioned by an earlier factorisation), with the refactorisation rule :class:`ReuseRule`;
+  (CG preconditioned by an earlier factorisation), :class:`WarpedPreconditionedCG` (the same,
+  that factorisation turned by the node rotations since), with the refactorisation rule :class:`ReuseRule`;
 - :mod:`.amg` -- :class:`AMGSolver`: CG preconditioned by algebraic multigrid (pyamg).
 
 :mod:`.base` defines the interface (:class:`Factorization`, :class:`LinearSolver`) and how a
@@ -19,9 +20,10 @@ from .base import Factorization, LinearSolver
 from .cg import CGFactorization, CGSolver
 from .pardiso import PardisoSolver
 from .registry import available, make_linear_solver, register_linear_solver, unregister_linear_solver
-from .reuse import ReuseRule, StaleFactorSolver, StalePreconditionedCG, WarpedStaleFactorSolver
+from .reuse import ReuseRule, StaleFactorSolver, StalePreconditionedCG, WarpedPreconditionedCG, WarpedStaleFactorSolver
 from .splu import ScipySolver
 
 __all__ = ["Factorization", "LinearSolver", "PardisoSolver", "ScipySolver", "CGSolver", "CGFactorization",
-           "StaleFactorSolver", "StalePreconditionedCG", "WarpedStaleFactorSolver", "ReuseRule", "AMGSolver", "make_linear_solver", "available",
+           "StaleFactorSolver", "StalePreconditionedCG", "WarpedStaleFactorSolver", "WarpedPreconditionedCG",
+           "ReuseRule", "AMGSolver", "make_linear_solver", "available",
            "register_linear_solver", "unregister_linear_solver"]

@@ -216,6 +216,36 @@ class _SymmetricOperator:
         return self.U @ x + self.Ut @ x - self.diag * x
 
 
+class _SymmetricPattern:
+    """The full symmetric CSR pattern of an upper-triangle pattern, built once per pattern: the
+    full matrix of new upper values is then one gather (``operator``), and y = K x one CSR
+    product instead of a transpose per call."""
+
+    def __init__(self, K_upper):
+        U = K_upper.tocsr()
+        n = U.shape[0]
+        rows = np.repeat(np.arange(n), np.diff(U.indptr))
+        cols = U.indices
+        off = rows != cols
+        slot = np.arange(U.nnz)
+        r = np.concatenate([rows, cols[off]])
+        c = np.concatenate([cols, rows[off]])
+        order = np.lexsort((c, r))
+        self.gather = np.concatenate([slot, slot[off]])[order]
+        self.indices = c[order].astype(U.indices.dtype)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))]).astype(U.indptr.dtype)
+        self.shape, self.nnz = U.shape, U.nnz
+        self._upper_indices = U.indices.copy()
+
+    def matches(self, K_upper) -> bool:
+        return K_upper.shape == self.shape and K_upper.nnz == self.nnz and \
+            np.array_equal(K_upper.indices, self._upper_indices)
+
+    def operator(self, K_upper) -> sp.csr_matrix:
+        """The full symmetric matrix whose upper triangle is ``K_upper`` (same pattern)."""
+        return sp.csr_matrix((K_upper.data[self.gather], self.indices, self.indptr), shape=self.shape)
+
+
 class _PCGFactorization(Factorization):
     """CG on K, preconditioned by a stored factorisation; an exact factorisation of K when CG
     does not converge within the solver's ``max_cg_iterations``."""
@@ -224,7 +254,7 @@ class _PCGFactorization(Factorization):
 
     def __init__(self, solver, K_upper, preconditioner, pattern_id):
         self._solver, self._K, self._M, self._pattern_id = solver, K_upper, preconditioner, pattern_id
-        self._A = _SymmetricOperator(K_upper)
+        self._A = solver._operator(K_upper, pattern_id)
         self.iterations = []
 
     def solve(self, b):
@@ -316,6 +346,18 @@ class StalePreconditionedCG:
         self.max_cg_iterations = int(max_cg_iterations)
         self.rule = ReuseRule(0.5, max_age)
         self.cg_iterations = 0
+        self._patterns = {}   # pattern id -> _SymmetricPattern (the full matrix's pattern)
+
+    def _operator(self, K_upper, pattern_id):
+        """K (full, symmetric) as an operator for CG, from its upper triangle."""
+        pattern = self._patterns.get(pattern_id)
+        if pattern is None or not pattern.matches(K_upper):
+            if pattern_id is None:
+                return _SymmetricOperator(K_upper)
+            pattern = self._patterns[pattern_id] = _SymmetricPattern(K_upper)
+            if len(self._patterns) > 4:   # bounded memory: the oldest pattern goes
+                self._patterns.pop(next(iter(self._patterns)))
+        return pattern.operator(K_upper)
 
     def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
         if indefinite:
@@ -401,3 +443,50 @@ class WarpedStaleFactorSolver(StaleFactorSolver):
             return fact
         turn = np.einsum("vij,vkj->vik", rotations, self._reference)
         return WarpedFactorization(fact, turn, free)
+
+
+class WarpedPreconditionedCG(StalePreconditionedCG):
+    """CG on the current matrix, preconditioned by an earlier factorisation turned by the node
+    rotations since it was made (registry name ``"warp_pcg"``).
+
+    :class:`StalePreconditionedCG` with the preconditioner W K⁰⁻¹ Wᵀ of :class:`WarpedFactorization`
+    instead of K⁰⁻¹: on a body in motion most of the change of K is rotation, which the turn
+    undoes, so CG needs fewer iterations and refactorises less often. Every solve is the exact
+    Newton step to the relative residual ``tolerance`` (so one iteration per time step is the
+    exact one-iteration step to that tolerance); the rule for a fresh factorisation is
+    :class:`StalePreconditionedCG`'s (CG needs more than ``max_cg_iterations``, a pattern
+    change, an indefinite matrix, ``max_age``).
+
+    Newton tells it the node rotations at the point of every factorisation request
+    (:meth:`turn_to`, before ``factorize``); where a fixed set leaves part of a node free the
+    stored factorisation is used unturned.
+
+    Parameters
+    ----------
+    base, tolerance, max_cg_iterations, max_age
+        See :class:`StalePreconditionedCG`.
+    """
+
+    name = "warp_pcg"
+    turns_preconditioner = True   #: Newton calls :meth:`turn_to` before every ``factorize``
+
+    def __init__(self, base=None, tolerance=1e-6, max_cg_iterations=8, max_age=None):
+        super().__init__(base, tolerance, max_cg_iterations, max_age)
+        self._now = self._free = self._reference = None
+
+    def turn_to(self, rotations, free):
+        """The node rotations (n, 3, 3) at the point of the next ``factorize`` and the free dofs
+        of its pattern."""
+        self._now = None if rotations is None else np.asarray(rotations, dtype=np.float64)
+        self._free = free
+
+    def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
+        fact = super().factorize(K_upper, pattern_id, indefinite)
+        if isinstance(fact, _PCGFactorization):
+            if self._now is not None and self._reference is not None and self._free is not None \
+                    and _whole_nodes(self._free):
+                turn = np.einsum("vij,vkj->vik", self._now, self._reference)
+                fact._M = WarpedFactorization(fact._M, turn, self._free)
+        else:   # a fresh factorisation (also the one a slow CG solve makes): turned from here on
+            self._reference = None if self._now is None else self._now.copy()
+        return fact

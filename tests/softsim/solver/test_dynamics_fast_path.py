@@ -11,8 +11,9 @@ from scipy.spatial.transform import Rotation
 
 from _solver_helpers import cantilever, driven_beam
 from softsim.solver import ImplicitEuler
-from softsim.solver.linear import ScipySolver, WarpedStaleFactorSolver, make_linear_solver
-from softsim.solver.linear.reuse import WarpedFactorization
+from softsim.solver.linear import (ScipySolver, StalePreconditionedCG, WarpedPreconditionedCG,
+                                   WarpedStaleFactorSolver, make_linear_solver)
+from softsim.solver.linear.reuse import WarpedFactorization, _SymmetricOperator, _SymmetricPattern
 
 
 def _deformed(cells=(6, 2, 2), seed=0, amplitude=2e-4):
@@ -179,3 +180,55 @@ def test_a_one_iteration_step_reports_the_incremental_potential_without_evaluati
     result = integrator.step()
     assert not result.converged and result.iterations == 1     # tolerance not met: accepted after 1
     assert result.energy == pytest.approx(integrator._incremental_potential(), rel=1e-12)
+
+
+def test_the_full_symmetric_pattern_gives_the_matrix_of_its_upper_triangle():
+    rng = np.random.default_rng(3)
+    A = sp.random(40, 40, density=0.15, random_state=rng)
+    K = (A + A.T + sp.eye(40) * 5).tocsr()
+    upper = sp.triu(K).tocsr()
+    pattern = _SymmetricPattern(upper)
+    x = rng.standard_normal(40)
+    assert np.abs(pattern.operator(upper) @ x - K @ x).max() <= 1e-12
+    assert np.abs(pattern.operator(upper) @ x - _SymmetricOperator(upper) @ x).max() <= 1e-12
+    upper2 = upper.copy()
+    upper2.data = rng.standard_normal(upper.nnz)             # new values, same pattern: one gather
+    K2 = (upper2 + sp.triu(upper2, 1).T).tocsr()
+    assert pattern.matches(upper2) and np.abs(pattern.operator(upper2) @ x - K2 @ x).max() <= 1e-12
+    assert not pattern.matches(sp.triu(sp.eye(40)).tocsr())
+
+
+def test_warp_pcg_takes_the_exact_one_iteration_step_with_fewer_cg_iterations_than_the_unturned_factor():
+    exact, _, _ = driven_beam("auto", 30, 1, 0.0, kick_at=15)
+    paths, solvers = {}, {}
+    for name in ("warp_pcg", "pardiso_pcg"):
+        path, results, integrator = driven_beam(name, 30, 1, 0.0, kick_at=15)
+        paths[name], solvers[name] = path, integrator.newton.linear
+        assert all(r.iterations == 1 for r in results)
+    warp, plain = solvers["warp_pcg"], solvers["pardiso_pcg"]
+    assert isinstance(warp, WarpedPreconditionedCG) and isinstance(plain, StalePreconditionedCG)
+    # every linear solve is the exact one to 1e-6: the one-iteration trajectory, not a cruder one
+    assert np.abs(paths["warp_pcg"] - exact).max() <= 1e-5 * np.abs(exact).max()
+    assert warp.rule.reuses >= 20                              # the turned factor served most steps
+    # the turn keeps the stored factor a good preconditioner: fewer refactorisations (6 vs 17 here)
+    assert 2 * warp.rule.factorizations < plain.rule.factorizations
+
+
+def test_warp_pcg_refactorises_when_cg_is_too_slow_and_turns_from_the_new_factor():
+    solver = WarpedPreconditionedCG(base=ScipySolver(), tolerance=1e-10, max_cg_iterations=2)
+    K = sp.triu(sp.diags([np.full(5, -1.0), np.full(6, 4.0), np.full(5, -1.0)], [-1, 0, 1])).tocsr()
+    eye = np.repeat(np.eye(3)[None], 2, axis=0)
+    solver.turn_to(eye, np.arange(6))
+    solver.factorize(K, pattern_id="p")                        # fresh: the reference rotations
+    turned = np.repeat(Rotation.from_euler("z", 0.4).as_matrix()[None], 2, axis=0)
+    solver.turn_to(turned, np.arange(6))
+    K2 = K.copy()
+    K2.data = K2.data * np.linspace(1.0, 3.0, K2.nnz)          # far from K: CG needs more than 2
+    fact = solver.factorize(K2, pattern_id="p")
+    assert isinstance(fact._M, WarpedFactorization)
+    b = np.arange(1.0, 7.0)
+    full = (K2 + sp.triu(K2, 1).T).toarray()
+    assert np.abs(fact.solve(b) - np.linalg.solve(full, b)).max() <= 1e-9
+    assert solver.rule.reasons["cg iterations"] == 1 and solver.rule.factorizations == 2
+    assert np.allclose(solver._reference, turned)              # turned from the new factor on
+    assert isinstance(make_linear_solver("warp_pcg"), WarpedPreconditionedCG)
