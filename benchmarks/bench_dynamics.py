@@ -39,8 +39,9 @@ step: corotation kernel and gather), ``assembly`` (Hessian kernels and gather in
 values), ``factor``, ``solve`` (incl. CG), ``eval`` (energies and gradients, incl. the line
 search). The first two steps (pattern build, symbolic analysis, kernel compilation) are not
 timed. Then the scaling of ms/step with the mesh size (2k to 100k tets; ``--quick`` stops at
-10k) for the exact step and ``--default``. ``--quick``: 20 steps of exact1, stale, warp, pcg1,
-exact3; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale and warp, no scaling (a few seconds).
+10k) for the exact step and ``--default`` (warp and wpcg1_1e3). ``--quick``: 20 steps of exact1,
+warp, pcg1, wpcg1_1e3; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale, warp and wpcg1_1e3,
+no scaling (a few seconds).
 
 GPU: ``--arch cuda`` runs the Taichi kernels on the device (PARDISO, SuperLU and pyamg stay on
 the host; ``cg1`` is the all-device solver); the run is skipped with a message, exit code 0, when
@@ -169,17 +170,19 @@ def scaling(names, sizes, steps):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    add_mode_arguments(parser, quick_help="20 steps of exact1, stale, warp, pcg1, exact3; scaling 2k-10k",
-                       smoke_help="288-tet beam, 3 steps, exact1, stale and warp, a few seconds")
+    add_mode_arguments(parser, quick_help="20 steps of exact1, warp, pcg1, wpcg1_1e3; scaling 2k-10k",
+                       smoke_help="288-tet beam, 3 steps, exact1, stale, warp, wpcg1_1e3, a few seconds")
     parser.add_argument("--solvers", default=None, help=f"comma list of {', '.join(STRATEGIES)} (default: full "
-                                                        "exact1,stale,warp,pcg1,pcg1_1e3,exact3,cg1; quick: "
-                                                        "exact1,stale,warp,pcg1,exact3; smoke: exact1,stale,warp)")
+                                                        "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_1e3,exact3,cg1; quick: "
+                                                        "exact1,warp,pcg1,wpcg1_1e3; smoke: exact1,stale,warp,wpcg1_1e3)")
     parser.add_argument("--steps", type=int, default=None, help="timed steps per strategy (default full 100 = 1 s, "
                                                                 "quick 20, smoke 3)")
     parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
     parser.add_argument("--no-scaling", action="store_true", help="skip the mesh-size scaling table")
-    parser.add_argument("--default", default="warp", help="the strategy whose scaling is reported next to exact1 "
-                                                         "(default warp: the fastest that meets the 1 %% target)")
+    parser.add_argument("--default", default="warp,wpcg1_1e3",
+                        help="comma list of the strategies whose scaling is reported next to exact1 (default "
+                             "warp, the fastest within the 1 %% target, and wpcg1_1e3, the fastest at exact1's "
+                             "accuracy)")
     parser.add_argument("--scaling-sizes", default=None, help=f"comma list of {', '.join(SIZES)} (default: full all, "
                                                               "quick 2k,10k)")
     add_thread_arguments(parser)
@@ -195,10 +198,11 @@ def main():
         return
     steps = args.steps or {"smoke": 3, "quick": 20, "full": 100}[mode]
     cells = (12, 2, 2) if mode == "smoke" else SIZES["19k"]
-    default = {"smoke": "exact1,stale,warp", "quick": "exact1,stale,warp,pcg1,exact3",
-               "full": "exact1,stale,warp,pcg1,pcg1_1e3,exact3,cg1"}
+    default = {"smoke": "exact1,stale,warp,wpcg1_1e3", "quick": "exact1,warp,pcg1,wpcg1_1e3",
+               "full": "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_1e3,exact3,cg1"}
     names = (args.solvers or default[mode]).split(",")
     unknown = [n for n in names if n not in STRATEGIES]
+    unknown += [n for n in args.default.split(",") if n not in STRATEGIES]
     if unknown:
         parser.error(f"unknown strategy {unknown[0]!r}; expected one of {', '.join(STRATEGIES)}")
     print(f"threads: {THREADS}, arch {softsim.backend.settings()['arch']}, load average at start {load_average():.2f}")
@@ -226,7 +230,7 @@ def main():
                  tuple(SIZES))
         if any(size not in SIZES for size in sizes):
             parser.error(f"--scaling-sizes: expected names among {', '.join(SIZES)}, got {args.scaling_sizes!r}")
-        scale = scaling(sorted({"exact1", args.default}), sizes, 5 if mode == "quick" else 10)
+        scale = scaling(sorted({"exact1", *args.default.split(",")}), sizes, 5 if mode == "quick" else 10)
     print(f"load average at end {load_average():.2f}")
     write_json(args.json, "bench_dynamics", mode, rows, threads=THREADS, reference_ms_per_step=ref_ms,
                scaling=scale, arch=softsim.backend.settings()["arch"], dt_s=DT)

@@ -393,11 +393,12 @@ class WarpedFactorization(Factorization):
 
 def _turn(R, v, transpose=False):
     """R_v v_v (or R_vᵀ v_v) for every node: R (nodes, 3, 3), v (nodes, 3, k) -> (nodes, 3, k)."""
-    if transpose:   # (Rᵀ v)_i = Σ_j R_ji v_j
-        return R[:, 0, :, None] * v[:, 0, None, :] + R[:, 1, :, None] * v[:, 1, None, :] + \
-            R[:, 2, :, None] * v[:, 2, None, :]
-    return R[:, :, 0, None] * v[:, 0, None, :] + R[:, :, 1, None] * v[:, 1, None, :] + \
-        R[:, :, 2, None] * v[:, 2, None, :]
+    return np.matmul(R.transpose(0, 2, 1) if transpose else R, v)
+
+
+def _relative_turn(rotations, reference):
+    """ΔR_v = R_v R⁰_vᵀ for every node, (n, 3, 3)."""
+    return np.matmul(rotations, reference.transpose(0, 2, 1))
 
 
 def _whole_nodes(free) -> bool:
@@ -441,7 +442,7 @@ class WarpedStaleFactorSolver(StaleFactorSolver):
         fact = super().stale(pattern_id)
         if fact is None or rotations is None or self._reference is None or free is None or not _whole_nodes(free):
             return fact
-        turn = np.einsum("vij,vkj->vik", rotations, self._reference)
+        turn = _relative_turn(rotations, self._reference)
         return WarpedFactorization(fact, turn, free)
 
 
@@ -485,7 +486,7 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
         if isinstance(fact, _PCGFactorization):
             if self._now is not None and self._reference is not None and self._free is not None \
                     and _whole_nodes(self._free):
-                turn = np.einsum("vij,vkj->vik", self._now, self._reference)
+                turn = _relative_turn(self._now, self._reference)
                 fact._M = WarpedFactorization(fact._M, turn, self._free)
         else:   # a fresh factorisation (also the one a slow CG solve makes): turned from here on
             self._reference = None if self._now is None else self._now.copy()
