@@ -63,7 +63,8 @@ def make_linear_solver(name: str = "auto"):
     preconditioned by the factorisation of an earlier one), ``"warp_pcg"`` (the same, that
     factorisation turned by the node rotations since it was made), ``"amg"`` (CG preconditioned by
     pyamg's smoothed-aggregation multigrid, :mod:`softsim.solver.linear.amg`), or any name added
-    with :func:`register_linear_solver`.
+    with :func:`register_linear_solver`. A solver object (anything with ``factorize``) is returned
+    as it is, so ``linear_solver=`` of the solvers also takes a configured instance.
 
     Raises
     ------
@@ -72,6 +73,8 @@ def make_linear_solver(name: str = "auto"):
     ImportError, OSError
         For ``"pardiso"`` where MKL cannot be loaded.
     """
+    if not isinstance(name, str) and callable(getattr(name, "factorize", None)):
+        return name   # a solver object, configured by the caller (e.g. WarpedPreconditionedCG(tolerance=1e-3))
     if name == "auto":
         for candidate in _AUTO:
             try:

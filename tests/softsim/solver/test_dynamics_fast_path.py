@@ -232,3 +232,16 @@ def test_warp_pcg_refactorises_when_cg_is_too_slow_and_turns_from_the_new_factor
     assert solver.rule.reasons["cg iterations"] == 1 and solver.rule.factorizations == 2
     assert np.allclose(solver._reference, turned)              # turned from the new factor on
     assert isinstance(make_linear_solver("warp_pcg"), WarpedPreconditionedCG)
+
+
+def test_a_configured_solver_object_is_accepted_as_the_linear_solver():
+    solver = WarpedPreconditionedCG(tolerance=1e-3)
+    assert make_linear_solver(solver) is solver
+    scene = cantilever((4, 1, 1), youngs_modulus=1e6, poisson_ratio=0.3)
+    integrator = ImplicitEuler(scene, 0.01, linear_solver=solver)
+    assert integrator.newton.linear is solver
+    integrator.step()
+    integrator.step()
+    assert solver.rule.factorizations >= 1
+    with pytest.raises(ValueError, match="unknown linear solver"):
+        make_linear_solver("no-such-solver")
