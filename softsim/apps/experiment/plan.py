@@ -67,7 +67,7 @@ def trajectory_plan(config: ExperimentConfig) -> dict:
 # ----------------------------------------------------------------------------------------------
 #: Wall time of one gait step of one worker (s): the FEM inchworm at 3,000 target tets (measured
 #: 145 ms: the paper preset's 40,489 steps took 2,935 s on 2 workers of a 2-core machine; the
-#: quick preset's median step is 153 ms), scaled linearly with ``target_tets``; the analytic fake
+#: quick preset's median step is 138-153 ms), scaled linearly with ``target_tets``; the analytic fake
 #: robot costs its ``step_delay_s`` plus the collector's bookkeeping.
 INCHWORM_STEP_S_PER_3000_TETS = 0.145
 FAKE_STEP_OVERHEAD_S = 5e-5
