@@ -129,7 +129,8 @@ class SoftBody:
         self.lam.from_numpy(lam.astype(self.dtype))
         self._positions = mesh.vertices.copy()
         self._displacements = np.zeros((n, 3))
-        self.u.from_numpy(np.zeros((n, 3), dtype=self.dtype))
+        self._uploaded = np.zeros((n, 3), dtype=self.dtype)   # what the kernels' u holds
+        self.u.from_numpy(self._uploaded)
 
         # Fixed-order gather of element gradients into vertex dofs.
         local = np.arange(m * self._block)
@@ -229,7 +230,7 @@ class SoftBody:
             raise InvertedElementError("refusing to set non-finite vertex positions")
         self._positions = value.copy()
         self._displacements = self._positions - self.mesh.vertices
-        self.u.from_numpy(self._displacements.astype(self.dtype))
+        self._upload_displacements()
 
     @property
     def displacements(self) -> np.ndarray:
@@ -248,7 +249,16 @@ class SoftBody:
             raise InvertedElementError("refusing to set non-finite vertex displacements")
         self._displacements = value.copy()
         self._positions = self.mesh.vertices + self._displacements
-        self.u.from_numpy(self._displacements.astype(self.dtype))
+        self._upload_displacements()
+
+    def _upload_displacements(self):
+        """Copy the displacements into the kernels' ``u`` unless it holds these bits already (a
+        solver sets the same state several times per step; the copy is the costly part)."""
+        device = np.ascontiguousarray(self._displacements, dtype=self.dtype)
+        last = getattr(self, "_uploaded", None)
+        if last is None or not np.array_equal(device.view(np.uint8), last.view(np.uint8)):   # bits, not values
+            self.u.from_numpy(device)
+            self._uploaded = device.copy()
 
     @property
     def rest_positions(self) -> np.ndarray:
@@ -330,6 +340,79 @@ class SoftBody:
         self._kernels["rest_product"](self.u, reference, self.tets, self.B, self.vol, self.mu, self.lam, rotations,
                                       float(scale), out_e, out_g)
         return float(np.sum(out_e.astype(np.float64, copy=False))), self._gather_gradient(out_g).ravel()
+
+    # ------------------------------------------------------------------ matrix-free products
+    @property
+    def has_hessian_products(self) -> bool:
+        """Whether :meth:`hessian_product` and :meth:`corotated_rest_matvec` exist for this element
+        (linear tets; quadratic elements are assembled)."""
+        return self.order == 1
+
+    def _products(self):
+        """Kernels and buffers of the matrix-free products, made on first use."""
+        if getattr(self, "_product_state", None) is None:
+            from .elements import products
+            self._product_state = dict(
+                module=products, kernels=products.kernels_for(self.model_name),
+                C=ti.ndarray(self.u.dtype, shape=self.n_tets * products.PACKED), held=None,
+                elem=np.zeros(self.n_tets * 12, dtype=self.dtype),
+                src=np.ascontiguousarray(self._grad_src, dtype=np.int32),
+                ptr=np.ascontiguousarray(self._grad_ptr, dtype=np.int32))
+        return self._product_state
+
+    def stiffness_buffer(self):
+        """A new Taichi ndarray for per-element stiffnesses C of :mod:`softsim.elements.products`."""
+        from .elements.products import PACKED
+        return ti.ndarray(self.u.dtype, shape=self.n_tets * PACKED)
+
+    def element_stiffness(self):
+        """C_e = V_e ∂P/∂F(F_e) of every element at the current positions (the packed symmetric
+        9×9 of :mod:`softsim.elements.products`: K_e = Bᵀ C_e B is the element Hessian), in a
+        Taichi ndarray of the body, computed once per state. Linear tets only."""
+        if not self.has_hessian_products:
+            raise NotImplementedError("matrix-free Hessian products are computed for linear tets")
+        state = self._products()
+        if state["held"] is not self._uploaded:
+            state["kernels"]["stress_derivatives"](self.u, self.tets, self.B, self.vol, self.mu, self.lam, state["C"])
+            state["held"] = self._uploaded
+        return state["C"]
+
+    def rotated_rest_stiffness(self, rotations, out=None):
+        """C_e of the corotated rest stiffness Q_e K⁰_e Q_eᵀ (``rotations`` from
+        :meth:`compute_element_rotations`), packed as :meth:`element_stiffness`, in ``out`` (a
+        :meth:`stiffness_buffer`; default a new one). Linear tets only."""
+        if not self.has_hessian_products:
+            raise NotImplementedError("matrix-free rest-stiffness products are computed for linear tets")
+        out = self.stiffness_buffer() if out is None else out
+        self._products()["kernels"]["rotated_rest"](self.tets, self.vol, self.mu, self.lam, rotations, out)
+        return out
+
+    def combine_stiffness(self, a, first, b, second, out):
+        """out = a · first + b · second of per-element stiffnesses C (Taichi ndarrays; ``out`` may
+        be ``first``); returns out."""
+        self._products()["module"].combine(float(a), first, float(b), second, out)
+        return out
+
+    def stress_product(self, v, stiffness) -> np.ndarray:
+        """K v, (n_dofs,) N for v (n_dofs,) m, with K = Σ_e B_eᵀ C_e B_e of per-element
+        stiffnesses ``stiffness`` (:meth:`element_stiffness`, :meth:`rotated_rest_stiffness` or a
+        combination): one kernel and a fixed-order gather, no matrix formed."""
+        state = self._products()
+        state["module"].stress_product(np.ascontiguousarray(v, dtype=self.dtype), self.tets, self.B, stiffness,
+                                       state["elem"])
+        out = np.empty(self.n_dofs)
+        state["module"].gather(state["elem"], state["src"], state["ptr"], out)
+        return out
+
+    def hessian_product(self, v) -> np.ndarray:
+        """(∂²E/∂x²) v at the current positions, (n_dofs,) N for v (n_dofs,) m, matrix-free: the
+        matrix :meth:`compute_element_hessians` assembles (unprojected). Linear tets only."""
+        return self.stress_product(v, self.element_stiffness())
+
+    def corotated_rest_matvec(self, v, rotations, scale=1.0) -> np.ndarray:
+        """s K v, (n_dofs,) N for v (n_dofs,) m, K = Σ_e Q_e K⁰_e Q_eᵀ the corotated rest stiffness
+        of :meth:`corotated_rest_product`, matrix-free. Linear tets only."""
+        return float(scale) * self.stress_product(v, self.rotated_rest_stiffness(rotations))
 
     def device_displacements(self, displacements, out=None):
         """Displacements (n, 3) m in a Taichi vector ndarray (``out`` if given, overwritten), e.g.
@@ -435,8 +518,10 @@ class SoftBody:
                 ptr = np.searchsorted(nodes[order], np.arange(self.n_vertices + 1)).astype(np.int32)
                 self._node_elements = (ptr, (order // k).astype(np.int32))
                 self._node_rotations = np.zeros((self.n_vertices, 3, 3), dtype=self.dtype)
+                self._weighted_gradients = ti.Matrix.ndarray(3, 3, self.u.dtype, shape=self.n_tets)
             ptr, elements = self._node_elements
-            _ROTATION_KERNELS["nodal"](self.u, self.tets, self.B, self.vol, ptr, elements, self._node_rotations)
+            _ROTATION_KERNELS["nodal"](self.u, self.tets, self.B, self.vol, ptr, elements, self._weighted_gradients,
+                                       self._node_rotations)
             return self._node_rotations.astype(np.float64)
         if getattr(self, "_node_average", None) is None:
             import scipy.sparse as sp
@@ -655,14 +740,17 @@ def _rotation_kernels() -> dict:
             turn_rest_block(rot[e], rest, out, e)
 
     @ti.kernel
-    def nodal(x: arr, tets: arr, B: arr, vol: arr, ptr: arr, elements: arr, out: arr):
-        # R_v = polar(Σ_e∋v V_e F_e), the node's elements in a fixed order; identity if near singular
+    def nodal(x: arr, tets: arr, B: arr, vol: arr, ptr: arr, elements: arr, weighted: arr, out: arr):
+        # R_v = polar(Σ_e∋v V_e F_e), the node's elements in a fixed order; identity if near singular.
+        # V_e F_e once per element first (the second loop starts when the first has finished)
+        for e in range(tets.shape[0]):
+            weighted[e] = vol[e] * deformation_gradient(x, tets, B, e)
         for v in range(ptr.shape[0] - 1):
             F = ti.Matrix.zero(float, 3, 3)
             w = 0.0
             for p in range(ptr[v], ptr[v + 1]):
                 e = elements[p]
-                F += vol[e] * deformation_gradient(x, tets, B, e)
+                F += weighted[e]
                 w += vol[e]
             R = ti.Matrix.identity(float, 3)
             if w > 0.0:

@@ -289,6 +289,42 @@ class Problem:
             data = vals if data is None else data + vals
         return data
 
+    def hessian_operator(self, x, T, active):
+        """K at x as a matrix-free operator on the free dofs (``K @ v``, v over ``pattern.free``),
+        the terms' :meth:`~softsim.terms.Term.hessian_product` summed; None where a term can only
+        be assembled or an active constraint has a Hessian (cables: the caller assembles)."""
+        for i, entry in enumerate(self._constraint_slots):
+            if active[i] and entry is not None and T[i] != 0.0:
+                return None
+        if not all(t.supports_hessian_product() for t in self._hessian_terms):
+            return None
+        stiffnesses, others = [], []
+        for t in self._hessian_terms:
+            s = t.element_stiffness(x)
+            if s is None:
+                others.append(t)
+            else:
+                stiffnesses.append(s)
+        return HessianOperator(others, x, self.pattern.free, self.body.n_dofs, self.body,
+                               self._combined(stiffnesses))
+
+    def _combined(self, stiffnesses):
+        """(per-element stiffness C, factor) summing the terms' ElementStiffness in term order, or
+        None when there are none: one source is used as it is, several are combined into a
+        buffer of the problem."""
+        if not stiffnesses:
+            return None
+        if len(stiffnesses) == 1:
+            return stiffnesses[0].source, stiffnesses[0].scale
+        buffer = getattr(self, "_stiffness_sum", None)
+        if buffer is None:
+            buffer = self._stiffness_sum = self.body.stiffness_buffer()
+        first, second = stiffnesses[0], stiffnesses[1]
+        self.body.combine_stiffness(first.scale, first.source, second.scale, second.source, buffer)
+        for s in stiffnesses[2:]:
+            self.body.combine_stiffness(1.0, buffer, s.scale, s.source, buffer)
+        return buffer, 1.0
+
     def full_matrix(self, data):
         """The symmetric sparse matrix over all dofs of assembled values (diagnostics, tests)."""
         return self.assembler.full_matrix(data)
@@ -325,6 +361,47 @@ class Problem:
         dx = np.zeros(len(g))
         dx[free] = u - Y @ T
         return dx, T, active
+
+
+class HessianOperator:
+    """y = K v on the free dofs from the terms' Hessian-vector products (no matrix formed).
+
+    Parameters
+    ----------
+    terms : list of Term
+        Terms whose Hessian products are added (each ``supports_hessian_product()``).
+    x : (n, 3) ndarray
+        Positions, m.
+    free : int array
+        Free dofs (the operator's rows and columns, in order).
+    n_dofs : int
+    body : SoftBody, optional
+    stiffness : (Taichi ndarray, float), optional
+        Per-element stiffnesses C of the body and their factor (the terms'
+        :class:`~softsim.terms.pattern.ElementStiffness` summed): applied in one kernel.
+    """
+
+    def __init__(self, terms, x, free, n_dofs, body=None, stiffness=None):
+        self.terms, self.x, self.free = terms, x, np.asarray(free)
+        self.n_dofs = int(n_dofs)
+        self.shape = (len(self.free), len(self.free))
+        self.body, self.stiffness = body, stiffness
+        self.products = 0
+
+    def __matmul__(self, v):
+        full = np.zeros(self.n_dofs)
+        full[self.free] = v
+        if self.stiffness is None:
+            y = np.zeros(self.n_dofs)
+        else:
+            source, scale = self.stiffness
+            y = self.body.stress_product(full, source)
+            if scale != 1.0:
+                y *= scale
+        for t in self.terms:
+            y += t.hessian_product(self.x, full)
+        self.products += 1
+        return y[self.free]
 
 
 def roundoff_force(body) -> float:

@@ -53,6 +53,16 @@ class Regularization:
         mode = self.mode
         exact_ok = mode != "projected" and not (iteration == 0 and self.regularize_first_iteration)
         fact = data = K = None
+        if exact_ok and mode == "auto" and getattr(linear, "solves_operators", False):
+            # a Krylov solver with a stored preconditioner: K as products, assembled only where the
+            # solver refactorises; an indefinite fresh factorisation goes on to the projection below
+            operator = problem.hessian_operator(x, T, active)
+            if operator is not None:
+                fact = linear.factorize_operator(operator, lambda: problem.matrix(problem.assemble(x, T, active)),
+                                                 problem.pattern.id)
+                if _usable(fact):
+                    return fact
+                exact_ok = False   # that was the exact attempt
         if exact_ok or mode in ("exact", "shift"):
             data = problem.assemble(x, T, active)
             K = problem.matrix(data)

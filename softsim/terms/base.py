@@ -30,7 +30,8 @@ freedom are ``dof = 3 * vertex + axis``.
 Hooks of one solve, in order: :meth:`Term.begin_solve` once (lagged quantities: friction, the
 damping matrix at the start of a time step), then for every trial point
 :meth:`Term.solution_changed`, :meth:`Term.energy`, :meth:`Term.gradient` (and :meth:`Term.hessian`
-at accepted points), :meth:`Term.max_step` bounds each line search and :meth:`Term.is_valid`
+at accepted points, or :meth:`Term.hessian_product` where a matrix-free solve asks for products
+instead), :meth:`Term.max_step` bounds each line search and :meth:`Term.is_valid`
 rejects trial points; :meth:`Term.end_solve` once at the end (also when the solve fails).
 Load stepping calls :meth:`Term.set_load_fraction`; a converged solve :meth:`Term.commit`.
 """
@@ -79,6 +80,23 @@ class Term:
         """Hessian values in the form of :meth:`pattern` (N/m), or None (zero at this x).
         ``project=True`` (only asked of terms with ``needs_projection``): the nearest SPD
         Hessian (per element / block)."""
+        return None
+
+    def supports_hessian_product(self) -> bool:
+        """Whether :meth:`hessian_product` is available (default False: the solver assembles)."""
+        return False
+
+    def hessian_product(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(∂²E/∂x²) v at ``x``, (3 n,) N for v (3 n,) m over every dof, without forming the
+        Hessian (the unprojected one of :meth:`hessian`): what a matrix-free Krylov solve of the
+        Newton system asks for. Only called where :meth:`supports_hessian_product`."""
+        raise NotImplementedError(f"{type(self).__name__}.hessian_product")
+
+    def element_stiffness(self, x: np.ndarray):
+        """The Hessian at ``x`` as an :class:`~softsim.terms.pattern.ElementStiffness` (linear tets:
+        per-element C_e, K_e = B_eᵀ C_e B_e), which a matrix-free solve combines with those of
+        other terms into one product kernel; None (default): the solver calls
+        :meth:`hessian_product` instead."""
         return None
 
     # ------------------------------------------------------------------ line search

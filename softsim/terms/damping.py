@@ -3,7 +3,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .base import ALL_DOFS, Term
-from .pattern import Assembled, ElementBlocks, ElementPattern
+from .pattern import Assembled, ElementBlocks, ElementPattern, ElementStiffness
 
 
 class RayleighDampingTerm(Term):
@@ -40,6 +40,7 @@ class RayleighDampingTerm(Term):
         self._pattern = None
         self._rotations = None          # element rotations at x_n (linear tets), Taichi (m, 3, 3)
         self._blocks = None             # Qₑ K⁰ₑ Qₑᵀ at x_n in the term's own buffer, once asked for
+        self._stiffness = None          # the same as per-element stiffnesses C (matrix-free products)
         self._matrix_free = bool(getattr(body, "has_rotation_kernels", False))
         self._cache = None              # (x, energy, gradient) of the last evaluation
         self._by_matrix = False         # set_matrix gave Kₙ: energy and gradient use that matrix
@@ -51,6 +52,7 @@ class RayleighDampingTerm(Term):
         self.K_data = None
         self._rotations = None
         self._blocks = None
+        self._stiffness = None
         self._cache = None
 
     def corotated_stiffness(self):
@@ -71,7 +73,7 @@ class RayleighDampingTerm(Term):
             return
         if self._matrix_free:
             if self._rotations is None:
-                self._blocks = None
+                self._blocks = self._stiffness = None
                 self._rotations = self._rotation_buffer = self.body.compute_element_rotations(
                     getattr(self, "_rotation_buffer", None))
                 self._reference = self.body.device_displacements(
@@ -115,7 +117,9 @@ class RayleighDampingTerm(Term):
         c = self._cache
         if c is not None and np.array_equal(c[0], x):
             return c[1], c[2]
-        if self._by_matrix or not self._matrix_free:
+        if np.array_equal(x.ravel(), self.x_n):   # at x_n (every step's start): zero, no kernel
+            energy, g = 0.0, np.zeros(len(self.x_n))
+        elif self._by_matrix or not self._matrix_free:
             u = x.ravel() - self.x_n
             g = self.scale * self._matvec(u)
             energy = 0.5 * float(np.dot(u, g))
@@ -143,6 +147,34 @@ class RayleighDampingTerm(Term):
                 raise RuntimeError("stiffness damping evaluated away from x_n before its matrix was assembled")
             return ALL_DOFS, np.zeros_like(u)
         return ALL_DOFS, self._evaluate(x)[1]
+
+    def supports_hessian_product(self):
+        return True
+
+    def hessian_product(self, x, v):
+        """β/h Kₙ v: matrix-free from the stored rotations (linear tets), else with the gathered Kₙ."""
+        v = np.asarray(v, float)
+        if not self.scale or not self._ready():
+            return np.zeros_like(v)
+        if self._matrix_free and not self._by_matrix:
+            return self.scale * self.body.stress_product(v, self._rest_stiffness())
+        if not self._by_matrix:
+            self.set_matrix(self._assembly, self._assembled_data())
+        return self.scale * self._matvec(v)
+
+    def element_stiffness(self, x):
+        if not (self.scale and self._ready() and self._matrix_free and not self._by_matrix):
+            return None
+        return ElementStiffness(self._rest_stiffness(), self.scale)
+
+    def _rest_stiffness(self):
+        """Kₙ as per-element stiffnesses C (linear tets), from the stored rotations, once per step."""
+        if self._stiffness is None:
+            buffer = getattr(self, "_stiffness_buffer", None)
+            if buffer is None:
+                buffer = self._stiffness_buffer = self.body.stiffness_buffer()
+            self._stiffness = self.body.rotated_rest_stiffness(self._rotations, out=buffer)
+        return self._stiffness
 
     def pattern(self):
         if self._pattern is None:

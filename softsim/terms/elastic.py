@@ -2,7 +2,7 @@
 import numpy as np
 
 from .base import ALL_DOFS, Term
-from .pattern import ElementBlocks, ElementPattern
+from .pattern import ElementBlocks, ElementPattern, ElementStiffness
 
 
 class ElasticTerm(Term):
@@ -66,6 +66,19 @@ class ElasticTerm(Term):
             return ElementBlocks(None)
         self._hessian_held = None   # the assembler writes the projected blocks into elem_hess
         return ElementBlocks(self.body.projected_element_hessians())
+
+    def supports_hessian_product(self):
+        return self.body.has_hessian_products
+
+    def hessian_product(self, x, v):
+        self._at(x)
+        return self.body.hessian_product(v)
+
+    def element_stiffness(self, x):
+        if not self.body.has_hessian_products:
+            return None
+        self._at(x)
+        return ElementStiffness(self.body.element_stiffness())
 
     def is_valid(self, x):
         if self.body.allows_inversion:

@@ -70,3 +70,9 @@ class InertiaTerm(Term):
         if self.M is None:
             return self.m * (self.c_inertia + self.c_damping)
         return self._upper[2] * (self.c_inertia + self.c_damping)
+
+    def supports_hessian_product(self):
+        return True
+
+    def hessian_product(self, x, v):
+        return (self.c_inertia + self.c_damping) * self._mass_times(np.asarray(v, float))

@@ -113,6 +113,27 @@ class ElementBlocks:
         self.scale = float(scale)
 
 
+class ElementStiffness:
+    """A term's Hessian on linear tets as per-element stiffnesses C_e (the packed symmetric 9×9
+    of :mod:`softsim.elements.products`, acting on the element's displacement gradient:
+    K_e = B_eᵀ C_e B_e), for matrix-free products: the solver sums the C of all such terms once
+    and applies them in one kernel per product.
+
+    Parameters
+    ----------
+    source : Taichi ndarray
+        m·45 values (left untouched).
+    scale : float
+        Factor of the stiffnesses.
+    """
+
+    __slots__ = ("source", "scale")
+
+    def __init__(self, source, scale=1.0):
+        self.source = source
+        self.scale = float(scale)
+
+
 class Assembled:
     """Hessian values already in the layout of the stiffness pattern the term was bound to
     (:meth:`~softsim.terms.base.Term` ``bind``), added as a whole: ``data += values``."""

@@ -252,40 +252,66 @@ class _PCGFactorization(Factorization):
 
     negative_eigenvalues = 0
 
-    def __init__(self, solver, K_upper, preconditioner, pattern_id):
+    def __init__(self, solver, K_upper, preconditioner, pattern_id, operator=None, assemble=None):
         self._solver, self._K, self._M, self._pattern_id = solver, K_upper, preconditioner, pattern_id
-        self._A = solver._operator(K_upper, pattern_id)
+        self._assemble = assemble   # makes K_upper when a matrix-free solve must refactorise
+        self._A = solver._operator(K_upper, pattern_id) if operator is None else operator
         self.iterations = []
+
+    def _matrix(self):
+        if self._K is None:
+            self._K = self._assemble()
+        return self._K
 
     def solve(self, b):
         b = np.asarray(b, dtype=np.float64)
         if b.ndim == 2:
-            return np.column_stack([self.solve(b[:, j]) for j in range(b.shape[1])]) if b.shape[1] else \
+            return np.column_stack([self._solve(b[:, j], j) for j in range(b.shape[1])]) if b.shape[1] else \
                 np.zeros((b.shape[0], 0))
+        return self._solve(b, 0)
+
+    def _solve(self, b, column):
         s = self._solver
-        x = _pcg(self._A, self._M.solve, b, s.tolerance, s.max_cg_iterations)
+        key = (self._pattern_id, column)
+        x = _pcg(self._A, self._M.solve, b, s.tolerance, s.max_cg_iterations, s._guess(key))
         if x is None:   # too slow (or a direction of non-positive curvature): refactorise now
             s.rule.invalidate("cg iterations")
-            fresh = s.factorize(self._K, self._pattern_id)
+            fresh = s.factorize(self._matrix(), self._pattern_id)
             if fresh.indefinite:
                 raise SolverDivergedError("pardiso_pcg: the matrix is not positive definite (its stale "
                                           "preconditioner hid it); use linear_solver='stale' or 'pardiso'")
             self._M = fresh
             self.iterations.append(-1)
-            return fresh.solve(b)
+            y = fresh.solve(b)
+            s._remember(key, y)
+            return y
         self.iterations.append(x[1])
         s.cg_iterations += x[1]
+        s._remember(key, x[0])
         return x[0]
 
 
-def _pcg(A, precondition, b, tolerance, max_iterations):
-    """Preconditioned CG from x = 0 to ‖b − A x‖ ≤ tolerance ‖b‖: (x, iterations), or None when
-    it needs more than ``max_iterations`` or meets non-positive curvature."""
+def _pcg(A, precondition, b, tolerance, max_iterations, guess=None):
+    """Preconditioned CG to ‖b − A x‖ ≤ tolerance ‖b‖: (x, iterations), or None when it needs
+    more than ``max_iterations`` or meets non-positive curvature.
+
+    From x = 0, or from the best multiple of ``guess`` (an earlier solution): x₀ = α d with
+    α = dᵀb / dᵀA d, the point of the line through d closest to the solution in the energy norm
+    (so the start is never worse than x = 0 in that norm; one extra product)."""
     bnorm = float(np.linalg.norm(b))
     if bnorm == 0.0:
         return np.zeros_like(b), 0
     x = np.zeros_like(b)
     r = b.copy()
+    if guess is not None and guess.shape == b.shape:
+        Ad = A @ guess
+        dAd = float(guess @ Ad)
+        if dAd > 0.0:
+            alpha = float(guess @ b) / dAd
+            x = alpha * guess
+            r -= alpha * Ad
+            if float(np.linalg.norm(r)) <= tolerance * bnorm:
+                return x, 0
     z = precondition(r)
     p = z.copy()
     rz = float(r @ z)
@@ -328,6 +354,18 @@ class StalePreconditionedCG:
         ``factorize`` then reuses that factorisation).
     max_age : int or None
         See :class:`ReuseRule`.
+    warm_start : bool
+        Start CG from the best multiple of the last solution of the same pattern and right-hand
+        side column (x₀ = α d, α = dᵀb / dᵀK d: never farther from the solution than x = 0 in
+        the energy norm, one extra product), not from zero: a time step's Newton step is close
+        to the previous step's, so CG meets the tolerance in fewer iterations. The stopping test
+        is the same, so the accuracy of every solve is.
+    matrix_free : bool
+        Let Newton give K as the terms' Hessian-vector products
+        (:meth:`factorize_operator`, where every term of the problem has them: linear tets,
+        inertia, Rayleigh damping, no active cable) instead of an assembled matrix: a step that
+        reuses the stored preconditioner then never forms K, and K is assembled only for a fresh
+        factorisation. False: always the assembled matrix.
     """
 
     name = "pardiso_pcg"
@@ -336,7 +374,8 @@ class StalePreconditionedCG:
     def is_available() -> bool:
         return True
 
-    def __init__(self, base=None, tolerance=1e-8, max_cg_iterations=8, max_age=None):
+    def __init__(self, base=None, tolerance=1e-8, max_cg_iterations=8, max_age=None, warm_start=True,
+                 matrix_free=True):
         if not 0.0 < float(tolerance) < 1.0:
             raise ValueError(f"tolerance must lie in (0, 1), got {tolerance}")
         if int(max_cg_iterations) < 1:
@@ -345,8 +384,22 @@ class StalePreconditionedCG:
         self.tolerance = float(tolerance)
         self.max_cg_iterations = int(max_cg_iterations)
         self.rule = ReuseRule(0.5, max_age)
+        self.warm_start = bool(warm_start)
+        self.matrix_free = bool(matrix_free)
         self.cg_iterations = 0
         self._patterns = {}   # pattern id -> _SymmetricPattern (the full matrix's pattern)
+        self._solutions = {}  # (pattern id, right-hand side column) -> the last solution (warm start)
+
+    def _guess(self, key):
+        """The start of CG for this pattern and right-hand-side column: the last solution of the
+        same pair (a time step's Newton step is close to the previous step's), or None."""
+        return self._solutions.get(key) if self.warm_start else None
+
+    def _remember(self, key, solution):
+        if self.warm_start:
+            if key not in self._solutions and len(self._solutions) >= 16:   # bounded memory
+                self._solutions.pop(next(iter(self._solutions)))
+            self._solutions[key] = np.array(solution, dtype=np.float64, copy=True)
 
     def _operator(self, K_upper, pattern_id):
         """K (full, symmetric) as an operator for CG, from its upper triangle."""
@@ -367,9 +420,32 @@ class StalePreconditionedCG:
             return fact
         entry = self.rule.reusable(pattern_id)
         if entry is not None:
-            return _PCGFactorization(self, K_upper, entry[0], pattern_id)
+            return self._turned(_PCGFactorization(self, K_upper, entry[0], pattern_id))
+        return self._fresh(K_upper, pattern_id)
+
+    @property
+    def solves_operators(self) -> bool:
+        """Whether Newton may hand :meth:`factorize_operator` a matrix-free K (``matrix_free``)."""
+        return self.matrix_free
+
+    def factorize_operator(self, operator, assemble, pattern_id=None) -> Factorization:
+        """As :meth:`factorize` for K given as an operator (``operator @ v``, e.g. a
+        :class:`~softsim.solver.problem.HessianOperator`) and ``assemble()``, which returns its
+        upper-triangle CSR matrix: called only when a fresh factorisation is due (the rule, or a
+        CG solve that needs more than ``max_cg_iterations``), so a step that reuses the stored
+        preconditioner never forms K."""
+        entry = self.rule.reusable(pattern_id)
+        if entry is not None:
+            return self._turned(_PCGFactorization(self, None, entry[0], pattern_id, operator, assemble))
+        return self._fresh(assemble(), pattern_id)
+
+    def _fresh(self, K_upper, pattern_id):
         fact = self.base.factorize(K_upper, pattern_id)
         self.rule.store(pattern_id, fact, K_upper)
+        return fact
+
+    def _turned(self, fact):
+        """The CG factorisation of a reuse (the warped solver turns its preconditioner here)."""
         return fact
 
 
@@ -464,15 +540,16 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
 
     Parameters
     ----------
-    base, tolerance, max_cg_iterations, max_age
+    base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free
         See :class:`StalePreconditionedCG`.
     """
 
     name = "warp_pcg"
     turns_preconditioner = True   #: Newton calls :meth:`turn_to` before every ``factorize``
 
-    def __init__(self, base=None, tolerance=1e-6, max_cg_iterations=8, max_age=None):
-        super().__init__(base, tolerance, max_cg_iterations, max_age)
+    def __init__(self, base=None, tolerance=1e-6, max_cg_iterations=8, max_age=None, warm_start=True,
+                 matrix_free=True):
+        super().__init__(base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free)
         self._now = self._free = self._reference = None
 
     def turn_to(self, rotations, free):
@@ -481,13 +558,20 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
         self._now = None if rotations is None else np.asarray(rotations, dtype=np.float64)
         self._free = free
 
+    def _turned(self, fact):
+        if self._now is not None and self._reference is not None and self._free is not None \
+                and _whole_nodes(self._free):
+            fact._M = WarpedFactorization(fact._M, _relative_turn(self._now, self._reference), self._free)
+        return fact
+
+    def _fresh(self, K_upper, pattern_id):
+        # a fresh factorisation (also the one a slow CG solve makes): turned from here on
+        fact = super()._fresh(K_upper, pattern_id)
+        self._reference = None if self._now is None else self._now.copy()
+        return fact
+
     def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
         fact = super().factorize(K_upper, pattern_id, indefinite)
-        if isinstance(fact, _PCGFactorization):
-            if self._now is not None and self._reference is not None and self._free is not None \
-                    and _whole_nodes(self._free):
-                turn = _relative_turn(self._now, self._reference)
-                fact._M = WarpedFactorization(fact._M, turn, self._free)
-        else:   # a fresh factorisation (also the one a slow CG solve makes): turned from here on
+        if indefinite:
             self._reference = None if self._now is None else self._now.copy()
         return fact

@@ -43,7 +43,7 @@ def test_the_stale_preconditioned_cg_solution_equals_the_direct_solve_to_its_tol
 
 
 def test_a_slow_stale_cg_refactorises_and_solves_exactly():
-    solver = StalePreconditionedCG(base=ScipySolver(), tolerance=1e-12, max_cg_iterations=1)
+    solver = StalePreconditionedCG(base=ScipySolver(), tolerance=1e-12, max_cg_iterations=1, warm_start=False)
     K0u, _ = laplacian_3d(seed=0, shift=5.0)
     solver.factorize(K0u, pattern_id="p")
     K1u, K1 = laplacian_3d(seed=1, shift=0.01)                 # far from K0: one CG iteration is not enough
@@ -54,6 +54,34 @@ def test_a_slow_stale_cg_refactorises_and_solves_exactly():
     assert f.iterations == [-1] and solver.rule.reasons["cg iterations"] == 1
     g = solver.factorize(K1u, pattern_id="p")                  # the fresh factorisation is reused next
     assert np.linalg.norm(K1 @ g.solve(b) - b) <= 1e-12 * np.linalg.norm(b) and g.iterations == [1]
+
+
+def test_a_warm_started_cg_starts_from_the_last_solution_and_meets_the_same_tolerance():
+    K0u, _ = laplacian_3d(seed=0)
+    K1u, K1 = laplacian_3d(seed=1)
+    b = np.random.default_rng(2).standard_normal(K1.shape[0])
+    nearby = b + 1e-3 * np.random.default_rng(3).standard_normal(K1.shape[0])   # the next step's system
+    counts = {}
+    for warm in (False, True):
+        solver = StalePreconditionedCG(base=ScipySolver(), tolerance=1e-8, max_cg_iterations=50, warm_start=warm)
+        solver.factorize(K0u, pattern_id="p")
+        solver.factorize(K1u, pattern_id="p").solve(b)
+        f = solver.factorize(K1u, pattern_id="p")
+        x = f.solve(nearby)
+        assert np.linalg.norm(K1 @ x - nearby) <= 1e-8 * np.linalg.norm(nearby)
+        counts[warm] = f.iterations[0]
+    assert counts[True] < counts[False]
+    # a useless guess (the solution of an unrelated right-hand side) costs nothing in accuracy:
+    # the start is the best multiple of it, never worse than zero in the energy norm
+    solver = StalePreconditionedCG(base=ScipySolver(), tolerance=1e-10, max_cg_iterations=50)
+    solver.factorize(K0u, pattern_id="p")
+    solver.factorize(K1u, pattern_id="p").solve(np.random.default_rng(4).standard_normal(K1.shape[0]))
+    x = solver.factorize(K1u, pattern_id="p").solve(b)
+    assert np.linalg.norm(K1 @ x - b) <= 1e-10 * np.linalg.norm(b)
+    # the same system again: the remembered solution already meets the tolerance
+    f = solver.factorize(K1u, pattern_id="p")
+    again = f.solve(b)
+    assert f.iterations == [0] and np.linalg.norm(K1 @ again - b) <= 1e-10 * np.linalg.norm(b)
 
 
 class _Fact(Factorization):
