@@ -116,7 +116,9 @@ class NewtonPhaseTimer:
     """Wall time of the phases of one Newton solver, by wrapping that instance's objects (not
     classes: several solvers can be timed side by side): ``damping`` (a time integrator's
     stiffness-damping matrix at the start of each step), ``assembly`` (``problem.assemble``:
-    Hessian kernels, gather into CSR values), ``factorization`` (``linear.factorize``), ``solve``
+    Hessian kernels, gather into CSR values; or ``problem.hessian_operator``: the per-element
+    stiffnesses of a matrix-free solve), ``factorization`` (``linear.factorize`` or
+    ``factorize_operator``), ``solve``
     (``Factorization.solve``, incl. CG iterations), ``evaluation`` (``problem.evaluate``:
     energies and gradients, incl. the line search). Nested timed calls count once, in the
     outermost phase."""
@@ -150,25 +152,30 @@ class NewtonPhaseTimer:
             self.wrap(damping, "begin_solve", "damping")
         self.wrap(newton.problem, "assemble", "assembly")
         self.wrap(newton.problem, "evaluate", "evaluation")
+        if hasattr(newton.problem, "hessian_operator"):   # matrix-free K: the element stiffnesses
+            self.wrap(newton.problem, "hessian_operator", "assembly")
         linear = newton.linear
-        orig_factorize = linear.factorize
         timer = self
         timed = set()
 
-        def factorize(*a, **k):
-            if timer._depth:
-                return orig_factorize(*a, **k)
-            timer._depth += 1
-            t0 = timer.clock()
-            try:
-                f = orig_factorize(*a, **k)
-            finally:
-                timer.t["factorization"] += timer.clock() - t0
-                timer._depth -= 1
-            if getattr(f, "solve", None) is not None and id(f) not in timed:
-                timed.add(id(f))
-                timer.wrap(f, "solve", "solve")
-            return f
+        def timed_factorize(original):
+            def factorize(*a, **k):
+                if timer._depth:
+                    return original(*a, **k)
+                timer._depth += 1
+                t0 = timer.clock()
+                try:
+                    f = original(*a, **k)
+                finally:
+                    timer.t["factorization"] += timer.clock() - t0
+                    timer._depth -= 1
+                if getattr(f, "solve", None) is not None and id(f) not in timed:
+                    timed.add(id(f))
+                    timer.wrap(f, "solve", "solve")
+                return f
+            return factorize
 
-        linear.factorize = factorize
+        linear.factorize = timed_factorize(linear.factorize)
+        if hasattr(linear, "factorize_operator"):
+            linear.factorize_operator = timed_factorize(linear.factorize_operator)
         self.installed = True

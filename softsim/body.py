@@ -277,8 +277,7 @@ class SoftBody:
     def elastic_gradient(self) -> np.ndarray:
         """∂E/∂x, (n, 3) in N (the negative of the elastic forces)."""
         self._kernels["gradient"](self.u, self.tets, *self._geometry, self.mu, self.lam, self.elem_grad)
-        g = self.elem_grad.to_numpy().astype(np.float64)[self._grad_src]
-        return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
+        return self._gather_gradient(self.elem_grad)
 
     def elastic_energy_and_gradient(self):
         """Elastic energy (J) and ∂E/∂x ((n, 3) N) at the current positions, from one kernel pass
@@ -303,9 +302,21 @@ class SoftBody:
     def _gather_gradient(self, elem_grad) -> np.ndarray:
         """Sum per-element (3k)-vectors laid out as ``elem_grad`` (a Taichi ndarray or a host
         array) into the vertex dofs, (n, 3), in the fixed order of the mesh (bit-reproducible)."""
-        values = elem_grad if isinstance(elem_grad, np.ndarray) else elem_grad.to_numpy()
-        g = values.astype(np.float64, copy=False)[self._grad_src]
-        return np.add.reduceat(g, self._grad_ptr[:-1]).reshape(self.n_vertices, 3) if len(g) else g
+        if self.n_tets == 0:
+            return np.zeros((self.n_vertices, 3))
+        from .elements.products import gather
+        src, ptr = self._gather_order()
+        out = np.empty(self.n_dofs)
+        gather(elem_grad, src, ptr, out)   # a Taichi kernel: each dof's sum in the fixed order
+        return out.reshape(self.n_vertices, 3)
+
+    def _gather_order(self):
+        """(src, ptr) int32: dof d sums element slots src[ptr[d]:ptr[d + 1]] in that order."""
+        order = getattr(self, "_gather_arrays", None)
+        if order is None:
+            order = self._gather_arrays = (np.ascontiguousarray(self._grad_src, dtype=np.int32),
+                                           np.ascontiguousarray(self._grad_ptr, dtype=np.int32))
+        return order
 
     # ------------------------------------------------------------------ rotations (damping, warping)
     @property
@@ -355,9 +366,7 @@ class SoftBody:
             self._product_state = dict(
                 module=products, kernels=products.kernels_for(self.model_name),
                 C=ti.ndarray(self.u.dtype, shape=self.n_tets * products.PACKED), held=None,
-                elem=np.zeros(self.n_tets * 12, dtype=self.dtype),
-                src=np.ascontiguousarray(self._grad_src, dtype=np.int32),
-                ptr=np.ascontiguousarray(self._grad_ptr, dtype=np.int32))
+                elem=np.zeros(self.n_tets * 12, dtype=self.dtype))
         return self._product_state
 
     def stiffness_buffer(self):
@@ -400,9 +409,7 @@ class SoftBody:
         state = self._products()
         state["module"].stress_product(np.ascontiguousarray(v, dtype=self.dtype), self.tets, self.B, stiffness,
                                        state["elem"])
-        out = np.empty(self.n_dofs)
-        state["module"].gather(state["elem"], state["src"], state["ptr"], out)
-        return out
+        return self._gather_gradient(state["elem"]).ravel()
 
     def hessian_product(self, v) -> np.ndarray:
         """(∂²E/∂x²) v at the current positions, (n_dofs,) N for v (n_dofs,) m, matrix-free: the

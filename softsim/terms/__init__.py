@@ -9,7 +9,8 @@ from .base import ALL_DOFS, Term
 from .damping import RayleighDampingTerm
 from .elastic import ElasticTerm
 from .inertia import InertiaTerm
-from .pattern import Assembled, BlockPattern, DiagonalPattern, ElementBlocks, ElementPattern, Pattern
+from .pattern import (Assembled, BlockPattern, DiagonalPattern, ElementBlocks, ElementPattern, ElementStiffness,
+                      Pattern)
 
 __all__ = ["Term", "ALL_DOFS", "ElasticTerm", "InertiaTerm", "RayleighDampingTerm", "Pattern", "BlockPattern",
-           "DiagonalPattern", "ElementPattern", "ElementBlocks", "Assembled"]
+           "DiagonalPattern", "ElementPattern", "ElementBlocks", "ElementStiffness", "Assembled"]

@@ -32,6 +32,15 @@ class PardisoSolver:
     is then returned with ``negative_eigenvalues = -1`` (unknown count, at least one) and no
     solve. ``indefinite=True`` uses Bunch–Kaufman (mtype −2) instead, which solves indefinite
     systems and reports the exact inertia.
+
+    Parameters
+    ----------
+    precision : {"double", "single"}
+        ``"single"``: factorise and solve in float32 (PARDISO's ``iparm(28) = 1``): about half
+        the factorisation time and a third of the solve time of float64 (memory traffic), but
+        solutions only to about 1e-7 × cond(K) (measured 6e-2 relative residual on the 19k-tet
+        beam of ``bench_dynamics.py``) -- a preconditioner (``pardiso_pcg``, ``warp_pcg``), not a
+        direct solver.
     """
 
     name = "pardiso"
@@ -45,11 +54,15 @@ class PardisoSolver:
             return False
         return True
 
-    def __init__(self):
+    def __init__(self, precision="double"):
         import pypardiso  # noqa: F401  (raises ImportError where MKL is missing)
         from pypardiso.pardiso_wrapper import PyPardisoError, PyPardisoSolver
+        if precision not in ("double", "single"):
+            raise ValueError(f"precision must be 'double' or 'single', got {precision!r}")
         self._cls, self._error = PyPardisoSolver, PyPardisoError
+        self.precision = precision
         self._solvers = {}
+        self._indices = {}   # pattern -> 1-based int32 (ia, ja) of the single-precision calls
 
     def _solver(self, K, pattern_id, mtype):
         key = (pattern_id, mtype)
@@ -66,19 +79,46 @@ class PardisoSolver:
                 solver.set_iparm(10, 8)   # pivot perturbation 1e-8
                 solver.set_iparm(21, 1)   # Bunch-Kaufman 1x1 and 2x2 pivoting
             solver._check_A(K)
-            solver.set_phase(11)
-            solver._call_pardiso(K, np.zeros((K.shape[0], 1)))
+            if self.precision == "single":
+                solver.set_iparm(28, 1)   # float32 arrays and arithmetic
+                self._indices[key] = ((K.indptr + 1).astype(np.int32), (K.indices + 1).astype(np.int32))
+            self._call(solver, key, 11, K, np.zeros((K.shape[0], 1)))
             self._solvers[key] = solver
         return solver
+
+    def _call(self, solver, key, phase, K, b):
+        """One PARDISO phase on K and right-hand sides b: pypardiso's call in double precision,
+        a direct call with float32 arrays in single precision."""
+        solver.set_phase(phase)
+        if self.precision == "double":
+            return solver._call_pardiso(K, b)
+        import ctypes
+        ia, ja = self._indices[key]
+        data = np.ascontiguousarray(K.data, dtype=np.float32)
+        b32 = np.asfortranarray(b, dtype=np.float32)
+        x = np.zeros_like(b32)
+        error = ctypes.c_int32(0)
+        i32, f32 = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_float)
+        solver._mkl_pardiso(solver.pt.ctypes.data_as(ctypes.POINTER(solver._pt_type[0])),
+                            ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(1)),
+                            ctypes.byref(ctypes.c_int32(solver.mtype)), ctypes.byref(ctypes.c_int32(phase)),
+                            ctypes.byref(ctypes.c_int32(K.shape[0])), data.ctypes.data_as(f32),
+                            ia.ctypes.data_as(i32), ja.ctypes.data_as(i32), solver.perm.ctypes.data_as(i32),
+                            ctypes.byref(ctypes.c_int32(1 if b32.ndim == 1 else b32.shape[1])),
+                            solver.iparm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(0)),
+                            b32.ctypes.data_as(f32), x.ctypes.data_as(f32), ctypes.byref(error))
+        if error.value != 0:
+            raise self._error(error.value)
+        return np.ascontiguousarray(x, dtype=np.float64)
 
     def factorize(self, K_upper: sp.csr_matrix, pattern_id, indefinite=False) -> Factorization:
         mtype = -2 if indefinite else 2
         solver = self._solver(K_upper, pattern_id, mtype)
         solver._check_A(K_upper)
-        solver.set_phase(22)
+        key = (pattern_id, mtype)
         f = Factorization()
         try:
-            solver._call_pardiso(K_upper, np.zeros((K_upper.shape[0], 1)))
+            self._call(solver, key, 22, K_upper, np.zeros((K_upper.shape[0], 1)))
         except self._error as exc:
             # PARDISO's handle is unusable after an error: release its memory (else every failed
             # Cholesky leaks a factorisation) and analyse afresh next time
@@ -95,8 +135,7 @@ class PardisoSolver:
         f.negative_eigenvalues = int(solver.get_iparm(23)) if mtype == -2 else 0
 
         def solve(b, solver=solver, K=K_upper):
-            solver.set_phase(33)
-            return solver._call_pardiso(K, np.asfortranarray(b, dtype=np.float64))
+            return self._call(solver, key, 33, K, np.asfortranarray(b, dtype=np.float64))
 
         f.solve = solve
         return f

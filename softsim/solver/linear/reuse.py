@@ -140,9 +140,9 @@ class ReuseRule:
         return {"factorizations": self.factorizations, "reuses": self.reuses, "reasons": dict(self.reasons)}
 
 
-def _direct(base):
-    """The direct solver that factorises: ``base`` itself, or (None) PARDISO where MKL loads,
-    else SuperLU (the preference of ``"auto"``)."""
+def _direct(base, precision="double"):
+    """The direct solver that factorises: ``base`` itself, or (None) PARDISO where MKL loads (in
+    ``precision``), else SuperLU (the preference of ``"auto"``; always double precision)."""
     if base is not None:
         if not callable(getattr(base, "factorize", None)):
             raise TypeError(f"base must be a linear solver with factorize(), got {type(base).__name__}")
@@ -150,7 +150,7 @@ def _direct(base):
     from .pardiso import PardisoSolver
     from .splu import ScipySolver
     try:
-        return PardisoSolver()
+        return PardisoSolver(precision=precision)
     except (ImportError, OSError):
         return ScipySolver()
 
@@ -252,8 +252,9 @@ class _PCGFactorization(Factorization):
 
     negative_eigenvalues = 0
 
-    def __init__(self, solver, K_upper, preconditioner, pattern_id, operator=None, assemble=None):
+    def __init__(self, solver, K_upper, preconditioner, pattern_id, operator=None, assemble=None, fresh=False):
         self._solver, self._K, self._M, self._pattern_id = solver, K_upper, preconditioner, pattern_id
+        self._fresh = fresh         # the preconditioner is K's own (single-precision) factorisation
         self._assemble = assemble   # makes K_upper when a matrix-free solve must refactorise
         self._A = solver._operator(K_upper, pattern_id) if operator is None else operator
         self.iterations = []
@@ -274,13 +275,18 @@ class _PCGFactorization(Factorization):
         s = self._solver
         key = (self._pattern_id, column)
         x = _pcg(self._A, self._M.solve, b, s.tolerance, s.max_cg_iterations, s._guess(key))
+        if x is None and self._fresh:   # not even K's own rounded factorisation: solve exactly
+            y = s._exact_solver().factorize(self._matrix(), ("exact", self._pattern_id)).solve(b)
+            self.iterations.append(-1)
+            s._remember(key, y)
+            return y
         if x is None:   # too slow (or a direction of non-positive curvature): refactorise now
             s.rule.invalidate("cg iterations")
             fresh = s.factorize(self._matrix(), self._pattern_id)
             if fresh.indefinite:
                 raise SolverDivergedError("pardiso_pcg: the matrix is not positive definite (its stale "
                                           "preconditioner hid it); use linear_solver='stale' or 'pardiso'")
-            self._M = fresh
+            self._M = fresh._M if isinstance(fresh, _PCGFactorization) else fresh   # the factorisation itself
             self.iterations.append(-1)
             y = fresh.solve(b)
             s._remember(key, y)
@@ -366,6 +372,13 @@ class StalePreconditionedCG:
         inertia, Rayleigh damping, no active cable) instead of an assembled matrix: a step that
         reuses the stored preconditioner then never forms K, and K is assembled only for a fresh
         factorisation. False: always the assembled matrix.
+    precision : {"double", "single"}
+        Precision of the default base (PARDISO; SuperLU is always double). ``"single"``: the
+        float32 factorisation (:class:`~softsim.solver.linear.pardiso.PardisoSolver`), about a
+        third of the solve time of float64, and a preconditioner only: a fresh one also
+        preconditions CG on its own matrix (one or two iterations) instead of solving directly,
+        and a solve that CG cannot finish even then is solved by a float64 factorisation. The
+        CG residuals and the stopping test stay in float64, so every solve meets ``tolerance``.
     """
 
     name = "pardiso_pcg"
@@ -375,12 +388,15 @@ class StalePreconditionedCG:
         return True
 
     def __init__(self, base=None, tolerance=1e-8, max_cg_iterations=8, max_age=None, warm_start=True,
-                 matrix_free=True):
+                 matrix_free=True, precision="double"):
         if not 0.0 < float(tolerance) < 1.0:
             raise ValueError(f"tolerance must lie in (0, 1), got {tolerance}")
         if int(max_cg_iterations) < 1:
             raise ValueError(f"max_cg_iterations must be >= 1, got {max_cg_iterations}")
-        self.base = _direct(base)
+        if precision not in ("double", "single"):
+            raise ValueError(f"precision must be 'double' or 'single', got {precision!r}")
+        self.base = _direct(base, precision)
+        self._exact = None
         self.tolerance = float(tolerance)
         self.max_cg_iterations = int(max_cg_iterations)
         self.rule = ReuseRule(0.5, max_age)
@@ -437,12 +453,27 @@ class StalePreconditionedCG:
         entry = self.rule.reusable(pattern_id)
         if entry is not None:
             return self._turned(_PCGFactorization(self, None, entry[0], pattern_id, operator, assemble))
-        return self._fresh(assemble(), pattern_id)
+        return self._fresh(assemble(), pattern_id, operator)
 
-    def _fresh(self, K_upper, pattern_id):
+    @property
+    def preconditions_only(self) -> bool:
+        """Whether the base factorisation is too rough to solve with directly (single precision):
+        a fresh one then preconditions CG on its own matrix."""
+        return getattr(self.base, "precision", "double") == "single"
+
+    def _fresh(self, K_upper, pattern_id, operator=None):
         fact = self.base.factorize(K_upper, pattern_id)
         self.rule.store(pattern_id, fact, K_upper)
+        if self.preconditions_only and not fact.indefinite:
+            return _PCGFactorization(self, K_upper, fact, pattern_id, operator, fresh=True)
         return fact
+
+    def _exact_solver(self):
+        """A double-precision direct solver for the rare solve that CG cannot finish even with a
+        fresh single-precision preconditioner."""
+        if self._exact is None:
+            self._exact = _direct(None, "double")
+        return self._exact
 
     def _turned(self, fact):
         """The CG factorisation of a reuse (the warped solver turns its preconditioner here)."""
@@ -468,8 +499,9 @@ class WarpedFactorization(Factorization):
 
 
 def _turn(R, v, transpose=False):
-    """R_v v_v (or R_vᵀ v_v) for every node: R (nodes, 3, 3), v (nodes, 3, k) -> (nodes, 3, k)."""
-    return np.matmul(R.transpose(0, 2, 1) if transpose else R, v)
+    """R_v v_v (or R_vᵀ v_v) for every node: R (nodes, 3, 3), v (nodes, 3, k) -> (nodes, 3, k)
+    (einsum: several times faster than a batched matmul of 3×3 blocks)."""
+    return np.einsum("nji,njk->nik" if transpose else "nij,njk->nik", R, v)
 
 
 def _relative_turn(rotations, reference):
@@ -540,7 +572,7 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
 
     Parameters
     ----------
-    base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free
+    base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free, precision
         See :class:`StalePreconditionedCG`.
     """
 
@@ -548,8 +580,8 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
     turns_preconditioner = True   #: Newton calls :meth:`turn_to` before every ``factorize``
 
     def __init__(self, base=None, tolerance=1e-6, max_cg_iterations=8, max_age=None, warm_start=True,
-                 matrix_free=True):
-        super().__init__(base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free)
+                 matrix_free=True, precision="double"):
+        super().__init__(base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free, precision)
         self._now = self._free = self._reference = None
 
     def turn_to(self, rotations, free):
@@ -564,9 +596,9 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
             fact._M = WarpedFactorization(fact._M, _relative_turn(self._now, self._reference), self._free)
         return fact
 
-    def _fresh(self, K_upper, pattern_id):
+    def _fresh(self, K_upper, pattern_id, operator=None):
         # a fresh factorisation (also the one a slow CG solve makes): turned from here on
-        fact = super()._fresh(K_upper, pattern_id)
+        fact = super()._fresh(K_upper, pattern_id, operator)
         self._reference = None if self._now is None else self._now.copy()
         return fact
 
