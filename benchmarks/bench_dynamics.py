@@ -23,8 +23,12 @@ Strategies (``--solvers``, names of :data:`STRATEGIES`):
 - ``pcg1``: one Newton iteration per step, the system solved by CG preconditioned with the
   PARDISO factorisation of an earlier step (``"pardiso_pcg"``, relative residual 1e-6,
   refactorised when CG needs more than 8 iterations); ``pcg1_1e3``: the same to 1e-3 (an
-  inexact linear solve); ``wpcg1``, ``wpcg1_1e3``: the same with ``"warp_pcg"``, the stored
-  factorisation turned by the node rotations since it was made;
+  inexact linear solve); ``wpcg1``, ``wpcg1_1e3``, ``wpcg1_1e2``: the same with ``"warp_pcg"``
+  (to 1e-6, 1e-3, 1e-2), the stored factorisation turned by the node rotations since it was
+  made, K applied matrix-free (per-element stiffnesses, assembled only for a fresh
+  factorisation) and CG warm-started from the previous step's solution; ``wpcg1_f32``:
+  ``wpcg1_1e3`` with the factorisation in single precision (``precision="single"``);
+  ``wpcg1_asm``: ``wpcg1_1e3`` as the previous release ran it (assembled K, CG from zero);
 - ``exact3``: exact Newton to a relative residual 1e-5 (≤ 3 iterations);
 - ``cg1``: one iteration, Taichi block-Jacobi CG to 1e-5 (the solver that also runs on a GPU);
 - ``amg1``: one iteration, CG preconditioned by pyamg smoothed aggregation to 1e-6 (hierarchy
@@ -36,12 +40,13 @@ so that the load of a shared machine hits them alike. Accuracy: the tip's mean d
 step), as max |tip − tip_ref| / max |tip_ref| in %; the target is 1 % over 1 s (100 steps, the
 full run). Per phase (ms per step): ``damping`` (the Rayleigh stiffness matrix at the start of a
 step: corotation kernel and gather), ``assembly`` (Hessian kernels and gather into the CSR
-values), ``factor``, ``solve`` (incl. CG), ``eval`` (energies and gradients, incl. the line
-search). The first two steps (pattern build, symbolic analysis, kernel compilation) are not
+values; matrix-free: the per-element stiffnesses), ``factor`` (incl. the node rotations of a
+warped solver), ``solve`` (incl. CG and its products), ``eval`` (energies and gradients, incl.
+the line search); ``vs exact1``: the tip path against ``exact1``'s, the step it must match. The first two steps (pattern build, symbolic analysis, kernel compilation) are not
 timed. Then the scaling of ms/step with the mesh size (2k to 100k tets; ``--quick`` stops at
-10k) for the exact step and ``--default`` (warp and wpcg1_1e3). ``--quick``: 20 steps of exact1,
-warp, pcg1, wpcg1_1e3; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale, warp and wpcg1_1e3,
-no scaling (a few seconds).
+10k) for the exact step and ``--default`` (warp and wpcg1_f32). ``--quick``: 20 steps of exact1,
+warp, wpcg1_asm, wpcg1_1e3, wpcg1_f32; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale, warp
+and wpcg1_f32, no scaling (a few seconds).
 
 GPU: ``--arch cuda`` runs the Taichi kernels on the device (PARDISO, SuperLU and pyamg stay on
 the host; ``cg1`` is the all-device solver); the run is skipped with a message, exit code 0, when
@@ -155,7 +160,7 @@ def compare(names, cells, steps, chunk, reference_steps):
     t0 = time.perf_counter()
     ref.step(reference_steps + 2, timed=False)
     ref_ms = 1e3 * (time.perf_counter() - t0) / (reference_steps + 2)
-    return [r.row(ref.path) for r in runs], ref_ms
+    return [r.row(ref.path) for r in runs], ref_ms, {r.name: np.array(r.path) for r in runs}
 
 
 def scaling(names, sizes, steps):
@@ -174,19 +179,19 @@ def scaling(names, sizes, steps):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    add_mode_arguments(parser, quick_help="20 steps of exact1, warp, pcg1, wpcg1_1e3; scaling 2k-10k",
-                       smoke_help="288-tet beam, 3 steps, exact1, stale, warp, wpcg1_1e3, a few seconds")
+    add_mode_arguments(parser, quick_help="20 steps of exact1, warp, wpcg1_asm, wpcg1_1e3, wpcg1_f32; scaling 2k-10k",
+                       smoke_help="288-tet beam, 3 steps, exact1, stale, warp, wpcg1_f32, a few seconds")
     parser.add_argument("--solvers", default=None, help=f"comma list of {', '.join(STRATEGIES)} (default: full "
-                                                        "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_1e3,exact3,cg1; quick: "
-                                                        "exact1,warp,pcg1,wpcg1_1e3; smoke: exact1,stale,warp,wpcg1_1e3)")
+                                                        "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_asm,wpcg1_1e3,wpcg1_1e2,"
+                                                        "wpcg1_f32,exact3,cg1; quick: exact1,warp,wpcg1_asm,wpcg1_1e3,"
+                                                        "wpcg1_f32; smoke: exact1,stale,warp,wpcg1_f32)")
     parser.add_argument("--steps", type=int, default=None, help="timed steps per strategy (default full 100 = 1 s, "
                                                                 "quick 20, smoke 3)")
     parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
     parser.add_argument("--no-scaling", action="store_true", help="skip the mesh-size scaling table")
-    parser.add_argument("--default", default="warp,wpcg1_1e3",
+    parser.add_argument("--default", default="warp,wpcg1_f32",
                         help="comma list of the strategies whose scaling is reported next to exact1 (default "
-                             "warp, the fastest within the 1 %% target, and wpcg1_1e3, the fastest at exact1's "
-                             "accuracy)")
+                             "warp, the stale-Newton choice, and wpcg1_f32, the fastest at exact1's accuracy)")
     parser.add_argument("--scaling-sizes", default=None, help=f"comma list of {', '.join(SIZES)} (default: full all, "
                                                               "quick 2k,10k)")
     add_thread_arguments(parser)
@@ -202,8 +207,8 @@ def main():
         return
     steps = args.steps or {"smoke": 3, "quick": 20, "full": 100}[mode]
     cells = (12, 2, 2) if mode == "smoke" else SIZES["19k"]
-    default = {"smoke": "exact1,stale,warp,wpcg1_1e3", "quick": "exact1,warp,pcg1,wpcg1_1e3",
-               "full": "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_1e3,exact3,cg1"}
+    default = {"smoke": "exact1,stale,warp,wpcg1_f32", "quick": "exact1,warp,wpcg1_asm,wpcg1_1e3,wpcg1_f32",
+               "full": "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_asm,wpcg1_1e3,wpcg1_1e2,wpcg1_f32,exact3,cg1"}
     names = (args.solvers or default[mode]).split(",")
     unknown = [n for n in names if n not in STRATEGIES]
     unknown += [n for n in args.default.split(",") if n not in STRATEGIES]
@@ -212,20 +217,23 @@ def main():
     print(f"threads: {THREADS}, arch {softsim.backend.settings()['arch']}, load average at start {load_average():.2f}")
     if mode != "smoke":
         Run("warm-up", (6, 1, 1), STRATEGIES["exact1"]).step(2, timed=False)  # compile kernels
-    rows, ref_ms = compare(names, cells, steps, chunk=1 if mode == "smoke" else 5, reference_steps=steps)
+    rows, ref_ms, paths = compare(names, cells, steps, chunk=1 if mode == "smoke" else 5, reference_steps=steps)
     print(f"\nimplicit Euler, dt = {DT} s, {rows[0]['tets']:,}-tet beam, {steps} steps ({steps * DT:.2g} s), "
           f"interleaved; ms per step; error: tip path vs exact Newton (1e-9), % of its largest |tip|")
     print(f"{'strategy':9} {'solver':11} {'newton≤':>7} {'steps/s':>8} {'ms/step':>8} {'speed-up':>8} {'newton':>6} "
           f"{'factor/st':>9} {'damping':>8} {'assembly':>8} {'factor':>7} {'solve':>7} {'eval':>7} {'error %':>8} "
-          f"{'tip mm':>8}")
+          f"{'vs exact1':>9} {'tip mm':>8}")
     base = next((r["ms_per_step"] for r in rows if r["solver"] == "exact1"), rows[0]["ms_per_step"])
+    exact_path = paths.get("exact1")
     for r in rows:
         r["speedup_vs_exact1"] = base / r["ms_per_step"]
+        r["vs_exact1_pct"] = (float(np.abs(paths[r["solver"]] - exact_path).max() / np.abs(exact_path).max() * 100)
+                              if exact_path is not None else float("nan"))
         print(f"{r['solver']:9} {r['linear_solver']:11} {r['newton_max']:>7} {r['steps_per_s']:>8.1f} "
               f"{r['ms_per_step']:>8.1f} {r['speedup_vs_exact1']:>7.2f}x {r['newton_per_step']:>6.2f} "
               f"{r['factorizations_per_step']:>9.2f} {r['damping_ms_per_step']:>8.1f} "
               f"{r['assembly_ms_per_step']:>8.1f} {r['factorization_ms_per_step']:>7.1f} {r['solve_ms_per_step']:>7.1f} "
-              f"{r['evaluation_ms_per_step']:>7.1f} {r['error_pct']:>8.3f} {r['tip_mm']:>8.4f}")
+              f"{r['evaluation_ms_per_step']:>7.1f} {r['error_pct']:>8.3f} {r['vs_exact1_pct']:>8.4f}% {r['tip_mm']:>8.4f}")
     print(f"reference (exact Newton to 1e-9): {ref_ms:.1f} ms/step")
     scale = []
     if mode != "smoke" and not args.no_scaling:
