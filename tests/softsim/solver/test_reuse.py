@@ -78,10 +78,11 @@ def test_a_warm_started_cg_starts_from_the_last_solution_and_meets_the_same_tole
     solver.factorize(K1u, pattern_id="p").solve(np.random.default_rng(4).standard_normal(K1.shape[0]))
     x = solver.factorize(K1u, pattern_id="p").solve(b)
     assert np.linalg.norm(K1 @ x - b) <= 1e-10 * np.linalg.norm(b)
-    # the same system again: the remembered solution already meets the tolerance
+    # the same system twice more: the extrapolation of two (nearly) equal solutions is (nearly) converged
+    solver.factorize(K1u, pattern_id="p").solve(b)
     f = solver.factorize(K1u, pattern_id="p")
     again = f.solve(b)
-    assert f.iterations == [0] and np.linalg.norm(K1 @ again - b) <= 1e-10 * np.linalg.norm(b)
+    assert f.iterations[0] <= 1 and np.linalg.norm(K1 @ again - b) <= 1e-10 * np.linalg.norm(b)
 
 
 class _Fact(Factorization):
