@@ -79,6 +79,7 @@ def stress_product(v: ti.types.ndarray(), tets: ti.types.ndarray(), B: ti.types.
 
 def kernels_for(model_name: str) -> dict:
     """The kernels that compute C for a material model (compiled once per model)."""
+    from ..body import deformation_gradient   # (softsim.body imports this module on first use)
     model = get_model(model_name)
     key = (model_name, id(model))
     if key in _CACHE:
@@ -89,14 +90,7 @@ def kernels_for(model_name: str) -> dict:
     def stress_derivatives(u: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
         # C_e = V_e ∂P/∂F (F_e), upper triangle
         for e in range(tets.shape[0]):
-            t = tets[e]
-            Bm = B[e]
-            F = ti.Matrix.identity(float, 3)
-            for a in ti.static(range(4)):
-                ua = u[t[a]]
-                for i, j in ti.static(ti.ndrange(3, 3)):
-                    F[i, j] += ua[i] * Bm[a, j]
-            D = model.stress_derivative(F, mu[e], lam[e])
+            D = model.stress_derivative(deformation_gradient(u, tets, B, e), mu[e], lam[e])
             V = vol[e]
             for r in ti.static(range(9)):
                 for c in ti.static(range(r, 9)):

@@ -86,12 +86,16 @@ def test_a_matrix_free_warp_pcg_assembles_only_for_fresh_factorisations_and_take
     assert np.abs(paths[True] - paths[False]).max() <= 1e-6 * np.abs(paths[False]).max()
 
 
-@needs_pardiso
-def test_a_single_precision_factorisation_is_rough_but_preconditions_solves_to_the_tolerance():
+def _system(seed):
+    """(upper triangle, full matrix, a right-hand side) of a moving beam's Newton system."""
     problem, x, T, active = _moving_step()
     upper = problem.matrix(problem.assemble(x, T, active))
-    K = (upper + sp.triu(upper, 1).T).tocsr()
-    b = np.random.default_rng(2).standard_normal(K.shape[0])
+    return upper, (upper + sp.triu(upper, 1).T).tocsr(), np.random.default_rng(seed).standard_normal(upper.shape[0])
+
+
+@needs_pardiso
+def test_a_single_precision_factorisation_is_rough_but_preconditions_solves_to_the_tolerance():
+    upper, K, b = _system(2)
     rough = PardisoSolver(precision="single").factorize(upper, "p").solve(b)
     residual = np.linalg.norm(K @ rough - b) / np.linalg.norm(b)
     assert 1e-9 < residual < 0.5                           # float32: not a direct solve
@@ -105,10 +109,7 @@ def test_a_single_precision_factorisation_is_rough_but_preconditions_solves_to_t
 
 @needs_pardiso
 def test_a_solve_that_cg_cannot_finish_with_a_fresh_rough_factor_is_solved_exactly():
-    problem, x, T, active = _moving_step()
-    upper = problem.matrix(problem.assemble(x, T, active))
-    K = (upper + sp.triu(upper, 1).T).tocsr()
-    b = np.random.default_rng(3).standard_normal(K.shape[0])
+    upper, K, b = _system(3)
     solver = StalePreconditionedCG(tolerance=1e-15, max_cg_iterations=1, precision="single")
     fact = solver.factorize(upper, "p")
     y = fact.solve(b)
