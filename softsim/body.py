@@ -407,9 +407,11 @@ class SoftBody:
         stiffnesses ``stiffness`` (:meth:`element_stiffness`, :meth:`rotated_rest_stiffness` or a
         combination): one kernel and a fixed-order gather, no matrix formed."""
         state = self._products()
+        src, ptr = self._gather_order()
+        out = np.empty(self.n_dofs)
         state["module"].stress_product(np.ascontiguousarray(v, dtype=self.dtype), self.tets, self.B, stiffness,
-                                       state["elem"])
-        return self._gather_gradient(state["elem"]).ravel()
+                                       state["elem"], src, ptr, out)
+        return out
 
     def hessian_product(self, v) -> np.ndarray:
         """(∂²E/∂x²) v at the current positions, (n_dofs,) N for v (n_dofs,) m, matrix-free: the
@@ -573,7 +575,11 @@ class SoftBody:
 
     def check_elements(self, where: str = ""):
         """Raise :class:`InvertedElementError` if an element is inverted (det F ≤ 0) and the
-        material cannot represent it, or if any element quantity is not finite."""
+        material cannot represent it, or if any element quantity is not finite. A material that
+        represents inversion needs no determinant here: positions are finite (the setters refuse
+        others) and a solve checks its energy is finite."""
+        if self.allows_inversion and self.order == 1:
+            return
         J = self.element_determinants()
         bad = ~np.isfinite(J)
         if bad.any():

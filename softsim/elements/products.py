@@ -55,8 +55,10 @@ def combine(a: ti.f64, first: ti.types.ndarray(), b: ti.f64, second: ti.types.nd
 
 @ti.kernel
 def stress_product(v: ti.types.ndarray(), tets: ti.types.ndarray(), B: ti.types.ndarray(), C: ti.types.ndarray(),
-                   out: ti.types.ndarray()):
-    """out_(e,a,i) = Σ_j (C_e : dF)_ij B_aj, dF = Σ_b v_b ⊗ B_b (element e's K_e v_e)."""
+                   out: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.ndarray(),
+                   result: ti.types.ndarray()):
+    """out_(e,a,i) = Σ_j (C_e : dF)_ij B_aj, dF = Σ_b v_b ⊗ B_b (element e's K_e v_e), then
+    result = their fixed-order gather (as :func:`gather`; one launch)."""
     for e in range(tets.shape[0]):
         t = tets[e]
         Bm = B[e]
@@ -75,6 +77,11 @@ def stress_product(v: ti.types.ndarray(), tets: ti.types.ndarray(), B: ti.types.
             for j in ti.static(range(3)):
                 g += dP[i, j] * Bm[a, j]
             out[e * 12 + 3 * a + i] = g
+    for d in range(result.shape[0]):   # runs after the element loop has finished
+        acc = ti.cast(0.0, ti.f64)
+        for p in range(ptr[d], ptr[d + 1]):
+            acc += ti.cast(out[src[p]], ti.f64)
+        result[d] = acc
 
 
 def kernels_for(model_name: str) -> dict:

@@ -86,15 +86,17 @@ class PardisoSolver:
             self._solvers[key] = solver
         return solver
 
-    def _call(self, solver, key, phase, K, b):
+    def _call(self, solver, key, phase, K, b, data=None):
         """One PARDISO phase on K and right-hand sides b: pypardiso's call in double precision,
-        a direct call with float32 arrays in single precision."""
+        a direct call with float32 arrays in single precision (``data``: K's values in float32,
+        converted once per factorisation)."""
         solver.set_phase(phase)
         if self.precision == "double":
             return solver._call_pardiso(K, b)
         import ctypes
         ia, ja = self._indices[key]
-        data = np.ascontiguousarray(K.data, dtype=np.float32)
+        if data is None:
+            data = np.ascontiguousarray(K.data, dtype=np.float32)
         b32 = np.asfortranarray(b, dtype=np.float32)
         x = np.zeros_like(b32)
         error = ctypes.c_int32(0)
@@ -116,9 +118,10 @@ class PardisoSolver:
         solver = self._solver(K_upper, pattern_id, mtype)
         solver._check_A(K_upper)
         key = (pattern_id, mtype)
+        data = np.ascontiguousarray(K_upper.data, dtype=np.float32) if self.precision == "single" else None
         f = Factorization()
         try:
-            self._call(solver, key, 22, K_upper, np.zeros((K_upper.shape[0], 1)))
+            self._call(solver, key, 22, K_upper, np.zeros((K_upper.shape[0], 1)), data)
         except self._error as exc:
             # PARDISO's handle is unusable after an error: release its memory (else every failed
             # Cholesky leaks a factorisation) and analyse afresh next time
@@ -135,7 +138,7 @@ class PardisoSolver:
         f.negative_eigenvalues = int(solver.get_iparm(23)) if mtype == -2 else 0
 
         def solve(b, solver=solver, K=K_upper):
-            return self._call(solver, key, 33, K, np.asfortranarray(b, dtype=np.float64))
+            return self._call(solver, key, 33, K, np.asfortranarray(b, dtype=np.float64), data)
 
         f.solve = solve
         return f

@@ -30,7 +30,8 @@ def test_the_packed_layout_is_the_upper_triangle_row_by_row():
     assert slots == list(range(PACKED)) and all(SLOT[r][c] == SLOT[c][r] for r in range(9) for c in range(9))
 
 
-@pytest.mark.parametrize("model", ["stable_neo_hookean", "corotational"])
+@pytest.mark.parametrize("model", ["stable_neo_hookean",
+                                   pytest.param("corotational", marks=pytest.mark.slow)])   # 35 s of compiling
 def test_the_hessian_product_equals_the_element_hessians_times_the_vector(model):
     body = _body(model)
     v = np.random.default_rng(1).standard_normal(body.n_dofs)
