@@ -26,8 +26,8 @@ Strategies (``--solvers``, names of :data:`STRATEGIES`):
   inexact linear solve); ``wpcg1``, ``wpcg1_1e3``, ``wpcg1_1e2``: the same with ``"warp_pcg"``
   (to 1e-6, 1e-3, 1e-2), the stored factorisation turned by the node rotations since it was
   made, K applied matrix-free (per-element stiffnesses, assembled only for a fresh
-  factorisation) and CG warm-started from the previous step's solution; ``wpcg1_f32``:
-  ``wpcg1_1e3`` with the factorisation in single precision (``precision="single"``);
+  factorisation) and CG warm-started from the previous steps' solutions; ``wpcg1_f32``:
+  ``"warp_pcg_fast"``, ``wpcg1_1e3`` with the factorisation in single precision;
   ``wpcg1_asm``: ``wpcg1_1e3`` as the previous release ran it (assembled K, CG from zero);
 - ``exact3``: exact Newton to a relative residual 1e-5 (≤ 3 iterations);
 - ``cg1``: one iteration, Taichi block-Jacobi CG to 1e-5 (the solver that also runs on a GPU);
@@ -78,7 +78,7 @@ STRATEGIES = {
     "wpcg1": ("warp_pcg", 1, 0.0, {"tolerance": 1e-6, "max_cg_iterations": 8}),
     "wpcg1_1e3": ("warp_pcg", 1, 0.0, {"tolerance": 1e-3, "max_cg_iterations": 8}),
     "wpcg1_1e2": ("warp_pcg", 1, 0.0, {"tolerance": 1e-2, "max_cg_iterations": 8}),
-    "wpcg1_f32": ("warp_pcg", 1, 0.0, {"tolerance": 1e-3, "max_cg_iterations": 8, "precision": "single"}),
+    "wpcg1_f32": ("warp_pcg_fast", 1, 0.0, {}),   # tolerance 1e-3, single-precision factorisation
     "wpcg1_asm": ("warp_pcg", 1, 0.0, {"tolerance": 1e-3, "max_cg_iterations": 8, "matrix_free": False,
                                        "warm_start": False}),
     "exact3": ("pardiso", 3, 1e-5, {}),
@@ -220,7 +220,7 @@ def main():
     rows, ref_ms, paths = compare(names, cells, steps, chunk=1 if mode == "smoke" else 5, reference_steps=steps)
     print(f"\nimplicit Euler, dt = {DT} s, {rows[0]['tets']:,}-tet beam, {steps} steps ({steps * DT:.2g} s), "
           f"interleaved; ms per step; error: tip path vs exact Newton (1e-9), % of its largest |tip|")
-    print(f"{'strategy':9} {'solver':11} {'newton≤':>7} {'steps/s':>8} {'ms/step':>8} {'speed-up':>8} {'newton':>6} "
+    print(f"{'strategy':9} {'solver':13} {'newton≤':>7} {'steps/s':>8} {'ms/step':>8} {'speed-up':>8} {'newton':>6} "
           f"{'factor/st':>9} {'damping':>8} {'assembly':>8} {'factor':>7} {'solve':>7} {'eval':>7} {'error %':>8} "
           f"{'vs exact1':>9} {'tip mm':>8}")
     base = next((r["ms_per_step"] for r in rows if r["solver"] == "exact1"), rows[0]["ms_per_step"])
@@ -229,7 +229,7 @@ def main():
         r["speedup_vs_exact1"] = base / r["ms_per_step"]
         r["vs_exact1_pct"] = (float(np.abs(paths[r["solver"]] - exact_path).max() / np.abs(exact_path).max() * 100)
                               if exact_path is not None else float("nan"))
-        print(f"{r['solver']:9} {r['linear_solver']:11} {r['newton_max']:>7} {r['steps_per_s']:>8.1f} "
+        print(f"{r['solver']:9} {r['linear_solver']:13} {r['newton_max']:>7} {r['steps_per_s']:>8.1f} "
               f"{r['ms_per_step']:>8.1f} {r['speedup_vs_exact1']:>7.2f}x {r['newton_per_step']:>6.2f} "
               f"{r['factorizations_per_step']:>9.2f} {r['damping_ms_per_step']:>8.1f} "
               f"{r['assembly_ms_per_step']:>8.1f} {r['factorization_ms_per_step']:>7.1f} {r['solve_ms_per_step']:>7.1f} "

@@ -8,7 +8,8 @@
   :class:`StaleFactorSolver` (a stale-Hessian Newton), :class:`WarpedStaleFactorSolver` (the
   same, its factorisation turned by the node rotations since) and :class:`StalePreconditionedCG`
   (CG preconditioned by an earlier factorisation), :class:`WarpedPreconditionedCG` (the same,
-  that factorisation turned by the node rotations since), with the refactorisation rule :class:`ReuseRule`;
+  that factorisation turned by the node rotations since; :class:`FastWarpedPreconditionedCG`:
+  its settings for the fast dynamics step), with the refactorisation rule :class:`ReuseRule`;
 - :mod:`.amg` -- :class:`AMGSolver`: CG preconditioned by algebraic multigrid (pyamg).
 
 :mod:`.base` defines the interface (:class:`Factorization`, :class:`LinearSolver`) and how a
@@ -20,10 +21,12 @@ from .base import Factorization, LinearSolver
 from .cg import CGFactorization, CGSolver
 from .pardiso import PardisoSolver
 from .registry import available, make_linear_solver, register_linear_solver, unregister_linear_solver
-from .reuse import ReuseRule, StaleFactorSolver, StalePreconditionedCG, WarpedPreconditionedCG, WarpedStaleFactorSolver
+from .reuse import (FastWarpedPreconditionedCG, ReuseRule, StaleFactorSolver, StalePreconditionedCG,
+                    WarpedPreconditionedCG, WarpedStaleFactorSolver)
 from .splu import ScipySolver
 
 __all__ = ["Factorization", "LinearSolver", "PardisoSolver", "ScipySolver", "CGSolver", "CGFactorization",
            "StaleFactorSolver", "StalePreconditionedCG", "WarpedStaleFactorSolver", "WarpedPreconditionedCG",
+           "FastWarpedPreconditionedCG",
            "ReuseRule", "AMGSolver", "make_linear_solver", "available",
            "register_linear_solver", "unregister_linear_solver"]

@@ -7,13 +7,14 @@ where it loads, else SuperLU.
 from .amg import AMGSolver
 from .cg import CGSolver
 from .pardiso import PardisoSolver
-from .reuse import StaleFactorSolver, StalePreconditionedCG, WarpedPreconditionedCG, WarpedStaleFactorSolver
+from .reuse import (FastWarpedPreconditionedCG, StaleFactorSolver, StalePreconditionedCG, WarpedPreconditionedCG,
+                    WarpedStaleFactorSolver)
 from .splu import ScipySolver
 
 #: name -> solver class, in order of preference for ``"auto"`` (the first that loads).
 SOLVERS = {"pardiso": PardisoSolver, "splu": ScipySolver, "cg": CGSolver, "stale": StaleFactorSolver,
            "pardiso_pcg": StalePreconditionedCG, "amg": AMGSolver, "stale_warp": WarpedStaleFactorSolver,
-           "warp_pcg": WarpedPreconditionedCG}
+           "warp_pcg": WarpedPreconditionedCG, "warp_pcg_fast": FastWarpedPreconditionedCG}
 #: other names accepted for a registered solver.
 ALIASES = {"scipy": "splu"}
 _AUTO = ("pardiso", "splu")
@@ -61,7 +62,8 @@ def make_linear_solver(name: str = "auto"):
     :mod:`softsim.solver.linear.reuse`), ``"stale_warp"`` (the same, its stored factorisation
     turned by the node rotations since it was made), ``"pardiso_pcg"`` (CG on the current matrix
     preconditioned by the factorisation of an earlier one), ``"warp_pcg"`` (the same, that
-    factorisation turned by the node rotations since it was made), ``"amg"`` (CG preconditioned by
+    factorisation turned by the node rotations since it was made), ``"warp_pcg_fast"`` (the same
+    to 1e-3 with a single-precision preconditioner: the fast dynamics step), ``"amg"`` (CG preconditioned by
     pyamg's smoothed-aggregation multigrid, :mod:`softsim.solver.linear.amg`), or any name added
     with :func:`register_linear_solver`. A solver object (anything with ``factorize``) is returned
     as it is, so ``linear_solver=`` of the solvers also takes a configured instance.

@@ -616,3 +616,24 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
         if indefinite:
             self._reference = None if self._now is None else self._now.copy()
         return fact
+
+
+class FastWarpedPreconditionedCG(WarpedPreconditionedCG):
+    """:class:`WarpedPreconditionedCG` with the settings of the fast dynamics step (registry name
+    ``"warp_pcg_fast"``): CG to a relative residual of 1e-3 and a single-precision PARDISO
+    preconditioner (``precision="single"``; SuperLU in float64 where MKL does not load). On the
+    19k-tet beam of ``bench_dynamics.py`` it takes the exact one-iteration step to 0.0035 % of the
+    tip path at 1.6× its speed (4.5× at 100k tets). Its preconditioner and warm start are not part
+    of a saved state, so a restored run repeats the original to the CG tolerance, not bit for bit.
+
+    Parameters
+    ----------
+    base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free, precision
+        See :class:`StalePreconditionedCG` (defaults: tolerance 1e-3, precision ``"single"``).
+    """
+
+    name = "warp_pcg_fast"
+
+    def __init__(self, base=None, tolerance=1e-3, max_cg_iterations=8, max_age=None, warm_start=True,
+                 matrix_free=True, precision="single"):
+        super().__init__(base, tolerance, max_cg_iterations, max_age, warm_start, matrix_free, precision)

@@ -123,3 +123,12 @@ def test_warp_pcg_in_single_precision_takes_the_exact_one_iteration_step():
                                             20, 1, 0.0, kick_at=10)
     assert np.abs(path - exact).max() <= 1e-6 * np.abs(exact).max()
     assert integrator.newton.linear.rule.reuses >= 10
+
+
+def test_the_fast_dynamics_step_is_a_registered_name():
+    from softsim.solver.linear import FastWarpedPreconditionedCG, available, make_linear_solver
+    solver = make_linear_solver("warp_pcg_fast")
+    assert isinstance(solver, FastWarpedPreconditionedCG) and isinstance(solver, WarpedPreconditionedCG)
+    assert solver.tolerance == 1e-3 and solver.warm_start and solver.matrix_free
+    assert solver.preconditions_only == PardisoSolver.is_available()   # float32 PARDISO where MKL loads
+    assert "warp_pcg_fast" in available()
