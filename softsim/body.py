@@ -313,9 +313,13 @@ class SoftBody:
     def _gather_order(self):
         """(src, ptr) int32: dof d sums element slots src[ptr[d]:ptr[d + 1]] in that order."""
         order = getattr(self, "_gather_arrays", None)
-        if order is None:
-            order = self._gather_arrays = (np.ascontiguousarray(self._grad_src, dtype=np.int32),
-                                           np.ascontiguousarray(self._grad_ptr, dtype=np.int32))
+        if order is None:   # Taichi ndarrays: cheaper kernel arguments than host arrays
+            order = []
+            for values in (self._grad_src, self._grad_ptr):
+                nd = ti.ndarray(ti.i32, shape=len(values))
+                nd.from_numpy(np.ascontiguousarray(values, dtype=np.int32))
+                order.append(nd)
+            order = self._gather_arrays = tuple(order)
         return order
 
     # ------------------------------------------------------------------ rotations (damping, warping)
@@ -366,7 +370,7 @@ class SoftBody:
             self._product_state = dict(
                 module=products, kernels=products.kernels_for(self.model_name),
                 C=ti.ndarray(self.u.dtype, shape=self.n_tets * products.PACKED), held=None,
-                elem=np.zeros(self.n_tets * 12, dtype=self.dtype))
+                elem=ti.ndarray(self.u.dtype, shape=self.n_tets * 12))
         return self._product_state
 
     def stiffness_buffer(self):
