@@ -35,7 +35,8 @@ def indefinite_upper(n=30):
 
 
 def solver_options(name):
-    return {"cg": dict(tolerance=1e-13)}.get(name, {})
+    # iterative solvers asked for the tolerance the test checks (their defaults are looser)
+    return {"cg": dict(tolerance=1e-13), "warp_pcg_fast": dict(tolerance=1e-12)}.get(name, {})
 
 
 @pytest.mark.parametrize("name", available())
