@@ -15,6 +15,7 @@ import taichi as ti
 
 from .backend import ensure_initialized, settings
 from .elements import quadratic
+from .elements.linear import deformation_gradient
 from .errors import InvertedElementError, MeshError
 from .material import Material, get_model
 from .material.tensor import polar_rotation
@@ -600,17 +601,6 @@ class SoftBody:
 _KERNEL_CACHE: dict = {}
 
 
-@ti.func
-def deformation_gradient(u: ti.template(), tets: ti.template(), B: ti.template(), e):
-    """F of linear tet e: F = Σ_a x_a ⊗ B_a = I + Σ_a u_a ⊗ B_a  (Σ_a X_a ⊗ B_a = I, Σ_a B_a = 0)."""
-    t = tets[e]
-    Bm = B[e]
-    F = ti.Matrix.identity(float, 3)
-    for a in ti.static(range(4)):
-        ua = u[t[a]]
-        for i, j in ti.static(ti.ndrange(3, 3)):
-            F[i, j] += ua[i] * Bm[a, j]
-    return F
 
 
 @ti.func

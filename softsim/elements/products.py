@@ -20,6 +20,7 @@ Vectors are flat (3 n,) arrays in dof order (dof = 3 vertex + axis).
 import taichi as ti
 
 from ..material import get_model
+from .linear import deformation_gradient
 
 #: values per element of a packed symmetric 9×9 C
 PACKED = 45
@@ -86,7 +87,6 @@ def stress_product(v: ti.types.ndarray(), tets: ti.types.ndarray(), B: ti.types.
 
 def kernels_for(model_name: str) -> dict:
     """The kernels that compute C for a material model (compiled once per model)."""
-    from ..body import deformation_gradient   # (softsim.body imports this module on first use)
     model = get_model(model_name)
     key = (model_name, id(model))
     if key in _CACHE:
