@@ -37,14 +37,20 @@ def _slot(r, c):
 SLOT = [[_slot(r, c) for c in range(9)] for r in range(9)]
 
 
+@ti.func
+def _dof_sum(values: ti.template(), src: ti.template(), ptr: ti.template(), d):
+    """Σ_(p in ptr[d]..ptr[d+1]) values[src[p]] in float64, in the order of ``src``."""
+    acc = ti.cast(0.0, ti.f64)
+    for p in range(ptr[d], ptr[d + 1]):
+        acc += ti.cast(values[src[p]], ti.f64)
+    return acc
+
+
 @ti.kernel
 def gather(values: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.ndarray(), out: ti.types.ndarray()):
     """out[d] = Σ_(p in ptr[d]..ptr[d+1]) values[src[p]], each sum in the order of ``src``."""
     for d in range(out.shape[0]):
-        acc = ti.cast(0.0, ti.f64)
-        for p in range(ptr[d], ptr[d + 1]):
-            acc += ti.cast(values[src[p]], ti.f64)
-        out[d] = acc
+        out[d] = _dof_sum(values, src, ptr, d)
 
 
 @ti.kernel
@@ -79,10 +85,7 @@ def stress_product(v: ti.types.ndarray(), tets: ti.types.ndarray(), B: ti.types.
                 g += dP[i, j] * Bm[a, j]
             out[e * 12 + 3 * a + i] = g
     for d in range(result.shape[0]):   # runs after the element loop has finished
-        acc = ti.cast(0.0, ti.f64)
-        for p in range(ptr[d], ptr[d + 1]):
-            acc += ti.cast(out[src[p]], ti.f64)
-        result[d] = acc
+        result[d] = _dof_sum(out, src, ptr, d)
 
 
 def kernels_for(model_name: str) -> dict:
