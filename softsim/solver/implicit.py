@@ -99,6 +99,9 @@ class ImplicitEuler:
         self._damping = RayleighDampingTerm(self.body)
         self.newton = Newton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
                              linear_solver=linear_solver, hessian=hessian, terms=[self._inertia, self._damping])
+        # a step starts from its positions (see step): trial points on the same grid let it reuse
+        # the last step's final evaluation
+        self.newton.problem.round_to_positions = True
         self.velocities = np.zeros((self.body.n_vertices, 3))
         scene.velocities = self.velocities
         self.time = 0.0
@@ -138,8 +141,8 @@ class ImplicitEuler:
         # damping matrix is captured at the configuration Newton starts from.
         # Set as positions, as a state restored from SimState (positions) is: a step then starts
         # from the same bits whether the run went on or was restored, so a restored run repeats
-        # the original bit for bit (the last line search's evaluation is reused only where the
-        # displacements round-trip to the same bits).
+        # the original bit for bit. The line search's trial points lie on the same grid
+        # (Problem.round_to_positions), so the last step's final evaluation is reused.
         x_n = self.body.positions
         for part in self.scene.fixed_regions():
             x_n[part.vertices] = part.targets

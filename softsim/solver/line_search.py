@@ -53,7 +53,7 @@ class BacktrackingLineSearch:
         alpha = min(1.0, problem.max_step(x, dx3))
         rejected = {}
         for _ in range(self.max_backtracks):
-            ut = u + alpha * dx3
+            ut = problem.trial(u, alpha, dx3)
             Tt = T + alpha * dT
             et, gt, f_int, f_ext, xt = problem.evaluate(ut)
             if np.isfinite(et):

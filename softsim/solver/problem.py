@@ -47,6 +47,8 @@ class Problem:
         self.force_floor = 1e-6 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
         self.roundoff_force = roundoff_force(self.body)
         self.terms, self.constraints, self.dirichlet = [], [], []
+        #: round every trial point to the positions it stands for (see :meth:`trial`)
+        self.round_to_positions = False
 
     # ------------------------------------------------------------------ structure
     def components(self):
@@ -122,6 +124,23 @@ class Problem:
             t.solution_changed(x)
             t.begin_solve(x)
         return u, T, active
+
+    def trial(self, u, alpha, dx):
+        """The displacements u + α dx of a line-search trial point, (n, 3) m.
+
+        With ``round_to_positions`` they are rounded to the positions they stand for,
+        (X + u) − X: the displacements a state restored from its positions has. An integrator
+        that starts each step from its positions (so that a restored run repeats the original bit
+        for bit) then starts from the very bits its last trial point was evaluated at, and the
+        elastic energy and gradient found there are reused rather than computed again. The
+        price is a residual floor of one position ulp (‖K‖ ε |x|), far below a time step's
+        tolerance.
+        """
+        ut = u + alpha * dx
+        if self.round_to_positions:
+            X = self.body.rest_positions
+            ut = (X + ut) - X
+        return ut
 
     def restore(self, u):
         """Put the body back at displacements u (a rejected line search)."""

@@ -90,11 +90,11 @@ def test_the_two_source_gather_equals_the_sum_of_two_gathers():
     assert np.array_equal(fused, p.assembler.element_data_sum(None, rotated, 0.7))
 
 
-def test_a_step_evaluates_the_elastic_energy_and_gradient_in_at_most_two_fused_passes():
-    """One fused kernel pass gives both the elastic energy and its gradient, once per state: a
-    one-iteration step evaluates at its start (skipped when the restarted displacements are the
-    last line search's bits) and at the line search's trial point, and nothing else; the cached
-    values are the body's."""
+def test_a_step_evaluates_the_elastic_energy_and_gradient_in_one_fused_pass():
+    """One fused kernel pass gives both the elastic energy and its gradient, once per state. A
+    step starts from its positions (as a restored state does), and its line search's trial points
+    lie on that grid of positions, so a one-iteration step's start is the last step's trial point,
+    bit for bit: it evaluates once, at its own trial point. The cached values are the body's."""
     scene, integrator = _damped_step(newton_iterations=1)
     integrator.step()
     body = scene.body
@@ -102,10 +102,13 @@ def test_a_step_evaluates_the_elastic_energy_and_gradient_in_at_most_two_fused_p
     fused = body._kernels["energy_gradient"]
     body._kernels["energy_gradient"] = lambda *a: (calls.append(1), fused(*a))[1]
     try:
-        integrator.step()
+        for _ in range(3):
+            integrator.step()
     finally:
         body._kernels["energy_gradient"] = fused
-    assert 1 <= len(calls) <= 2
+    assert len(calls) == 3
+    X = body.rest_positions
+    assert np.array_equal((X + body.displacements) - X, body.displacements), "a trial point on the position grid"
     elastic = integrator.newton.problem.terms[0]
     assert elastic.energy(body.positions) == pytest.approx(body.elastic_energy(), rel=1e-14)
 
