@@ -401,6 +401,17 @@ class SoftBody:
         self._products()["kernels"]["rotated_rest"](self.tets, self.vol, self.mu, self.lam, rotations, out)
         return out
 
+    def stiffness_sum(self, elastic_scale, other_scale, other, out):
+        """out = a C + b C_other in one pass over the elements: a times :meth:`element_stiffness`
+        (at the current positions, not stored on its own) plus b times the per-element
+        stiffnesses ``other`` (e.g. :meth:`rotated_rest_stiffness`: an implicit step's
+        elasticity plus its Rayleigh damping); returns out. Linear tets only."""
+        if not self.has_hessian_products:
+            raise NotImplementedError("matrix-free stiffnesses are computed for linear tets")
+        self._products()["kernels"]["stiffness_sum"](self.u, self.tets, self.B, self.vol, self.mu, self.lam,
+                                                      float(elastic_scale), other, float(other_scale), out)
+        return out
+
     def combine_stiffness(self, a, first, b, second, out):
         """out = a · first + b · second of per-element stiffnesses C (Taichi ndarrays; ``out`` may
         be ``first``); returns out."""

@@ -96,31 +96,58 @@ def kernels_for(model_name: str) -> dict:
         return _CACHE[key]
     arr = ti.types.ndarray()
 
+    @ti.func
+    def elastic(u: ti.template(), tets: ti.template(), B: ti.template(), vol: ti.template(), mu: ti.template(),
+                lam: ti.template(), e, out: ti.template(), scale, other: ti.template(), other_scale,
+                add: ti.template()):
+        # C_e = V_e ∂P/∂F (F_e), upper triangle, times scale (plus other_scale times other's with add)
+        D = model.stress_derivative(deformation_gradient(u, tets, B, e), mu[e], lam[e])
+        V = vol[e]
+        for r in ti.static(range(9)):
+            for c in ti.static(range(r, 9)):
+                s = e * PACKED + ti.static(SLOT[r][c])
+                if ti.static(add):
+                    out[s] = scale * (V * D[r, c]) + other_scale * other[s]
+                else:
+                    out[s] = scale * (V * D[r, c])
+
+    @ti.func
+    def rotated(tets: ti.template(), vol: ti.template(), mu: ti.template(), lam: ti.template(), rot: ti.template(), e,
+                out: ti.template()):
+        # C_e = V (R⊗) D⁰ (R⊗)ᵀ: C_(ij),(nl) = V Σ_k (Σ_m R_im D⁰_(mj),(kl)) R_nk, upper triangle
+        R = rot[e]
+        D = model.stress_derivative(ti.Matrix.identity(float, 3), mu[e], lam[e])
+        V = vol[e]
+        T = ti.Matrix.zero(float, 9, 9)   # T_(ij),(kl) = Σ_m R_im D⁰_(mj),(kl): (R⊗) D⁰ in two stages
+        for i, j in ti.static(ti.ndrange(3, 3)):
+            for k, l in ti.static(ti.ndrange(3, 3)):
+                for m in ti.static(range(3)):
+                    T[3 * i + j, 3 * k + l] += R[i, m] * D[3 * m + j, 3 * k + l]
+        for i, j in ti.static(ti.ndrange(3, 3)):
+            for n, l in ti.static(ti.ndrange(3, 3)):
+                if ti.static(3 * i + j <= 3 * n + l):
+                    acc = 0.0
+                    for k in ti.static(range(3)):
+                        acc += T[3 * i + j, 3 * k + l] * R[n, k]
+                    out[e * PACKED + ti.static(SLOT[3 * i + j][3 * n + l])] = V * acc
+
     @ti.kernel
     def stress_derivatives(u: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
-        # C_e = V_e ∂P/∂F (F_e), upper triangle
         for e in range(tets.shape[0]):
-            D = model.stress_derivative(deformation_gradient(u, tets, B, e), mu[e], lam[e])
-            V = vol[e]
-            for r in ti.static(range(9)):
-                for c in ti.static(range(r, 9)):
-                    out[e * PACKED + ti.static(SLOT[r][c])] = V * D[r, c]
+            elastic(u, tets, B, vol, mu, lam, e, out, 1.0, out, 0.0, False)
 
     @ti.kernel
     def rotated_rest(tets: arr, vol: arr, mu: arr, lam: arr, rot: arr, out: arr):
-        # C_e = V (R⊗) D⁰ (R⊗)ᵀ: C_(ij),(nl) = V Σ_mk R_im D⁰_(mj),(kl) R_nk, upper triangle
         for e in range(tets.shape[0]):
-            R = rot[e]
-            D = model.stress_derivative(ti.Matrix.identity(float, 3), mu[e], lam[e])
-            V = vol[e]
-            for i, j in ti.static(ti.ndrange(3, 3)):
-                for n, l in ti.static(ti.ndrange(3, 3)):
-                    if ti.static(3 * i + j <= 3 * n + l):
-                        acc = 0.0
-                        for m, k in ti.static(ti.ndrange(3, 3)):
-                            acc += R[i, m] * D[3 * m + j, 3 * k + l] * R[n, k]
-                        out[e * PACKED + ti.static(SLOT[3 * i + j][3 * n + l])] = V * acc
+            rotated(tets, vol, mu, lam, rot, e, out)
 
-    kernels = dict(stress_derivatives=stress_derivatives, rotated_rest=rotated_rest)
+    @ti.kernel
+    def stiffness_sum(u: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, a: ti.f64, other: arr, b: ti.f64,
+                      out: arr):
+        # a C_elastic + b C_other, element by element (no C_elastic stored on its own)
+        for e in range(tets.shape[0]):
+            elastic(u, tets, B, vol, mu, lam, e, out, a, other, b, True)
+
+    kernels = dict(stress_derivatives=stress_derivatives, rotated_rest=rotated_rest, stiffness_sum=stiffness_sum)
     _CACHE[key] = kernels
     return kernels

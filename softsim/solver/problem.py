@@ -329,19 +329,24 @@ class Problem:
 
     def _combined(self, stiffnesses):
         """(per-element stiffness C, factor) summing the terms' ElementStiffness in term order, or
-        None when there are none: one source is used as it is, several are combined into a
-        buffer of the problem."""
+        None when there are none: one source is used as it is; the body's elasticity plus another
+        stiffness is one kernel of the body (:meth:`SoftBody.stiffness_sum
+        <softsim.body.SoftBody.stiffness_sum>`: C_elastic is never stored on its own); others are
+        combined into a buffer of the problem."""
         if not stiffnesses:
             return None
         if len(stiffnesses) == 1:
-            return stiffnesses[0].source, stiffnesses[0].scale
+            return stiffnesses[0].values(), stiffnesses[0].scale
         buffer = getattr(self, "_stiffness_sum", None)
         if buffer is None:
             buffer = self._stiffness_sum = self.body.stiffness_buffer()
         first, second = stiffnesses[0], stiffnesses[1]
-        self.body.combine_stiffness(first.scale, first.source, second.scale, second.source, buffer)
+        if first.kind == "elastic" and first.body is self.body:
+            self.body.stiffness_sum(first.scale, second.scale, second.values(), buffer)
+        else:
+            self.body.combine_stiffness(first.scale, first.values(), second.scale, second.values(), buffer)
         for s in stiffnesses[2:]:
-            self.body.combine_stiffness(1.0, buffer, s.scale, s.source, buffer)
+            self.body.combine_stiffness(1.0, buffer, s.scale, s.values(), buffer)
         return buffer, 1.0
 
     def full_matrix(self, data):

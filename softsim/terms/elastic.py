@@ -78,7 +78,7 @@ class ElasticTerm(Term):
         if not self.body.has_hessian_products:
             return None
         self._at(x)
-        return ElementStiffness(self.body.element_stiffness())
+        return ElementStiffness(self.body.element_stiffness, kind="elastic", body=self.body)
 
     def is_valid(self, x):
         if self.body.allows_inversion:

@@ -119,19 +119,44 @@ class ElementStiffness:
     K_e = B_eᵀ C_e B_e), for matrix-free products: the solver sums the C of all such terms once
     and applies them in one kernel per product.
 
+    The values are made only when the solver asks (:meth:`values`), so that a body can compute a
+    common sum in one pass instead (:meth:`SoftBody.stiffness_sum
+    <softsim.body.SoftBody.stiffness_sum>`: elasticity plus a corotated rest stiffness). ``kind``
+    says what the values are: ``"elastic"`` (V ∂P/∂F of ``body`` at its positions),
+    ``"rotated_rest"`` (the corotated rest stiffness of ``body`` turned by ``rotations``), or
+    ``"values"`` (anything else).
+
     Parameters
     ----------
-    source : Taichi ndarray
-        m·45 values (left untouched).
+    source : Taichi ndarray or callable
+        m·45 values (left untouched), or a function of no arguments that returns them.
     scale : float
         Factor of the stiffnesses.
+    kind : {"values", "elastic", "rotated_rest"}
+    body : SoftBody, optional
+        The body of an ``"elastic"`` or ``"rotated_rest"`` stiffness.
+    rotations : Taichi (m, 3, 3) ndarray, optional
+        The element rotations of a ``"rotated_rest"`` stiffness.
     """
 
-    __slots__ = ("source", "scale")
+    __slots__ = ("_source", "scale", "kind", "body", "rotations")
 
-    def __init__(self, source, scale=1.0):
-        self.source = source
+    def __init__(self, source, scale=1.0, kind="values", body=None, rotations=None):
+        if kind not in ("values", "elastic", "rotated_rest"):
+            raise ValueError(f"unknown element stiffness kind {kind!r}")
+        self._source = source
         self.scale = float(scale)
+        self.kind, self.body, self.rotations = kind, body, rotations
+
+    def values(self):
+        """The m·45 packed values (computed on first use where ``source`` is a function)."""
+        if callable(self._source):
+            self._source = self._source()
+        return self._source
+
+    @property
+    def source(self):
+        return self.values()
 
 
 class Assembled:

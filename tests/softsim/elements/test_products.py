@@ -69,3 +69,15 @@ def test_quadratic_bodies_have_no_matrix_free_products():
     assert not body.has_hessian_products
     with pytest.raises(NotImplementedError, match="linear tets"):
         body.hessian_product(np.zeros(body.n_dofs))
+
+
+def test_the_one_pass_stiffness_sum_equals_the_combined_stiffnesses():
+    """Elasticity plus a corotated rest stiffness in one kernel (an implicit step with Rayleigh
+    damping) gives the sum of the two stiffnesses made apart, entry by entry."""
+    body = _body("stable_neo_hookean")
+    body.displacements = 1e-3 * np.random.default_rng(4).standard_normal((body.n_vertices, 3))
+    rotations = body.compute_element_rotations()
+    apart = body.combine_stiffness(2.0, body.element_stiffness(), 0.25, body.rotated_rest_stiffness(rotations),
+                                   body.stiffness_buffer()).to_numpy()
+    fused = body.stiffness_sum(2.0, 0.25, body.rotated_rest_stiffness(rotations), body.stiffness_buffer()).to_numpy()
+    assert np.abs(fused - apart).max() <= 1e-14 * np.abs(apart).max()
