@@ -8,6 +8,7 @@ after :meth:`Gravity.set` / :meth:`PointLoad.set`.
 import numpy as np
 
 from .constraints.base import PotentialForce
+from .terms.base import ALL_DOFS
 
 
 class Gravity(PotentialForce):
@@ -27,16 +28,22 @@ class Gravity(PotentialForce):
 
     def attach(self, body):
         super().attach(body)
-        self._dofs = np.arange(body.n_dofs)
+        self._cached = None   # (acceleration, −force) of the last evaluation
 
-    def _force(self):
-        return (self.body.body_force_masses[:, None] * self.acceleration[None, :]).ravel()
+    def _minus_force(self):
+        """−m_v g over every dof (computed again only when the acceleration changes)."""
+        c = self._cached
+        if c is None or not np.array_equal(c[0], self.acceleration):
+            minus = -(self.body.body_force_masses[:, None] * self.acceleration[None, :]).ravel()
+            minus.setflags(write=False)
+            c = self._cached = (self.acceleration.copy(), minus)
+        return c[1]
 
     def energy(self, x):
-        return -float(np.dot(self._force(), x.ravel()))
+        return float(np.dot(self._minus_force(), x.ravel()))
 
     def gradient(self, x):
-        return self._dofs, -self._force()
+        return ALL_DOFS, self._minus_force()
 
     def control_values(self, which="applied"):
         return {"acceleration": {"applied": self.acceleration, "requested": self._target,

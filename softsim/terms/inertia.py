@@ -35,8 +35,8 @@ class InertiaTerm(Term):
             self.M = None
             self.m = np.repeat(np.asarray(masses, float), 3)
             n = len(self.m)
-            self.dofs = np.arange(n)
-            self._pattern = DiagonalPattern(self.dofs)
+            self.dofs = ALL_DOFS     # a dense gradient (g[:] += values: no index arrays)
+            self._pattern = DiagonalPattern(np.arange(n))
         self._n = n
         self.x_n = self.x_pred = None
         self.c_inertia = self.c_damping = 0.0
@@ -49,19 +49,31 @@ class InertiaTerm(Term):
         mass damping ``alpha`` (1/s)."""
         self.x_n = x_n.ravel().copy()
         self.x_pred = (x_n + dt * v_n).ravel()
+        self._cache = None
         self.c_inertia, self.c_damping = 1.0 / dt ** 2, alpha / dt
+
+    def _evaluate(self, x):
+        """(energy, gradient) at x, once per x (the solver asks for both at each point)."""
+        c = getattr(self, "_cache", None)
+        if c is not None and np.array_equal(c[0], x):
+            return c[1], c[2]
+        a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
+        ma, mb = self._mass_times(a), self._mass_times(b)
+        energy = 0.5 * float(self.c_inertia * np.dot(ma, a) + self.c_damping * np.dot(mb, b))
+        gradient = self.c_inertia * ma + self.c_damping * mb
+        gradient.setflags(write=False)
+        self._cache = (np.array(x, copy=True), energy, gradient)
+        return energy, gradient
 
     def energy(self, x):
         if self.x_n is None:
             return 0.0
-        a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
-        return 0.5 * float(self.c_inertia * np.dot(self._mass_times(a), a) + self.c_damping * np.dot(self._mass_times(b), b))
+        return self._evaluate(x)[0]
 
     def gradient(self, x):
         if self.x_n is None:
             return self.dofs, np.zeros(self._n)
-        a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n
-        return self.dofs, self._mass_times(self.c_inertia * a + self.c_damping * b)
+        return self.dofs, self._evaluate(x)[1]
 
     def pattern(self):
         return self._pattern
