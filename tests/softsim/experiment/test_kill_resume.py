@@ -105,9 +105,10 @@ def setup(tmp_path_factory):
 
 # The process pool in the default run; the Dask variants (about 85 s on 2 cores) in the slow
 # selection -- test_executors.py checks in the default run that Dask collects the same files.
+# Killing both processes at once (16 s) is slow too: the main and worker cases cover each side.
 @pytest.mark.parametrize("executor", [pytest.param(name, marks=pytest.mark.slow) if name == "dask" else name
                                       for name in EXECUTORS])
-@pytest.mark.parametrize("victim", ["main", "worker", "both"])
+@pytest.mark.parametrize("victim", ["main", "worker", pytest.param("both", marks=pytest.mark.slow)])
 def test_kill_9_leaves_no_orphan_and_the_rerun_equals_an_uninterrupted_run(setup, executor, victim):
     root, config, expected = setup
     out = root / f"{executor}-{victim}"

@@ -27,7 +27,7 @@ def test_repeated_indefinite_factorisations_do_not_grow_memory():
     for _ in range(20):  # warm up allocator pools
         assert solver.factorize(K_indefinite, "p").solve is None
     before = _rss_mb()
-    for _ in range(300):
+    for _ in range(120):   # the factor takes ~28 MB: leaking even 1 MB of it per try grows the process by 120 MB
         f = solver.factorize(K_indefinite, "p")
         assert f.solve is None and f.negative_eigenvalues == -1
     assert _rss_mb() - before < 50, "failed factorisations leak memory"
