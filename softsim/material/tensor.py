@@ -38,19 +38,27 @@ def det_hessian_add(D, F, scale):
 
 @ti.func
 def polar_rotation(F):
-    """Rotation R of the polar decomposition F = R S (det F > 0), by scaled Newton iteration
-    R ← (γ R + R⁻ᵀ/γ)/2 (Higham 1986). Converges quadratically to machine precision (it stops
-    after the first change below 1e-9 in norm, when the error left is about its square); depends
-    only on F, hence not on the vertex order of the element."""
+    """Rotation R of the polar decomposition F = R S (det F > 0), by Newton iteration
+    R ← (γ R + R⁻ᵀ/γ)/2 (Higham 1986), scaled (γ = (‖R⁻¹‖/‖R‖)^½) while a change exceeds 1e-2
+    and unscaled after, where it converges quadratically all the same (the scaling only speeds up
+    the first iterations of a strongly stretched F; two square roots fewer per iteration).
+    Converges to machine precision: it stops after the first change below 1e-9 in norm, when
+    the error left is about its square. Depends only on F, hence not on the vertex order of the
+    element."""
     R = F
-    for _ in range(30):
-        # R⁻ᵀ = cof R / det R and γ = (‖R⁻¹‖/‖R‖)^½ from the cofactors: one division per iteration
+    scaled = True
+    for _ in range(40):
+        # R⁻ᵀ = cof R / det R and γ from the cofactors: one division per iteration
         C = cofactor(R)
         det = R[0, 0] * C[0, 0] + R[0, 1] * C[0, 1] + R[0, 2] * C[0, 2]
-        g = ti.sqrt(ti.sqrt(C.norm_sqr() / (det * det * R.norm_sqr())))
+        g = 1.0
+        if scaled:
+            g = ti.sqrt(ti.sqrt(C.norm_sqr() / (det * det * R.norm_sqr())))
         Rn = 0.5 * (g * R + (1.0 / (det * g)) * C)
         diff = (Rn - R).norm_sqr()
         R = Rn
         if diff < 1e-18:   # quadratic convergence: a change of 1e-9 leaves an error of ~1e-18
             break
+        if diff < 1e-4:
+            scaled = False
     return R
