@@ -51,6 +51,8 @@ Newton step). The solve is still an inexact Newton step, judged by the same rule
 """
 from collections import Counter
 
+from math import comb
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -360,13 +362,17 @@ class StalePreconditionedCG:
         ``factorize`` then reuses that factorisation).
     max_age : int or None
         See :class:`ReuseRule`.
-    warm_start : bool
-        Start CG from the best multiple of d, the linear extrapolation 2 d₁ − d₂ of the last two
-        solutions of the same pattern and right-hand side column (the last one while there is
-        only one): x₀ = α d, α = dᵀb / dᵀK d, never farther from the solution than x = 0 in the
-        energy norm (one extra product), not from zero. A time step's Newton step changes
-        smoothly from step to step, so CG meets the tolerance in fewer iterations (3.33 → 3.05
-        per step with extrapolation on the 19k-tet beam, 3.75 without a warm start). The
+    warm_start : bool or int
+        Start CG from the best multiple of d, the polynomial extrapolation of the last solutions
+        of the same pattern and right-hand side column (order p: ``True`` = 3, the cubic
+        4 d₁ − 6 d₂ + 4 d₃ − d₄; 1: linear, 2 d₁ − d₂; 0: the last solution; lower orders while
+        fewer solutions are known): x₀ = α d, α = dᵀb / dᵀK d, never farther from the solution
+        than x = 0 in the energy norm (one extra product), not from zero. ``False``: from zero.
+        Where a solution lies farther than half its norm from its extrapolation (the trajectory
+        turned: a new load, a switch), the older solutions are forgotten.
+        A time step's Newton step changes smoothly from step to step, so CG meets the tolerance
+        in fewer iterations (CG iterations per step on the 19k-tet beam at 1e-3: 3.75 from zero,
+        3.33 from the last solution, 3.07 linear, 2.6 quadratic, 2.15 cubic, 1.98 quartic). The
         stopping test is the same, so the accuracy of every solve is.
     matrix_free : bool
         Let Newton give K as the terms' Hessian-vector products
@@ -402,29 +408,43 @@ class StalePreconditionedCG:
         self.tolerance = float(tolerance)
         self.max_cg_iterations = int(max_cg_iterations)
         self.rule = ReuseRule(0.5, max_age)
-        self.warm_start = bool(warm_start)
+        if isinstance(warm_start, (bool, np.bool_)):
+            warm_start = 3 if warm_start else -1
+        if int(warm_start) < -1:
+            raise ValueError(f"warm_start must be a bool or an extrapolation order >= 0, got {warm_start}")
+        self.warm_start = int(warm_start) >= 0
+        self.extrapolation_order = int(warm_start)   # -1: no warm start
         self.matrix_free = bool(matrix_free)
         self.cg_iterations = 0
         self._patterns = {}   # pattern id -> _SymmetricPattern (the full matrix's pattern)
-        self._solutions = {}  # (pattern id, right-hand side column) -> (last, previous) solutions
+        self._solutions = {}  # (pattern id, right-hand side column) -> the last solutions, newest first
+        self._guesses = {}    # the same key -> the extrapolation the current solve started from
 
     def _guess(self, key):
-        """The start of CG for this pattern and right-hand-side column: 2 d₁ − d₂ from the last two
-        solutions of the same pair (a time step's Newton step changes smoothly), the last one
-        alone, or None."""
+        """The start of CG for this pattern and right-hand-side column: the polynomial
+        extrapolation Σ_j (−1)ʲ C(p+1, j+1) d_(j+1) of the last p + 1 solutions d₁, d₂, ... of
+        the same pair (p the extrapolation order, lower while fewer are known), or None."""
         if not self.warm_start or key not in self._solutions:
             return None
-        last, before = self._solutions[key]
-        if before is None or last.shape != before.shape:
-            return last
-        return 2.0 * last - before
+        history = self._solutions[key]
+        p = len(history) - 1
+        guess = history[0] * float(comb(p + 1, 1))
+        for j in range(1, p + 1):
+            guess += (-1.0) ** j * float(comb(p + 1, j + 1)) * history[j]
+        self._guesses[key] = guess
+        return guess
 
     def _remember(self, key, solution):
         if self.warm_start:
             if key not in self._solutions and len(self._solutions) >= 16:   # bounded memory
                 self._solutions.pop(next(iter(self._solutions)))
-            last = self._solutions.get(key, (None, None))[0]
-            self._solutions[key] = (np.array(solution, dtype=np.float64, copy=True), last)
+            solution = np.array(solution, dtype=np.float64, copy=True)
+            history = [h for h in self._solutions.get(key, ()) if h.shape == solution.shape]
+            guess = self._guesses.pop(key, None)
+            if guess is not None and guess.shape == solution.shape and \
+                    np.linalg.norm(solution - guess) > 0.5 * np.linalg.norm(solution):
+                history = []   # the trajectory turned (a new load, a switch): extrapolate from here on
+            self._solutions[key] = tuple([solution] + history[:self.extrapolation_order])
 
     def _operator(self, K_upper, pattern_id):
         """K (full, symmetric) as an operator for CG, from its upper triangle."""

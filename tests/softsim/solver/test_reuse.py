@@ -233,3 +233,30 @@ def test_an_unconverged_time_step_reports_what_it_factorised():
     result = exact.step()                                     # one iteration, accepted unconverged
     assert not result.converged and result.iterations == 1
     assert result.factorizations == 1 and result.reused_factorizations == 0
+
+
+def test_the_warm_start_extrapolates_the_last_solutions_by_a_cubic():
+    """Solutions that are a cubic in the step index (a smooth trajectory) are predicted by the
+    default warm start (order 3) to round-off, so CG starts at the solution; a linear
+    extrapolation (``warm_start=1``) is off by the curvature and iterates. Both meet the
+    tolerance."""
+    K0u, _ = laplacian_3d(seed=0)   # the preconditioner: another matrix's factorisation
+    Ku, K = laplacian_3d(seed=1)
+    rng = np.random.default_rng(5)
+    a, b, c, d = (rng.standard_normal(K.shape[0]) for _ in range(4))
+    solutions = [a + 0.01 * (k * b + k ** 2 * c + k ** 3 * d) for k in range(6)]   # small steps
+    iterations, errors = {}, {}
+    for name, order in (("cubic", True), ("linear", 1)):
+        solver = StalePreconditionedCG(base=ScipySolver(), tolerance=1e-10, max_cg_iterations=200, warm_start=order)
+        solver.factorize(K0u, pattern_id="p")
+        for x in solutions[:-1]:
+            y = solver.factorize(Ku, pattern_id="p").solve(K @ x)
+            assert np.linalg.norm(K @ y - K @ x) <= 1e-10 * np.linalg.norm(K @ x)
+        errors[name] = np.linalg.norm(solver._guess(("p", 0)) - solutions[-1]) / np.linalg.norm(solutions[-1])
+        f = solver.factorize(Ku, pattern_id="p")
+        f.solve(K @ solutions[-1])
+        iterations[name] = f.iterations[0]
+    assert errors["cubic"] < 1e-8 and errors["linear"] > 1e-2
+    assert iterations["cubic"] <= 1 < iterations["linear"]
+    with pytest.raises(ValueError, match="extrapolation order"):
+        StalePreconditionedCG(base=ScipySolver(), warm_start=-2)
