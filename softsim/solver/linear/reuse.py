@@ -642,8 +642,8 @@ class FastWarpedPreconditionedCG(WarpedPreconditionedCG):
     """:class:`WarpedPreconditionedCG` with the settings of the fast dynamics step (registry name
     ``"warp_pcg_fast"``): CG to a relative residual of 1e-3 and a single-precision PARDISO
     preconditioner (``precision="single"``; SuperLU in float64 where MKL does not load). On the
-    19k-tet beam of ``bench_dynamics.py`` it takes the exact one-iteration step to 0.0035 % of the
-    tip path at 1.6× its speed (4.5× at 100k tets). Its preconditioner and warm start are not part
+    19k-tet beam of ``bench_dynamics.py`` it takes the exact one-iteration step to 0.02 % of the
+    tip path at 2.1× its speed (5.5× at 100k tets). Its preconditioner and warm start are not part
     of a saved state, so a restored run repeats the original to the CG tolerance, not bit for bit.
 
     Parameters
