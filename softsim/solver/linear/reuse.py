@@ -409,11 +409,13 @@ class StalePreconditionedCG:
         self.max_cg_iterations = int(max_cg_iterations)
         self.rule = ReuseRule(0.5, max_age)
         if isinstance(warm_start, (bool, np.bool_)):
-            warm_start = 3 if warm_start else -1
-        if int(warm_start) < -1:
-            raise ValueError(f"warm_start must be a bool or an extrapolation order >= 0, got {warm_start}")
-        self.warm_start = int(warm_start) >= 0
-        self.extrapolation_order = int(warm_start)   # -1: no warm start
+            order = 3 if warm_start else None
+        else:
+            order = int(warm_start)
+            if order < 0:
+                raise ValueError(f"warm_start must be a bool or an extrapolation order >= 0, got {warm_start}")
+        self.warm_start = order is not None
+        self.extrapolation_order = order   # None: CG starts from zero
         self.matrix_free = bool(matrix_free)
         self.cg_iterations = 0
         self._patterns = {}   # pattern id -> _SymmetricPattern (the full matrix's pattern)

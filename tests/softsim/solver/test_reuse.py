@@ -259,4 +259,4 @@ def test_the_warm_start_extrapolates_the_last_solutions_by_a_cubic():
     assert errors["cubic"] < 1e-8 and errors["linear"] > 1e-2
     assert iterations["cubic"] <= 1 < iterations["linear"]
     with pytest.raises(ValueError, match="extrapolation order"):
-        StalePreconditionedCG(base=ScipySolver(), warm_start=-2)
+        StalePreconditionedCG(base=ScipySolver(), warm_start=-1)
