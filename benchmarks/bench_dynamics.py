@@ -42,7 +42,8 @@ full run). Per phase (ms per step): ``damping`` (the Rayleigh stiffness matrix a
 step: corotation kernel and gather), ``assembly`` (Hessian kernels and gather into the CSR
 values; matrix-free: the per-element stiffnesses), ``factor`` (incl. the node rotations of a
 warped solver), ``solve`` (incl. CG and its products), ``eval`` (energies and gradients, incl.
-the line search); ``vs exact1``: the tip path against ``exact1``'s, the step it must match. The first two steps (pattern build, symbolic analysis, kernel compilation) are not
+the line search); ``cg/st``: CG iterations per step of the CG solvers (nan for direct ones);
+``vs exact1``: the tip path against ``exact1``'s, the step it must match. The first two steps (pattern build, symbolic analysis, kernel compilation) are not
 timed. Then the scaling of ms/step with the mesh size (2k to 100k tets; ``--quick`` stops at
 10k) for the exact step and ``--default`` (warp and wpcg1_f32). ``--quick``: 20 steps of exact1,
 warp, wpcg1_asm, wpcg1_1e3, wpcg1_f32; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale, warp
@@ -116,6 +117,7 @@ class Run:
             self.timer.install(integ.newton, integ._damping)
             rule = getattr(integ.newton.linear, "rule", None)   # reuse solvers count real factorisations
             self._rule_start = None if rule is None else rule.factorizations
+            self._cg_start = getattr(integ.newton.linear, "cg_iterations", None)   # the CG solvers count theirs
         for _ in range(n):
             # tip load ±weight at 2 Hz: the beam never comes to rest
             self.load.force[:, 2] = self.weight / len(self.tip) * np.sin(2 * np.pi * 2.0 * integ.time)
@@ -142,6 +144,8 @@ class Run:
                     factorizations_per_step=(self.factorizations if getattr(self, "_rule_start", None) is None
                                              else self.integrator.newton.linear.rule.factorizations -
                                              self._rule_start) / n,
+                    cg_iterations_per_step=(float("nan") if getattr(self, "_cg_start", None) is None else
+                                            (self.integrator.newton.linear.cg_iterations - self._cg_start) / n),
                     **{f"{k}_ms_per_step": 1e3 * v / n for k, v in self.timer.t.items()},
                     tip_mm=float(-path[-1, 2] * 1e3), error_pct=err, sim_time_s=self.integrator.time)
 
@@ -221,7 +225,7 @@ def main():
     print(f"\nimplicit Euler, dt = {DT} s, {rows[0]['tets']:,}-tet beam, {steps} steps ({steps * DT:.2g} s), "
           f"interleaved; ms per step; error: tip path vs exact Newton (1e-9), % of its largest |tip|")
     print(f"{'strategy':9} {'solver':13} {'newton≤':>7} {'steps/s':>8} {'ms/step':>8} {'speed-up':>8} {'newton':>6} "
-          f"{'factor/st':>9} {'damping':>8} {'assembly':>8} {'factor':>7} {'solve':>7} {'eval':>7} {'error %':>8} "
+          f"{'factor/st':>9} {'cg/st':>5} {'damping':>8} {'assembly':>8} {'factor':>7} {'solve':>7} {'eval':>7} {'error %':>8} "
           f"{'vs exact1':>9} {'tip mm':>8}")
     base = next((r["ms_per_step"] for r in rows if r["solver"] == "exact1"), rows[0]["ms_per_step"])
     exact_path = paths.get("exact1")
@@ -231,7 +235,7 @@ def main():
                               if exact_path is not None else float("nan"))
         print(f"{r['solver']:9} {r['linear_solver']:13} {r['newton_max']:>7} {r['steps_per_s']:>8.1f} "
               f"{r['ms_per_step']:>8.1f} {r['speedup_vs_exact1']:>7.2f}x {r['newton_per_step']:>6.2f} "
-              f"{r['factorizations_per_step']:>9.2f} {r['damping_ms_per_step']:>8.1f} "
+              f"{r['factorizations_per_step']:>9.2f} {r['cg_iterations_per_step']:>5.2f} {r['damping_ms_per_step']:>8.1f} "
               f"{r['assembly_ms_per_step']:>8.1f} {r['factorization_ms_per_step']:>7.1f} {r['solve_ms_per_step']:>7.1f} "
               f"{r['evaluation_ms_per_step']:>7.1f} {r['error_pct']:>8.3f} {r['vs_exact1_pct']:>8.4f}% {r['tip_mm']:>8.4f}")
     print(f"reference (exact Newton to 1e-9): {ref_ms:.1f} ms/step")
