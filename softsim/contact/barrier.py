@@ -210,6 +210,11 @@ class Contact(PotentialForce):
     def _build_ipc_mesh(self):
         import ipctk
 
+        # ipctk's parallel collision build and its parallel sums are not reproducible from run to
+        # run (a static self-contact solve took 25-30 Newton iterations, or failed, from the same
+        # input with 2 threads); with one thread contact gives the same bits every time, as every
+        # other part of softsim does. Process-wide: it is ipctk's own setting.
+        ipctk.set_num_threads(1)
         s = self.surface
         X = self.body.rest_positions
         verts, faces, owner = [X[s.vertices]], [s.faces], [np.full(self._n_surface, -1)]

@@ -233,3 +233,29 @@ def test_obstacles_from_a_box_and_from_an_stl_file(tmp_path):
     assert loaded.name == "block" and np.allclose(np.sort(loaded.vertices, axis=0), np.sort(box.vertices, axis=0))
     with pytest.raises(ValueError, match="normal must not be zero"):
         Plane(normal=(0, 0, 0))
+
+
+def test_self_contact_solves_give_the_same_bits_every_time():
+    """Two blocks of one body pressed into each other's activation distance: the same static solve,
+    four times, has the same residual history to the last bit (ipctk's parallel collision
+    build and sums differ from run to run with more than one thread)."""
+    from softsim.constraints import FixedBox
+    a = box_mesh((0, 0, 0), (0.02, 0.02, 0.01), (2, 2, 1))
+    b = box_mesh((0.002, 0.003, 0.0112), (0.018, 0.017, 0.02), (2, 2, 1))
+    mesh = TetMesh.from_arrays(np.vstack([a.vertices, b.vertices]), np.vstack([a.tets, b.tets + a.n_vertices]),
+                               np.r_[np.zeros(a.n_tets, int), np.ones(b.n_tets, int)])
+    histories = set()
+    for _ in range(4):
+        scene = Scene(SoftBody(mesh, Material(1e5, 0.4, 1070.0)))
+        scene.add(Contact(self_contact=True, activation_distance=2e-3, stiffness=5.0))
+        scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+        x = scene.body.rest_positions + 2e-4 * np.random.default_rng(5).standard_normal(mesh.vertices.shape)
+        scene.body.positions = x
+        newton = scene.static_solver.newton
+        newton.max_iterations = 6
+        try:
+            history = newton.minimize().residual_history
+        except Exception as exc:   # six iterations may not converge: the history is what is compared
+            history = exc.residual_history
+        histories.add(tuple(history))
+    assert len(histories) == 1
