@@ -165,8 +165,7 @@ class RayleighDampingTerm(Term):
     def element_stiffness(self, x):
         if not (self.scale and self._ready() and self._matrix_free and not self._by_matrix):
             return None
-        return ElementStiffness(self._rest_stiffness, self.scale, kind="rotated_rest", body=self.body,
-                                rotations=self._rotations)
+        return ElementStiffness(self._rest_stiffness, self.scale)   # made when the solver sums them
 
     def _rest_stiffness(self):
         """Kₙ as per-element stiffnesses C (linear tets), from the stored rotations, once per step."""

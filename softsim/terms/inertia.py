@@ -40,6 +40,7 @@ class InertiaTerm(Term):
         self._n = n
         self.x_n = self.x_pred = None
         self.c_inertia = self.c_damping = 0.0
+        self._cache = None   # (x, energy, gradient) of the last point evaluated
 
     def _mass_times(self, v):
         return self.m * v if self.M is None else self.M @ v
@@ -54,7 +55,7 @@ class InertiaTerm(Term):
 
     def _evaluate(self, x):
         """(energy, gradient) at x, once per x (the solver asks for both at each point)."""
-        c = getattr(self, "_cache", None)
+        c = self._cache
         if c is not None and np.array_equal(c[0], x):
             return c[1], c[2]
         a, b = x.ravel() - self.x_pred, x.ravel() - self.x_n

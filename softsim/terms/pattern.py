@@ -121,10 +121,9 @@ class ElementStiffness:
 
     The values are made only when the solver asks (:meth:`values`), so that a body can compute a
     common sum in one pass instead (:meth:`SoftBody.stiffness_sum
-    <softsim.body.SoftBody.stiffness_sum>`: elasticity plus a corotated rest stiffness). ``kind``
-    says what the values are: ``"elastic"`` (V ∂P/∂F of ``body`` at its positions),
-    ``"rotated_rest"`` (the corotated rest stiffness of ``body`` turned by ``rotations``), or
-    ``"values"`` (anything else).
+    <softsim.body.SoftBody.stiffness_sum>`: its elasticity plus another stiffness). ``kind`` says
+    what the values are: ``"elastic"`` (V ∂P/∂F of ``body`` at its positions) or ``"values"``
+    (anything else).
 
     Parameters
     ----------
@@ -132,31 +131,25 @@ class ElementStiffness:
         m·45 values (left untouched), or a function of no arguments that returns them.
     scale : float
         Factor of the stiffnesses.
-    kind : {"values", "elastic", "rotated_rest"}
+    kind : {"values", "elastic"}
     body : SoftBody, optional
-        The body of an ``"elastic"`` or ``"rotated_rest"`` stiffness.
-    rotations : Taichi (m, 3, 3) ndarray, optional
-        The element rotations of a ``"rotated_rest"`` stiffness.
+        The body of an ``"elastic"`` stiffness.
     """
 
-    __slots__ = ("_source", "scale", "kind", "body", "rotations")
+    __slots__ = ("_source", "scale", "kind", "body")
 
-    def __init__(self, source, scale=1.0, kind="values", body=None, rotations=None):
-        if kind not in ("values", "elastic", "rotated_rest"):
+    def __init__(self, source, scale=1.0, kind="values", body=None):
+        if kind not in ("values", "elastic"):
             raise ValueError(f"unknown element stiffness kind {kind!r}")
         self._source = source
         self.scale = float(scale)
-        self.kind, self.body, self.rotations = kind, body, rotations
+        self.kind, self.body = kind, body
 
     def values(self):
         """The m·45 packed values (computed on first use where ``source`` is a function)."""
         if callable(self._source):
             self._source = self._source()
         return self._source
-
-    @property
-    def source(self):
-        return self.values()
 
 
 class Assembled:
