@@ -26,6 +26,11 @@ class SolverDivergedError(SoftsimError, RuntimeError):
         self.residual_history = list(residual_history)
 
 
+class IndefiniteMatrixError(SolverDivergedError):
+    """A Krylov solve met a matrix that is not positive definite (its stored preconditioner hid
+    it). Newton redoes the iteration with its Hessian regularisation (the projected Hessian)."""
+
+
 class InvertedElementError(SoftsimError, RuntimeError):
     """An element inverted (det F <= 0) under a material that cannot handle it, or NaN appeared."""
 

@@ -51,6 +51,9 @@ class Scene:
         #: simulated time in s: with the positions and multipliers they make :meth:`state`.
         self.velocities = None
         self.time = 0.0
+        #: What an integrator's linear solver remembers between steps (str -> array; empty for
+        #: direct solvers): part of :meth:`state`, so a restored run repeats the original exactly.
+        self.solver_memory = {}
         if gravity is not None:
             self.gravity = self.add(Gravity(gravity))
 
@@ -116,7 +119,7 @@ class Scene:
 
     def state(self):
         """Everything a solve or a time step changes, as a :class:`~softsim.state.SimState`:
-        positions, velocities, every constraint's multiplier and active flag, time."""
+        positions, velocities, every constraint's multiplier and active flag, time, solver memory."""
         return scene_state(self)
 
     def set_state(self, state):

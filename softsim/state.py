@@ -1,9 +1,12 @@
 """Simulation state and control as values (Warp/Newton's ``State`` and ``Control``).
 
 :class:`SimState` is everything a solve or a time step changes: vertex positions, velocities,
-the multiplier and active flag of every constraint, and the time. :class:`Control` is everything
-the user (or a robot's gait) sets: cable shortenings and tensions with their control mode,
-fixed-region targets and switches, the gravity vector, point-load forces. Both are frozen values
+the multiplier and active flag of every constraint, the time, and the memory a time step's
+linear solver carries from step to step (a stored preconditioner's matrix, the last solutions
+its CG starts from: :attr:`SimState.solver_memory`, empty for the direct solvers).
+:class:`Control` is everything the user (or a robot's gait) sets: cable shortenings and
+tensions with their control mode, fixed-region targets and switches, the gravity vector,
+point-load forces. Both are frozen values
 (read-only arrays) that compare **exactly** (``==`` is bit-for-bit equality of every array and
 number, :func:`numpy.array_equal`), so "the restored scene equals the saved one" is a plain
 comparison, and a checkpoint is complete when its state and control compare equal.
@@ -46,6 +49,21 @@ def _frozen(value, what, dtype=float) -> np.ndarray:
     a = np.array(value, dtype=dtype, copy=True)
     a.setflags(write=False)
     return a
+
+
+def _memory(memory) -> MappingProxyType:
+    """A solver memory as stored: str -> read-only array of numbers, bools or str (an array that
+    is read-only already is shared, not copied: a memory changes by replacing its arrays)."""
+    out = {}
+    for name, value in dict(memory).items():
+        a = np.asarray(value)
+        if a.dtype.kind not in "biufU":
+            raise TypeError(f"solver memory {name!r}: expected an array of numbers, bools or str, got {a.dtype}")
+        if a.flags.writeable:
+            a = a.copy()
+            a.setflags(write=False)
+        out[str(name)] = a
+    return MappingProxyType(out)
 
 
 def _is_switch(value) -> bool:
@@ -130,6 +148,12 @@ class SimState:
         Whether each constraint was active at the last solution (same keys as ``multipliers``).
     time : float
         Simulated time, s.
+    solver_memory : mapping str -> array
+        What an integrator's linear solver remembers between time steps, as arrays (e.g.
+        :meth:`StalePreconditionedCG.memory <softsim.solver.linear.reuse.StalePreconditionedCG.memory>`:
+        the matrix of its stored preconditioner, the last solutions its CG extrapolates from).
+        A run restored from the state then repeats the original bit for bit whatever solver it
+        uses; empty where the solver remembers nothing (the direct solvers, quasi-static scenes).
 
     ``==`` compares every array bit for bit; the value is not hashable.
     """
@@ -139,6 +163,7 @@ class SimState:
     multipliers: Mapping[str, float] = dataclasses.field(default_factory=dict)
     active: Mapping[str, bool] = dataclasses.field(default_factory=dict)
     time: float = 0.0
+    solver_memory: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         x = _frozen(self.positions, "positions")
@@ -162,11 +187,12 @@ class SimState:
         object.__setattr__(self, "multipliers", MappingProxyType(multipliers))
         object.__setattr__(self, "active", MappingProxyType(active))
         object.__setattr__(self, "time", time)
+        object.__setattr__(self, "solver_memory", _memory(self.solver_memory))
 
     __hash__ = None
 
     @classmethod
-    def _of_owned(cls, positions, velocities, multipliers, active, time) -> "SimState":
+    def _of_owned(cls, positions, velocities, multipliers, active, time, solver_memory=None) -> "SimState":
         """A state of fresh arrays that nothing else references (``body.positions`` returns a
         copy): frozen in place, not copied again (a snapshot per solve stays one copy)."""
         positions.setflags(write=False)
@@ -176,13 +202,13 @@ class SimState:
         self = object.__new__(cls)
         for name, value in (("positions", positions), ("velocities", velocities),
                             ("multipliers", MappingProxyType(multipliers)), ("active", MappingProxyType(active)),
-                            ("time", float(time))):
+                            ("time", float(time)), ("solver_memory", _memory(solver_memory or {}))):
             object.__setattr__(self, name, value)
         return self
 
     def __reduce__(self):
         return (type(self), (self.positions, self.velocities, dict(self.multipliers), dict(self.active),
-                             self.time))
+                             self.time, dict(self.solver_memory)))
 
     def __eq__(self, other):
         if not isinstance(other, SimState):
@@ -208,6 +234,12 @@ class SimState:
                 return f"active flag of {key}: {self.active[key]} != {other.active[key]}"
         if self.time != other.time:
             return f"time {self.time!r} != {other.time!r} s"
+        if set(self.solver_memory) != set(other.solver_memory):
+            return f"solver memories differ: {sorted(self.solver_memory)} vs {sorted(other.solver_memory)}"
+        for key, a in self.solver_memory.items():
+            b = other.solver_memory[key]
+            if a.dtype != b.dtype or a.shape != b.shape or not np.array_equal(a, b):
+                return f"solver memory {key}: {_describe(a, b) if a.dtype.kind in 'iuf' else 'differs'}"
         return None
 
     def replace(self, **changes) -> "SimState":
@@ -216,13 +248,16 @@ class SimState:
 
     def to_arrays(self, prefix: str = "state__") -> dict:
         """The state as plain arrays (for ``np.savez``; loads without pickle): ``positions``,
-        ``velocities`` (if set), ``time``, ``multiplier__<key>``, ``active__<key>``."""
+        ``velocities`` (if set), ``time``, ``multiplier__<key>``, ``active__<key>``,
+        ``solver__<name>`` (the solver memory)."""
         out = {f"{prefix}positions": np.array(self.positions), f"{prefix}time": np.array(self.time)}
         if self.velocities is not None:
             out[f"{prefix}velocities"] = np.array(self.velocities)
         for key, m in self.multipliers.items():
             out[f"{prefix}multiplier{_SEP}{key}"] = np.array(m)
             out[f"{prefix}active{_SEP}{key}"] = np.array(self.active[key])
+        for name, a in self.solver_memory.items():
+            out[f"{prefix}solver{_SEP}{name}"] = np.array(a)
         return out
 
     @classmethod
@@ -230,15 +265,17 @@ class SimState:
         """Inverse of :meth:`to_arrays` (other keys are ignored)."""
         if f"{prefix}positions" not in arrays:
             raise KeyError(f"no simulation state in the arrays (no {prefix}positions)")
-        multipliers, active = {}, {}
+        multipliers, active, memory = {}, {}, {}
         for name, a in arrays.items():
             if name.startswith(f"{prefix}multiplier{_SEP}"):
                 multipliers[name[len(f"{prefix}multiplier{_SEP}"):]] = float(a)
             elif name.startswith(f"{prefix}active{_SEP}"):
                 active[name[len(f"{prefix}active{_SEP}"):]] = bool(a)
+            elif name.startswith(f"{prefix}solver{_SEP}"):
+                memory[name[len(f"{prefix}solver{_SEP}"):]] = a
         return cls(np.asarray(arrays[f"{prefix}positions"], float),
                    None if f"{prefix}velocities" not in arrays else np.asarray(arrays[f"{prefix}velocities"], float),
-                   multipliers, active, float(arrays.get(f"{prefix}time", 0.0)))
+                   multipliers, active, float(arrays.get(f"{prefix}time", 0.0)), memory)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -346,7 +383,8 @@ def checkpoint_difference(saved: Mapping, restored: Mapping) -> str | None:
 # ---------------------------------------------------------------------------------------------
 # the scene side (Scene.state / set_state / control / set_control delegate here)
 def scene_state(scene) -> SimState:
-    """The :class:`SimState` of ``scene``: positions, velocities, constraint multipliers, time."""
+    """The :class:`SimState` of ``scene``: positions, velocities, constraint multipliers, time and
+    the solver memory an integrator keeps in ``scene.solver_memory``."""
     multipliers, active = {}, {}
     for i, c in enumerate(scene.components):
         s = c.solver_state()
@@ -354,11 +392,12 @@ def scene_state(scene) -> SimState:
             key = component_key(i, c)
             multipliers[key], active[key] = float(s[0]), bool(s[1])
     return SimState._of_owned(scene.body.positions, getattr(scene, "velocities", None), multipliers, active,
-                              getattr(scene, "time", 0.0))
+                              getattr(scene, "time", 0.0), getattr(scene, "solver_memory", None))
 
 
 def set_scene_state(scene, state: SimState):
-    """Put ``state`` into ``scene`` (positions, velocities, multipliers and active flags, time)."""
+    """Put ``state`` into ``scene`` (positions, velocities, multipliers and active flags, time,
+    solver memory)."""
     if not isinstance(state, SimState):
         raise TypeError(f"expected a SimState, got {type(state).__name__}")
     n = scene.body.n_vertices
@@ -371,6 +410,7 @@ def set_scene_state(scene, state: SimState):
     scene.body.positions = state.positions
     scene.velocities = None if state.velocities is None else np.array(state.velocities)
     scene.time = state.time
+    scene.solver_memory = state.solver_memory
     for key, c in parts.items():
         c.set_solver_state((state.multipliers[key], state.active[key]))
 

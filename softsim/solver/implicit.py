@@ -23,6 +23,8 @@ Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEule
 so a moved fixed region jumps to its new targets before the step and its vertices have zero
 velocity within that step.
 """
+from types import MappingProxyType
+
 import numpy as np
 
 from ..errors import SolverDivergedError
@@ -32,6 +34,9 @@ from .newton import Newton
 from .result import SolveResult
 
 
+#: the linear solver of ``linear_solver="auto"``'s one-iteration steps without constraints or
+#: contact (measured: ``benchmarks/bench_dynamics.py``)
+FAST_LINEAR_SOLVER = "warp_pcg_fast"
 ROUNDOFF_RESIDUAL = 1e-9  #: relative residual below which a failed line search still accepts the step
 
 
@@ -60,7 +65,21 @@ class ImplicitEuler:
     tolerance : float
         Relative residual at which a step's Newton loop stops early.
     linear_solver : str
-        See :func:`~softsim.solver.linear.make_linear_solver`. ``"stale"`` reuses the
+        ``"auto"`` (default): for a one-iteration step (``newton_iterations=1``, SOFA's
+        linearised step) of a scene without constraints (cables, cavity volumes) or contact,
+        ``"warp_pcg_fast"``, CG to a relative residual of 1e-3
+        preconditioned by a stored single-precision factorisation turned by the node rotations,
+        K applied matrix-free where the terms allow, warm-started from the last solutions: the
+        exact one-iteration step to 0.02 % of the tip path of ``bench_dynamics.py`` at about 2×
+        its speed on 19k tets (5× on 100k), refactorised only when CG needs more than 8
+        iterations (:class:`~softsim.solver.linear.reuse.FastWarpedPreconditionedCG`). Its
+        memory (stored matrix, last solutions) is part of the scene's state
+        (:attr:`SimState.solver_memory <softsim.state.SimState.solver_memory>`), so a restored
+        run repeats the original bit for bit. Other steps (a Newton solve to ``tolerance``, a
+        KKT system) use the exact direct solver (PARDISO, else SuperLU), chosen per step.
+        ``"pardiso"`` (or ``"splu"``) takes exact steps with a fresh factorisation each; any
+        other name of
+        :func:`~softsim.solver.linear.make_linear_solver`. ``"stale"`` reuses the
         factorisation of an earlier iteration or step while its iterations contract (a
         stale-Hessian Newton, :mod:`softsim.solver.linear.reuse`); use it with several
         ``newton_iterations`` and a ``tolerance`` (e.g. 6 and 1e-3), since one iteration with
@@ -97,8 +116,12 @@ class ImplicitEuler:
         self.require_convergence = bool(require_convergence)
         self._inertia = InertiaTerm(self.body.masses)
         self._damping = RayleighDampingTerm(self.body)
+        self._auto = isinstance(linear_solver, str) and linear_solver == "auto"
         self.newton = Newton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
-                             linear_solver=linear_solver, hessian=hessian, terms=[self._inertia, self._damping])
+                             linear_solver=FAST_LINEAR_SOLVER if self._auto else linear_solver, hessian=hessian,
+                             terms=[self._inertia, self._damping])
+        self._remembering = self.newton.linear   # the solver whose memory is the scene's solver_memory
+        self._direct = None                      # "auto": the exact solver of the steps the fast one does not take
         # a step starts from its positions (see step): trial points on the same grid let it reuse
         # the last step's final evaluation
         self.newton.problem.round_to_positions = True
@@ -106,6 +129,7 @@ class ImplicitEuler:
         scene.velocities = self.velocities
         self.time = 0.0
         self.steps = 0
+        self._memory = None   # the solver memory this integrator last put into the scene
 
     @property
     def velocities(self) -> np.ndarray:
@@ -150,6 +174,8 @@ class ImplicitEuler:
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
+        self._choose_linear_solver()
+        self._load_solver_memory()
         try:
             result = self.newton.minimize(where)
         except SolverDivergedError as exc:
@@ -176,10 +202,43 @@ class ImplicitEuler:
             raise SolverDivergedError(f"{where}non-finite positions", result.residual_history)
         self.velocities = (x - x_n) / self.dt
         self.scene.velocities = self.velocities
+        self._save_solver_memory()
         self.scene.commit()
         self.time += self.dt
         self.steps += 1
         return result
+
+    def _choose_linear_solver(self):
+        """``linear_solver="auto"``: the fast step (``FAST_LINEAR_SOLVER``) for a one-iteration
+        step of a scene without constraints (cables, cavity volumes) and contact, the exact direct
+        solver otherwise (a Newton solve to a tolerance, or a KKT system, needs exact linear
+        solves: with CG to 1e-3 its line search stalls near 1e-4). Chosen per step from the
+        scene's components, so a restored run chooses alike."""
+        if not self._auto:
+            return
+        terms, constraints, _ = self.newton.problem.components()
+        fast = self.newton.max_iterations == 1 and not constraints and not any(t.dynamic for t in terms)
+        if fast:
+            self.newton.linear = self._remembering
+        else:
+            if self._direct is None:
+                from .linear import make_linear_solver
+                self._direct = make_linear_solver("auto")
+            self.newton.linear = self._direct
+
+    def _load_solver_memory(self):
+        """Continue from the scene's solver memory where it is not the one this integrator put
+        there (a restored :class:`~softsim.state.SimState`): the linear solver's stored
+        preconditioner and warm-start history are then those of the run that saved it."""
+        memory = getattr(self.scene, "solver_memory", None)
+        linear = self._remembering
+        if memory is not self._memory and callable(getattr(linear, "set_memory", None)):
+            linear.set_memory(memory)
+
+    def _save_solver_memory(self):
+        linear = self._remembering
+        memory = linear.memory() if callable(getattr(linear, "memory", None)) else {}
+        self._memory = self.scene.solver_memory = MappingProxyType(memory)
 
     def run(self, n_steps, callback=None):
         """Take ``n_steps`` steps; ``callback(integrator, result)`` after each. Returns the results."""

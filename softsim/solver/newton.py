@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from ..errors import InvertedElementError, SolverDivergedError
+from ..errors import IndefiniteMatrixError, InvertedElementError, SolverDivergedError
 from .line_search import BacktrackingLineSearch
 from .linear import make_linear_solver
 from .problem import Problem, roundoff_force  # noqa: F401  (roundoff_force: public here since the first release)
@@ -144,12 +144,12 @@ class Newton:
             return self.linear.stale(p.pattern.id, rotations=self._solve_rotations, free=p.pattern.free)
         return self.linear.stale(p.pattern.id)
 
-    def _factorize(self, p, x, T, active, it, result, where):
-        """Assemble K at x and factorise it (regularised as needed)."""
+    def _factorize(self, p, x, T, active, it, result, where, regularize=False):
+        """Assemble K at x and factorise it (regularised as needed; at once with ``regularize``)."""
         result.factorizations += 1
         if getattr(self.linear, "turns_preconditioner", False):   # a warped preconditioner: rotations at x
             self.linear.turn_to(self.body.nodal_rotations(), p.pattern.free)
-        fact = self.regularization.factorize(p, self.linear, x, T, active, it, result, where)
+        fact = self.regularization.factorize(p, self.linear, x, T, active, it, result, where, regularize)
         if getattr(self.linear, "warps", False):   # this solve's later stale steps turn by nothing
             self._solve_rotations = self.body.nodal_rotations()
             self.linear.record_rotations(self._solve_rotations)
@@ -199,6 +199,13 @@ class Newton:
                                                       where, history)
                     if stale is not None:
                         result.reused_factorizations += 1
+                except IndefiniteMatrixError:
+                    # a Krylov solve met negative curvature that its stored preconditioner hid: the
+                    # iteration is redone with the regularised (projected) Hessian
+                    s, active_new, dx = self._iterate(self._factorize(p, x, T, active, it, result, where, True),
+                                                      u, x, T, energy, g, vals, jacs, active, rel, cviol, it,
+                                                      where, history)
+                    stale = None
                 except SolverDivergedError:
                     if stale is None:
                         raise

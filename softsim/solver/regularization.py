@@ -47,11 +47,13 @@ class Regularization:
         finally:
             self.regularize_first_iteration = previous
 
-    def factorize(self, problem, linear, x, T, active, iteration, result, where=""):
-        """Assemble K of ``problem`` at x and factorise it (regularised as needed); counts
-        regularised iterations in ``result.projected_iterations``. Returns the factorisation."""
+    def factorize(self, problem, linear, x, T, active, iteration, result, where="", regularize=False):
+        """Assemble K of ``problem`` at x and factorise it (regularised as needed, or at once with
+        ``regularize``: the exact matrix was found indefinite already); counts regularised
+        iterations in ``result.projected_iterations``. Returns the factorisation."""
         mode = self.mode
-        exact_ok = mode != "projected" and not (iteration == 0 and self.regularize_first_iteration)
+        exact_ok = mode != "projected" and not regularize and \
+            not (iteration == 0 and self.regularize_first_iteration)
         fact = data = K = None
         if exact_ok and mode == "auto" and getattr(linear, "solves_operators", False):
             # a Krylov solver with a stored preconditioner: K as products, assembled only where the

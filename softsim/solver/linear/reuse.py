@@ -56,7 +56,7 @@ from math import comb
 import numpy as np
 import scipy.sparse as sp
 
-from ...errors import SolverDivergedError
+from ...errors import IndefiniteMatrixError
 from .base import Factorization
 
 
@@ -275,7 +275,7 @@ class _PCGFactorization(Factorization):
 
     def _solve(self, b, column):
         s = self._solver
-        key = (self._pattern_id, column)
+        key = (_portable(self._pattern_id), column)
         x = _pcg(self._A, self._M.solve, b, s.tolerance, s.max_cg_iterations, s._guess(key))
         if x is None and self._fresh:   # not even K's own rounded factorisation: solve exactly
             y = s._exact_solver().factorize(self._matrix(), ("exact", self._pattern_id)).solve(b)
@@ -286,8 +286,8 @@ class _PCGFactorization(Factorization):
             s.rule.invalidate("cg iterations")
             fresh = s.factorize(self._matrix(), self._pattern_id)
             if fresh.indefinite:
-                raise SolverDivergedError("pardiso_pcg: the matrix is not positive definite (its stale "
-                                          "preconditioner hid it); use linear_solver='stale' or 'pardiso'")
+                raise IndefiniteMatrixError(f"{s.name}: the matrix is not positive definite (its stale "
+                                            "preconditioner hid it)")
             self._M = fresh._M if isinstance(fresh, _PCGFactorization) else fresh   # the factorisation itself
             self.iterations.append(-1)
             y = fresh.solve(b)
@@ -339,6 +339,24 @@ def _pcg(A, precondition, b, tolerance, max_iterations, guess=None):
         p += z
         rz = rz_new
     return None
+
+
+def _portable(pattern_id):
+    """The part of a pattern id that is the same in another process (the free-dof mask bytes of
+    :class:`~softsim.solver.assembly.ReducedPattern` ids), else the id itself."""
+    if isinstance(pattern_id, tuple) and len(pattern_id) == 2 and isinstance(pattern_id[1], bytes):
+        return pattern_id[1]
+    return pattern_id
+
+
+def _read_only(a) -> np.ndarray:
+    """``a`` itself if it is a read-only array (shared: memories replace arrays, never write them),
+    else a read-only copy."""
+    if isinstance(a, np.ndarray) and not a.flags.writeable:
+        return a
+    a = np.array(a, copy=True)
+    a.setflags(write=False)
+    return a
 
 
 class StalePreconditionedCG:
@@ -419,8 +437,10 @@ class StalePreconditionedCG:
         self.matrix_free = bool(matrix_free)
         self.cg_iterations = 0
         self._patterns = {}   # pattern id -> _SymmetricPattern (the full matrix's pattern)
-        self._solutions = {}  # (pattern id, right-hand side column) -> the last solutions, newest first
+        self._solutions = {}  # (pattern key, right-hand side column) -> the last solutions, newest first
         self._guesses = {}    # the same key -> the extrapolation the current solve started from
+        self._stored_matrix = None   # read-only (pattern key, data, indices, indptr) of the stored factorisation
+        self._imported = None        # a restored memory's matrix, factorised when its pattern is next asked for
 
     def _guess(self, key):
         """The start of CG for this pattern and right-hand-side column: the polynomial
@@ -441,6 +461,7 @@ class StalePreconditionedCG:
             if key not in self._solutions and len(self._solutions) >= 16:   # bounded memory
                 self._solutions.pop(next(iter(self._solutions)))
             solution = np.array(solution, dtype=np.float64, copy=True)
+            solution.setflags(write=False)   # shared with the memory (SimState) as it is
             history = [h for h in self._solutions.get(key, ()) if h.shape == solution.shape]
             guess = self._guesses.pop(key, None)
             if guess is not None and guess.shape == solution.shape and \
@@ -464,7 +485,9 @@ class StalePreconditionedCG:
             self.rule.invalidate("indefinite")
             fact = self.base.factorize(K_upper, pattern_id, indefinite=True)
             self.rule.store(pattern_id, None)
+            self._stored_matrix = None
             return fact
+        self._adopt(pattern_id)
         entry = self.rule.reusable(pattern_id)
         if entry is not None:
             return self._turned(_PCGFactorization(self, K_upper, entry[0], pattern_id))
@@ -481,6 +504,7 @@ class StalePreconditionedCG:
         upper-triangle CSR matrix: called only when a fresh factorisation is due (the rule, or a
         CG solve that needs more than ``max_cg_iterations``), so a step that reuses the stored
         preconditioner never forms K."""
+        self._adopt(pattern_id)
         entry = self.rule.reusable(pattern_id)
         if entry is not None:
             return self._turned(_PCGFactorization(self, None, entry[0], pattern_id, operator, assemble))
@@ -495,6 +519,8 @@ class StalePreconditionedCG:
     def _fresh(self, K_upper, pattern_id, operator=None):
         fact = self.base.factorize(K_upper, pattern_id)
         self.rule.store(pattern_id, fact, K_upper)
+        self._stored_matrix = None if fact.indefinite else \
+            (_portable(pattern_id),) + tuple(_read_only(a) for a in (K_upper.data, K_upper.indices, K_upper.indptr))
         if self.preconditions_only and not fact.indefinite:
             return _PCGFactorization(self, K_upper, fact, pattern_id, operator, fresh=True)
         return fact
@@ -509,6 +535,81 @@ class StalePreconditionedCG:
     def _turned(self, fact):
         """The CG factorisation of a reuse (the warped solver turns its preconditioner here)."""
         return fact
+
+    # ------------------------------------------------------------------ memory (SimState)
+    def memory(self) -> dict:
+        """What the next solve depends on besides its matrix and right-hand side, as read-only
+        arrays (a time integrator keeps them in :attr:`SimState.solver_memory
+        <softsim.state.SimState.solver_memory>`): ``solver`` (this solver's name); the matrix of
+        the stored preconditioner (``matrix_data``, ``matrix_indices``, ``matrix_indptr``, its
+        pattern's free-dof mask ``matrix_pattern``) and the reuse rule's ``age`` and ``pending``
+        refactorisation reason; the last solutions CG extrapolates from, per pattern and
+        right-hand side column (``history<i>`` (k, n), ``history<i>_pattern``,
+        ``history<i>_column``). :meth:`set_memory` puts it back. Patterns without a portable
+        key (a free-dof mask) are left out."""
+        out = {"solver": np.array(self.name), "age": np.array(self.rule._age),
+               "pending": np.array(self.rule._pending or "")}
+        stored = self._stored_matrix
+        if stored is not None and isinstance(stored[0], bytes):
+            out.update(matrix_pattern=np.frombuffer(stored[0], np.uint8), matrix_data=stored[1],
+                       matrix_indices=stored[2], matrix_indptr=stored[3])
+        i = 0
+        for (pattern, column), history in self._solutions.items():
+            if isinstance(pattern, bytes):
+                out[f"history{i}"] = np.stack(history)
+                out[f"history{i}_pattern"] = np.frombuffer(pattern, np.uint8)
+                out[f"history{i}_column"] = np.array(column)
+                i += 1
+        return out
+
+    def set_memory(self, memory):
+        """Continue from a :meth:`memory` (e.g. a restored :class:`~softsim.state.SimState`'s
+        ``solver_memory``): the next solves are those the solver that wrote it would have made,
+        bit for bit. The stored matrix is factorised again when its pattern is next asked for
+        (the factorisation is deterministic), unless it is the one held now. An empty memory, or
+        another solver's, starts afresh."""
+        memory = dict(memory or {})
+        mine = str(memory.get("solver", "")) == self.name
+        held = self._stored_matrix
+        same = mine and held is not None and memory.get("matrix_data") is held[1]
+        if not same:
+            self.rule._stored = {}
+            self._stored_matrix = None
+            self._imported = None
+        self._solutions, self._guesses = {}, {}
+        self.rule._age, self.rule._pending = 0, "first"
+        if not mine:
+            return
+        self.rule._age = int(memory["age"])
+        self.rule._pending = str(memory["pending"]) or None
+        if "matrix_data" in memory and not same:
+            self._imported = (memory["matrix_pattern"].tobytes(), memory["matrix_data"], memory["matrix_indices"],
+                              memory["matrix_indptr"], memory)
+        i = 0
+        while f"history{i}" in memory:
+            key = (memory[f"history{i}_pattern"].tobytes(), int(memory[f"history{i}_column"]))
+            self._solutions[key] = tuple(_read_only(h) for h in memory[f"history{i}"])
+            i += 1
+
+    def _adopt(self, pattern_id):
+        """Factorise a restored memory's matrix if ``pattern_id`` is its pattern (a request for
+        another pattern would have refactorised anyway: the restored matrix is then dropped)."""
+        imported, self._imported = self._imported, None
+        if imported is None or _portable(pattern_id) != imported[0]:
+            return
+        key, data, indices, indptr, memory = imported
+        n = len(indptr) - 1
+        K = sp.csr_matrix((np.array(data), np.array(indices), np.array(indptr)), shape=(n, n))
+        K.has_sorted_indices = True
+        fact = self.base.factorize(K, pattern_id)
+        if fact.indefinite or fact.solve is None:
+            return
+        self.rule._stored = {pattern_id: (fact, K)}
+        self._stored_matrix = (key, data, indices, indptr)
+        self._restored(memory)
+
+    def _restored(self, memory):
+        """Put back what a subclass adds to :meth:`memory` once the stored matrix is factorised."""
 
 
 class WarpedFactorization(Factorization):
@@ -630,14 +731,34 @@ class WarpedPreconditionedCG(StalePreconditionedCG):
     def _fresh(self, K_upper, pattern_id, operator=None):
         # a fresh factorisation (also the one a slow CG solve makes): turned from here on
         fact = super()._fresh(K_upper, pattern_id, operator)
-        self._reference = None if self._now is None else self._now.copy()
+        self._reference = None if self._now is None else _read_only(self._now)
         return fact
 
     def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
         fact = super().factorize(K_upper, pattern_id, indefinite)
         if indefinite:
-            self._reference = None if self._now is None else self._now.copy()
+            self._reference = None if self._now is None else _read_only(self._now)
         return fact
+
+    def memory(self) -> dict:
+        """:meth:`StalePreconditionedCG.memory` plus ``reference_rotations`` (n, 3, 3): the node
+        rotations at the stored factorisation, which the preconditioner is turned from."""
+        out = super().memory()
+        if self._reference is not None and "matrix_data" in out:
+            out["reference_rotations"] = self._reference
+        return out
+
+    def set_memory(self, memory):
+        held = self._reference
+        super().set_memory(memory)
+        if self._stored_matrix is None:   # not the matrix held now: its rotations come with it
+            self._reference = None
+        else:
+            self._reference = held
+
+    def _restored(self, memory):
+        rotations = memory.get("reference_rotations")
+        self._reference = None if rotations is None else _read_only(rotations)
 
 
 class FastWarpedPreconditionedCG(WarpedPreconditionedCG):

@@ -37,9 +37,13 @@ def timoshenko_tip_deflection(youngs_modulus=1e8, poisson_ratio=0.0, density=100
 def driven_beam(linear_solver, steps, newton_iterations, tolerance, kick_at=None):
     """A damped beam under gravity, tip pushed up by a load that switches at ``kick_at``.
 
-    Returns the tip path (m), the step results and the integrator."""
+    ``linear_solver="exact"``: the direct solver (PARDISO, else SuperLU), a fresh factorisation
+    per iteration. Returns the tip path (m), the step results and the integrator."""
     from softsim.forces import PointLoad
     from softsim.solver import ImplicitEuler
+    from softsim.solver.linear import make_linear_solver
+    if linear_solver == "exact":
+        linear_solver = make_linear_solver("auto")
     scene = cantilever((10, 2, 2), youngs_modulus=1e6, poisson_ratio=0.3)
     integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01,
                                newton_iterations=newton_iterations, tolerance=tolerance,

@@ -153,7 +153,7 @@ def test_node_rotations_of_a_general_deformation_are_the_polar_rotation_of_the_m
 
 
 def test_the_warped_stale_newton_integrates_the_exact_trajectory_and_refactorises_when_convergence_slows():
-    exact, _, _ = driven_beam("auto", 30, 20, 1e-9, kick_at=15)
+    exact, _, _ = driven_beam("exact", 30, 20, 1e-9, kick_at=15)
     warped, results, integrator = driven_beam("stale_warp", 30, 20, 1e-9, kick_at=15)
     assert np.abs(warped - exact).max() <= 1e-6 * np.abs(exact).max()
     linear = integrator.newton.linear
@@ -202,7 +202,7 @@ def test_the_full_symmetric_pattern_gives_the_matrix_of_its_upper_triangle():
 
 
 def test_warp_pcg_takes_the_exact_one_iteration_step_with_fewer_cg_iterations_than_the_unturned_factor():
-    exact, _, _ = driven_beam("auto", 30, 1, 0.0, kick_at=15)
+    exact, _, _ = driven_beam("exact", 30, 1, 0.0, kick_at=15)
     paths, solvers = {}, {}
     for name in ("warp_pcg", "pardiso_pcg"):
         path, results, integrator = driven_beam(name, 30, 1, 0.0, kick_at=15)

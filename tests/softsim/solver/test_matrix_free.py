@@ -118,7 +118,7 @@ def test_a_solve_that_cg_cannot_finish_with_a_fresh_rough_factor_is_solved_exact
 
 @needs_pardiso
 def test_warp_pcg_in_single_precision_takes_the_exact_one_iteration_step():
-    exact, _, _ = driven_beam("auto", 20, 1, 0.0, kick_at=10)
+    exact, _, _ = driven_beam("exact", 20, 1, 0.0, kick_at=10)
     path, results, integrator = driven_beam(WarpedPreconditionedCG(tolerance=1e-8, precision="single"),
                                             20, 1, 0.0, kick_at=10)
     assert np.abs(path - exact).max() <= 1e-6 * np.abs(exact).max()

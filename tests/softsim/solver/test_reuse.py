@@ -127,7 +127,7 @@ def test_the_refactorisation_rule_triggers_on_each_of_its_conditions():
 
 
 def test_stale_newton_integrates_the_exact_newton_trajectory_and_refactorises_when_convergence_slows():
-    exact, _, _ = driven_beam("auto", 30, 20, 1e-9, kick_at=15)
+    exact, _, _ = driven_beam("exact", 30, 20, 1e-9, kick_at=15)
     stale, results, integrator = driven_beam("stale", 30, 20, 1e-9, kick_at=15)
     assert np.abs(stale - exact).max() <= 1e-6 * np.abs(exact).max()
     rule = integrator.newton.linear.rule
