@@ -216,3 +216,65 @@ def test_the_integrators_velocities_and_time_are_in_the_state():
     assert dyn.time == s.time and np.array_equal(dyn.velocities, s.velocities)
     dyn.run(2)
     assert scene.state() == after                         # the same two steps, bit for bit
+
+
+def _driven_beam(linear_solver="auto"):
+    """A damped beam, clamped at x = 0, its tip loaded by a force that turns with time."""
+    body = SoftBody(beam_mesh(0.1, 0.01, 0.01, 10, 2), Material(1e6, 0.3, 1000.0))
+    scene = Scene(body, gravity=(0.0, 0.0, -9.81))
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
+    tip = np.flatnonzero(np.isclose(body.rest_positions[:, 0], 0.1))
+    load = scene.add(PointLoad(tip, np.zeros((len(tip), 3))))
+    dyn = ImplicitEuler(scene, dt=0.01, rayleigh_mass=0.1, rayleigh_stiffness=0.01, newton_iterations=1,
+                        tolerance=0.0, linear_solver=linear_solver)
+
+    def run(n):
+        for _ in range(n):
+            load.force[:, 2] = 0.5 / len(tip) * np.sin(2 * np.pi * 2.0 * dyn.time)
+            dyn.step()
+    return scene, dyn, run
+
+
+def test_the_fast_steps_solver_memory_is_in_the_state_and_a_restored_run_repeats_it_bit_for_bit():
+    scene, dyn, run = _driven_beam()
+    assert dyn.newton.linear.name == "warp_pcg_fast"             # the default one-iteration step
+    run(8)
+    saved = scene.state()
+    memory = saved.solver_memory
+    assert {"matrix_data", "reference_rotations", "history0"} <= set(memory)   # preconditioner, warm start
+    assert memory["history0"].shape[0] == 4                     # the last four solutions (cubic start)
+    arrays = io.BytesIO()
+    np.savez(arrays, **saved.to_arrays())
+    arrays.seek(0)
+    loaded = SimState.from_arrays(dict(np.load(arrays, allow_pickle=False)))
+    assert loaded == saved
+    run(12)
+    original = scene.state()
+    # a new scene, as a resumed run builds it, continued from the checkpoint
+    other, _, run_other = _driven_beam()
+    other.set_state(loaded)
+    assert other.state() == saved
+    run_other(12)
+    assert other.state() == original
+    # without the memory the steps start CG elsewhere: the same to the CG tolerance, not the same bits
+    bare, _, run_bare = _driven_beam()
+    bare.set_state(loaded.replace(solver_memory={}))
+    run_bare(12)
+    difference = bare.state().difference(original)
+    assert difference is not None and difference.startswith("positions")
+    assert np.abs(bare.state().positions - original.positions).max() < 1e-6
+
+
+def test_a_solver_memory_is_compared_bit_for_bit_and_read_only(solved):
+    scene = solved[0]
+    s = scene.state()
+    a = s.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
+    assert a == s.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
+    assert a != s and "solver memories differ" in a.difference(s)
+    b = a.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3)) + 1e-16 * 4})
+    assert "solver memory history0" in b.difference(a)
+    with pytest.raises(ValueError):
+        a.solver_memory["history0"][0, 0] = 2.0
+    with pytest.raises(TypeError, match="solver memory 'x'"):
+        s.replace(solver_memory={"x": np.array([object()])})
+    assert pickle.loads(pickle.dumps(a)) == a

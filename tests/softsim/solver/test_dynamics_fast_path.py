@@ -248,3 +248,65 @@ def test_a_configured_solver_object_is_accepted_as_the_linear_solver():
     assert solver.rule.factorizations >= 1
     with pytest.raises(ValueError, match="unknown linear solver"):
         make_linear_solver("no-such-solver")
+
+
+def test_auto_takes_the_fast_step_without_constraints_and_the_exact_one_with_a_cable():
+    from softsim.actuators import Cable
+    scene, integrator = _damped_step()
+    integrator.step()
+    assert integrator.newton.linear.name == "warp_pcg_fast"
+    assert scene.solver_memory and "matrix_data" in scene.solver_memory
+    memory = scene.solver_memory
+    pts = np.column_stack([np.linspace(0.095, 0.005, 5), np.zeros(5), np.full(5, -0.002)])
+    cable = scene.add(Cable(pts))
+    cable.set_shortening(1e-4)                                 # displacement control: a constraint
+    integrator.step()
+    # a KKT system (a cable) gets exact solves; the fast solver's memory is kept for later steps
+    assert integrator.newton.linear.name in ("pardiso", "splu")
+    assert dict(scene.solver_memory).keys() == dict(memory).keys()
+    several = ImplicitEuler(_deformed(), 0.01, newton_iterations=3, tolerance=1e-8)
+    several.step()
+    assert several.newton.linear.name in ("pardiso", "splu")   # a Newton solve to a tolerance: exact
+
+
+def test_an_indefinite_matrix_met_by_cg_redoes_the_iteration_with_the_projected_hessian():
+    from softsim.errors import IndefiniteMatrixError
+    from softsim.solver.linear import FastWarpedPreconditionedCG
+
+    class Hidden(FastWarpedPreconditionedCG):
+        """Reports the first matrix-free solve as indefinite (what a stale preconditioner hides)."""
+        raised = 0
+
+        def factorize_operator(self, operator, assemble, pattern_id=None):
+            fact = super().factorize_operator(operator, assemble, pattern_id)
+            if self.raised:
+                return fact
+            self.raised += 1
+
+            def indefinite(b):
+                raise IndefiniteMatrixError("indefinite")
+            fact.solve = indefinite
+            return fact
+
+    scene, integrator = _damped_step(linear_solver=Hidden())
+    result = integrator.step()
+    assert integrator.newton.linear.raised == 1 and result.projected_iterations == 1
+    reference, exact = _damped_step(linear_solver="pardiso", hessian="projected")
+    exact.step()
+    step = np.abs(reference.displacements - _deformed().displacements).max()
+    assert np.abs(scene.positions - reference.positions).max() <= 1e-2 * step
+
+
+def test_cg_that_meets_an_indefinite_matrix_says_so():
+    pytest.importorskip("pypardiso")
+    from softsim.errors import IndefiniteMatrixError
+    solver = StalePreconditionedCG(tolerance=1e-10, max_cg_iterations=3)
+    K = sp.triu(sp.diags([np.full(5, -1.0), np.full(6, 4.0), np.full(5, -1.0)], [-1, 0, 1])).tocsr()
+    solver.factorize(K, pattern_id="p")
+    indefinite = K.copy()
+    indefinite.data = indefinite.data.copy()
+    indefinite.data[indefinite.indices == indefinite.indptr[:-1].repeat(np.diff(indefinite.indptr))] = 0.0
+    indefinite.setdiag(np.array([4.0, -3.0, 4.0, 4.0, 4.0, 4.0]))
+    fact = solver.factorize(indefinite, pattern_id="p")           # the stored SPD factor hides it
+    with pytest.raises(IndefiniteMatrixError, match="not positive definite"):
+        fact.solve(np.arange(1.0, 7.0))
