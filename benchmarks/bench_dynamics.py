@@ -11,8 +11,10 @@ stiffness 0.01 s, plus a tip load of ±(beam weight) at 2 Hz so the beam keeps m
 
 Strategies (``--solvers``, names of :data:`STRATEGIES`):
 
-- ``exact1``: today's step, exactly one Newton iteration per step with a fresh PARDISO
-  factorisation (SOFA's linearised EulerImplicitSolver);
+- ``auto``: ``ImplicitEuler``'s default (``linear_solver="auto"``), which for this scene (one
+  iteration per step, no constraint, no contact) is ``"warp_pcg_fast"`` (``wpcg1_f32`` below);
+- ``exact1``: exactly one Newton iteration per step with a fresh PARDISO factorisation (SOFA's
+  linearised EulerImplicitSolver; the default until the solver memory became part of the state);
 - ``stale``: stale-Hessian (modified) Newton, ``linear_solver="stale"``: the factorisation of an
   earlier iteration or step is reused until an iteration contracts by less than 4
   (‖dx_k‖/‖dx_(k−1)‖ > 0.25), a line search fails or the pattern changes
@@ -45,9 +47,9 @@ warped solver), ``solve`` (incl. CG and its products), ``eval`` (energies and gr
 the line search); ``cg/st``: CG iterations per step of the CG solvers (nan for direct ones);
 ``vs exact1``: the tip path against ``exact1``'s, the step it must match. The first two steps (pattern build, symbolic analysis, kernel compilation) are not
 timed. Then the scaling of ms/step with the mesh size (2k to 100k tets; ``--quick`` stops at
-10k) for the exact step and ``--default`` (warp and wpcg1_f32). ``--quick``: 20 steps of exact1,
-warp, wpcg1_asm, wpcg1_1e3, wpcg1_f32; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale, warp
-and wpcg1_f32, no scaling (a few seconds).
+10k) for the exact step and ``--default`` (warp and auto). ``--quick``: 20 steps of exact1,
+warp, wpcg1_asm, wpcg1_1e3, auto; ``--smoke``: a 288-tet beam, 3 steps, exact1, stale, warp
+and auto, no scaling (a few seconds).
 
 GPU: ``--arch cuda`` runs the Taichi kernels on the device (PARDISO, SuperLU and pyamg stay on
 the host; ``cg1`` is the all-device solver); the run is skipped with a message, exit code 0, when
@@ -71,6 +73,7 @@ from _fem_common import NewtonPhaseTimer, cantilever_scene, load_average  # noqa
 DT = 0.01
 #: strategy -> (linear solver, Newton iterations at most, tolerance, solver options)
 STRATEGIES = {
+    "auto": ("auto", 1, 0.0, {}),   # ImplicitEuler's default: warp_pcg_fast for this scene
     "exact1": ("pardiso", 1, 0.0, {}),
     "stale": ("stale", 6, 1e-3, {}),
     "warp": ("stale_warp", 6, 1e-3, {}),
@@ -137,7 +140,8 @@ class Run:
         if reference is not None:
             ref = np.array(reference[:len(path)])
             err = float(np.abs(path - ref).max() / np.abs(ref).max() * 100)
-        return dict(solver=self.name, linear_solver=self.solver, tets=self.scene.body.n_tets,
+        linear = getattr(self.integrator.newton.linear, "name", self.solver)   # "auto": the one it took
+        return dict(solver=self.name, linear_solver=linear, tets=self.scene.body.n_tets,
                     newton_max=self.integrator.newton.max_iterations, tolerance=self.integrator.newton.tolerance,
                     steps=self.timed_steps, steps_per_s=self.timed_steps / max(self.wall, 1e-12),
                     ms_per_step=1e3 * self.wall / n, newton_per_step=self.iterations / n,
@@ -183,19 +187,19 @@ def scaling(names, sizes, steps):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    add_mode_arguments(parser, quick_help="20 steps of exact1, warp, wpcg1_asm, wpcg1_1e3, wpcg1_f32; scaling 2k-10k",
-                       smoke_help="288-tet beam, 3 steps, exact1, stale, warp, wpcg1_f32, a few seconds")
+    add_mode_arguments(parser, quick_help="20 steps of exact1, warp, wpcg1_asm, wpcg1_1e3, auto; scaling 2k-10k",
+                       smoke_help="288-tet beam, 3 steps, exact1, stale, warp, auto, a few seconds")
     parser.add_argument("--solvers", default=None, help=f"comma list of {', '.join(STRATEGIES)} (default: full "
                                                         "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_asm,wpcg1_1e3,wpcg1_1e2,"
-                                                        "wpcg1_f32,exact3,cg1; quick: exact1,warp,wpcg1_asm,wpcg1_1e3,"
-                                                        "wpcg1_f32; smoke: exact1,stale,warp,wpcg1_f32)")
+                                                        "wpcg1_f32,auto,exact3,cg1; quick: exact1,warp,wpcg1_asm,wpcg1_1e3,"
+                                                        "auto; smoke: exact1,stale,warp,auto)")
     parser.add_argument("--steps", type=int, default=None, help="timed steps per strategy (default full 100 = 1 s, "
                                                                 "quick 20, smoke 3)")
     parser.add_argument("--arch", default="cpu", help="Taichi arch (cpu default; cuda etc. skip cleanly where absent)")
     parser.add_argument("--no-scaling", action="store_true", help="skip the mesh-size scaling table")
-    parser.add_argument("--default", default="warp,wpcg1_f32",
+    parser.add_argument("--default", default="warp,auto",
                         help="comma list of the strategies whose scaling is reported next to exact1 (default "
-                             "warp, the stale-Newton choice, and wpcg1_f32, the fastest at exact1's accuracy)")
+                             "warp, the stale-Newton choice, and auto, the default step: wpcg1_f32 here)")
     parser.add_argument("--scaling-sizes", default=None, help=f"comma list of {', '.join(SIZES)} (default: full all, "
                                                               "quick 2k,10k)")
     add_thread_arguments(parser)
@@ -211,8 +215,8 @@ def main():
         return
     steps = args.steps or {"smoke": 3, "quick": 20, "full": 100}[mode]
     cells = (12, 2, 2) if mode == "smoke" else SIZES["19k"]
-    default = {"smoke": "exact1,stale,warp,wpcg1_f32", "quick": "exact1,warp,wpcg1_asm,wpcg1_1e3,wpcg1_f32",
-               "full": "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_asm,wpcg1_1e3,wpcg1_1e2,wpcg1_f32,exact3,cg1"}
+    default = {"smoke": "exact1,stale,warp,auto", "quick": "exact1,warp,wpcg1_asm,wpcg1_1e3,auto",
+               "full": "exact1,stale,warp,pcg1,pcg1_1e3,wpcg1,wpcg1_asm,wpcg1_1e3,wpcg1_1e2,wpcg1_f32,auto,exact3,cg1"}
     names = (args.solvers or default[mode]).split(",")
     unknown = [n for n in names if n not in STRATEGIES]
     unknown += [n for n in args.default.split(",") if n not in STRATEGIES]
