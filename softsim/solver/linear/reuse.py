@@ -546,10 +546,13 @@ class StalePreconditionedCG:
         refactorisation reason; the last solutions CG extrapolates from, per pattern and
         right-hand side column (``history<i>`` (k, n), ``history<i>_pattern``,
         ``history<i>_column``). :meth:`set_memory` puts it back. Patterns without a portable
-        key (a free-dof mask) are left out."""
+        key (a free-dof mask) are left out; empty while the solver holds neither a matrix nor a
+        solution (then a fresh solver makes the same solves)."""
+        stored = self._stored_matrix
+        if stored is None and not self._solutions:
+            return {}
         out = {"solver": np.array(self.name), "age": np.array(self.rule._age),
                "pending": np.array(self.rule._pending or "")}
-        stored = self._stored_matrix
         if stored is not None and isinstance(stored[0], bytes):
             out.update(matrix_pattern=np.frombuffer(stored[0], np.uint8), matrix_data=stored[1],
                        matrix_indices=stored[2], matrix_indptr=stored[3])
