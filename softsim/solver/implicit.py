@@ -120,7 +120,7 @@ class ImplicitEuler:
         self.newton = Newton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
                              linear_solver=FAST_LINEAR_SOLVER if self._auto else linear_solver, hessian=hessian,
                              terms=[self._inertia, self._damping])
-        self._remembering = self.newton.linear   # the solver whose memory is the scene's solver_memory
+        self._fast = self.newton.linear if self._auto else None   # "auto": the fast step's solver
         self._direct = None                      # "auto": the exact solver of the steps the fast one does not take
         # a step starts from its positions (see step): trial points on the same grid let it reuse
         # the last step's final evaluation
@@ -216,15 +216,24 @@ class ImplicitEuler:
         scene's components, so a restored run chooses alike."""
         if not self._auto:
             return
+        if self.newton.linear is not self._fast and self.newton.linear is not self._direct:
+            self._auto = False   # a solver the user set on ``newton.linear``: theirs from now on
+            return
         terms, constraints, _ = self.newton.problem.components()
         fast = self.newton.max_iterations == 1 and not constraints and not any(t.dynamic for t in terms)
         if fast:
-            self.newton.linear = self._remembering
+            self.newton.linear = self._fast
         else:
             if self._direct is None:
                 from .linear import make_linear_solver
                 self._direct = make_linear_solver("auto")
             self.newton.linear = self._direct
+
+    @property
+    def _remembering(self):
+        """The solver whose memory is the scene's ``solver_memory``: under ``"auto"`` the fast
+        step's (kept across the exact steps between), else the one in use."""
+        return self._fast if self._auto else self.newton.linear
 
     def _load_solver_memory(self):
         """Continue from the scene's solver memory where it is not the one this integrator put

@@ -310,3 +310,13 @@ def test_cg_that_meets_an_indefinite_matrix_says_so():
     fact = solver.factorize(indefinite, pattern_id="p")           # the stored SPD factor hides it
     with pytest.raises(IndefiniteMatrixError, match="not positive definite"):
         fact.solve(np.arange(1.0, 7.0))
+
+
+def test_a_solver_set_on_newton_after_construction_is_used_and_remembered():
+    scene, integrator = _damped_step()
+    mine = WarpedPreconditionedCG(tolerance=1e-4)
+    integrator.newton.linear = mine
+    integrator.step()
+    integrator.step()
+    assert integrator.newton.linear is mine and mine.rule.factorizations >= 1
+    assert scene.solver_memory["solver"] == "warp_pcg" and "matrix_data" in scene.solver_memory
