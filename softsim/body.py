@@ -536,17 +536,11 @@ class SoftBody:
         identity where F_v is near singular). The rotation field a warped (corotated)
         factorisation is turned by (:mod:`softsim.solver.linear.reuse`)."""
         if self.order == 1:
-            if getattr(self, "_node_elements", None) is None:
-                k = self.nodes_per_element
-                nodes = self.mesh.tets.ravel()
-                order = np.argsort(nodes, kind="stable")
-                ptr = np.searchsorted(nodes[order], np.arange(self.n_vertices + 1)).astype(np.int32)
-                self._node_elements = (ptr, (order // k).astype(np.int32))
+            if getattr(self, "_node_pairs", None) is None:
+                self._node_pairs = self._node_gradient_operator()
                 self._node_rotations = np.zeros((self.n_vertices, 3, 3), dtype=self.dtype)
-                self._weighted_gradients = ti.Matrix.ndarray(3, 3, self.u.dtype, shape=self.n_tets)
-            ptr, elements = self._node_elements
-            _ROTATION_KERNELS["nodal"](self.u, self.tets, self.B, self.vol, ptr, elements, self._weighted_gradients,
-                                       self._node_rotations)
+            ptr, cols, weights = self._node_pairs
+            _ROTATION_KERNELS["nodal"](self.u, ptr, cols, weights, self._node_rotations)
             return self._node_rotations.astype(np.float64)
         if getattr(self, "_node_average", None) is None:
             import scipy.sparse as sp
@@ -564,6 +558,28 @@ class SoftBody:
         singular = ~(np.abs(np.linalg.det(Fv)) > 1e-8)
         R[singular] = np.eye(3)
         return R
+
+    def _node_gradient_operator(self):
+        """F_v as a sparse linear function of the displacements (linear tets): F_v = I + Σ_w u_w ⊗
+        G_vw with G_vw = Σ_(e ∋ v, w) V_e B_e,w / Σ_(e ∋ v) V_e over the node pairs of the
+        elements (the volume-weighted mean of F_e = I + Σ_b u_b ⊗ B_e,b, regrouped by node):
+        CSR (ptr, neighbour nodes, G (pairs, 3)), built once."""
+        tets = self.mesh.tets
+        k = tets.shape[1]
+        B = self.B.to_numpy().astype(np.float64)                         # (m, 4, 3)
+        V = self.rest_volumes
+        rows = np.repeat(tets, k, axis=1).ravel()                        # v of every (e, a, b)
+        cols = np.tile(tets, (1, k)).ravel()                             # w
+        contrib = (V[:, None, None, None] * np.broadcast_to(B[:, None, :, :], (len(tets), k, k, 3))).reshape(-1, 3)
+        key = rows.astype(np.int64) * self.n_vertices + cols
+        unique, inverse = np.unique(key, return_inverse=True)
+        G = np.zeros((len(unique), 3))
+        np.add.at(G, inverse, contrib)
+        weight = np.bincount(tets.ravel(), np.repeat(V, k), minlength=self.n_vertices)
+        pair_rows = unique // self.n_vertices
+        G /= np.maximum(weight, 1e-300)[pair_rows, None]
+        ptr = np.searchsorted(pair_rows, np.arange(self.n_vertices + 1)).astype(np.int32)
+        return ptr, (unique % self.n_vertices).astype(np.int32), np.ascontiguousarray(G, dtype=self.dtype)
 
     def deformation_gradients(self) -> np.ndarray:
         """F of every element, (m, 3, 3). Quadratic elements: the volume average of F over the
@@ -758,23 +774,18 @@ def _rotation_kernels() -> dict:
             turn_rest_block(rot[e], rest, out, e)
 
     @ti.kernel
-    def nodal(x: arr, tets: arr, B: arr, vol: arr, ptr: arr, elements: arr, weighted: arr, out: arr):
-        # R_v = polar(Σ_e∋v V_e F_e), the node's elements in a fixed order; identity if near singular.
-        # V_e F_e once per element first (the second loop starts when the first has finished)
-        for e in range(tets.shape[0]):
-            weighted[e] = vol[e] * deformation_gradient(x, tets, B, e)
+    def nodal(u: arr, ptr: arr, cols: arr, G: arr, out: arr):
+        # R_v = polar(F_v), F_v = Σ_e∋v V_e F_e / Σ_e∋v V_e = I + Σ_w u_w ⊗ G_vw over the node's
+        # neighbours w in a fixed order (Body._node_gradient_operator); identity if near singular
         for v in range(ptr.shape[0] - 1):
-            F = ti.Matrix.zero(float, 3, 3)
-            w = 0.0
+            F = ti.Matrix.identity(float, 3)
             for p in range(ptr[v], ptr[v + 1]):
-                e = elements[p]
-                F += weighted[e]
-                w += vol[e]
+                uw = u[cols[p]]
+                for i, j in ti.static(ti.ndrange(3, 3)):
+                    F[i, j] += uw[i] * G[p, j]
             R = ti.Matrix.identity(float, 3)
-            if w > 0.0:
-                F /= w
-                if ti.abs(F.determinant()) > 1e-8:
-                    R = polar_rotation(F)
+            if ti.abs(F.determinant()) > 1e-8:
+                R = polar_rotation(F)
             for i, j in ti.static(ti.ndrange(3, 3)):
                 out[v, i, j] = R[i, j]
 
