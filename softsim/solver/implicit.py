@@ -70,8 +70,8 @@ class ImplicitEuler:
         ``"warp_pcg_fast"``, CG to a relative residual of 1e-3
         preconditioned by a stored single-precision factorisation turned by the node rotations,
         K applied matrix-free where the terms allow, warm-started from the last solutions: the
-        exact one-iteration step to 0.02 % of the tip path of ``bench_dynamics.py`` at 2.3×
-        its speed on 19k tets (5.7× on 100k), refactorised only when CG needs more than 8
+        exact one-iteration step to 0.02 % of the tip path of ``bench_dynamics.py`` at 2.5×
+        its speed on 19k tets (6.1× on 100k), refactorised only when CG needs more than 8
         iterations (:class:`~softsim.solver.linear.reuse.FastWarpedPreconditionedCG`). Its
         memory (stored matrix, last solutions) is part of the scene's state
         (:attr:`SimState.solver_memory <softsim.state.SimState.solver_memory>`), so a restored

@@ -788,7 +788,7 @@ class FastWarpedPreconditionedCG(WarpedPreconditionedCG):
     ``"warp_pcg_fast"``): CG to a relative residual of 1e-3 and a single-precision PARDISO
     preconditioner (``precision="single"``; SuperLU in float64 where MKL does not load). On the
     19k-tet beam of ``bench_dynamics.py`` it takes the exact one-iteration step to 0.02 % of the
-    tip path at 2.3× its speed (5.7× at 100k tets). ``ImplicitEuler``'s ``linear_solver="auto"``
+    tip path at 2.5× its speed (6.1× at 100k tets). ``ImplicitEuler``'s ``linear_solver="auto"``
     for one-iteration steps without constraints or contact. Its preconditioner's matrix and warm
     start are in :meth:`memory`, which an integrator keeps in the scene's state, so a restored run
     repeats the original bit for bit.
