@@ -43,7 +43,6 @@ class ReducedPattern:
         keep = free_mask[rows] & free_mask[cols]
         self.keep = np.flatnonzero(keep)
         self.free = np.flatnonzero(free_mask)
-        self.free.setflags(write=False)   # one array per pattern (solvers remember facts about it)
         remap = -np.ones(len(free_mask), dtype=np.int64)
         remap[self.free] = np.arange(len(self.free))
         r, c = remap[rows[keep]], remap[cols[keep]]

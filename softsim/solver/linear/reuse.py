@@ -651,20 +651,7 @@ def _relative_turn(rotations, reference):
 
 
 def _whole_nodes(free) -> bool:
-    """Whether the free dofs are whole nodes (3 v, 3 v + 1, 3 v + 2 in order): warping needs it
-    (remembered for the last read-only array asked about: a pattern's free dofs are one)."""
-    if free is _WHOLE[0]:
-        return _WHOLE[1]
-    whole = _whole_nodes_of(free)
-    if isinstance(free, np.ndarray) and not free.flags.writeable:
-        _WHOLE[0], _WHOLE[1] = free, whole
-    return whole
-
-
-_WHOLE = [None, False]
-
-
-def _whole_nodes_of(free) -> bool:
+    """Whether the free dofs are whole nodes (3 v, 3 v + 1, 3 v + 2 in order): warping needs it."""
     free = np.asarray(free)
     if len(free) % 3:
         return False
