@@ -38,7 +38,7 @@ accuracy steps (not interleaved) instead of separate timed steps. The study of i
         --configs 1:600,1:2000,1:3000,1:4000,1:6000,1:20000,2:2000,2:600 --reference-cache ref.json
 
 ``--smoke``: two coarse cantilever meshes per order; the gait on the coarsest linear mesh for a
-3 mm pull (the quadratic robot is tested in tests/softsim/robot/test_inchworm_quadratic.py), against the linear default, no warm start (seconds; the numbers mean
+3 mm pull (the quadratic robot is tested in tests/apps/inchworm/test_inchworm_quadratic.py), against the linear default, no warm start (seconds; the numbers mean
 little). ``--quick``: four cantilever meshes per order; the gait on linear 3,000 / 6,000 and quadratic
 600 against quadratic 3,000, 3 timed steps; pulls start from the rest shape (no library is
 built), releases from their answer (the rest shape on the rear foot), so the cost is that of a

@@ -13,8 +13,8 @@ Layers (arrows are the only imports allowed between them)::
   ``learning``, ... and each top-level module such as ``softsim.body``) nor between modules.
 
 Every import counts: module level, inside functions (the "lazy" imports), under ``TYPE_CHECKING``,
-and ``importlib.import_module("...")`` with a literal name. The deprecated alias modules (old
-import paths kept for one release) are not nodes: they only re-export an application module.
+and ``importlib.import_module("...")`` with a literal name. The applications live only under
+``softsim.apps`` (the old ``softsim.robot`` / ``softsim.experiment`` aliases are gone).
 
 Run ``python tests/test_layering.py [SOURCE_ROOT]`` (or ``pytest -s tests/test_layering.py``) to
 print the package graph; ``SOURCE_ROOT`` may be an old checkout (``git worktree add``).
@@ -30,16 +30,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 TOP_PACKAGES = ("softsim", "learning", "tiruntime")
-
-#: Old import paths that re-export an application module and warn (one release; see
-#: tests/softsim/test_deprecated_paths.py). They import the application by design.
-DEPRECATED_ALIASES = frozenset({
-    "softsim.robot", "softsim.robot.inchworm", "softsim.robot.pose",
-    "softsim.mesh.inchworm_body", "softsim.mesh.shipped",
-    "softsim.experiment", *(f"softsim.experiment.{name}" for name in (
-        "collect", "config", "datasets", "evaluate", "executors", "fake_robot", "figures", "pipeline",
-        "plan", "policies", "report", "robots", "table", "threads", "train")),
-})
 
 #: Import cycles tolerated for now: none. The last ones went in this wave (solver.cg <-> solver.linear:
 #: linear solvers as a package; material.base <-> material: a registry module; softsim.io <->
@@ -123,20 +113,10 @@ def layer_of(node: str) -> str:
     return "core"
 
 
-def is_alias(path: Path) -> bool:
-    """Whether a file is a deprecated alias module (in an old checkout the same name is real code)."""
-    return path.read_text(encoding="utf-8").startswith('"""Deprecated alias of')
-
-
 def build_graphs(root: Path):
-    """(module graph, package graph): dicts node -> set of imported nodes (aliases left out)."""
+    """(module graph, package graph): dicts node -> set of imported nodes."""
     modules = source_modules(root)
-    aliases = {m for m in DEPRECATED_ALIASES if m in modules and is_alias(modules[m])}
-    module_graph = {}
-    for module, path in modules.items():
-        if module in aliases:
-            continue
-        module_graph[module] = {t for t in module_imports(module, path, modules) if t not in aliases}
+    module_graph = {module: set(module_imports(module, path, modules)) for module, path in modules.items()}
     package_graph = defaultdict(set)
     for module, targets in module_graph.items():
         source = node_of(module, modules)
@@ -249,15 +229,13 @@ def test_no_import_cycles_between_modules(graphs):
     assert KNOWN_MODULE_CYCLES <= found, f"gone, delete from KNOWN_MODULE_CYCLES: {sorted(KNOWN_MODULE_CYCLES - found)}"
 
 
-def test_every_deprecated_alias_exists_and_warns():
-    """The alias list names real files, each of which raises a DeprecationWarning (and nothing else
-    lives in the old application folders)."""
+def test_applications_live_only_under_softsim_apps():
+    """The one-release aliases of moved application modules are gone: nothing of the inchworm or
+    the experiment lives in the core's namespace any more."""
     modules = source_modules(ROOT)
-    assert DEPRECATED_ALIASES <= set(modules)
-    for name in DEPRECATED_ALIASES:
-        assert is_alias(modules[name]) and "DeprecationWarning" in modules[name].read_text(encoding="utf-8"), name
-    old_app_paths = {m for m in modules if m.split(".")[:2] in (["softsim", "robot"], ["softsim", "experiment"])}
-    assert old_app_paths <= DEPRECATED_ALIASES
+    old = sorted(m for m in modules if m.split(".")[:2] in (["softsim", "robot"], ["softsim", "experiment"])
+                 or m in ("softsim.mesh.shipped", "softsim.mesh.inchworm_body", "softsim.solver.cg"))
+    assert not old, f"modules at removed paths: {old}"
 
 
 # the checker itself, on small made-up trees: it must see what it claims to see
@@ -290,13 +268,6 @@ def test_the_checker_sees_function_local_and_relative_imports(tmp_path):
     assert violations(package_graph) == ["softsim.body (core) imports softsim.apps.inchworm (app)",
                                          "softsim.mesh (core) imports learning (learning)"]
     assert ("softsim.apps.inchworm", "softsim.body") in cycles(package_graph)
-
-
-def test_the_checker_leaves_out_deprecated_aliases(tmp_path):
-    root = _tree(tmp_path, {"softsim/robot/__init__.py": '"""Deprecated alias of x."""\nfrom softsim.apps.inchworm import *\n',
-                            "softsim/apps/__init__.py": "", "softsim/apps/inchworm/__init__.py": ""})
-    _, package_graph = build_graphs(root)
-    assert "softsim.robot" not in package_graph and not violations(package_graph)
 
 
 if __name__ == "__main__":

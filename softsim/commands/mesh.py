@@ -16,7 +16,7 @@ import os
 import sys
 from pathlib import Path
 
-from ._args import int_in, positive_float
+from ..arguments import int_in, positive_float
 
 #: Estimated tet count above which ``softsim mesh`` refuses to start without ``--yes``.
 MAX_TETS_UNCONFIRMED = 5_000_000

@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from ._args import check_output_dir, int_in
+from ..arguments import check_output_dir, int_in
 
 #: Largest ``--steps`` accepted (dynamic time steps of one scene run).
 MAX_SCENE_STEPS = 10**7

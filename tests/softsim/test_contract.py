@@ -388,12 +388,11 @@ def setup(request):
 # ---------------------------------------------------------------------------- coverage
 def _softsim_classes(base):
     """Every subclass of ``base`` defined in softsim (all its modules imported but the
-    experiment pipeline, the commands and the viewers; the deprecated aliases of moved modules
-    are skipped)."""
+    experiment pipeline, the commands and the viewers)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         for info in pkgutil.walk_packages(softsim.__path__, "softsim."):
-            if info.name.startswith(("softsim.apps.experiment", "softsim.apps.commands", "softsim.experiment",
+            if info.name.startswith(("softsim.apps.experiment", "softsim.apps.commands",
                                      "softsim.commands", "softsim.viz")):
                 continue
             try:

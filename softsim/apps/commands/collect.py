@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 
-from ...commands._args import (MAX_SEED, MAX_STEPS, MAX_TRAJECTORIES, MAX_WORKERS, check_output_dir, int_in,
+from ...arguments import (MAX_SEED, MAX_STEPS, MAX_TRAJECTORIES, MAX_WORKERS, check_output_dir, int_in,
                                scheduler_address)
 from ..experiment.config import ON_FAILURE
 from ..experiment.policies import POLICIES

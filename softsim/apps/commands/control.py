@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ...commands._args import MAX_SEED, MAX_STEPS, check_output_dir, int_in, positive_float
+from ...arguments import MAX_SEED, MAX_STEPS, check_output_dir, int_in, positive_float
 from ..experiment.robots import ROBOT_FACTORIES
 
 #: The analytic paths; anything else given to ``--path`` is a points file.

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 
-from ...commands._args import MAX_PASSES, check_output_dir, int_in
+from ...arguments import MAX_PASSES, check_output_dir, int_in
 
 
 def register(subparsers):

@@ -10,7 +10,7 @@ collection estimated to take more than a minute prints its size first; a huge on
 """
 from __future__ import annotations
 
-from ...commands._args import MAX_WORKERS, int_in, scheduler_address
+from ...arguments import MAX_WORKERS, int_in, scheduler_address
 from ..experiment.robots import ROBOT_FACTORIES
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 
-from ...commands._args import MAX_PASSES, check_output_file, int_in
+from ...arguments import MAX_PASSES, check_output_file, int_in
 
 
 def register(subparsers):

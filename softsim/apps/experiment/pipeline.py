@@ -324,7 +324,7 @@ def qualitative_checks(coverage, tables, plan, dl_factor: float = 1.2, ridge_fac
 
 def check_out_dir(out_dir):
     """Refuse an output path that is an existing file or cannot be created (creates nothing)."""
-    from ...commands._args import check_output_dir
+    from ...arguments import check_output_dir
 
     return check_output_dir(out_dir, "--out")
 

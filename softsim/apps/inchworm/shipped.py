@@ -162,7 +162,7 @@ def provenance(mesh, params, settings: dict, file: str | None = None, source: st
         "format": FORMAT,
         "file": file,
         "source": source,
-        "generator": {"function": "softsim.mesh.inchworm_body.make_inchworm_mesh", "params": _params_dict(params)},
+        "generator": {"function": "softsim.apps.inchworm.body.make_inchworm_mesh", "params": _params_dict(params)},
         "settings": settings,
         "radius_edge_used": radius_edge_used,
         "versions": mesher_versions(),

@@ -3,7 +3,6 @@ matrix the way the Newton regulariser reads it (``Factorization.indefinite``), t
 clear errors, and the old import paths still work."""
 import importlib
 import sys
-import warnings
 
 import numpy as np
 import pytest
@@ -119,13 +118,11 @@ def test_failed_factorisation_raises_solver_diverged():
         ScipySolver().factorize(singular)
 
 
-def test_old_import_paths_keep_working():
-    from softsim.solver import make_linear_solver as old
-    assert old is make_linear_solver
+def test_the_solver_package_exports_the_registry_and_the_old_cg_path_is_gone():
+    from softsim.solver import make_linear_solver as exported
+    assert exported is make_linear_solver
     sys.modules.pop("softsim.solver.cg", None)
-    with pytest.warns(DeprecationWarning, match="softsim.solver.linear.cg"):
-        cg = importlib.import_module("softsim.solver.cg")
-    assert cg.CGSolver is CGSolver
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        from softsim.solver.linear import PardisoSolver as P  # noqa: F401  (no warning on the new path)
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module("softsim.solver.cg")   # removed after its one release: softsim.solver.linear.cg
+    from softsim.solver.linear.cg import CGSolver as moved
+    assert moved is CGSolver

@@ -16,6 +16,8 @@ from softsim.apps.inchworm.body import (FRONT, GRID, REAR, InchwormBodyParams, c
                                         rear_box_mm)
 from softsim.units import MM
 
+pytestmark = pytest.mark.usefixtures("isolated_cache")   # every test: an empty mesh cache of its own
+
 REPO = Path(__file__).resolve().parents[3]
 DEFAULT = InchwormBodyParams()
 

@@ -13,6 +13,8 @@ from softsim.apps.inchworm import InchwormBodyParams, make_inchworm_mesh
 from softsim.mesh import cache as mesh_cache
 from softsim.apps.inchworm import rebuild, shipped
 
+pytestmark = pytest.mark.usefixtures("isolated_cache")   # every test: an empty mesh cache of its own
+
 # the module (the package re-exports its function under the same name)
 tetrahedralize_module = importlib.import_module("softsim.mesh.tetrahedralize")
 

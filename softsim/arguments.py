@@ -11,7 +11,7 @@ import math
 import os
 from pathlib import Path
 
-from ..errors import ConfigError
+from .errors import ConfigError
 
 #: Upper bounds of the numeric options (sanity limits; the size estimate guards the rest).
 MAX_STEPS = 10**8

@@ -1,9 +1,0 @@
-"""Deprecated alias of :mod:`softsim.apps.experiment.fake_robot` (moved after softsim 0.1.0; this path goes in the next release)."""
-import sys
-import warnings
-
-from softsim.apps.experiment import fake_robot as _moved
-
-warnings.warn("softsim.experiment.fake_robot moved to softsim.apps.experiment.fake_robot; import it from there (the old path will be removed in the next release)",
-              DeprecationWarning, stacklevel=2)
-sys.modules[__name__] = _moved  # the same module object: its functions, classes and state
