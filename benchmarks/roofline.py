@@ -69,12 +69,13 @@ def main():
     x = body.positions
     x[:, 2] -= 0.01 * (x[:, 0] / 0.1) ** 2  # a bent state
     body.positions = x
-    k = body._kernels
-    args_ = (body.u, body.tets, body.B, body.vol, body.mu, body.lam)
+    element = body.element
+    k = element.kernels
+    args_ = (body.u, element.tets, *element.geometry, body.mu, body.lam)
     import taichi as ti
-    calls = {"energy": lambda: (k["energy"](*args_, body.elem_energy), ti.sync()),
-             "gradient": lambda: (k["gradient"](*args_, body.elem_grad), ti.sync()),
-             "hessian": lambda: (k["hessian"](*args_, body.elem_hess), ti.sync())}
+    calls = {"energy": lambda: (k["energy"](*args_, element.elem_energy), ti.sync()),
+             "gradient": lambda: (k["gradient"](*args_, element.elem_grad), ti.sync()),
+             "hessian": lambda: (k["hessian"](*args_, element.elem_hess), ti.sync())}
     for fn in calls.values():
         fn()  # compile / warm
     bw = copy_bandwidth({"smoke": 16_000_000, "quick": 200_000_000, "full": 400_000_000}[mode],

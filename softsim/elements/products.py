@@ -20,7 +20,7 @@ Vectors are flat (3 n,) arrays in dof order (dof = 3 vertex + axis).
 import taichi as ti
 
 from ..material import get_model
-from .linear import deformation_gradient
+from .kinematics import deformation_gradient
 
 #: values per element of a packed symmetric 9×9 C
 PACKED = 45

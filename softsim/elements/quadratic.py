@@ -61,12 +61,9 @@ import numpy as np
 import taichi as ti
 
 from ..errors import MeshError
-from ..material import get_model
-from ..material.tensor import polar_rotation
+from .base import Element
+from .quadratic_kernels import DOFS, NODES, kernels_for
 
-#: Nodes per element and the local dofs of one element (3 per node).
-NODES = 10
-DOFS = 3 * NODES
 #: Corner pairs of the mid-edge nodes 4..9 (VTK_QUADRATIC_TETRA order).
 EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
 #: Default quadrature degree of the stiffness, forces and energy (the 4-point rule).
@@ -189,128 +186,82 @@ def body_force_weights(node_positions, density) -> np.ndarray:
     return np.einsum("e,eq,qa->ea", np.asarray(density, float), W, shape_functions(bary))
 
 
-# ---------------------------------------------------------------------- Taichi kernels
-_KERNEL_CACHE: dict = {}
+class QuadraticTet(Element):
+    """The quadratic (10-node) tetrahedron of a mesh: shape-function gradients and weights at the
+    quadrature points of a rule of ``quadrature_degree`` (:func:`quadrature_rule`), HRZ-lumped
+    masses, consistent body-force weights (see the module docstring and :class:`Element`).
+    Assembled, not matrix-free: one rotation per element (of its volume-averaged F)."""
 
+    order, nodes = 2, NODES
+    determinant_site = " at a quadrature point"
+    takes_quadrature_degree = True
 
-def kernels_for(model_name: str) -> dict:
-    """Compile-once Taichi kernels of the quadratic element for a material model.
+    def __init__(self, mesh, model_name, u, mu, lam, density, quadrature_degree=DEFAULT_QUADRATURE_DEGREE):
+        super().__init__(mesh, model_name, u, mu, lam, density)
+        m, fp = mesh.n_tets, u.dtype
+        X = mesh.vertices[mesh.tets]                                  # (m, 10, 3)
+        self.quadrature_degree = int(quadrature_degree)
+        bary, w = quadrature_rule(self.quadrature_degree)
+        B, W, _ = isoparametric_geometry(X, bary, w)                  # (m, q, 10, 3), (m, q)
+        self.quadrature_points = bary
+        self._X = X
+        self._element_mass = element_mass_matrices(X, self.density)  # (m, 10, 10) kg
+        self.rest_volumes = self._element_mass.sum(axis=(1, 2)) / self.density
+        self._Bq, self._Wq = B, W
+        self.tets = ti.ndarray(ti.i32, shape=(m, NODES))
+        self.Bq = ti.ndarray(fp, shape=B.shape)
+        self.Wq = ti.ndarray(fp, shape=W.shape)
+        self.tets.from_numpy(mesh.tets.astype(np.int32))
+        self.Bq.from_numpy(B.astype(self.dtype))
+        self.Wq.from_numpy(W.astype(self.dtype))
+        # B: the root-mean-square shape-function gradient of each node over the quadrature
+        # points, (m, 10, 3) 1/m: the gradient scale the solver's round-off floor reads.
+        self.B = ti.Matrix.ndarray(NODES, 3, fp, shape=m)
+        self.B.from_numpy(np.sqrt(np.mean(B ** 2, axis=1)).astype(self.dtype))
+        self.geometry = (self.Bq, self.Wq)
+        self.corotation_geometry = (self.Bq, self.Wq)
+        self.kernels = kernels_for(model_name)
+        self._node_average = None
 
-    Arguments: displacements ``u`` (n 3-vectors), ``tets`` (m, 10) int32, ``B`` (m, q, 10, 3),
-    ``W`` (m, q), Lamé ``mu``, ``lam`` (m,). Each element is computed by one thread, its
-    quadrature points and nodes in a fixed order, and written to its own slots (no atomics):
-    bit-reproducible whatever the number of threads.
-    """
-    model = get_model(model_name)
-    key = (model_name, id(model))
-    if key in _KERNEL_CACHE:
-        return _KERNEL_CACHE[key]
+    # ------------------------------------------------------------------ masses
+    def element_mass_matrices(self):
+        return self._element_mass
 
-    arr = ti.types.ndarray()
+    def lumped_masses(self):
+        return np.bincount(self.mesh.tets.ravel(), hrz_lumped_masses(self._element_mass).ravel(),
+                           minlength=self.n_vertices)
 
-    @ti.func
-    def deformation_gradient(u: ti.template(), tets: ti.template(), B: ti.template(), e, q):
-        F = ti.Matrix.identity(float, 3)
-        for a in range(NODES):
-            ua = u[tets[e, a]]
-            for i, j in ti.static(ti.ndrange(3, 3)):
-                F[i, j] += ua[i] * B[e, q, a, j]
-        return F
+    def body_force_masses(self):
+        return np.bincount(self.mesh.tets.ravel(), body_force_weights(self._X, self.density).ravel(),
+                           minlength=self.n_vertices)
 
-    @ti.kernel
-    def energy(u: arr, tets: arr, B: arr, W: arr, mu: arr, lam: arr, out: arr):
-        for e in range(tets.shape[0]):
-            acc = 0.0
-            for q in range(W.shape[1]):
-                F = deformation_gradient(u, tets, B, e, q)
-                acc += W[e, q] * model.energy_density(F, mu[e], lam[e])
-            out[e] = acc
+    # ------------------------------------------------------------------ deformation
+    def quadrature_deformation_gradients(self, displacements):
+        """F at every quadrature point, (m, q, 3, 3) (NumPy, float64)."""
+        u = displacements[self.mesh.tets]                               # (m, 10, 3)
+        return np.eye(3) + np.einsum("eai,eqaj->eqij", u, self._Bq)
 
-    @ti.kernel
-    def det(u: arr, tets: arr, B: arr, out: arr):
-        # the smallest det F over the element's quadrature points
-        for e in range(tets.shape[0]):
-            lo = deformation_gradient(u, tets, B, e, 0).determinant()
-            for q in range(1, B.shape[1]):
-                lo = ti.min(lo, deformation_gradient(u, tets, B, e, q).determinant())
-            out[e] = lo
+    def point_deformation_gradients(self, positions, displacements):
+        return self.quadrature_deformation_gradients(displacements)
 
-    @ti.kernel
-    def gradient(u: arr, tets: arr, B: arr, W: arr, mu: arr, lam: arr, out: arr):
-        for e in range(tets.shape[0]):
-            base = e * DOFS
-            for s in range(DOFS):
-                out[base + s] = 0.0
-            for q in range(W.shape[1]):
-                F = deformation_gradient(u, tets, B, e, q)
-                P = model.first_piola(F, mu[e], lam[e])
-                w = W[e, q]
-                for a in range(NODES):
-                    for i in ti.static(range(3)):
-                        g = 0.0
-                        for j in ti.static(range(3)):
-                            g += P[i, j] * B[e, q, a, j]
-                        out[base + 3 * a + i] = out[base + 3 * a + i] + w * g
+    def deformation_gradients(self, positions, displacements):
+        F = self.quadrature_deformation_gradients(displacements)
+        return np.einsum("eq,eqij->eij", self._Wq, F) / self._Wq.sum(axis=1)[:, None, None]
 
-    @ti.kernel
-    def hessian(u: arr, tets: arr, B: arr, W: arr, mu: arr, lam: arr, out: arr):
-        # node blocks (a, b ≥ a) accumulated over the points, then (b, a) = (a, b)ᵀ copied:
-        # 55 of the 100 blocks computed, and the element Hessian is exactly symmetric
-        for e in range(tets.shape[0]):
-            base = e * DOFS * DOFS
-            for s in range(DOFS * DOFS):
-                out[base + s] = 0.0
-            for q in range(W.shape[1]):
-                F = deformation_gradient(u, tets, B, e, q)
-                D = model.stress_derivative(F, mu[e], lam[e])
-                w = W[e, q]
-                Bl = ti.Matrix.zero(float, NODES, 3)      # this point's gradients, in registers
-                for c, j in ti.static(ti.ndrange(NODES, 3)):
-                    Bl[c, j] = B[e, q, c, j]
-                for a in range(NODES):
-                    Ba = ti.Vector([B[e, q, a, 0], B[e, q, a, 1], B[e, q, a, 2]])
-                    for i in ti.static(range(3)):
-                        G = ti.Matrix.zero(float, 3, 3)   # G[k, l] = w Σ_j B[a,j] D[3i+j, 3k+l]
-                        for k, l in ti.static(ti.ndrange(3, 3)):
-                            for j in ti.static(range(3)):
-                                G[k, l] += Ba[j] * D[3 * i + j, 3 * k + l]
-                        G *= w
-                        row = base + (3 * a + i) * DOFS
-                        for b in ti.static(range(NODES)):
-                            if b >= a:
-                                for k in ti.static(range(3)):
-                                    h = 0.0
-                                    for l in ti.static(range(3)):
-                                        h += G[k, l] * Bl[b, l]
-                                    out[row + 3 * b + k] = out[row + 3 * b + k] + h
-            for a in range(NODES):
-                for b in range(a + 1, NODES):
-                    for i, k in ti.static(ti.ndrange(3, 3)):
-                        out[base + (3 * b + k) * DOFS + 3 * a + i] = out[base + (3 * a + i) * DOFS + 3 * b + k]
-
-    @ti.kernel
-    def corotate(u: arr, tets: arr, B: arr, W: arr, rest: arr, out: arr):
-        # out_e = Q K⁰_e Qᵀ, Q = diag(R, ..., R) with ONE rotation per element: the polar rotation
-        # of the element's volume-averaged deformation gradient F̄ = Σ_q W_q F_q / Σ_q W_q
-        # (identity if F̄ is near singular)
-        for e in range(tets.shape[0]):
-            Fm = ti.Matrix.zero(float, 3, 3)
-            vol = 0.0
-            for q in range(W.shape[1]):
-                Fm += W[e, q] * deformation_gradient(u, tets, B, e, q)
-                vol += W[e, q]
-            Fm /= vol
-            R = ti.Matrix.identity(float, 3)
-            if ti.abs(Fm.determinant()) > 1e-8:
-                R = polar_rotation(Fm)
-            for a, b in ti.ndrange(NODES, NODES):
-                blk = e * DOFS * DOFS + 3 * a * DOFS + 3 * b
-                for i, k in ti.static(ti.ndrange(3, 3)):
-                    acc = 0.0
-                    for j, l in ti.static(ti.ndrange(3, 3)):
-                        acc += R[i, j] * rest[blk + j * DOFS + l] * R[k, l]
-                    out[blk + i * DOFS + k] = acc
-
-    kernels = dict(energy=energy, det=det, gradient=gradient, hessian=hessian, corotate=corotate)
-    _KERNEL_CACHE[key] = kernels
-    return kernels
+    def node_rotations(self, positions, displacements):
+        if self._node_average is None:
+            import scipy.sparse as sp
+            rows = self.mesh.tets.ravel()
+            cols = np.repeat(np.arange(self.n_tets), NODES)
+            weights = np.repeat(self.rest_volumes, NODES)
+            A = sp.csr_matrix((weights, (rows, cols)), shape=(self.n_vertices, self.n_tets))
+            self._node_average = sp.diags(1.0 / np.maximum(np.asarray(A.sum(axis=1)).ravel(), 1e-300)) @ A
+        F = self.deformation_gradients(positions, displacements).reshape(self.n_tets, 9)
+        Fv = (self._node_average @ F).reshape(-1, 3, 3)
+        U, _, Vt = np.linalg.svd(Fv)
+        flip = np.linalg.det(U) * np.linalg.det(Vt) < 0
+        U[flip, :, 2] *= -1.0
+        R = U @ Vt
+        singular = ~(np.abs(np.linalg.det(Fv)) > 1e-8)
+        R[singular] = np.eye(3)
+        return R

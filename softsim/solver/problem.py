@@ -21,6 +21,8 @@ import numpy as np
 
 from ..errors import SolverDivergedError
 from ..terms.base import Term
+from ..terms.elastic import ElasticTerm
+from ..terms.operator import sum_operators
 from ..terms.pattern import Assembled, ElementBlocks, ElementPattern
 from .assembly import StiffnessAssembler
 
@@ -45,7 +47,7 @@ class Problem:
         # Smallest force scale of the relative test, 1e-6 E L² (E the stiffest material, L the
         # bounding-box diagonal), so that a tiny load does not demand a tiny absolute residual.
         self.force_floor = 1e-6 * max(m.youngs_modulus for m in mats) * float(np.sum((hi - lo) ** 2))
-        self.roundoff_force = roundoff_force(self.body)
+        self.roundoff_force = max([t.roundoff_force() for t in scene.terms()], default=0.0)
         self.terms, self.constraints, self.dirichlet = [], [], []
         #: round every trial point to the positions it stands for (see :meth:`trial`)
         self.round_to_positions = False
@@ -309,45 +311,20 @@ class Problem:
         return data
 
     def hessian_operator(self, x, T, active):
-        """K at x as a matrix-free operator on the free dofs (``K @ v``, v over ``pattern.free``),
-        the terms' :meth:`~softsim.terms.Term.hessian_product` summed; None where a term can only
-        be assembled or an active constraint has a Hessian (cables: the caller assembles)."""
+        """K at x as a matrix-free operator on the free dofs (``K @ v``, v over ``pattern.free``):
+        the terms' :meth:`~softsim.terms.Term.hessian_operator` summed (neighbours fused where they
+        can be, :func:`~softsim.terms.operator.sum_operators`); None where a term can only be
+        assembled or an active constraint has a Hessian (cables: the caller assembles)."""
         for i, entry in enumerate(self._constraint_slots):
             if active[i] and entry is not None and T[i] != 0.0:
                 return None
-        if not all(t.supports_hessian_product() for t in self._hessian_terms):
-            return None
-        stiffnesses, others = [], []
+        operators = []
         for t in self._hessian_terms:
-            s = t.element_stiffness(x)
-            if s is None:
-                others.append(t)
-            else:
-                stiffnesses.append(s)
-        return HessianOperator(others, x, self.pattern.free, self.body.n_dofs, self.body,
-                               self._combined(stiffnesses))
-
-    def _combined(self, stiffnesses):
-        """(per-element stiffness C, factor) summing the terms' ElementStiffness in term order, or
-        None when there are none: one source is used as it is; the body's elasticity plus another
-        stiffness is one kernel of the body (:meth:`SoftBody.stiffness_sum
-        <softsim.body.SoftBody.stiffness_sum>`: C_elastic is never stored on its own); others are
-        combined into a buffer of the problem."""
-        if not stiffnesses:
-            return None
-        if len(stiffnesses) == 1:
-            return stiffnesses[0].values(), stiffnesses[0].scale
-        buffer = getattr(self, "_stiffness_sum", None)
-        if buffer is None:
-            buffer = self._stiffness_sum = self.body.stiffness_buffer()
-        first, second = stiffnesses[0], stiffnesses[1]
-        if first.kind == "elastic" and first.body is self.body:
-            self.body.stiffness_sum(first.scale, second.scale, second.values(), buffer)
-        else:
-            self.body.combine_stiffness(first.scale, first.values(), second.scale, second.values(), buffer)
-        for s in stiffnesses[2:]:
-            self.body.combine_stiffness(1.0, buffer, s.scale, s.values(), buffer)
-        return buffer, 1.0
+            op = t.hessian_operator(x)
+            if op is None:
+                return None
+            operators.append(op)
+        return HessianOperator(sum_operators(operators), self.pattern.free, self.body.n_dofs)
 
     def full_matrix(self, data):
         """The symmetric sparse matrix over all dofs of assembled values (diagnostics, tests)."""
@@ -388,58 +365,40 @@ class Problem:
 
 
 class HessianOperator:
-    """y = K v on the free dofs from the terms' Hessian-vector products (no matrix formed).
+    """y = K v on the free dofs from the terms' Hessian operators (no matrix formed).
 
     Parameters
     ----------
-    terms : list of Term
-        Terms whose Hessian products are added (each ``supports_hessian_product()``).
-    x : (n, 3) ndarray
-        Positions, m.
+    operators : list of Operator
+        Operators over every dof (:mod:`softsim.terms.operator`), added in order.
     free : int array
         Free dofs (the operator's rows and columns, in order).
     n_dofs : int
-    body : SoftBody, optional
-    stiffness : (Taichi ndarray, float), optional
-        Per-element stiffnesses C of the body and their factor (the terms'
-        :class:`~softsim.terms.pattern.ElementStiffness` summed): applied in one kernel.
     """
 
-    def __init__(self, terms, x, free, n_dofs, body=None, stiffness=None):
-        self.terms, self.x, self.free = terms, x, np.asarray(free)
+    def __init__(self, operators, free, n_dofs):
+        self.operators, self.free = list(operators), np.asarray(free)
         self.n_dofs = int(n_dofs)
         self.shape = (len(self.free), len(self.free))
-        self.body, self.stiffness = body, stiffness
         self.products = 0
 
     def __matmul__(self, v):
         full = np.zeros(self.n_dofs)
         full[self.free] = v
-        if self.stiffness is None:
+        y = None
+        for op in self.operators:
+            if y is None:
+                y = op @ full
+            else:
+                y += op @ full
+        if y is None:
             y = np.zeros(self.n_dofs)
-        else:
-            source, scale = self.stiffness
-            y = self.body.stress_product(full, source)
-            if scale != 1.0:
-                y *= scale
-        for t in self.terms:
-            y += t.hessian_product(self.x, full)
         self.products += 1
         return y[self.free]
 
 
 def roundoff_force(body) -> float:
-    """Round-off floor of the elastic force residual of ``body``, N.
-
-    The elastic force at a vertex is a sum of element terms V_e P_e B_e, and the stress P is
-    itself a difference of terms of size μ + λ' (λ' = λ + μ) that cancel at small strain, so
-    float64 round-off leaves ε V_e (μ_e + λ'_e) |B_e,a| per element and vertex. The floor is
-    ε ‖Σ_e V_e (μ_e + λ'_e) |B_e,a|‖ over the vertices a (ε machine epsilon of float64, or of
-    float32 when the kernels run in single precision): measured residuals of converged solves
-    stall at 0.2-0.3 of it.
-    """
-    B = body.B.to_numpy().astype(np.float64)                      # (m, 4, 3), 1/m
-    weight = body.rest_volumes * (2.0 * body._mu + body._lam)     # V (μ + λ'), N·m
-    per_vertex = np.bincount(body.mesh.tets.ravel(), (weight[:, None] * np.linalg.norm(B, axis=2)).ravel(),
-                             minlength=body.n_vertices)
-    return float(np.finfo(body.dtype).eps * np.linalg.norm(per_vertex))
+    """Round-off floor of the elastic force residual of ``body``, N (its elastic term's
+    :meth:`~softsim.terms.ElasticTerm.roundoff_force`: ε ‖Σ_e V_e (μ_e + λ'_e) |B_e,a|‖ over the
+    vertices a)."""
+    return ElasticTerm(body).roundoff_force()

@@ -27,13 +27,38 @@ freedom are ``dof = 3 * vertex + axis``.
   start of every solve (contact: the set of close pairs) and may change between solves, not
   within one.
 
-Hooks of one solve, in order: :meth:`Term.begin_solve` once (lagged quantities: friction, the
-damping matrix at the start of a time step), then for every trial point
+- **Hessian operator** (optional): :meth:`Term.hessian_operator` returns the Hessian as an
+  operator, ``H @ v`` over all dofs (:mod:`softsim.terms.operator`), for matrix-free Krylov
+  solves; None (the default) when it can only be assembled. A term on the body's elements asks
+  the body's element for it (the elastic term: the element's per-element stiffnesses, fused with
+  the stiffness damping of the same element into one kernel by
+  :func:`~softsim.terms.operator.sum_operators`); the solver only sums operators.
+
+The protocol, in full (every method has a default except :meth:`Term.energy` and
+:meth:`Term.gradient`):
+
+=====================  ==========================================================================
+values                 :meth:`~Term.energy`, :meth:`~Term.gradient`, :meth:`~Term.pattern`,
+                       :meth:`~Term.hessian`, :meth:`~Term.hessian_operator`
+line search            :meth:`~Term.max_step`, :meth:`~Term.is_valid`, :meth:`~Term.check_valid`,
+                       :meth:`~Term.explain_invalid`
+one solve              :meth:`~Term.bind`, :meth:`~Term.begin_solve`, :meth:`~Term.solution_changed`,
+                       :meth:`~Term.end_solve`
+loads                  :meth:`~Term.set_load_fraction`, :meth:`~Term.commit`
+convergence            :meth:`~Term.roundoff_force`
+flags                  ``dynamic``, ``needs_projection``, ``internal_force``
+=====================  ==========================================================================
+
+Hooks of one solve, in order: :meth:`Term.bind` and :meth:`Term.begin_solve` once (lagged
+quantities: friction, the damping matrix at the start of a time step), then for every trial point
 :meth:`Term.solution_changed`, :meth:`Term.energy`, :meth:`Term.gradient` (and :meth:`Term.hessian`
-at accepted points, or :meth:`Term.hessian_product` where a matrix-free solve asks for products
+at accepted points, or :meth:`Term.hessian_operator` where a matrix-free solve asks for products
 instead), :meth:`Term.max_step` bounds each line search and :meth:`Term.is_valid`
 rejects trial points; :meth:`Term.end_solve` once at the end (also when the solve fails).
 Load stepping calls :meth:`Term.set_load_fraction`; a converged solve :meth:`Term.commit`.
+
+The solver sees a term only through this protocol: it never calls the body's kernels nor asks
+what a term is (``tests/test_layering.py`` checks it).
 """
 import numpy as np
 
@@ -82,22 +107,18 @@ class Term:
         Hessian (per element / block)."""
         return None
 
-    def supports_hessian_product(self) -> bool:
-        """Whether :meth:`hessian_product` is available (default False: the solver assembles)."""
-        return False
-
-    def hessian_product(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """(∂²E/∂x²) v at ``x``, (3 n,) N for v (3 n,) m over every dof, without forming the
-        Hessian (the unprojected one of :meth:`hessian`): what a matrix-free Krylov solve of the
-        Newton system asks for. Only called where :meth:`supports_hessian_product`."""
-        raise NotImplementedError(f"{type(self).__name__}.hessian_product")
-
-    def element_stiffness(self, x: np.ndarray):
-        """The Hessian at ``x`` as an :class:`~softsim.terms.pattern.ElementStiffness` (linear tets:
-        per-element C_e, K_e = B_eᵀ C_e B_e), which a matrix-free solve combines with those of
-        other terms into one product kernel; None (default): the solver calls
-        :meth:`hessian_product` instead."""
+    def hessian_operator(self, x: np.ndarray):
+        """The Hessian at ``x`` as an operator (:class:`~softsim.terms.operator.Operator`:
+        ``H @ v`` for v (3 n,) m over every dof, (3 n,) N; the unprojected Hessian of
+        :meth:`hessian`), or None (default): the term can only be assembled, and a solver that
+        wants products assembles the whole matrix instead."""
         return None
+
+    def roundoff_force(self) -> float:
+        """The round-off floor of the term's gradient, N (an elastic force: ε times the sum of the
+        element force magnitudes); default 0. The solver's convergence test stops demanding a
+        smaller residual than the largest floor of its terms."""
+        return 0.0
 
     # ------------------------------------------------------------------ line search
     def max_step(self, x: np.ndarray, dx: np.ndarray) -> float:

@@ -3,7 +3,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .base import ALL_DOFS, Term
-from .pattern import Assembled, ElementBlocks, ElementPattern, ElementStiffness
+from .operator import ElementStiffnessOperator, Operator
+from .pattern import Assembled, ElementBlocks, ElementPattern
 
 
 class RayleighDampingTerm(Term):
@@ -17,7 +18,7 @@ class RayleighDampingTerm(Term):
     energy to those modes), and rigid motions of the current configuration stay undamped to
     first order.
 
-    Linear tets (``body.has_rotation_kernels``): the rotations Rₑ are computed once per step
+    Linear tets (``body.element.has_rotation_kernels``): the rotations Rₑ are computed once per step
     (:meth:`begin_solve`, at xₙ: one small kernel), and the energy and gradient are matrix-free,
     one kernel over the elements (Qₑ K⁰ₑ Qₑᵀ (x − xₙ)ₑ) and the fixed-order gather; Kₙ itself is
     assembled only when the solver asks for the Hessian (a fresh factorisation: a stale-Hessian
@@ -41,7 +42,7 @@ class RayleighDampingTerm(Term):
         self._rotations = None          # element rotations at x_n (linear tets), Taichi (m, 3, 3)
         self._blocks = None             # Qₑ K⁰ₑ Qₑᵀ at x_n in the term's own buffer, once asked for
         self._stiffness = None          # the same as per-element stiffnesses C (matrix-free products)
-        self._matrix_free = bool(getattr(body, "has_rotation_kernels", False))
+        self._matrix_free = bool(body.element.has_rotation_kernels)
         self._cache = None              # (x, energy, gradient) of the last evaluation
         self._by_matrix = False         # set_matrix gave Kₙ: energy and gradient use that matrix
 
@@ -126,7 +127,7 @@ class RayleighDampingTerm(Term):
         else:   # matrix-free, at the body's positions (the solver has set x on the body already)
             if not np.array_equal(x, self.body._positions):
                 self.body.positions = x
-            energy, g = self.body.corotated_rest_product(self._reference, self._rotations, self.scale)
+            energy, g = self.body.element.rest_product(self._reference, self._rotations, self.scale)
         self._cache = (np.array(x, copy=True), energy, g)
         return energy, g
 
@@ -148,32 +149,31 @@ class RayleighDampingTerm(Term):
             return ALL_DOFS, np.zeros_like(u)
         return ALL_DOFS, self._evaluate(x)[1]
 
-    def supports_hessian_product(self):
-        return True
+    def hessian_operator(self, x):
+        """β/h Kₙ as an operator: per-element stiffnesses of the body's element from the stored
+        rotations (linear tets; fused with the elastic term's), else products with the gathered Kₙ."""
+        if self.scale and self._ready() and self._matrix_free and not self._by_matrix:
+            return ElementStiffnessOperator(self.body.element, self._rest_stiffness, self.scale)
+        return Operator(self.body.n_dofs, self._product)
 
-    def hessian_product(self, x, v):
+    def _product(self, v):
         """β/h Kₙ v: matrix-free from the stored rotations (linear tets), else with the gathered Kₙ."""
         v = np.asarray(v, float)
         if not self.scale or not self._ready():
             return np.zeros_like(v)
         if self._matrix_free and not self._by_matrix:
-            return self.scale * self.body.stress_product(v, self._rest_stiffness())
+            return self.scale * self.body.element.stress_product(v, self._rest_stiffness())
         if not self._by_matrix:
             self.set_matrix(self._assembly, self._assembled_data())
         return self.scale * self._matvec(v)
-
-    def element_stiffness(self, x):
-        if not (self.scale and self._ready() and self._matrix_free and not self._by_matrix):
-            return None
-        return ElementStiffness(self._rest_stiffness, self.scale)   # made when the solver sums them
 
     def _rest_stiffness(self):
         """Kₙ as per-element stiffnesses C (linear tets), from the stored rotations, once per step."""
         if self._stiffness is None:
             buffer = getattr(self, "_stiffness_buffer", None)
             if buffer is None:
-                buffer = self._stiffness_buffer = self.body.stiffness_buffer()
-            self._stiffness = self.body.rotated_rest_stiffness(self._rotations, out=buffer)
+                buffer = self._stiffness_buffer = self.body.element.stiffness_buffer()
+            self._stiffness = self.body.element.rotated_rest_stiffness(self._rotations, out=buffer)
         return self._stiffness
 
     def pattern(self):

@@ -2,7 +2,8 @@
 import numpy as np
 
 from .base import ALL_DOFS, Term
-from .pattern import ElementBlocks, ElementPattern, ElementStiffness
+from .operator import ElasticStiffnessOperator
+from .pattern import ElementBlocks, ElementPattern
 
 
 class ElasticTerm(Term):
@@ -67,18 +68,21 @@ class ElasticTerm(Term):
         self._hessian_held = None   # the assembler writes the projected blocks into elem_hess
         return ElementBlocks(self.body.projected_element_hessians())
 
-    def supports_hessian_product(self):
-        return self.body.has_hessian_products
-
-    def hessian_product(self, x, v):
-        self._at(x)
-        return self.body.hessian_product(v)
-
-    def element_stiffness(self, x):
-        if not self.body.has_hessian_products:
+    def hessian_operator(self, x):
+        """The elastic Hessian at ``x`` from the element's per-element stiffnesses (one kernel per
+        product; fused with the stiffness damping of the same element), or None where the element
+        has no matrix-free products (quadratic elements: assembled)."""
+        if not self.body.element.has_products:
             return None
         self._at(x)
-        return ElementStiffness(self.body.element_stiffness, kind="elastic", body=self.body)
+        return ElasticStiffnessOperator(self.body.element)
+
+    def node_rotations(self):
+        """The body's node rotations at its current positions, (n_vertices, 3, 3)."""
+        return self.body.nodal_rotations()
+
+    def roundoff_force(self):
+        return self.body.element.roundoff_force()
 
     def is_valid(self, x):
         if self.body.allows_inversion:

@@ -3,6 +3,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .base import ALL_DOFS, Term
+from .operator import Operator
 from .pattern import DiagonalPattern, Pattern
 
 
@@ -84,8 +85,6 @@ class InertiaTerm(Term):
             return self.m * (self.c_inertia + self.c_damping)
         return self._upper[2] * (self.c_inertia + self.c_damping)
 
-    def supports_hessian_product(self):
-        return True
-
-    def hessian_product(self, x, v):
-        return (self.c_inertia + self.c_damping) * self._mass_times(np.asarray(v, float))
+    def hessian_operator(self, x):
+        """M (1/h² + α/h) as an operator."""
+        return Operator(self._n, lambda v: (self.c_inertia + self.c_damping) * self._mass_times(np.asarray(v, float)))

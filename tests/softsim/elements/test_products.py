@@ -8,6 +8,7 @@ import softsim
 from softsim.body import SoftBody
 from softsim.elements.products import PACKED, SLOT
 from softsim.material import Material
+from softsim.terms.operator import ElementStiffnessOperator
 
 
 def _body(model):
@@ -48,7 +49,7 @@ def test_the_rotated_rest_product_equals_the_corotated_rest_stiffness_times_the_
     v = np.random.default_rng(2).standard_normal(body.n_dofs)
     rotations = body.compute_element_rotations()
     expected = _apply(body, body.corotated_rest_hessians(), v)
-    got = body.corotated_rest_matvec(v, rotations, scale=0.5)
+    got = ElementStiffnessOperator(body.element, body.element.rotated_rest_stiffness(rotations), scale=0.5) @ v
     assert np.abs(got - 0.5 * expected).max() <= 1e-12 * np.abs(expected).max()
 
 
@@ -57,9 +58,10 @@ def test_combined_stiffnesses_apply_the_sum_of_their_matrices():
     v = np.random.default_rng(3).standard_normal(body.n_dofs)
     rotations = body.compute_element_rotations()
     expected = _apply(body, body.element_hessians() + 0.25 * body.corotated_rest_hessians(), v)
-    combined = body.combine_stiffness(1.0, body.element_stiffness(), 0.25, body.rotated_rest_stiffness(rotations),
-                                      body.stiffness_buffer())
-    assert np.abs(body.stress_product(v, combined) - expected).max() <= 1e-12 * np.abs(expected).max()
+    el = body.element
+    combined = el.combine_stiffness(1.0, el.stiffness(), 0.25, el.rotated_rest_stiffness(rotations),
+                                    el.stiffness_buffer())
+    assert np.abs(el.stress_product(v, combined) - expected).max() <= 1e-12 * np.abs(expected).max()
 
 
 def test_quadratic_bodies_have_no_matrix_free_products():
@@ -77,7 +79,8 @@ def test_the_one_pass_stiffness_sum_equals_the_combined_stiffnesses():
     body = _body("stable_neo_hookean")
     body.displacements = 1e-3 * np.random.default_rng(4).standard_normal((body.n_vertices, 3))
     rotations = body.compute_element_rotations()
-    apart = body.combine_stiffness(2.0, body.element_stiffness(), 0.25, body.rotated_rest_stiffness(rotations),
-                                   body.stiffness_buffer()).to_numpy()
-    fused = body.stiffness_sum(2.0, 0.25, body.rotated_rest_stiffness(rotations), body.stiffness_buffer()).to_numpy()
+    el = body.element
+    apart = el.combine_stiffness(2.0, el.stiffness(), 0.25, el.rotated_rest_stiffness(rotations),
+                                 el.stiffness_buffer()).to_numpy()
+    fused = el.stiffness_sum(2.0, 0.25, el.rotated_rest_stiffness(rotations), el.stiffness_buffer()).to_numpy()
     assert np.abs(fused - apart).max() <= 1e-14 * np.abs(apart).max()

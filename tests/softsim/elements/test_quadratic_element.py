@@ -175,7 +175,7 @@ def test_affine_field_gives_the_same_F_at_every_point_and_no_interior_force(mesh
     body.displacements = X @ A.T + 1e-4
     F = body.quadrature_deformation_gradients()
     assert np.allclose(F, np.eye(3) + A, rtol=0, atol=1e-13)
-    mu, lam = body._mu[0], body._lam[0]
+    mu, lam = body.element.shear_moduli[0], body.element.lame_lambdas[0]
     lp, Fa = lam + mu, np.eye(3) + A
     psi = 0.5 * mu * (np.sum(Fa * Fa) - 3) + 0.5 * lp * (np.linalg.det(Fa) - 1 - mu / lp) ** 2 - 0.5 * mu ** 2 / lp
     assert np.isclose(body.elastic_energy(), psi * body.rest_volumes.sum(), rtol=1e-12)
@@ -193,15 +193,15 @@ def test_quadratic_field_is_reproduced_and_its_linear_elastic_energy_is_exact():
     u = quadratic_field(body.rest_positions)
     body.displacements = u
     F = body.quadrature_deformation_gradients()
-    Xq = np.einsum("qa,eai->eqi", quadratic.shape_functions(body.quadrature_points), body.rest_positions[mesh.tets])
+    Xq = np.einsum("qa,eai->eqi", quadratic.shape_functions(body.element.quadrature_points), body.rest_positions[mesh.tets])
     assert np.allclose(F - np.eye(3), quadratic_field_gradient(Xq.reshape(-1, 3)).reshape(F.shape), rtol=0, atol=1e-13)
     assembler = StiffnessAssembler(body)
-    K0 = assembler.full_matrix(assembler.gather(body._rest_hessians_ndarray()))
+    K0 = assembler.full_matrix(assembler.gather(body.element.rest_hessians()))
     energy = 0.5 * u.ravel() @ (K0 @ u.ravel())
     P, W = _box_gauss(np.zeros(3), SIZE)
     G = quadratic_field_gradient(P)
     eps = 0.5 * (G + G.transpose(0, 2, 1))
-    mu, lam = body._mu[0], body._lam[0]
+    mu, lam = body.element.shear_moduli[0], body.element.lame_lambdas[0]
     exact = np.dot(W, mu * np.einsum("pij,pij->p", eps, eps) + 0.5 * lam * np.trace(eps, axis1=1, axis2=2) ** 2)
     assert np.isclose(energy, exact, rtol=1e-11)
 
@@ -213,7 +213,7 @@ def test_exact_rule_integrates_the_neo_hookean_energy_of_a_quadratic_field():
     P, W = _box_gauss(np.zeros(3), SIZE)
     F = np.eye(3) + 8 * (quadratic_field_gradient(P) - A)       # strains of ~ 10 %, varying
     body = body_of(mesh, quadrature_degree=6)
-    mu, lam = body._mu[0], body._lam[0]
+    mu, lam = body.element.shear_moduli[0], body.element.lame_lambdas[0]
     lp = lam + mu
     psi = (0.5 * mu * (np.einsum("pij,pij->p", F, F) - 3) + 0.5 * lp * (np.linalg.det(F) - 1 - mu / lp) ** 2
            - 0.5 * mu ** 2 / lp)
