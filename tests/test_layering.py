@@ -10,7 +10,18 @@ Layers (arrows are the only imports allowed between them)::
   imports neither ``learning`` nor the applications;
 - ``learning`` imports no ``softsim``; ``tiruntime`` imports neither ``softsim`` nor ``learning``;
 - no import cycles, between packages (``softsim.mesh``, ``softsim.solver``, ``softsim.apps.inchworm``,
-  ``learning``, ... and each top-level module such as ``softsim.body``) nor between modules.
+  ``learning``, ... and each top-level module such as ``softsim.body``) nor between modules;
+- **the solver <-> term boundary**: the solver knows terms, patterns, operators and vectors, never
+  the body or its elements. No module of ``softsim.solver`` imports ``softsim.body`` or
+  ``softsim.elements``, and (checked on the AST of every solver module) the solver uses a body only
+  through its state: an attribute of an expression that is a body (a name ``body``, or an
+  attribute ``.body`` such as ``self.body`` / ``scene.body`` / ``problem.body``; ``getattr`` with
+  a literal name counts) must be one of :data:`BODY_STATE` (positions, displacements, rest
+  positions, sizes, the mesh, masses, materials, the kernels' dtype, and ``elem_hess``: the
+  storage of element blocks the assembler gathers by default). A body is never bound to a name
+  other than ``body`` (``k = self.body`` would hide it from the check). Everything else (energies,
+  Hessians, products, rotations) the solver asks of a term (:mod:`softsim.terms`), which asks the
+  body's element.
 
 Every import counts: module level, inside functions (the "lazy" imports), under ``TYPE_CHECKING``,
 and ``importlib.import_module("...")`` with a literal name. The deprecated alias modules (old
@@ -48,6 +59,17 @@ DEPRECATED_ALIASES = frozenset({
 #: removes it; the tests fail on a stale entry, so the lists can only shrink.
 KNOWN_MODULE_CYCLES: frozenset = frozenset()
 KNOWN_PACKAGE_CYCLES: frozenset = frozenset()
+
+#: What the solver may use of a body (the solver <-> term boundary, see the module docstring).
+BODY_STATE = frozenset({"positions", "displacements", "rest_positions", "n_vertices", "n_dofs", "mesh", "masses",
+                        "materials", "dtype", "elem_hess"})
+#: Packages the solver must not import.
+SOLVER_MUST_NOT_IMPORT = ("softsim.body", "softsim.elements")
+#: Uses of a body beyond its state tolerated for now, as (module, attribute); the list can only
+#: shrink (a stale entry fails). softsim.solver.newton turns the warped preconditioner by the
+#: body's node rotations; the step-strategy work (issue 25, item 1) asks the elastic term
+#: (``ElasticTerm.node_rotations()``) instead and deletes this entry.
+KNOWN_BODY_USES: frozenset = frozenset({("softsim.solver.newton", "nodal_rotations")})
 
 
 # ----------------------------------------------------------------------------------------------
@@ -204,6 +226,40 @@ def format_graph(package_graph, module_graph) -> str:
     return "\n".join(lines)
 
 
+def _is_body(node) -> bool:
+    """Whether an expression stands for a body: a name ``body`` or an attribute ``.body``."""
+    return (isinstance(node, ast.Name) and node.id == "body") or (isinstance(node, ast.Attribute) and node.attr == "body")
+
+
+def body_uses(path: Path) -> list[tuple[int, str]]:
+    """(line, attribute) of every use of a body in a module's source: ``<body>.attr``,
+    ``getattr(<body>, "attr")``, and ``<alias> = <body>`` (as ``"=" + alias``) for a body bound to
+    another name than ``body``."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+        if isinstance(node, ast.Attribute) and _is_body(node.value):
+            found.append((node.lineno, node.attr))
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("getattr", "hasattr")
+              and len(node.args) >= 2 and _is_body(node.args[0])):
+            name = node.args[1].value if isinstance(node.args[1], ast.Constant) else "<computed>"
+            found.append((node.lineno, str(name)))
+        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.NamedExpr)) and node.value is not None and _is_body(node.value):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for target in targets:
+                if not _is_body(target):
+                    found.append((node.lineno, "=" + ast.unparse(target)))
+    return found
+
+
+def solver_body_violations(root: Path) -> set[tuple[str, str]]:
+    """(module, attribute) of every use of a body beyond :data:`BODY_STATE` in ``softsim.solver``."""
+    bad = set()
+    for module, path in source_modules(root).items():
+        if module == "softsim.solver" or module.startswith("softsim.solver."):
+            bad |= {(module, attr) for _, attr in body_uses(path) if attr not in BODY_STATE}
+    return bad
+
+
 # ----------------------------------------------------------------------------------------------
 # the rules
 
@@ -249,6 +305,21 @@ def test_no_import_cycles_between_modules(graphs):
     assert KNOWN_MODULE_CYCLES <= found, f"gone, delete from KNOWN_MODULE_CYCLES: {sorted(KNOWN_MODULE_CYCLES - found)}"
 
 
+def test_the_solver_imports_neither_the_body_nor_the_elements(graphs):
+    _, package_graph = graphs
+    bad = sorted(t for t in package_graph["softsim.solver"] if t in SOLVER_MUST_NOT_IMPORT)
+    assert not bad, f"softsim.solver imports {bad}: ask a term (softsim.terms) instead"
+
+
+def test_the_solver_uses_a_body_only_through_its_state():
+    found = solver_body_violations(ROOT)
+    new = sorted(found - KNOWN_BODY_USES)
+    assert not new, (f"the solver uses the body beyond its state {sorted(BODY_STATE)}: {new}; ask a term "
+                     "(softsim.terms: the elastic term asks the body's element)")
+    gone = sorted(KNOWN_BODY_USES - found)
+    assert not gone, f"gone, delete from KNOWN_BODY_USES: {gone}"
+
+
 def test_every_deprecated_alias_exists_and_warns():
     """The alias list names real files, each of which raises a DeprecationWarning (and nothing else
     lives in the old application folders)."""
@@ -290,6 +361,18 @@ def test_the_checker_sees_function_local_and_relative_imports(tmp_path):
     assert violations(package_graph) == ["softsim.body (core) imports softsim.apps.inchworm (app)",
                                          "softsim.mesh (core) imports learning (learning)"]
     assert ("softsim.apps.inchworm", "softsim.body") in cycles(package_graph)
+
+
+def test_the_checker_sees_body_kernels_getattr_and_aliases_in_the_solver(tmp_path):
+    root = _tree(tmp_path, {
+        "softsim/solver/__init__.py": "",
+        "softsim/solver/a.py": ("def f(self, scene):\n    x = self.body.positions\n    e = scene.body.elastic_energy()\n"
+                                "    body = scene.body\n    body.n_dofs\n    getattr(body, 'hessian_product', None)\n"
+                                "    k = self.body\n    return k\n"),
+        "softsim/terms/b.py": "def g(self):\n    return self.body.element_hessians()\n",   # terms may
+    })
+    assert solver_body_violations(root) == {("softsim.solver.a", "elastic_energy"),
+                                            ("softsim.solver.a", "hessian_product"), ("softsim.solver.a", "=k")}
 
 
 def test_the_checker_leaves_out_deprecated_aliases(tmp_path):

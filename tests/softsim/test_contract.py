@@ -24,6 +24,10 @@ For each entry of :data:`REGISTRY`:
    at a regular state (the elastic term refuses an inverted element only for models that cannot
    represent it); ``begin_solve`` / ``end_solve`` run once per solve, converged or failed; a term
    with a dynamic pattern gets its stiffness pattern rebuilt between solves.
+6. **Operator** — every term that offers its Hessian as an operator (``hessian_operator``: the
+   matrix-free form a Krylov solve applies) gives ``operator @ v`` equal to the matrix assembled
+   from its ``hessian`` alone times v (1e-11 relative, over every dof); every term class that
+   overrides ``hessian_operator`` is checked so in at least one entry.
 
 A new component class, ``Term`` subclass (found through ``Term.__subclasses__()``) or material
 model must be added to the registry: the coverage tests fail otherwise. The checks use the terms'
@@ -597,6 +601,50 @@ def test_each_term_hessian_is_the_fd_hessian_of_its_gradient_and_lies_in_its_pat
         if name == "RayleighDampingTerm" and not np.any(K_t):
             continue   # no stiffness damping in this entry
         assert_close_matrix(H_fd, K_t, HESSIAN_RTOL, f"{name}: FD Hessian vs its assembled Hessian")
+
+
+OPERATOR_RTOL = 1e-11   # max |H v − K v| / max |K v|
+
+
+def _term_operators(setup):
+    """(term, operator, assembled matrix) of every term in effect that offers an operator at setup.x."""
+    newton = setup.newton
+    terms, _ = solver_terms(newton)
+    found = []
+    for t in terms:
+        K_t = solver_matrix(newton, setup.x, terms=[t])     # leaves the body at setup.x
+        op = t.hessian_operator(newton.body.positions)
+        if op is not None:
+            found.append((t, op, K_t))
+    return found
+
+
+def test_each_term_operator_equals_its_assembled_hessian(setup):
+    """Per term offering ``hessian_operator``: (n_dofs, n_dofs), and ``operator @ v`` is the assembled
+    Hessian of the term times v, for two vectors (the operator can be applied repeatedly)."""
+    rng = np.random.default_rng(7)
+    for t, op, K_t in _term_operators(setup):
+        name = type(t).__name__
+        assert op.shape == (setup.x.size, setup.x.size), name
+        for _ in range(2):
+            v = rng.standard_normal(setup.x.size)
+            expected = K_t @ v
+            err = np.abs(op @ v - expected).max() / max(np.abs(expected).max(), 1e-300)
+            assert err <= OPERATOR_RTOL, f"{name}: operator vs assembled Hessian, relative error {err:.2e}"
+
+
+def test_every_term_class_offering_an_operator_is_checked():
+    _softsim_classes(Term)   # imports every module, so every Term subclass is known
+    offering, todo = set(), [Term]
+    while todo:
+        cls = todo.pop()
+        for sub in cls.__subclasses__():
+            todo.append(sub)
+            if sub.__module__.startswith("softsim.") and sub.hessian_operator is not Term.hessian_operator:
+                offering.add(sub.__name__)
+    checked = {type(t).__name__ for entry in REGISTRY for t, _, _ in _term_operators(_setup_of(entry))}
+    assert {"ElasticTerm", "InertiaTerm", "RayleighDampingTerm"} <= offering
+    assert offering <= checked, f"term classes offering an operator no entry checks: {sorted(offering - checked)}"
 
 
 def test_max_step_and_validity_defaults(setup):

@@ -15,7 +15,7 @@ from softsim.constraints import PotentialForce
 from softsim.material import Material
 from softsim.mesh import beam_mesh
 from softsim.scene import Scene
-from softsim.terms import DiagonalPattern
+from softsim.terms import DiagonalPattern, Operator
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # tests/softsim: the contract's checks
 from test_contract import (  # noqa: E402
@@ -96,3 +96,41 @@ def test_the_static_solve_with_the_toy_term_gives_the_analytic_answer():
     assert result.converged
     np.testing.assert_allclose(scene.positions, body.rest_positions + d + g / kappa, rtol=0, atol=1e-12)
     assert body.elastic_energy() == pytest.approx(0.0, abs=1e-15)
+
+
+class OperatorTether(Tether):
+    """The recipe's optional step: the same springs offering their Hessian as an operator too
+    (``H v = k_v v`` on the tied dofs), so a matrix-free Krylov solve need not assemble them."""
+
+    def hessian_operator(self, x):
+        n = 3 * self.body.n_vertices
+        k = np.repeat(self.k, 3)
+
+        def apply(v):
+            y = np.zeros(n)
+            y[self._dofs] = k * np.asarray(v)[self._dofs]
+            return y
+        return Operator(n, apply)
+
+
+def test_the_toy_term_operator_is_its_assembled_hessian_and_joins_the_problem_operator():
+    import scipy.sparse as sp
+    from test_contract import OPERATOR_RTOL
+    scene = _bar()
+    body = scene.body
+    tether = scene.add(OperatorTether([3, 11], body.rest_positions[[3, 11]], [40.0, 70.0]))
+    newton = scene.static_solver.newton
+    x = body.rest_positions + 1e-3 * np.random.default_rng(2).standard_normal(body.rest_positions.shape)
+    K_t = solver_matrix(newton, x, terms=[tether])
+    v = np.random.default_rng(3).standard_normal(x.size)
+    assert np.abs(tether.hessian_operator(x) @ v - K_t @ v).max() <= OPERATOR_RTOL * np.abs(K_t @ v).max()
+    problem = newton.problem
+    _, T, active = problem.begin()
+    x = body.positions
+    operator = problem.hessian_operator(x, T, active)        # elasticity and the tether, matrix-free
+    assert operator is not None
+    upper = problem.matrix(problem.assemble(x, T, active))
+    K = (upper + sp.triu(upper, 1).T).tocsr()
+    w = np.random.default_rng(4).standard_normal(K.shape[0])
+    assert np.abs(operator @ w - K @ w).max() <= OPERATOR_RTOL * np.abs(K @ w).max()
+    problem.end_solve()
