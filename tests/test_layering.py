@@ -228,7 +228,8 @@ def format_graph(package_graph, module_graph) -> str:
 
 def _is_body(node) -> bool:
     """Whether an expression stands for a body: a name ``body`` or an attribute ``.body``."""
-    return (isinstance(node, ast.Name) and node.id == "body") or (isinstance(node, ast.Attribute) and node.attr == "body")
+    return ((isinstance(node, ast.Name) and node.id == "body")
+            or (isinstance(node, ast.Attribute) and node.attr == "body"))
 
 
 def body_uses(path: Path) -> list[tuple[int, str]]:
@@ -243,7 +244,8 @@ def body_uses(path: Path) -> list[tuple[int, str]]:
               and len(node.args) >= 2 and _is_body(node.args[0])):
             name = node.args[1].value if isinstance(node.args[1], ast.Constant) else "<computed>"
             found.append((node.lineno, str(name)))
-        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.NamedExpr)) and node.value is not None and _is_body(node.value):
+        elif (isinstance(node, (ast.Assign, ast.AnnAssign, ast.NamedExpr)) and node.value is not None
+              and _is_body(node.value)):
             targets = node.targets if isinstance(node, ast.Assign) else [node.target]
             for target in targets:
                 if not _is_body(target):
@@ -366,8 +368,8 @@ def test_the_checker_sees_function_local_and_relative_imports(tmp_path):
 def test_the_checker_sees_body_kernels_getattr_and_aliases_in_the_solver(tmp_path):
     root = _tree(tmp_path, {
         "softsim/solver/__init__.py": "",
-        "softsim/solver/a.py": ("def f(self, scene):\n    x = self.body.positions\n    e = scene.body.elastic_energy()\n"
-                                "    body = scene.body\n    body.n_dofs\n    getattr(body, 'hessian_product', None)\n"
+        "softsim/solver/a.py": ("def f(self, scene):\n    x = self.body.positions\n"
+                                "    e = scene.body.elastic_energy()\n    body = scene.body\n    body.n_dofs\n    getattr(body, 'hessian_product', None)\n"
                                 "    k = self.body\n    return k\n"),
         "softsim/terms/b.py": "def g(self):\n    return self.body.element_hessians()\n",   # terms may
     })

@@ -1,8 +1,9 @@
 """Matrix-free Hessian-vector products of linear tets (Taichi kernels).
 
 A conjugate-gradient solve needs K v, not K. For linear tets every stiffness in softsim acts on
-an element through its displacement gradient: the elastic Hessian of :mod:`softsim.body` is
-H_(a,i),(b,k) = V Σ_jl B_aj D_(ij),(kl) B_bl with D = ∂P/∂F at the element's F, so
+an element through its displacement gradient: the elastic Hessian of a linear tet
+(:class:`~softsim.elements.linear.LinearTet`) is H_(a,i),(b,k) = V Σ_jl B_aj D_(ij),(kl) B_bl with
+D = ∂P/∂F at the element's F, so
 
     dF = Σ_b v_b ⊗ B_b,    dP = C : dF,    (K v)_(a,i) = Σ_j dP_ij B_aj,
 

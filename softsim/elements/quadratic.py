@@ -1,4 +1,5 @@
-"""The quadratic (10-node) tetrahedron: shape functions, quadrature, mass and Taichi kernels.
+"""The quadratic (10-node) tetrahedron: shape functions, quadrature, mass, and the element
+(:class:`QuadraticTet`; its Taichi kernels are in :mod:`softsim.elements.quadratic_kernels`).
 
 Node order is VTK's ``VTK_QUADRATIC_TETRA``: corners 0, 1, 2, 3, then the mid-edge nodes of the
 edges (0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3) (:data:`EDGES`). With barycentric
@@ -62,7 +63,7 @@ import taichi as ti
 
 from ..errors import MeshError
 from .base import Element
-from .quadratic_kernels import DOFS, NODES, kernels_for
+from .quadratic_kernels import DOFS, NODES, kernels_for  # noqa: F401  (DOFS, kernels_for: public here before)
 
 #: Corner pairs of the mid-edge nodes 4..9 (VTK_QUADRATIC_TETRA order).
 EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))

@@ -1,4 +1,4 @@
-"""Elasticity as a term: the body's hyperelastic energy, computed by its Taichi kernels."""
+"""Elasticity as a term: the body's hyperelastic energy, computed by the kernels of its element."""
 import numpy as np
 
 from .base import ALL_DOFS, Term
