@@ -19,9 +19,10 @@ After every solve ``length``, ``shortening`` and ``tension`` report the cable's 
 """
 import numpy as np
 
-from ..constraints.base import Component, Constraint, PotentialForce
 from ..errors import ActuationError
 from ..embedding import EmbeddedPoints
+from ..terms.pattern import BlockPattern
+from .base import ActuatorConstraint, ActuatorForceTerm, ScalarActuator
 
 
 class _CableGeometry:
@@ -91,62 +92,21 @@ class _CableGeometry:
         return (A.T @ S @ A) > 0
 
 
-class _LengthConstraint(Constraint):
-    unilateral = True
-
-    def __init__(self, cable):
-        self.cable = cable
-        self.name = cable.name
-
-    def value(self, x):
-        return self.cable._geometry.length(x) - (self.cable.rest_length - self.cable._shortening)
-
-    def jacobian(self, x):
-        return self.cable._geometry.gradient(x)
-
-    def hessian_dofs(self):
-        return self.cable._geometry.dofs
-
-    def hessian_structure(self):
-        return self.cable._geometry.structure()
-
-    def hessian(self, x):
-        return self.cable._geometry.hessian(x)
-
-    def scale(self):
-        return self.cable.rest_length
+class _LengthConstraint(ActuatorConstraint):
+    """The displacement mode of a cable: c(x) = L(x) − (L₀ − δ) ≤ 0 (m); its multiplier is the
+    tension (N)."""
 
 
-class CableForceTerm(PotentialForce):
+class CableForceTerm(ActuatorForceTerm):
     """The term of a force-controlled cable: energy T·L(x) (J) for the tension T (N), gradient
     T ∇L, Hessian T ∇²L on the vertices the cable points are embedded in (a
     :class:`~softsim.terms.pattern.BlockPattern` with the sparse structure of consecutive points)."""
-
-    def __init__(self, cable):
-        self.cable = cable
-        self.name = cable.name
-
-    def energy(self, x):
-        return self.cable._tension * self.cable._geometry.length(x)
-
-    def gradient(self, x):
-        d, v = self.cable._geometry.gradient(x)
-        return d, self.cable._tension * v
-
-    def hessian_dofs(self):
-        return self.cable._geometry.dofs
-
-    def hessian_structure(self):
-        return self.cable._geometry.structure()
-
-    def hessian(self, x, project=False):
-        return self.cable._tension * self.cable._geometry.hessian(x)
 
 
 _TensionForce = CableForceTerm   # the private name before the Term protocol (kept for pickles)
 
 
-class Cable(Component):
+class Cable(ScalarActuator):
     """A cable embedded in a body.
 
     Parameters
@@ -184,6 +144,12 @@ class Cable(Component):
     shortening 0.100 mm, tension 0.0627 N
     """
 
+    sign = 1.0                    # the tension shortens the cable
+    unilateral = True             # a cable goes slack rather than push
+    force_mode, constraint_mode, initial_mode = "force", "displacement", "displacement"
+    force_name, stroke_name = "tension", "shortening"
+    force_term, constraint_part = CableForceTerm, _LengthConstraint
+
     def __init__(self, points, pull_point=None, max_shortening=None, eyelet_radius=0.0, name="cable"):
         self._points = np.atleast_2d(np.asarray(points, float))
         if self._points.shape[0] < 2 - (pull_point is not None) or self._points.shape[1] != 3:
@@ -196,109 +162,87 @@ class Cable(Component):
                 and (radius.ndim == 0 or len(radius) == len(self._points))):
             raise ActuationError(f"{name}: eyelet_radius must be a radius >= 0 m or one per cable point")
         self.eyelet_radius = radius
-        self.name = name
-        self.mode = "displacement"
-        self._shortening = self._committed_shortening = self._target_shortening = 0.0
-        self._tension = self._committed_tension = self._target_tension = 0.0
+        super().__init__(name)
 
-    def attach(self, body):
-        super().attach(body)
+    # ------------------------------------------------------------------ the measure: the length
+    def attach_measure(self, body):
         self._geometry = _CableGeometry(body.mesh, self._points, self._pull_point, self.eyelet_radius)
         self.rest_length = self._geometry.length(body.mesh.vertices)
         self.max_shortening = (0.5 * self.rest_length if self._max_shortening is None
                                else float(self._max_shortening))
-        self._constraint = _LengthConstraint(self)
-        self._force = CableForceTerm(self)
-        self._constraint.attach(body)
-        self._force.attach(body)
 
-    def solver_state(self):
-        """The length constraint's multiplier and active flag (kept in both control modes)."""
-        return self._constraint.solver_state()
+    @property
+    def rest_measure(self) -> float:
+        """The rest length L₀, m."""
+        return self.rest_length
 
-    def set_solver_state(self, state):
-        self._constraint.set_solver_state(state)
+    def measure(self, x):
+        return self._geometry.length(x)
 
-    def parts(self):
-        """The primitive component in effect: the length constraint or the tension force."""
-        return [self._constraint] if self.mode == "displacement" else [self._force]
+    def measure_gradient(self, x):
+        return self._geometry.gradient(x)
 
-    # ------------------------------------------------------------------ control
-    def set_shortening(self, shortening: float):
-        """Displacement control: impose δ = L₀ − L (m) at the next solve."""
+    def measure_pattern(self):
+        return BlockPattern(self._geometry.dofs, self._geometry.structure())
+
+    def measure_hessian(self, x, scale, project=False):
+        """``scale`` × ∇²L as the dense block on the embedding's dofs (∇²L is PSD: ``project`` is moot)."""
+        return scale * self._geometry.hessian(x)
+
+    def measure_scale(self):
+        return self.rest_length
+
+    def energy_origin(self):
+        """0: the force mode's energy is T·L (a constant T·L₀ apart from T·(L − L₀))."""
+        return 0.0
+
+    def check_force(self, tension):
+        tension = float(tension)
+        if not np.isfinite(tension) or tension < 0:
+            raise ActuationError(f"{self.name}: tension must be a finite number >= 0 N, got {tension}")
+        return tension
+
+    def check_stroke(self, shortening):
         shortening = float(shortening)
         if not np.isfinite(shortening) or shortening < 0 or shortening > self.max_shortening:
             raise ActuationError(f"{self.name}: shortening {shortening * 1e3:.4g} mm outside the allowed range "
                                  f"[0, {self.max_shortening * 1e3:.4g}] mm")
-        if self.mode != "displacement":
-            self._committed_shortening = self.shortening
-            self.mode = "displacement"
-            # the multiplier starts from the current tension, not from an earlier pull, so a
-            # solve depends only on the present state (bit-reproducible resumes)
-            self._constraint.multiplier, self._constraint.active = self._tension, True
-        self._target_shortening = self._shortening = shortening
+        return shortening
+
+    # ------------------------------------------------------------------ control
+    def set_shortening(self, shortening: float):
+        """Displacement control: impose δ = L₀ − L (m) at the next solve."""
+        self.set_stroke(shortening)
 
     def set_tension(self, tension: float):
         """Force control: pull with ``tension`` newtons (≥ 0) at the next solve."""
-        tension = float(tension)
-        if not np.isfinite(tension) or tension < 0:
-            raise ActuationError(f"{self.name}: tension must be a finite number >= 0 N, got {tension}")
-        if self.mode != "force":
-            self._committed_tension = self.tension
-            self.mode = "force"
-        self._target_tension = self._tension = tension
+        self.set_force(tension)
 
     def release(self):
         """Let the cable go slack: zero tension (force control), so the body recovers its rest
         length without a constraint that sits exactly on its activation boundary."""
         self.set_tension(0.0)
 
-    def control_values(self, which="applied"):
-        """``mode`` and the setting of that mode (``shortening`` m or ``tension`` N)."""
-        if self.mode == "displacement":
-            return {"mode": self.mode, "shortening": {"applied": self._shortening, "requested": self._target_shortening,
-                                                      "committed": self._committed_shortening}[which]}
-        return {"mode": self.mode, "tension": {"applied": self._tension, "requested": self._target_tension,
-                                               "committed": self._committed_tension}[which]}
-
-    def set_control_values(self, values, which="requested"):
-        mode = values["mode"]
-        if mode not in ("displacement", "force"):
-            raise ActuationError(f"{self.name}: unknown control mode {mode!r} (displacement or force)")
-        if which == "requested":
-            self.set_shortening(values["shortening"]) if mode == "displacement" else self.set_tension(values["tension"])
-        elif mode != self.mode:
-            raise ActuationError(f"{self.name}: load stepping cannot switch the control mode")
-        elif mode == "displacement":
-            self._shortening = float(values["shortening"])
-        else:
-            self._tension = float(values["tension"])
-
-    def commit(self):
-        self._committed_shortening = self._target_shortening = self._shortening
-        self._committed_tension = self._target_tension = self._tension
-
     # ------------------------------------------------------------------ state
     @property
     def length(self) -> float:
         """Current length, m."""
-        return self._geometry.length(self.body.positions)
+        return self.current_measure
 
     @property
     def shortening(self) -> float:
         """Current shortening L₀ − L, m."""
-        return self.rest_length - self.length
+        return self.stroke
 
     @property
     def tension(self) -> float:
         """Current tension, N (the multiplier under displacement control)."""
-        if self.mode == "displacement":
-            return float(self._constraint.multiplier) if self._constraint.active else 0.0
-        return self._tension
+        return self.force
 
     @property
     def target_shortening(self) -> float:
-        return self._shortening
+        """The shortening displacement control applies now, m (load stepping ramps it)."""
+        return self.target_stroke
 
     def points(self) -> np.ndarray:
         """Current positions of the embedded cable points, (p, 3) m."""
