@@ -21,9 +21,9 @@ entries and work), never as a dense block over all the cavity's dofs.
 """
 import numpy as np
 
-from ..constraints.base import Component, Constraint, PotentialForce
 from ..errors import ActuationError, MeshError
 from ..terms.pattern import Pattern
+from .base import ActuatorConstraint, ActuatorForceTerm, ScalarActuator
 from .cavity_surface import CavitySurface
 
 
@@ -34,7 +34,7 @@ class _CavityPattern(Pattern):
         super().__init__(surface.pattern_rows, surface.pattern_cols)
 
 
-class CavityPressureTerm(PotentialForce):
+class CavityPressureTerm(ActuatorForceTerm):
     """The term of a pressure-controlled cavity: energy −p (V(x) − V₀) (J) for the pressure p (Pa),
     gradient −p ∂V/∂x (N), Hessian −p ∂²V/∂x² (N/m) in the surface's sparse per-face pattern.
     The Hessian is indefinite (a volume is neither convex nor concave in the wall's positions);
@@ -42,60 +42,12 @@ class CavityPressureTerm(PotentialForce):
 
     needs_projection = True
 
-    def __init__(self, cavity):
-        self.cavity = cavity
-        self.name = cavity.name
-        self._pattern = None
 
-    def energy(self, x):
-        s = self.cavity._surface
-        return -self.cavity._pressure * (s.volume(x) - s.rest_volume)
-
-    def gradient(self, x):
-        d, v = self.cavity._surface.gradient(x)
-        return d, -self.cavity._pressure * v
-
-    def pattern(self):
-        if self._pattern is None:
-            self._pattern = _CavityPattern(self.cavity._surface)
-        return self._pattern
-
-    def hessian(self, x, project=False):
-        return self.cavity._surface.hessian_values(x, -self.cavity._pressure, project)
-
-
-class _VolumeConstraint(Constraint):
+class _VolumeConstraint(ActuatorConstraint):
     """c(x) = V₀ + ΔV − V(x) = 0 (m³); its multiplier is the cavity's pressure (Pa)."""
 
-    def __init__(self, cavity):
-        self.cavity = cavity
-        self.name = cavity.name
-        self._pattern = None
 
-    def value(self, x):
-        s = self.cavity._surface
-        return s.rest_volume + self.cavity._volume_growth - s.volume(x)
-
-    def jacobian(self, x):
-        d, v = self.cavity._surface.gradient(x)
-        return d, -v
-
-    def pattern(self):
-        if self._pattern is None:
-            self._pattern = _CavityPattern(self.cavity._surface)
-        return self._pattern
-
-    def hessian(self, x):
-        return self.cavity._surface.hessian_values(x, -1.0)
-
-    def scale(self):
-        """The cavity's size in m³: its rest volume, or for a flat one the volume of a sphere of the
-        wall's area."""
-        s = self.cavity._surface
-        return max(abs(s.rest_volume), s.rest_area ** 1.5 / (6.0 * np.sqrt(np.pi)))
-
-
-class PressureCavity(Component):
+class PressureCavity(ScalarActuator):
     """A cavity of the body actuated by pressure or volume (SoftRobots' SurfacePressureConstraint).
 
     Parameters
@@ -135,17 +87,20 @@ class PressureCavity(Component):
     growth 9.01 mm^3, pressure 2000.0 Pa
     """
 
+    sign = -1.0                   # the pressure grows the volume
+    unilateral = False            # a cavity can be deflated as well as inflated
+    force_mode, constraint_mode, initial_mode = "pressure", "volume", "pressure"
+    force_name, stroke_name = "pressure", "volume_growth"
+    force_term, constraint_part = CavityPressureTerm, _VolumeConstraint
+
     def __init__(self, surface="cavity_0", name=None):
         if not isinstance(surface, (str, CavitySurface)):
             raise ActuationError(f"a PressureCavity needs a surface name or a CavitySurface, got {type(surface).__name__}")
         self._surface_spec = surface
-        self.name = name or (surface if isinstance(surface, str) else surface.name)
-        self.mode = "pressure"
-        self._pressure = self._committed_pressure = self._target_pressure = 0.0
-        self._volume_growth = self._committed_volume_growth = self._target_volume_growth = 0.0
+        super().__init__(name or (surface if isinstance(surface, str) else surface.name))
 
-    def attach(self, body):
-        super().attach(body)
+    # ------------------------------------------------------------------ the measure: the volume
+    def attach_measure(self, body):
         spec = self._surface_spec
         if isinstance(spec, str):
             surface = CavitySurface.from_mesh(body.mesh, spec)
@@ -163,79 +118,60 @@ class PressureCavity(Component):
             raise MeshError(f"{self.name}: the cavity's rest volume is {surface.rest_volume * 1e9:.4g} mm^3; the "
                             "surface must enclose the cavity with its triangles pointing into it (out of the solid)")
         self._surface = surface
-        self._force = CavityPressureTerm(self)
-        self._constraint = _VolumeConstraint(self)
-        self._force.attach(body)
-        self._constraint.attach(body)
+
+    @property
+    def rest_measure(self) -> float:
+        """The rest volume V₀, m³."""
+        return self._surface.rest_volume
+
+    def measure(self, x):
+        return self._surface.volume(x)
+
+    def measure_gradient(self, x):
+        return self._surface.gradient(x)
+
+    def measure_pattern(self):
+        return _CavityPattern(self._surface)
+
+    def measure_hessian(self, x, scale, project=False):
+        """``scale`` × ∂²V/∂x² in the surface's per-face form (``project``: each face's block PSD)."""
+        return self._surface.hessian_values(x, scale, project)
+
+    def measure_scale(self):
+        """The cavity's size in m³: its rest volume, or for a flat one the volume of a sphere of the
+        wall's area."""
+        s = self._surface
+        return max(abs(s.rest_volume), s.rest_area ** 1.5 / (6.0 * np.sqrt(np.pi)))
+
+    def check_force(self, pressure):
+        pressure = float(pressure)
+        if not np.isfinite(pressure):
+            raise ActuationError(f"{self.name}: pressure must be a finite number of Pa, got {pressure}")
+        return pressure
+
+    def check_stroke(self, volume_growth):
+        volume_growth = float(volume_growth)
+        if not np.isfinite(volume_growth) or volume_growth <= -self.rest_volume:
+            raise ActuationError(f"{self.name}: volume growth {volume_growth * 1e9:.6g} mm^3 must be finite and "
+                                 f"greater than minus the rest volume ({-self.rest_volume * 1e9:.6g} mm^3)")
+        return volume_growth
 
     @property
     def surface(self) -> CavitySurface:
         return self._surface
 
-    def parts(self):
-        """The primitive component in effect: the pressure term or the volume constraint."""
-        return [self._force] if self.mode == "pressure" else [self._constraint]
-
-    def solver_state(self):
-        """The volume constraint's multiplier and active flag (kept in both control modes)."""
-        return self._constraint.solver_state()
-
-    def set_solver_state(self, state):
-        self._constraint.set_solver_state(state)
-
     # ------------------------------------------------------------------ control
     def set_pressure(self, pressure: float):
         """Pressure control: apply ``pressure`` Pa (negative: suction) at the next solve."""
-        pressure = float(pressure)
-        if not np.isfinite(pressure):
-            raise ActuationError(f"{self.name}: pressure must be a finite number of Pa, got {pressure}")
-        if self.mode != "pressure":
-            self._committed_pressure = self.pressure
-            self.mode = "pressure"
-        self._target_pressure = self._pressure = pressure
+        self.set_force(pressure)
 
     def set_volume_growth(self, volume_growth: float):
         """Volume control: impose V − V₀ = ``volume_growth`` m³ at the next solve (> −V₀)."""
-        volume_growth = float(volume_growth)
-        if not np.isfinite(volume_growth) or volume_growth <= -self.rest_volume:
-            raise ActuationError(f"{self.name}: volume growth {volume_growth * 1e9:.6g} mm^3 must be finite and "
-                                 f"greater than minus the rest volume ({-self.rest_volume * 1e9:.6g} mm^3)")
-        if self.mode != "volume":
-            self._committed_volume_growth = self.volume_growth
-            self.mode = "volume"
-            # the multiplier starts from the current pressure, so a solve depends only on the present state
-            self._constraint.multiplier, self._constraint.active = self._pressure, True
-        self._target_volume_growth = self._volume_growth = volume_growth
+        self.set_stroke(volume_growth)
 
     def set_volume(self, volume: float):
         """Volume control by the enclosed volume V (m³) instead of its growth."""
         self.set_volume_growth(float(volume) - self.rest_volume)
-
-    def control_values(self, which="applied"):
-        """``mode`` and the setting of that mode (``pressure`` Pa or ``volume_growth`` m³)."""
-        if self.mode == "pressure":
-            return {"mode": self.mode, "pressure": {"applied": self._pressure, "requested": self._target_pressure,
-                                                    "committed": self._committed_pressure}[which]}
-        return {"mode": self.mode, "volume_growth": {"applied": self._volume_growth,
-                                                     "requested": self._target_volume_growth,
-                                                     "committed": self._committed_volume_growth}[which]}
-
-    def set_control_values(self, values, which="requested"):
-        mode = values["mode"]
-        if mode not in ("pressure", "volume"):
-            raise ActuationError(f"{self.name}: unknown control mode {mode!r} (pressure or volume)")
-        if which == "requested":
-            self.set_pressure(values["pressure"]) if mode == "pressure" else self.set_volume_growth(values["volume_growth"])
-        elif mode != self.mode:
-            raise ActuationError(f"{self.name}: load stepping cannot switch the control mode")
-        elif mode == "pressure":
-            self._pressure = float(values["pressure"])
-        else:
-            self._volume_growth = float(values["volume_growth"])
-
-    def commit(self):
-        self._committed_pressure = self._target_pressure = self._pressure
-        self._committed_volume_growth = self._target_volume_growth = self._volume_growth
 
     # ------------------------------------------------------------------ state
     @property
@@ -246,23 +182,22 @@ class PressureCavity(Component):
     @property
     def volume(self) -> float:
         """Current enclosed volume, m³."""
-        return self._surface.volume(self.body.positions)
+        return self.current_measure
 
     @property
     def volume_growth(self) -> float:
         """Current V − V₀, m³."""
-        return self.volume - self.rest_volume
+        return self.stroke
 
     @property
     def pressure(self) -> float:
         """Current pressure, Pa (the multiplier under volume control)."""
-        if self.mode == "volume":
-            return float(self._constraint.multiplier)
-        return self._pressure
+        return self.force
 
     @property
     def target_volume_growth(self) -> float:
-        return self._volume_growth
+        """The volume growth volume control applies now, m³ (load stepping ramps it)."""
+        return self.target_stroke
 
     def state(self) -> dict:
         return {"volume": self.volume, "volume_growth": self.volume_growth, "pressure": self.pressure}
