@@ -227,3 +227,12 @@ def test_bad_settings_are_refused_with_the_actuators_name():
         piston.set_control_values({"mode": "volume", "force": 1.0})
     with pytest.raises(ActuationError, match="outside the body"):
         Scene(SoftBody(beam_mesh(0.1, 0.02, 0.02, 5, 1), Material(E, NU))).add(Piston([0.05, 0, 0], [0.2, 0, 0]))
+
+
+def test_the_recipe_shows_this_toy_verbatim():
+    """``docs/recipes/actuator.md`` carries the toy's code as it is tested here."""
+    source = Path(__file__).read_text(encoding="utf-8")
+    toy = source[source.index("class PistonForce("):source.index("# ------------------------------------------------"
+                                                                 "---------------------------- fixtures")].rstrip()
+    recipe = (Path(__file__).resolve().parents[3] / "docs" / "recipes" / "actuator.md").read_text(encoding="utf-8")
+    assert toy in recipe, "docs/recipes/actuator.md and the toy of this test differ: update the recipe"
