@@ -68,6 +68,12 @@ class ActuatorSetting:
         self.committed = self.requested = self.applied
 
 
+def renamed(name: str, doc: str) -> property:
+    """A read-only property that is the base's ``name`` under an actuator's own name (``Cable.tension``
+    is ``force``), documented by ``doc``."""
+    return property(lambda self: getattr(self, name), doc=doc)
+
+
 class ActuatorForceTerm(PotentialForce):
     """The force mode's term of a :class:`ScalarActuator`: energy σ f (m(x) − m_e) (J), gradient
     σ f ∂m/∂x (N), Hessian σ f ∂²m/∂x² (N/m) in the measure's pattern."""

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import ActuationError
 from ..embedding import EmbeddedPoints
 from ..terms.pattern import BlockPattern
-from .base import ActuatorConstraint, ActuatorForceTerm, ScalarActuator
+from .base import ActuatorConstraint, ActuatorForceTerm, ScalarActuator, renamed
 
 
 class _CableGeometry:
@@ -224,25 +224,11 @@ class Cable(ScalarActuator):
         self.set_tension(0.0)
 
     # ------------------------------------------------------------------ state
-    @property
-    def length(self) -> float:
-        """Current length, m."""
-        return self.current_measure
-
-    @property
-    def shortening(self) -> float:
-        """Current shortening L₀ − L, m."""
-        return self.stroke
-
-    @property
-    def tension(self) -> float:
-        """Current tension, N (the multiplier under displacement control)."""
-        return self.force
-
-    @property
-    def target_shortening(self) -> float:
-        """The shortening displacement control applies now, m (load stepping ramps it)."""
-        return self.target_stroke
+    length = renamed("current_measure", "Current length, m.")
+    shortening = renamed("stroke", "Current shortening L₀ − L, m.")
+    tension = renamed("force", "Current tension, N (the multiplier under displacement control).")
+    target_shortening = renamed("target_stroke", "The shortening displacement control applies now, m (load "
+                                                 "stepping ramps it).")
 
     def points(self) -> np.ndarray:
         """Current positions of the embedded cable points, (p, 3) m."""

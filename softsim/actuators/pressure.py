@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import ActuationError, MeshError
 from ..terms.pattern import Pattern
-from .base import ActuatorConstraint, ActuatorForceTerm, ScalarActuator
+from .base import ActuatorConstraint, ActuatorForceTerm, ScalarActuator, renamed
 from .cavity_surface import CavitySurface
 
 
@@ -179,25 +179,11 @@ class PressureCavity(ScalarActuator):
         """Enclosed volume at rest, m³."""
         return self._surface.rest_volume
 
-    @property
-    def volume(self) -> float:
-        """Current enclosed volume, m³."""
-        return self.current_measure
-
-    @property
-    def volume_growth(self) -> float:
-        """Current V − V₀, m³."""
-        return self.stroke
-
-    @property
-    def pressure(self) -> float:
-        """Current pressure, Pa (the multiplier under volume control)."""
-        return self.force
-
-    @property
-    def target_volume_growth(self) -> float:
-        """The volume growth volume control applies now, m³ (load stepping ramps it)."""
-        return self.target_stroke
+    volume = renamed("current_measure", "Current enclosed volume, m³.")
+    volume_growth = renamed("stroke", "Current V − V₀, m³.")
+    pressure = renamed("force", "Current pressure, Pa (the multiplier under volume control).")
+    target_volume_growth = renamed("target_stroke", "The volume growth volume control applies now, m³ (load "
+                                                    "stepping ramps it).")
 
     def state(self) -> dict:
         return {"volume": self.volume, "volume_growth": self.volume_growth, "pressure": self.pressure}
