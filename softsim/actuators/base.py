@@ -117,11 +117,12 @@ class ActuatorConstraint(Constraint):
 
     def value(self, x):
         a = self.actuator
-        return a.sign * (a.measure(x) - a.target_measure())
+        m, target = a.measure(x), a.target_measure()
+        return m - target if a.sign > 0 else target - m
 
     def jacobian(self, x):
         dofs, values = self.actuator.measure_gradient(x)
-        return dofs, self.actuator.sign * values
+        return dofs, values if self.actuator.sign > 0 else -values
 
     def pattern(self):
         if self._pattern is None:
@@ -170,6 +171,8 @@ class ScalarActuator(Component):
     constraint_part = ActuatorConstraint
 
     def __init__(self, name: str):
+        if self.sign not in (1.0, -1.0):
+            raise ActuationError(f"{type(self).__name__}.sign must be +1.0 or -1.0, got {self.sign!r}")
         self.name = name
         self.mode = self.initial_mode
         self._force_setting = ActuatorSetting()

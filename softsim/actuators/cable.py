@@ -187,7 +187,8 @@ class Cable(ScalarActuator):
 
     def measure_hessian(self, x, scale, project=False):
         """``scale`` × ∇²L as the dense block on the embedding's dofs (∇²L is PSD: ``project`` is moot)."""
-        return scale * self._geometry.hessian(x)
+        H = self._geometry.hessian(x)
+        return H if scale == 1.0 else scale * H
 
     def measure_scale(self):
         return self.rest_length

@@ -225,6 +225,8 @@ def test_bad_settings_are_refused_with_the_actuators_name():
         piston.set_stroke(float("nan"))
     with pytest.raises(ActuationError, match=r"unknown control mode 'volume' \(force or displacement\)"):
         piston.set_control_values({"mode": "volume", "force": 1.0})
+    with pytest.raises(ActuationError, match=r"sign must be \+1.0 or -1.0, got 0.5"):
+        type("HalfPiston", (Piston,), {"sign": 0.5})([0.02, 0.0, 0.0], [0.09, 0.0, 0.0])
     with pytest.raises(ActuationError, match="outside the body"):
         Scene(SoftBody(beam_mesh(0.1, 0.02, 0.02, 5, 1), Material(E, NU))).add(Piston([0.05, 0, 0], [0.2, 0, 0]))
 
