@@ -5,8 +5,8 @@ m(x) of the vertex positions x (a cable's length in m, a cavity's volume in m³)
 :class:`ScalarActuator` says only how to compute the measure and its derivatives; the base holds
 everything else once:
 
-- the **sign** σ = ±1 says which way the actuation force f ≥ 0 drives the measure: −σ (a cable's
-  tension shortens it, σ = +1; a cavity's pressure grows it, σ = −1);
+- the **sign** σ = ±1 says which way a positive actuation force f drives the measure: −σ (a
+  cable's tension shortens it, σ = +1; a cavity's pressure grows it, σ = −1);
 - **force mode** (``force_mode``): a prescribed force f adds the energy σ f (m(x) − m_e) (J), with
   m_e the :meth:`~ScalarActuator.energy_origin` (a constant: it changes no force). It is a load:
   it ramps with the load fraction from zero and does not depend on any time step;

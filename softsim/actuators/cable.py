@@ -15,7 +15,9 @@ Two control modes:
 - **force** (``set_tension``): a tension T in newtons adds the energy T·L(x); it does not depend
   on any time step.
 
-After every solve ``length``, ``shortening`` and ``tension`` report the cable's state.
+After every solve ``length``, ``shortening`` and ``tension`` report the cable's state. The modes,
+settings and mode switch are :class:`~softsim.actuators.base.ScalarActuator`'s (measure L, σ = +1,
+unilateral); this module holds the cable's geometry and names.
 """
 import numpy as np
 

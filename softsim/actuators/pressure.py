@@ -17,7 +17,9 @@ modes, as SoftRobots' ``valueType``:
 After every solve ``volume``, ``volume_growth`` and ``pressure`` report the cavity's state (the
 pressure is the multiplier under volume control). The Hessian p ∂²V/∂x² is assembled in the
 cavity surface's sparse per-face form (each triangle couples its three vertices: O(faces)
-entries and work), never as a dense block over all the cavity's dofs.
+entries and work), never as a dense block over all the cavity's dofs. The modes, settings and mode
+switch are :class:`~softsim.actuators.base.ScalarActuator`'s (measure V, σ = −1, bilateral); this
+module holds the cavity's surface, volume and names.
 """
 import numpy as np
 
