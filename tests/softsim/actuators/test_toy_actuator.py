@@ -112,16 +112,17 @@ def test_the_measure_gradient_and_hessian_match_finite_differences():
     x = perturbed(scene)
     dofs, g = piston.measure_gradient(x)
     H = piston.measure_hessian(x, 1.0)
+
+    def gradient(y):                  # ∂m/∂x over every dof
+        out = np.zeros(y.size)
+        out[dofs] = piston.measure_gradient(y)[1]
+        return out
     h = 1e-7
-    g_fd, H_fd = np.zeros(len(dofs)), np.zeros((len(dofs), len(dofs)))
-    for i, dof in enumerate(dofs):
-        e = np.zeros(x.size)
-        e[dof] = h
-        xp, xm = x + e.reshape(x.shape), x - e.reshape(x.shape)
-        g_fd[i] = (piston.measure(xp) - piston.measure(xm)) / (2 * h)
-        H_fd[:, i] = (piston.measure_gradient(xp)[1] - piston.measure_gradient(xm)[1]) / (2 * h)
-    assert_close_vector(g_fd, g, GRADIENT_RTOL, "∂m/∂x")
-    assert_close_matrix(H_fd, H, HESSIAN_RTOL, "∂²m/∂x²")
+    g_fd = fd_gradient(piston.measure, x, h)
+    assert_close_vector(g_fd[dofs], g, GRADIENT_RTOL, "∂m/∂x")
+    assert not np.any(np.delete(g_fd, dofs)), "m depends on dofs outside the ones its gradient lists"
+    H_fd = fd_jacobian(gradient, x, h)
+    assert_close_matrix(H_fd[np.ix_(dofs, dofs)], H, HESSIAN_RTOL, "∂²m/∂x²")
     assert np.allclose(piston.measure_hessian(x, -2.5), -2.5 * H, rtol=1e-14, atol=0)
     assert np.all(np.linalg.eigvalsh(piston.measure_hessian(x, -2.5, project=True)) >= -1e-12)
 
