@@ -2,8 +2,9 @@
 
 :class:`RobotPlant` wraps a robot of :mod:`softsim.apps.experiment.robots` (the inchworm, or the
 fake robot for fast runs) built from the experiment's ``[robot]`` settings, so the controlled
-robot is the one the training data came from. The robot works in SI units (m, rad); the plant
-speaks the planner's (mm, deg), converting via :mod:`softsim.units` only.
+robot is the one the training data came from. The robot (a :class:`softsim.apps.robot.Robot`)
+works in SI units (m, rad); the plant speaks the planner's (mm, deg) through the one mm/deg
+adapter, :class:`softsim.apps.robot.MmDegRobot`.
 
 The oracle (:func:`simulate_step_table`) plans with the simulator itself. A quasi-static gait
 step of the inchworm ends with the body back in its rest shape at a rigid placement, and nothing
@@ -22,7 +23,7 @@ import time
 
 import numpy as np
 
-from ...units import deg_to_rad, m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
+from ..robot import MmDegRobot
 
 
 class RobotPlant:
@@ -34,30 +35,36 @@ class RobotPlant:
         The ``[robot]`` table (``factory``, ``target_tets``, ``mode``, ``params``), as
         ``make_robot`` takes it.
     make_robot : callable
-        ``make_robot(robot_settings) -> robot``: :func:`softsim.apps.experiment.robots.make_robot`
+        ``make_robot(robot_settings) -> Robot``: :func:`softsim.apps.experiment.robots.make_robot`
         (passed in, so that this package never imports the experiment, which runs it as a stage).
+
+    Attributes
+    ----------
+    robot : softsim.apps.robot.Robot
+        The robot itself (SI units).
+    steps : int
+        Gait steps taken through :meth:`step`.
     """
 
     def __init__(self, robot_settings: dict, make_robot):
         self.settings = dict(robot_settings)
-        self.robot = make_robot(self.settings)
+        self._mm_deg = MmDegRobot(make_robot(self.settings))
+        self.robot = self._mm_deg.robot
         self.steps = 0
 
     def reset(self, state) -> np.ndarray:
         """Put the robot at rest at ``state`` = (y1 mm, y2 mm, theta deg); returns the measured state."""
         y1, y2, theta = (float(v) for v in state)
-        self.robot.reset(float(mm_to_m(y1)), float(mm_to_m(y2)), float(deg_to_rad(theta)))
-        return self.state()
+        return self._mm_deg.reset(y1, y2, theta)
 
     def state(self) -> np.ndarray:
         """(y1 mm, y2 mm, theta deg)."""
-        s = np.asarray(self.robot.state(), dtype=float)
-        return np.array([m_to_mm(s[0]), m_to_mm(s[1]), wrap_degrees(rad_to_deg(s[2]))])
+        return self._mm_deg.state()
 
     def step(self, inputs_mm) -> np.ndarray:
         """One gait step with cable pulls (l1, l2) mm; returns the measured state after it."""
         l1, l2 = (float(v) for v in np.asarray(inputs_mm, dtype=float).reshape(2))
-        self.robot.step(float(mm_to_m(l1)), float(mm_to_m(l2)))
+        self._mm_deg.step(l1, l2)
         self.steps += 1
         return self.state()
 

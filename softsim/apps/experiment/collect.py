@@ -33,7 +33,8 @@ releases the lock when the holder dies, even by ``kill -9``; the file is removed
 trajectory is done.
 
 Row k of the CSV holds the state at the start of step k and the input applied during it; the
-robot works in SI units and the conversion happens here, via :mod:`softsim.units` only.
+robot (a :class:`softsim.apps.robot.Robot`) works in SI units, and the collector drives it through
+the one mm/deg adapter, :class:`softsim.apps.robot.MmDegRobot`.
 
 With a measurement model (``TrajectorySpec.measurement``, see
 :mod:`softsim.apps.experiment.measurement`) the robot is stepped with the *applied* pulls and the
@@ -64,7 +65,7 @@ from ...errors import ConfigError, SoftsimError
 from ...io.atomic import atomic_write, fsync_dir
 from ...progress import progress_bar
 from ...state import checkpoint_difference
-from ...units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
+from ..robot import MmDegRobot, RobotStateError
 from .config import ON_FAILURE
 from .measurement import MeasurementModel
 from .policies import POLICIES, make_policy
@@ -449,8 +450,8 @@ class _Collector:
 
     def run(self, t0) -> CollectionResult:
         spec = self.spec
-        robot = make_robot(spec.robot)
-        self.mesh_info = getattr(robot, "mesh_info", None)  # which mesh the robot runs on (FEM robots)
+        robot = MmDegRobot(make_robot(spec.robot))
+        self.mesh_info = getattr(robot.robot, "mesh_info", None)  # which mesh the robot runs on (FEM robots)
         policy = make_policy(spec)
         start = self._resume(robot, policy)
         if start is None:
@@ -468,7 +469,9 @@ class _Collector:
                 closes_chunk = (k + 1) % spec.chunk_steps == 0
                 tic = time.perf_counter()
                 try:
-                    result = robot.step(mm_to_m(a1), mm_to_m(a2))
+                    state = robot.step(a1, a2)
+                except RobotStateError as exc:
+                    raise CollectionError(f"trajectory {spec.name!r}, step {k}: {exc}") from exc
                 except SoftsimError as exc:
                     if spec.on_failure == "truncate" and k > 0:
                         stopped = {"at_step": k, "input_mm": [l1, l2], "error": f"{type(exc).__name__}: {exc}"}
@@ -485,7 +488,7 @@ class _Collector:
                         f"the last checkpoint") from exc
                 step_times.append(time.perf_counter() - tic)
                 self.inputs[k], self.applied[k] = (l1, l2), (a1, a2)
-                self._observe(k + 1, _state_mm_deg(result.state))
+                self._observe(k + 1, state)
                 buffer.append(self._row(k))
                 bar.update(1)
                 if closes_chunk:
@@ -522,9 +525,7 @@ class _Collector:
     def _fresh(self, robot) -> int:
         from learning.data import CSV_HEADER, CSV_HEADER_TRUTH
 
-        y1, y2, theta = self.spec.start_pose
-        robot.reset(y1=mm_to_m(y1), y2=mm_to_m(y2), theta=np.deg2rad(theta))
-        self._observe(0, _state_mm_deg(robot.state()))
+        self._observe(0, robot.reset(*self.spec.start_pose))
         with open(self.files["part"], "wb") as fh:
             self._write(fh, [(CSV_HEADER_TRUTH if self.truth else CSV_HEADER) + "\n"])
             size = fh.tell()
@@ -570,7 +571,7 @@ class _Collector:
                 f"trajectory {self.spec.name!r}: the robot does not resume bit-exactly: its restored checkpoint "
                 f"differs from the saved one ({difference}), so a resumed file would not equal an uninterrupted "
                 f"one; delete {part} and {ckpt} to collect {self.spec.name!r} afresh")
-        self._observe(rows, _state_mm_deg(robot.state()))
+        self._observe(rows, robot.state())
         if not np.array_equal(self.states[rows], state):
             raise CollectionError(f"{ckpt}: the restored robot state {self.states[rows]} differs from the "
                                   f"saved one {state}; the robot checkpoint does not restore exactly")
@@ -662,14 +663,6 @@ def _check_finished(spec, files):
     if meta.get("fingerprint") != spec.fingerprint():
         raise ConfigError(f"{files['csv']} exists with different settings; delete it or choose another folder")
     return meta
-
-
-def _state_mm_deg(state_si) -> np.ndarray:
-    """Robot state ``[y1 m, y2 m, theta rad]`` -> ``[y1 mm, y2 mm, theta deg]`` (theta wrapped)."""
-    s = np.asarray(state_si, dtype=float)
-    if s.shape != (3,) or not np.all(np.isfinite(s)):
-        raise CollectionError(f"the robot returned an invalid state {s!r}; expected 3 finite numbers")
-    return np.array([m_to_mm(s[0]), m_to_mm(s[1]), wrap_degrees(rad_to_deg(s[2]))])
 
 
 def _warn(message):

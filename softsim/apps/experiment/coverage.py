@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...units import m_to_mm, mm_to_m, rad_to_deg, wrap_degrees
+from ..robot import MmDegRobot
 
 
 def coverage_curve(trajectory, lattice, normalizer, threshold: float, checkpoints, cutoff: float = 4.0) -> dict:
@@ -56,25 +56,22 @@ def coverage_curve(trajectory, lattice, normalizer, threshold: float, checkpoint
 
 
 def drive(robot, policy, steps: int, start_pose=(0.0, 0.0, 0.0), low_mm: float = 0.0, high_mm: float = 30.0):
-    """Run ``policy`` on ``robot`` for ``steps`` gait steps in memory; a Trajectory (mm, deg).
+    """Run ``policy`` on ``robot`` (a :class:`softsim.apps.robot.Robot`) for ``steps`` gait steps
+    in memory; a Trajectory (mm, deg).
 
     The same loop as the collector's (row k: state at the start of step k, input during it) without
-    files, checkpoints or measurement model.
+    files, checkpoints or measurement model, through the same mm/deg adapter
+    (:class:`softsim.apps.robot.MmDegRobot`).
     """
     from learning.data import Trajectory
 
-    y1, y2, theta = start_pose
-    robot.reset(y1=mm_to_m(y1), y2=mm_to_m(y2), theta=np.deg2rad(theta))
+    robot = MmDegRobot(robot)
     inputs, states = np.zeros((steps, 2)), np.zeros((steps + 1, 3))
-
-    def mm_deg(s):
-        return [m_to_mm(s[0]), m_to_mm(s[1]), wrap_degrees(rad_to_deg(s[2]))]
-
-    states[0] = mm_deg(robot.state())
+    states[0] = robot.reset(*start_pose)
     for k in range(steps):
         l1, l2 = policy(states[k].copy(), Trajectory(inputs[:k], states[:k + 1]))
         inputs[k] = np.clip((l1, l2), low_mm, high_mm)
-        states[k + 1] = mm_deg(robot.step(mm_to_m(inputs[k, 0]), mm_to_m(inputs[k, 1])).state)
+        states[k + 1] = robot.step(inputs[k, 0], inputs[k, 1])
     return Trajectory(inputs, states, {"policy": getattr(policy, "name", "?")})
 
 

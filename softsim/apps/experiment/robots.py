@@ -3,13 +3,16 @@
 ``make_robot(settings)`` builds a robot from the plain ``[robot]`` table (``factory``,
 ``target_tets``, ``mode``, ``params``), so a worker process can build its own robot from
 picklable settings. ``"inchworm"`` is the FEM robot of :mod:`softsim.apps.inchworm`; ``"fake"`` the analytic
-stand-in of :mod:`softsim.apps.experiment.fake_robot`.
+stand-in of :mod:`softsim.apps.experiment.fake_robot`. Every factory returns a
+:class:`softsim.apps.robot.Robot` (SI units), which the stages drive through the one mm/deg adapter
+:class:`softsim.apps.robot.MmDegRobot`; a robot of your own: ``docs/recipes/robot.md``.
 """
 from __future__ import annotations
 
 import dataclasses
 
 from ...errors import ConfigError
+from ..robot import Robot, missing_methods
 from .fake_robot import make_fake_robot
 
 
@@ -49,11 +52,25 @@ ROBOT_FACTORIES = {"inchworm": make_inchworm, "fake": make_fake_robot}
 WORKER_MEMORY_BYTES = {"inchworm": 400e6, "fake": 150e6}
 
 
-def make_robot(settings: dict):
-    """A fresh robot from the ``[robot]`` settings (a plain dict)."""
+def make_robot(settings: dict) -> Robot:
+    """A fresh robot from the ``[robot]`` settings (a plain dict).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown ``factory``.
+    TypeError
+        If the factory returned something that is not a :class:`~softsim.apps.robot.Robot`
+        (the message names the missing methods).
+    """
     name = settings.get("factory", "inchworm")
     try:
         factory = ROBOT_FACTORIES[name]
     except KeyError:
         raise ConfigError(f"unknown robot factory {name!r}; valid factories: {', '.join(ROBOT_FACTORIES)}") from None
-    return factory(settings)
+    robot = factory(settings)
+    missing = missing_methods(robot)
+    if missing:
+        raise TypeError(f"robot factory {name!r} returned a {type(robot).__name__}, which is not a "
+                        f"softsim.apps.robot.Robot: it has no {', '.join(missing)}")
+    return robot
