@@ -1,7 +1,7 @@
 """An analytic stand-in for the inchworm, for tests and demos of the experiment pipeline.
 
-``FakeInchworm`` has the inchworm's interface (``reset``, ``state``, ``step``, ``get_checkpoint``,
-``set_checkpoint``) but no mesh: one gait step with cable pulls ``l1, l2`` (m) turns the body by
+``FakeInchworm`` is a :class:`softsim.apps.robot.Robot` like the inchworm (``reset``, ``state``,
+``step``, ``get_checkpoint``, ``set_checkpoint``) but has no mesh: one gait step with cable pulls ``l1, l2`` (m) turns the body by
 ``dtheta = turn_gain * (l1 - l2) / width`` and advances it by a stride that grows with the mean
 pull and saturates, along the mean heading of the step::
 
@@ -56,7 +56,7 @@ class FakeInchwormParams:
 
 
 class FakeInchworm:
-    """Analytic inchworm: same interface as :class:`softsim.apps.inchworm.Inchworm` (state in m, m, rad)."""
+    """Analytic inchworm: a :class:`softsim.apps.robot.Robot` like :class:`softsim.apps.inchworm.Inchworm` (state in m, m, rad)."""
 
     def __init__(self, params: FakeInchwormParams | None = None):
         self.params = params or FakeInchwormParams()

@@ -155,7 +155,8 @@ class StepResult:
 
 
 class Inchworm:
-    """The simulated inchworm robot.
+    """The simulated inchworm robot: a :class:`softsim.apps.robot.Robot` (``reset``, ``state``,
+    ``step``, ``get_checkpoint``, ``set_checkpoint``; SI units).
 
     Parameters
     ----------
