@@ -140,3 +140,18 @@ def test_the_floor_robot_keeps_the_robot_protocols_promises_to_rounding(floor_ro
                    "starts from them (the inchworm without floor re-places the body first); differs by ~1e-13 mm")
 def test_the_floor_robot_resumes_bit_for_bit(floor_robot):
     _behaves_as_a_robot(floor_robot)
+
+
+def test_the_recipes_own_robot_runs_through_the_registry_the_collector_and_the_plant(tmp_path):
+    """docs/recipes/robot.md's python block, run as a user would (a fresh process, an empty folder)."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    recipe = (Path(__file__).resolve().parents[2] / "docs" / "recipes" / "robot.md").read_text()
+    (code,) = re.findall(r"^```python\n(.*?)^```", recipe, re.S | re.M)
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "unicycle_data" / "unicycle.csv").exists()
+    assert "unicycle.csv 50" in done.stdout
