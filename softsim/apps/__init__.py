@@ -3,6 +3,8 @@ core never imports them.
 
 - :mod:`softsim.apps.inchworm` -- the paper's inchworm: procedural body, shipped meshes, the
   warm-start library, the :class:`~softsim.apps.inchworm.Inchworm` robot and its gait.
+- :mod:`softsim.apps.robot` -- the :class:`~softsim.apps.robot.Robot` protocol the experiment's
+  stages drive (reset, state, step, checkpoints; SI units) and its one mm/deg adapter.
 - :mod:`softsim.apps.experiment` -- the paper's experiment (collect -> train -> evaluate -> figures
   -> report), robot-agnostic through its robot-factory registry (``"inchworm"``, ``"fake"``).
 - :mod:`softsim.apps.commands` -- the ``softsim collect / train / evaluate / experiment``

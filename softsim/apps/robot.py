@@ -140,10 +140,13 @@ class MmDegRobot:
     Raises
     ------
     TypeError
-        If ``robot`` lacks a method of :class:`Robot` (the message names them).
+        If ``robot`` lacks a method of :class:`Robot` (the message names them), or is already
+        an :class:`MmDegRobot` (its poses would be converted twice).
     """
 
     def __init__(self, robot: Robot):
+        if isinstance(robot, MmDegRobot):
+            raise TypeError("the robot is already an MmDegRobot (mm and degrees); pass its .robot (SI units)")
         missing = missing_methods(robot)
         if missing:
             raise TypeError(f"{type(robot).__name__} is not a softsim.apps.robot.Robot: it has no "

@@ -44,6 +44,8 @@ def test_a_robot_without_checkpoints_is_refused_by_name():
     with pytest.raises(TypeError, match="_NoCheckpoints is not a softsim.apps.robot.Robot: it has no "
                                         "get_checkpoint, set_checkpoint"):
         MmDegRobot(_NoCheckpoints())
+    with pytest.raises(TypeError, match="already an MmDegRobot"):   # it has every method, in other units
+        MmDegRobot(MmDegRobot(FakeInchworm()))
 
 
 def test_every_registered_factory_returns_a_robot_and_a_non_robot_is_refused(monkeypatch):
