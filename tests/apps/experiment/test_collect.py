@@ -226,3 +226,16 @@ def test_truncate_on_failure_ends_the_trajectory_deterministically(tmp_path, mak
     with pytest.warns(RuntimeWarning):
         collect_trajectory(spec, tmp_path / "b", progress=False)
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
+
+
+def test_a_robot_that_returns_an_invalid_state_stops_the_collection_by_name(tmp_path, monkeypatch, make_spec):
+    original = FakeInchworm.step
+
+    def nan_step(self, l1, l2):
+        result = original(self, l1, l2)
+        result.state[0] = np.nan
+        return result
+
+    monkeypatch.setattr(FakeInchworm, "step", nan_step)
+    with pytest.raises(CollectionError, match=r"trajectory 'traj', step 0: the robot returned an invalid state"):
+        collect_trajectory(make_spec(steps=5), tmp_path, progress=False)
