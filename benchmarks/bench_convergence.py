@@ -34,15 +34,18 @@ cold pull lands on another branch on some meshes (linear 4,000, (25, 5) mm: Δy2
 accuracy steps (not interleaved) instead of separate timed steps. The study of issue 11 (loaded
 2-core machine)::
 
-    python benchmarks/bench_convergence.py --quick --part gait --steps 0 --continuation 3 \
+    python benchmarks/bench_convergence.py --quick --part gait --steps 0 --continuation 3 --reference 6000 \
         --configs 1:600,1:2000,1:3000,1:4000,1:6000,1:20000,2:2000,2:600 --reference-cache ref.json
 
 ``--smoke``: two coarse cantilever meshes per order; the gait on the coarsest linear mesh for a
 3 mm pull (the quadratic robot is tested in tests/apps/inchworm/test_inchworm_quadratic.py), against the linear default, no warm start (seconds; the numbers mean
-little). ``--quick``: four cantilever meshes per order; the gait on linear 3,000 / 6,000 and quadratic
-600 against quadratic 3,000, 3 timed steps; pulls start from the rest shape (no library is
-built), releases from their answer (the rest shape on the rear foot), so the cost is that of a
-cold pull (the robot's 7 × 7 library cuts the pull's iterations). Full: every shipped size
+little). ``--quick`` (under a minute, on a loaded 2-core machine too: 57 s at load average 11,
+18 s of CPU): three cantilever meshes per order; the gait on linear 600 / 2,000 / 3,000 against
+linear 6,000 for two inputs, (10, 10) and (25, 5) mm, 3 timed steps; pulls start from the rest
+shape (no library is built), releases from their answer (the rest shape on the rear foot), so the
+cost is that of a cold pull (the robot's 7 × 7 library cuts the pull's iterations). It shows the
+linear meshes' convergence, not the quadratic elements' (a cold quadratic gait step takes 10-30 s
+here): ``--configs`` and ``--reference`` add them. Full: every shipped size
 linear, quadratic 600 / 2,000 / 3,000 / 4,000, reference quadratic 6,000 (``--reference 20000`` for
 the finest), 20 timed steps with the robot's 7 × 7 library. The quick and full runs take long on
 quadratic meshes (each library is built once, by continuation, and cached on disk).
@@ -75,12 +78,12 @@ DEFAULT = (1, 3000)
 #: steps' random inputs.
 GAIT = {"smoke": {"configs": [(1, 600)], "reference": (1, 3000), "inputs": [(3, 3)], "library": None,
                   "max_mm": 3.0},
-        "quick": {"configs": [(1, 3000), (1, 6000), (2, 600)], "reference": (2, 3000),
-                  "inputs": INPUTS_MM, "library": "rest", "max_mm": 30.0},
+        "quick": {"configs": [(1, 600), (1, 2000), (1, 3000)], "reference": (1, 6000),  # (under a minute)
+                  "inputs": [(10, 10), (25, 5)], "library": "rest", "max_mm": 30.0},
         "full": {"configs": [(1, 600), (1, 2000), (1, 3000), (1, 4000), (1, 6000), (1, 20000),
                              (2, 600), (2, 2000), (2, 3000), (2, 4000)], "reference": (2, 6000), "inputs": INPUTS_MM,
                  "library": 7, "max_mm": 30.0}}
-CANTILEVER = {"smoke": [(10, 1, 1), (20, 2, 2)], "quick": [(10, 1, 1), (20, 2, 2), (30, 3, 3), (40, 4, 4)],
+CANTILEVER = {"smoke": [(10, 1, 1), (20, 2, 2)], "quick": [(10, 1, 1), (20, 2, 2), (30, 3, 3)],
               "full": [(10, 1, 1), (20, 2, 2), (30, 3, 3), (40, 4, 4), (60, 6, 6), (80, 8, 8)]}
 
 
@@ -319,7 +322,7 @@ def print_gait(rows, ref_info, default_ms, steps, library):
 
 def main(argv=None):
     ap = add_mode_arguments(argparse.ArgumentParser(description=__doc__.split("\n\n")[0]),
-                            quick_help="4 cantilever meshes per order, 5 gait configurations, cold steps",
+                            quick_help="3 cantilever meshes per order, 3 linear gait meshes against linear 6000, 2 inputs, cold steps",
                             smoke_help="2 cantilever meshes per order, the coarsest linear gait mesh, one input")
     ap.add_argument("--part", choices=("cantilever", "gait", "all"), default="all", help="which study to run")
     ap.add_argument("--steps", type=int, default=None, help="timed gait steps per configuration "
@@ -328,7 +331,7 @@ def main(argv=None):
     ap.add_argument("--inputs", default=None, metavar="L1,L2;...",
                     help="gait inputs in mm instead of the five regression ones, e.g. '10,10;25,5'")
     ap.add_argument("--reference", type=int, default=None, metavar="TARGET",
-                    help="shipped target size of the quadratic reference mesh (default: quick 3000, full 6000)")
+                    help="shipped target size of a quadratic reference mesh (default: quick linear 6000, full quadratic 6000)")
     ap.add_argument("--configs", default=None, metavar="ORDER:TARGET,...",
                     help="gait configurations instead of the mode's, e.g. '1:600,1:3000,2:600' (element order: "
                          "shipped target tets)")
