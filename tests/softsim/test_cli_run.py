@@ -85,3 +85,33 @@ def test_cantilever_scene_writes_vtu_series_and_beam_theory(tmp_path, monkeypatc
     assert len(frames) == 4 and all((tmp_path / f.get("file")).is_file() for f in frames)
     assert 0 < summary["tip_deflection_mm"] < summary["timoshenko_mm"]   # linear tets: too stiff
     assert summary["timoshenko_mm"] > summary["euler_bernoulli_mm"]
+
+
+SERIES_SCENE = textwrap.dedent("""
+    import softsim
+    from softsim.body import SoftBody
+    from softsim.io import VTUSeries
+    from softsim.material import Material
+
+    def run(out_dir, steps=None, progress=None):
+        body = SoftBody(softsim.box_mesh(divisions=(1, 1, 1)), Material(1e5, 0.3))
+        series = VTUSeries(out_dir, "frames")
+        for k in range(steps):
+            series.write(body, 0.01 * k)
+        return {"frames": steps}
+""")
+
+
+def test_a_rerun_into_the_same_folder_leaves_only_the_new_series(tmp_path):
+    """Issue 30: after a run of 5 frames, a rerun stopped at 2 (Ctrl-C, or fewer --steps) left
+    frames 2-4 beside a .pvd listing 0-1."""
+    script = tmp_path / "series_scene.py"
+    script.write_text(SERIES_SCENE)
+    out = tmp_path / "o"
+    (out / "mine.vtu").parent.mkdir()
+    (out / "mine.vtu").write_text("the user's\n")
+    for steps in ("5", "2"):
+        assert main(["run", str(script), "--out", str(out), "--steps", steps, "--quiet"]) == 0
+    listed = [d.get("file") for d in ET.parse(out / "frames.pvd").getroot().iter("DataSet")]
+    assert sorted(p.name for p in out.glob("*.vtu")) == sorted(listed + ["mine.vtu"])
+    assert listed == ["frames_000000.vtu", "frames_000001.vtu"]
