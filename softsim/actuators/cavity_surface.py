@@ -196,7 +196,8 @@ class CavitySurface:
         ``(vertices, faces)`` in ``units``), matched to the mesh's boundary faces: each of its
         vertices to a mesh vertex within ``tolerance`` × the mesh's bounding-box diagonal, each of
         its triangles to a boundary face of the mesh (the mesh's orientation is kept, whatever the
-        file's winding).
+        file's winding; a surface whose triangles point into the solid, e.g. an inside-out one, is
+        repaired with a ``UserWarning`` that says how many were flipped).
 
         Raises
         ------
@@ -228,8 +229,10 @@ class CavitySurface:
                               f"({dist[i] * 1e3:.3g} mm away)" for i in far[:5])
             raise MeshError(f"{name}: {len(far)} of {len(verts)} surface vertices match no mesh vertex within "
                             f"{tol * 1e3:.3g} mm: {shown}{' ...' if len(far) > 5 else ''}")
-        return cls(mesh.vertices, _as_boundary_faces(mesh, nearest[faces.astype(np.int64)], name, verts[faces]),
-                   hole_centres, name)
+        given = nearest[faces.astype(np.int64)]
+        oriented = _as_boundary_faces(mesh, given, name, verts[faces])
+        _warn_of_reversed_winding(given, oriented, name)
+        return cls(mesh.vertices, oriented, hole_centres, name)
 
     # ------------------------------------------------------------------ values
     def points(self, x) -> np.ndarray:
@@ -405,6 +408,22 @@ def _as_boundary_faces(mesh, faces, name, coordinates=None):
     if len(np.unique(k)) != len(k):
         raise MeshError(f"{name}: a face is given twice")
     return boundary[order][pos]
+
+
+def _warn_of_reversed_winding(given, oriented, name):
+    """Warn (one line naming the cavity) if triangles ``given`` wind against their ``oriented``
+    versions (the same vertices, out of the solid): the user's surface pointed into the solid."""
+    same = np.zeros(len(given), bool)
+    for shift in range(3):  # a triangle keeps its orientation under a cyclic shift of its corners
+        same |= np.all(np.roll(given, shift, axis=1) == oriented, axis=1)
+    n_reversed = int(np.count_nonzero(~same))
+    if n_reversed == 0:
+        return
+    import warnings
+    what = (f"is inside-out: all its {len(given)} triangles point" if n_reversed == len(given) else
+            f"has {n_reversed} of its {len(given)} triangles pointing")
+    warnings.warn(f"{name}: the cavity surface {what} into the solid; repaired: taken with the mesh's orientation "
+                  "(out of the solid, into the cavity)", UserWarning, stacklevel=3)
 
 
 def _boundary_loops(tris, name):

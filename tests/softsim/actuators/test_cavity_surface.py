@@ -4,6 +4,8 @@ and its exact first and second derivatives, matched user surfaces, bad input.
 Volumes are checked against the exact polyhedral volume, derivatives against central finite
 differences (relative 1e-6), the Hessian's sparsity against the per-face form (never a dense
 block over the cavity's dofs)."""
+import warnings
+
 import numpy as np
 import pytest
 import trimesh
@@ -186,8 +188,30 @@ def test_a_user_surface_is_matched_to_the_mesh_boundary_whatever_its_winding():
     verts_mm = mesh.vertices[reference.triangles].reshape(-1, 3) * 1e3
     faces = np.arange(len(verts_mm)).reshape(-1, 3)
     for winding in (faces, faces[:, ::-1]):
-        surface = CavitySurface.from_surface(mesh, (verts_mm, winding), units="mm")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (the inside-out one warns: next test)
+            surface = CavitySurface.from_surface(mesh, (verts_mm, winding), units="mm")
         assert surface.rest_volume == pytest.approx(reference.rest_volume, rel=1e-12)
+
+
+def test_an_inside_out_surface_is_repaired_with_a_one_line_warning_naming_the_cavity():
+    mesh, lo, hi = hollow_cube()
+    reference = CavitySurface.from_box(mesh, lo - 1e-6, hi + 1e-6)
+    verts_mm = mesh.vertices[reference.triangles].reshape(-1, 3) * 1e3
+    faces = np.arange(len(verts_mm)).reshape(-1, 3)
+    n = len(faces)
+    with pytest.warns(UserWarning) as record:
+        CavitySurface.from_surface(mesh, (verts_mm, faces[:, ::-1]), units="mm", name="chamber")
+    (message,) = [str(w.message) for w in record]
+    assert "\n" not in message and message.startswith("chamber: ")
+    assert f"is inside-out: all its {n} triangles point into the solid; repaired" in message
+    partly = faces.copy()
+    partly[:2] = partly[:2, ::-1]
+    with pytest.warns(UserWarning, match=rf"chamber: the cavity surface has 2 of its {n} triangles pointing into"):
+        CavitySurface.from_surface(mesh, (verts_mm, partly), units="mm", name="chamber")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the mesh's own orientation, in any cyclic order: no word
+        CavitySurface.from_surface(mesh, (verts_mm, np.roll(faces, 1, axis=1)), units="mm", name="chamber")
 
 
 def test_a_user_stl_file_of_the_cavity(tmp_path):
