@@ -153,14 +153,27 @@ class DynamicsModel:
 
     @classmethod
     def load(cls, path) -> "DynamicsModel":
-        """Read a model written by :meth:`save`; raises DataError on a bad file."""
+        """Read a model written by :meth:`save`; raises DataError on a bad file (naming it, and
+        saying it is not a softsim model file and why)."""
+        import zipfile
         path = Path(path)
+        not_model = f"{path}: not a softsim model file"
         try:
+            if not zipfile.is_zipfile(path):  # (np.load would take it for a pickle and say so)
+                raise DataError(f"{not_model}: not an .npz archive, it is empty, truncated or another kind of "
+                                "file (`softsim train` writes the model files)")
             with np.load(path, allow_pickle=False) as z:
+                missing = [k for k in ("weights", "settings") if k not in z.files]
+                if missing:
+                    raise DataError(f"{not_model}: it lacks the array(s) {missing} (it holds {sorted(z.files)})")
                 weights = z["weights"]
                 meta = json.loads(str(z["settings"]))
-        except (OSError, KeyError, ValueError) as exc:
-            raise DataError(f"{path}: not a learning model file: {exc}") from None
+        except DataError:
+            raise
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            raise DataError(f"{not_model}: {' '.join(str(exc).split()) or type(exc).__name__}") from None
+        if not isinstance(meta, dict):
+            raise DataError(f"{not_model}: its settings are not a JSON object")
         if meta.get("format_version") != FORMAT_VERSION:
             raise DataError(f"{path}: unsupported model format version {meta.get('format_version')}")
         norm = lambda d: None if d is None else Normalizer.from_dict(d)  # noqa: E731

@@ -41,6 +41,9 @@ from .errors import DataError
 POINTS_COLUMNS = ("y1_mm", "y2_mm")
 #: Points of the dense curve per waypoint spacing of the analytic paths (cross-track distances).
 _CURVE_REFINEMENT = 16
+#: Most waypoints of a reference path (one closed-loop step each: 100,000 steps are a day or more
+#: of simulated gait; the path and its dense curve then hold ~30 MB).
+MAX_WAYPOINTS = 100_000
 
 
 # ----------------------------------------------------------------------------------------------
@@ -110,7 +113,7 @@ def line_path(length_mm: float, direction_deg: float = 0.0, spacing_mm: float = 
     The waypoints are ``ceil(length / spacing)`` equal steps (each at most ``spacing_mm``).
     """
     _check_positive(length_mm=length_mm, spacing_mm=spacing_mm)
-    n = max(1, math.ceil(length_mm / spacing_mm - 1e-9))
+    n = _step_count("line", length_mm, spacing_mm)
     d = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
     s = np.linspace(0.0, length_mm, n + 1)
     start = np.asarray(start_mm, dtype=float)
@@ -135,7 +138,7 @@ def circle_path(radius_mm: float, centre_mm=None, spacing_mm: float = 10.0, turn
     _check_positive(radius_mm=radius_mm, spacing_mm=spacing_mm, turns=turns)
     centre = np.array([0.0, radius_mm] if centre_mm is None else centre_mm, dtype=float)
     arc = 2.0 * math.pi * radius_mm * turns
-    n = max(1, math.ceil(arc / spacing_mm - 1e-9))
+    n = _step_count("circle", arc, spacing_mm)
 
     def points(count):
         phi = -0.5 * math.pi + np.linspace(0.0, 2.0 * math.pi * turns, count)
@@ -162,7 +165,7 @@ def polyline_path(points_mm, spacing_mm: float = 10.0, name: str = "points") -> 
         raise ValueError("a path needs at least two distinct points")
     seg_len = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    n = max(1, math.ceil(cum[-1] / spacing_mm - 1e-9))
+    n = _step_count(name, cum[-1], spacing_mm)
     s = np.linspace(0.0, cum[-1], n + 1)
     waypoints = np.column_stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
     segment = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg_len) - 1)
@@ -220,6 +223,17 @@ def read_points_csv(path) -> np.ndarray:
     if distinct < 2:
         raise DataError(f"{path}: {len(pts)} point(s), {distinct} distinct; a path needs at least two distinct points")
     return pts
+
+
+def _step_count(name: str, length_mm: float, spacing_mm: float) -> int:
+    """Equal steps of at most ``spacing_mm`` along ``length_mm``; a ValueError naming the path's
+    length, its waypoint count and :data:`MAX_WAYPOINTS` when there would be more."""
+    steps = math.ceil(length_mm / spacing_mm - 1e-9) if math.isfinite(length_mm / spacing_mm) else math.inf
+    if steps + 1 > MAX_WAYPOINTS:
+        raise ValueError(f"the {name} path is {length_mm:.6g} mm long: {steps + 1:.6g} waypoints at a spacing of "
+                         f"{spacing_mm:g} mm, more than the limit of {MAX_WAYPOINTS:,} (one step each); shorten the "
+                         "path or widen the spacing")
+    return max(1, steps)
 
 
 def _check_positive(**values):

@@ -96,3 +96,25 @@ def _check_ancestor(folder: Path, option: str, of: Path | None = None):
         raise ConfigError(f"{option} {target}: cannot be created, {base} is not a folder")
     if not os.access(base, os.W_OK | os.X_OK):
         raise ConfigError(f"{option} {target}: cannot be created, {base} is not writable")
+    reason = _cannot_create_in(base)
+    if reason:
+        raise ConfigError(f"{option} {target}: cannot be created in {base}: {reason}")
+
+
+def _cannot_create_in(folder: Path) -> str | None:
+    """The OS's reason why nothing can be created in ``folder`` although its permissions allow it
+    (``os.access`` says yes to root everywhere), or None. Only a filesystem of no blocks, a kernel
+    pseudo-filesystem such as /proc or /sys (``statvfs``: 0 bytes, so a disk-space check would
+    blame the free space), is probed, by creating and at once removing a folder in it; any other
+    folder is left untouched (its modification time too)."""
+    try:
+        if os.statvfs(folder).f_blocks > 0:
+            return None
+    except (OSError, AttributeError):  # pragma: no cover - not POSIX, or unreadable: the write will say
+        return None
+    import tempfile
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".softsim-probe-", dir=folder))
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None

@@ -118,8 +118,20 @@ def _to_quadratic(mesh, args, file_units):
 
 
 def run(args) -> int:
-    import time
+    """``softsim mesh``: the warnings of meshing are printed as they come, one readable line each
+    (``softsim mesh: warning: ...``, no source file and line of the library)."""
     import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"softsim mesh: warning: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        return _mesh(args)
+
+
+def _mesh(args) -> int:
+    import time
 
     import numpy as np
 

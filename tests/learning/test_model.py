@@ -47,6 +47,27 @@ def test_bad_model_file_raises_data_error(tmp_path):
         load_model(tmp_path / "x.npz")
 
 
+@pytest.mark.parametrize("content, reason", [
+    (b"this is not an npz file\n", "not an .npz archive"),   # numpy took it for a pickle: "load it unsafely"
+    (b"", "not an .npz archive"),
+    (b"PK\x03\x04truncated", "not an .npz archive"),
+])
+def test_a_file_that_is_no_model_says_so_not_how_to_unpickle_it(tmp_path, content, reason):
+    (tmp_path / "m.npz").write_bytes(content)
+    with pytest.raises(DataError) as info:
+        load_model(tmp_path / "m.npz")
+    message = str(info.value)
+    assert message.startswith(f"{tmp_path / 'm.npz'}: not a softsim model file: {reason}"), message
+    assert "pickle" not in message
+
+
+def test_an_npz_without_the_model_arrays_names_what_it_lacks(tmp_path):
+    np.savez(tmp_path / "x.npz", something=np.zeros(3))
+    with pytest.raises(DataError, match=r"not a softsim model file: it lacks the array\(s\) \['weights', 'settings'\] "
+                                        r"\(it holds \['something'\]\)"):
+        load_model(tmp_path / "x.npz")
+
+
 def test_rollout_is_open_loop_from_the_initial_state(trained):
     traj, _, model = trained
     X = model.rollout(traj.states[0], traj.inputs[:40])

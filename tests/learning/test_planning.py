@@ -240,3 +240,17 @@ def test_candidates_cover_the_box_with_its_corners_and_are_seeded():
     np.testing.assert_array_equal(c, candidate_inputs(2.0, 20.0, grid=3, samples=7, seed=5))
     with pytest.raises(ValueError, match="grid"):
         candidate_inputs(0, 30, grid=1)
+
+
+def test_a_path_of_more_waypoints_than_the_limit_names_its_length_and_the_limit():
+    """Issue 30: ``--radius 1e12`` said only "out of memory" (6e11 waypoints were being allocated)."""
+    from learning.planning import MAX_WAYPOINTS
+    with pytest.raises(ValueError, match=r"the circle path is 6\.28319e\+12 mm long: 6\.28319e\+11 waypoints at a "
+                                         r"spacing of 10 mm, more than the limit of 100,000"):
+        circle_path(1e12)
+    with pytest.raises(ValueError, match=r"the line path is 1e\+300 mm long: 1e\+299 waypoints"):
+        line_path(1e300)
+    with pytest.raises(ValueError, match=r"the points path is 1e\+07 mm long"):
+        polyline_path([[0.0, 0.0], [1e7, 0.0]])
+    assert MAX_WAYPOINTS == 100_000
+    assert len(line_path((MAX_WAYPOINTS - 1) * 10.0).waypoints) == MAX_WAYPOINTS  # the limit itself is allowed

@@ -246,3 +246,17 @@ def test_unwritable_output_is_refused_before_meshing(tmp_path, capsys, monkeypat
     assert main(["mesh", str(cube), "-o", str(tmp_path / output)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+def test_library_warnings_are_one_readable_line_each(tmp_path, capsys):
+    """Issue 30: they were raw ``UserWarning``s with the library's source path and line."""
+    cube = tmp_path / "cube.stl"
+    trimesh.creation.box((0.02, 0.02, 0.02)).export(cube)  # metres, read as the default mm: 0.035 mm across
+    assert main(["mesh", str(cube), "-o", str(tmp_path / "c.vtu")]) == 0
+    assert main(["mesh", str(tmp_path / "c.vtu"), "-o", str(tmp_path / "d.vtu"), "--target-tets", "100"]) == 0
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert err == [f"softsim mesh: warning: cube.stl is 3.46e-05 m across when read as 'mm'; is the unit right? "
+                   f"(pass units='mm' or units='m')",
+                   "softsim mesh: warning: c.vtu is already a volume mesh; max_volume/target_tets are ignored",
+                   f"softsim mesh: warning: c.vtu is 3.46e-05 m across when read as 'm'; is the unit right? "
+                   f"(pass units='mm' or units='m')"], err

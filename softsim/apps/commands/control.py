@@ -145,16 +145,26 @@ def build_reference(args):
 
     from ...errors import ConfigError
 
-    if args.path == "circle":
-        centre = None if args.centre is None else _pair(args.centre, "--centre")
-        return circle_path(args.radius, centre, args.spacing, args.turns)
-    if args.path == "line":
-        return line_path(args.length, args.direction, args.spacing)
+    try:
+        if args.path == "circle":
+            centre = None if args.centre is None else _pair(args.centre, "--centre")
+            return circle_path(args.radius, centre, args.spacing, args.turns)
+        if args.path == "line":
+            return line_path(args.length, args.direction, args.spacing)
+    except ValueError as exc:  # too long a path: its length, waypoints and the limit
+        if isinstance(exc, ConfigError):
+            raise
+        options = "--radius/--turns" if args.path == "circle" else "--length"
+        raise ConfigError(f"--path {args.path}: {exc} ({options}, --spacing)") from None
     from pathlib import Path
 
     if not Path(args.path).is_file():
         raise ConfigError(f"--path {args.path}: neither {' nor '.join(PATH_KINDS)} nor a points file")
-    return polyline_path(read_points_csv(args.path), args.spacing, name=Path(args.path).stem)
+    points = read_points_csv(args.path)
+    try:
+        return polyline_path(points, args.spacing, name=Path(args.path).stem)
+    except ValueError as exc:
+        raise ConfigError(f"--path {args.path}: {exc} (--spacing)") from None
 
 
 def _pair(text, option):

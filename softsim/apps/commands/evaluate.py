@@ -83,5 +83,6 @@ def load_model_file(path):
     except ConfigError:
         raise
     except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
-        message = " ".join(str(exc).split()) or type(exc).__name__
-        raise ConfigError(f"--model {path}: not a readable softsim model file ({message})") from None
+        message = (" ".join(str(exc).split()) or type(exc).__name__).removeprefix(f"{path}: ").removeprefix(
+            "not a softsim model file: ")
+        raise ConfigError(f"--model {path}: not a readable softsim model file: {message}") from None

@@ -6,6 +6,8 @@ runs in a folder holding a file ``afile``, an existing run-like folder ``existin
 the whole folder must be byte-for-byte the same afterwards.
 """
 import io
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,6 +73,11 @@ TABLE = [
     ("control --model garbage.npz --path circle --baselines nope --train data --out r", 2, "unknown baselines ['nope']"),
     ("control --model garbage.npz --path circle --baselines gpr --out r",      2, "--baselines gpr needs --train"),
     ("control --model garbage.npz --path circle --out afile",                  2, "--out afile: exists and is not a folder"),
+    # issue 30: what is too large, and the limit (was "out of memory"); no pickle advice for a garbage model
+    ("control --model garbage.npz --path circle --radius 1e12 --out r",        2, "--path circle: the circle path is 6.28319e+12 mm long: 6.28319e+11 waypoints at a spacing of 10 mm, more than the limit of 100,000"),
+    ("control --model garbage.npz --path line --length 1e300 --out r",         2, "--path line: the line path is 1e+300 mm long: 1e+299 waypoints"),
+    ("control --model garbage.npz --path circle --out r",                      2, "--model garbage.npz: not a readable softsim model file: not an .npz archive, it is empty, truncated or another kind of file"),
+    ("evaluate --train data --test data --model truncated.npz --out r",        2, "--model truncated.npz: not a readable softsim model file: not an .npz archive"),
 ]
 
 
@@ -115,3 +122,19 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(workspace, capsys, comm
     assert fragment in lines[0]
     assert _snapshot(workspace) == before
 
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
+@pytest.mark.parametrize("command", ["collect --policy random --steps 3 --robot fake --out /proc/nope",
+                                     "experiment --out /proc/nope", "run scene.py --out /proc/nope/deeper"])
+def test_an_output_folder_on_a_pseudo_filesystem_cannot_be_created_with_the_os_reason(workspace, capsys, command):
+    """Issue 30: as root (``os.access`` says yes everywhere) ``--out /proc/nope`` got "needs more disk
+    space than /proc has free (0 B)"; not as root, "/proc is not writable"."""
+    rc = main(command.split())
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err, err
+    out = command.split("--out ")[1]
+    assert err.startswith(f"softsim {command.split()[0]}: error: --out {out}: cannot be created"), err
+    assert "disk space" not in err
+    if os.geteuid() == 0:
+        assert err.endswith(": cannot be created in /proc: No such file or directory"), err
