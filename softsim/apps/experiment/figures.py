@@ -192,7 +192,8 @@ def plot_convergence(study, path, title="", dpi=120):
 
 
 def plot_coverage_curves(curves, threshold, path, title="", dpi=120):
-    """Coverage of the theta = 0 plane vs steps; one line per trajectory, coloured by policy.
+    """Coverage of the theta = 0 plane vs steps; one line per trajectory, each its own colour and
+    line style (a policy's trajectories in shades of its colour, see :func:`coverage_line_styles`).
 
     Parameters
     ----------
@@ -201,18 +202,16 @@ def plot_coverage_curves(curves, threshold, path, title="", dpi=120):
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.6), layout="constrained")
-    from .policies import POLICIES
-
-    colors = dict(zip(POLICIES, ("tab:orange", "tab:green")))
-    for i, (label, c) in enumerate(curves.items()):
-        color = colors.get(c.get("policy"), plt.cm.tab10(i % 10))
+    styles = coverage_line_styles(curves)
+    for label, c in curves.items():
+        color, linestyle = styles[label]
         if "slice_mean" in c:
-            ax.plot(c["steps"], 100 * np.asarray(c["slice_mean"]), "-", color=color,
+            ax.plot(c["steps"], 100 * np.asarray(c["slice_mean"]), linestyle=linestyle, color=color,
                     label=f"{label} (mean of {len(c['slice'])} seeds)" if len(c["slice"]) > 1 else f"{label} (1 seed)")
             ax.fill_between(c["steps"], 100 * np.asarray(c["slice_min"]), 100 * np.asarray(c["slice_max"]),
                             color=color, alpha=0.2)
         else:
-            ax.plot(c["steps"], 100 * np.asarray(c["slice"]), "-", color=color, label=label)
+            ax.plot(c["steps"], 100 * np.asarray(c["slice"]), linestyle=linestyle, color=color, label=label)
     ax.set_xlabel("steps")
     ax.set_ylabel(f"θ = 0 plane excited (%), k ≥ {threshold:g}")
     ax.set_ylim(0, 100)
@@ -220,6 +219,30 @@ def plot_coverage_curves(curves, threshold, path, title="", dpi=120):
     ax.legend(fontsize=7)
     ax.set_title(title or "coverage of the θ = 0 plane vs steps")
     return _save(fig, path, dpi)
+
+
+def coverage_line_styles(curves) -> dict:
+    """label -> (RGBA colour, line style) of each coverage curve, all distinct: a policy's curves
+    in shades of its colour map (random: oranges, map-tracking: greens), dark to light, with
+    their own line style; curves of no known policy take the tab10 colours."""
+    plt = _pyplot()
+    from .policies import POLICIES
+
+    maps = dict(zip(POLICIES, ("Oranges", "Greens")))
+    linestyles = ("-", "--", "-.", ":")
+    by_policy: dict = {}
+    for label, c in curves.items():
+        by_policy.setdefault(c.get("policy") if c.get("policy") in maps else None, []).append(label)
+    styles = {}
+    for policy, labels in by_policy.items():
+        for j, label in enumerate(labels):
+            if policy is None:
+                color = plt.cm.tab10(list(curves).index(label) % 10)
+            else:
+                shade = 0.85 - 0.45 * j / max(1, len(labels) - 1)  # darkest first
+                color = plt.get_cmap(maps[policy])(shade)
+            styles[label] = (tuple(float(v) for v in color), linestyles[j % len(linestyles)])
+    return styles
 
 
 def make_figures(model, train_trajectories: dict, test_trajectories: dict, config, out_dir,
