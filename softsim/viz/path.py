@@ -142,7 +142,9 @@ def plot_states(states, inputs=None, path=None, *, title=None, unwrap_heading=Tr
     for ax in axes:
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("step")
-    axes[0].set_title(title or f"state over {len(s)} steps")
+    # K + 1 states for K steps (the start, then one after each); with an input per state, one step per input
+    n_steps = len(inputs) if inputs is not None else len(s) - 1
+    axes[0].set_title(title or f"state over {n_steps} step{'' if n_steps == 1 else 's'}")
     fig.tight_layout()
     if path is not None:
         save_figure(fig, path)

@@ -111,3 +111,12 @@ def test_states_unwrap_the_heading_across_180_degrees():
 def test_states_reject_inputs_of_the_wrong_length():
     with pytest.raises(ValueError, match="inputs must have shape"):
         plot_states(WALK, np.zeros((3, 2)))
+
+
+def test_states_title_counts_steps_not_states():
+    """Issue 30: ``--steps 4`` (5 states: the start and one after each step) said "state over 5 steps"."""
+    states = WALK[:5]
+    assert plot_states(states).axes[0].get_title() == "state over 4 steps"
+    assert plot_states(states, np.full((4, 2), 0.01)).axes[0].get_title() == "state over 4 steps"
+    assert plot_states(states, np.full((5, 2), 0.01)).axes[0].get_title() == "state over 5 steps"  # an input per state
+    assert plot_states(WALK[:2]).axes[0].get_title() == "state over 1 step"
