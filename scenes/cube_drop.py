@@ -13,7 +13,7 @@ import numpy as np
 
 from softsim.body import SoftBody
 from softsim.contact import Contact, Friction, Plane
-from softsim.io import VTUSeries
+from softsim.io import VTUSeries, write_csv_table
 from softsim.material import Material
 from softsim.mesh import box_mesh
 from softsim.scene import Scene
@@ -62,8 +62,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     if bar:
         bar.close()
     table = np.array(rows)
-    np.savetxt(out_dir / "cube_drop.csv", table, delimiter=",", comments="",
-               header="time_s,centre_z_mm,lowest_z_mm,velocity_z_m_s,contact_force_over_weight,newton_iterations")
+    write_csv_table(out_dir / "cube_drop.csv", table,
+                    "time_s,centre_z_mm,lowest_z_mm,velocity_z_m_s,contact_force_over_weight,newton_iterations")
     summary = {"tets": body.n_tets, "steps": n, "time_s": float(table[-1, 0]),
                "lowest_point_ever_mm": float(table[:, 2].min()), "final_centre_z_mm": float(table[-1, 1]),
                "final_contact_force_over_weight": float(table[-1, 4]),

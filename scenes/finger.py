@@ -26,7 +26,7 @@ from softsim.actuators import Cable
 from softsim.assets import softrobots_asset
 from softsim.body import SoftBody
 from softsim.constraints import FixedBox
-from softsim.io import VTUSeries
+from softsim.io import VTUSeries, write_csv_table
 from softsim.material import Material
 from softsim.mesh import load_mesh
 from softsim.scene import Scene
@@ -80,8 +80,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     if bar:
         bar.close()
     table = np.array(rows)
-    np.savetxt(out_dir / "finger_pull.csv", table, delimiter=",", comments="",
-               header="shortening_mm,tip_x_mm,tip_y_mm,tip_z_mm,tension_N,newton_iterations")
+    write_csv_table(out_dir / "finger_pull.csv", table,
+                    "shortening_mm,tip_x_mm,tip_y_mm,tip_z_mm,tension_N,newton_iterations")
     summary = {"tets": scene.body.n_tets, "final_shortening_mm": table[-1, 0],
                "final_tip_mm": np.round(table[-1, 1:4], 3).tolist(), "final_tension_N": table[-1, 4],
                "series": str(series.index_path), "table": str(out_dir / "finger_pull.csv")}

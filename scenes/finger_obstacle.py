@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from softsim.contact import Contact, Friction, MeshObstacle
-from softsim.io import VTUSeries
+from softsim.io import VTUSeries, write_csv_table
 from softsim.units import MM
 
 BLOCK_MM = ((-112.0, 30.0, -10.0), (-70.0, 45.0, 25.0))     # a block beside the fingertip, +y side
@@ -58,9 +58,9 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     if bar:
         bar.close()
     table = np.array(rows)
-    np.savetxt(out_dir / "finger_obstacle.csv", table, delimiter=",", comments="",
-               header="shortening_mm,tip_x_mm,tip_y_mm,tip_z_mm,tension_N,block_force_x_N,block_force_y_N,"
-                      "block_force_z_N,min_distance_mm,newton_iterations")
+    write_csv_table(out_dir / "finger_obstacle.csv", table,
+                    "shortening_mm,tip_x_mm,tip_y_mm,tip_z_mm,tension_N,block_force_x_N,block_force_y_N,"
+                    "block_force_z_N,min_distance_mm,newton_iterations")
     summary = {"tets": body.n_tets, "final_shortening_mm": float(table[-1, 0]),
                "final_tip_mm": np.round(table[-1, 1:4], 3).tolist(), "final_tension_N": float(table[-1, 4]),
                "final_block_force_N": np.round(table[-1, 5:8], 4).tolist(),

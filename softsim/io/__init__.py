@@ -1,5 +1,7 @@
-"""Export of simulation results: VTU snapshots of a body and ParaView time series (``.pvd``)."""
+"""Export of simulation results: VTU snapshots of a body, ParaView time series (``.pvd``) and CSV
+tables with integer columns as integers."""
 from .series import VTUSeries
+from .table import write_csv_table
 from .vtu import element_stresses, write_vtu
 
-__all__ = ["write_vtu", "element_stresses", "VTUSeries"]
+__all__ = ["write_vtu", "element_stresses", "VTUSeries", "write_csv_table"]

@@ -24,6 +24,8 @@ def test_finger_scene_bends_and_reports_tension(tmp_path):
     summary = load("finger").run(tmp_path, steps=2)
     table = np.loadtxt(tmp_path / "finger_pull.csv", delimiter=",", skiprows=1)
     assert table.shape == (2, 6)
+    iterations = [line.split(",")[-1] for line in (tmp_path / "finger_pull.csv").read_text().splitlines()[1:]]
+    assert all(count.isdigit() and int(count) > 0 for count in iterations), iterations  # not 9.000000000000000000e+00
     assert np.all(np.diff(table[:, 2]) > 0) and np.all(np.diff(table[:, 4]) > 0)
     assert summary["final_tension_N"] > 0 and (tmp_path / "finger.pvd").is_file()
 
