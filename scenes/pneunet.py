@@ -14,9 +14,11 @@ StaticSolver                                        scene.solve_static()
 
 Geometry (mm): a 96 × 16 × 16 mm body (the elastomer, E = 150 kPa, ν = 0.45) whose bottom 2 mm
 are the strain-limiting layer (E = 3 MPa), with six sealed 12 × 10 × 9 mm chambers in a row above
-a 4 mm base (3 mm side and top walls, 3 mm between neighbouring chambers). softsim has no
-self-contact yet, so the classic PneuNet's gaps between the chamber blocks (whose walls push on
-each other) are left out: the chambers lengthen the top of the finger against the layer. The end
+a 4 mm base (3 mm side and top walls, 3 mm between neighbouring chambers). The classic PneuNet's
+gaps between the chamber blocks (whose walls push on each other) are left out, so no walls touch
+and the scene needs no contact (softsim has self-contact, ``Contact(self_contact=True)``, which the
+inchworm's floor gait can switch on; this scene does not add it): the chambers lengthen the top of the
+finger against the layer. The end
 x = 0 is clamped. The layer is the tets whose centroid lies below z = 2 mm (the mesh has no interface
 plane there, so the layer's top is jagged at the element size).
 

@@ -42,11 +42,11 @@ class Material:
 
     @property
     def shear_modulus(self) -> float:
-        """First Lamé parameter μ = E / (2 (1 + ν)) in Pa."""
+        """Shear modulus, the second Lamé parameter, μ = E / (2 (1 + ν)) in Pa."""
         return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
 
     @property
     def lame_lambda(self) -> float:
-        """Second Lamé parameter λ = E ν / ((1 + ν)(1 - 2ν)) in Pa."""
+        """First Lamé parameter λ = E ν / ((1 + ν)(1 - 2ν)) in Pa."""
         nu = self.poisson_ratio
         return self.youngs_modulus * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
