@@ -322,7 +322,8 @@ def print_gait(rows, ref_info, default_ms, steps, library):
 
 def main(argv=None):
     ap = add_mode_arguments(argparse.ArgumentParser(description=__doc__.split("\n\n")[0]),
-                            quick_help="3 cantilever meshes per order, 3 linear gait meshes against linear 6000, 2 inputs, cold steps",
+                            quick_help="3 cantilever meshes per order, 3 linear gait meshes against linear 6000, "
+                                       "2 inputs, cold steps",
                             smoke_help="2 cantilever meshes per order, the coarsest linear gait mesh, one input")
     ap.add_argument("--part", choices=("cantilever", "gait", "all"), default="all", help="which study to run")
     ap.add_argument("--steps", type=int, default=None, help="timed gait steps per configuration "
@@ -331,7 +332,8 @@ def main(argv=None):
     ap.add_argument("--inputs", default=None, metavar="L1,L2;...",
                     help="gait inputs in mm instead of the five regression ones, e.g. '10,10;25,5'")
     ap.add_argument("--reference", type=int, default=None, metavar="TARGET",
-                    help="shipped target size of a quadratic reference mesh (default: quick linear 6000, full quadratic 6000)")
+                    help="shipped target size of a quadratic reference mesh (default: quick linear 6000, "
+                         "full quadratic 6000)")
     ap.add_argument("--configs", default=None, metavar="ORDER:TARGET,...",
                     help="gait configurations instead of the mode's, e.g. '1:600,1:3000,2:600' (element order: "
                          "shipped target tets)")

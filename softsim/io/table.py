@@ -25,7 +25,8 @@ def write_csv_table(path, rows, header: str, integer_columns=INTEGER_COLUMNS) ->
     integer = [name in integer_columns for name in names]
     for name, column, is_integer in zip(names, table.T, integer):
         if is_integer and not np.all(column == np.round(column)):
-            raise ValueError(f"{Path(path).name}: column {name} must hold integers, got {column[column != np.round(column)][:3]}")
+            bad = column[column != np.round(column)][:3]
+            raise ValueError(f"{Path(path).name}: column {name} must hold integers, got {bad}")
     np.savetxt(path, table, delimiter=",", comments="", header=header,
                fmt=["%d" if is_integer else "%.18e" for is_integer in integer])
     return Path(path)

@@ -93,9 +93,8 @@ def test_files_the_series_did_not_write_are_kept(tmp_path):
         (tmp_path / name).parent.mkdir(exist_ok=True)
         (tmp_path / name).write_text("not the series'\n")
     index = tmp_path / "beam.pvd"
-    index.write_text(index.read_text().replace(
-        "</Collection>", '<DataSet timestep="9" file="beam_extra.vtu"/><DataSet timestep="10" file="sub/beam_000000.vtu"/>'
-                         "</Collection>"))
+    foreign = '<DataSet timestep="9" file="beam_extra.vtu"/><DataSet timestep="10" file="sub/beam_000000.vtu"/>'
+    index.write_text(index.read_text().replace("</Collection>", foreign + "</Collection>"))
     _series(tmp_path, 1)
     assert _frames_on_disk(tmp_path) == ["beam_000000.vtu", "beam_000009.vtu", "beam_00001.vtu", "beam_extra.vtu"]
     assert all((tmp_path / name).read_text() == "not the series'\n" for name in keep)
