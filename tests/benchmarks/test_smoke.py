@@ -28,6 +28,8 @@ EXPECTED = {
     "bench_gait": ({"configurations", "accuracy", "steps"}, {"configuration", "tets", "median_step_ms", "phases"}),
     "bench_learning": ({"us_per_update", "updates", "max_abs_weight_diff_vs_dense"}, {"row", "updates", "wall_s"}),
     "bench_mesh": ({"repeat"}, {"case", "tets", "seconds", "min_dihedral_deg"}),
+    "bench_startup": ({"date", "machine", "patterns", "pattern_target_s"},
+                      {"scene", "caches", "to_first_step_s", "first_step_s", "kernels", "frontend_s"}),
     "bench_static": ({"threads", "pardiso_mtype", "peak_rss_mb"}, {"tets", "solver", "iterations", "warm_s"}),
     "roofline": ({"copy_bandwidth_gb_s"}, {"kernel", "tets", "ms", "gb_per_s", "fraction_of_bandwidth"}),
 }
