@@ -12,6 +12,10 @@ import numpy as np
 import scipy.sparse as sp
 import taichi as ti
 
+import tiruntime
+
+from ..terms.pattern import element_entries, merge_entries
+
 
 @ti.kernel
 def _gather(data: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.ndarray(),
@@ -34,6 +38,17 @@ def _gather2(data: ti.types.ndarray(), src: ti.types.ndarray(), ptr: ti.types.nd
             a += first[src[p]]
             b += second[src[p]]
         data[s] = a + scale * b
+
+
+def _device_array(values: np.ndarray):
+    """Int32 ``values`` where the gather kernels read them: on the CPU the NumPy array itself (Taichi
+    reads it in place; copying 8 M indices into a Taichi ndarray took 0.15 s at 100k tets), on a
+    GPU a Taichi ndarray (copied once, not at every launch)."""
+    if tiruntime.settings()["arch"] == "cpu":
+        return np.ascontiguousarray(values)
+    array = ti.ndarray(ti.i32, shape=values.shape)
+    array.from_numpy(values)
+    return array
 
 
 class ReducedPattern:
@@ -75,14 +90,9 @@ class StiffnessAssembler:
 
     def __init__(self, body, extra_dof_blocks=(), structures=None, patterns=()):
         self.body = body
-        tets = body.mesh.tets
-        m, ndof, k = len(tets), body.n_dofs, 3 * tets.shape[1]   # k local dofs per element (12 or 30)
-        ldof = (3 * tets[:, :, None] + np.arange(3)).reshape(m, k)
-        R = np.repeat(ldof, k, axis=1)   # (m, k²): row dof of local entry (a, b) at a * k + b
-        C = np.tile(ldof, (1, k))
-        upper = R <= C
-        contrib = np.flatnonzero(upper.ravel())  # index into elem_hess (e * k² + a * k + b)
-        keys = R.ravel()[contrib] * ndof + C.ravel()[contrib]
+        ndof = body.n_dofs
+        # the element blocks' entries, and the elem_hess entries (e k² + a k + b) summed into each
+        keys, counts, sources = element_entries(body.mesh.tets, ndof)
         self.blocks = [np.asarray(b, dtype=np.int64) for b in extra_dof_blocks]
         structures = list(structures) if structures is not None else [None] * len(self.blocks)
         masks = [np.ones((len(d), len(d)), bool) if st is None else np.asarray(st, bool)
@@ -93,20 +103,17 @@ class StiffnessAssembler:
             u = (br <= bc) & mask
             block_keys.append(br[u] * ndof + bc[u])
         block_keys += [p.rows * ndof + p.cols for p in patterns]   # terms' patterns (softsim.terms.pattern)
-        all_keys = np.unique(np.concatenate([keys] + block_keys))
+        all_keys, where = merge_entries(keys, np.concatenate(block_keys) if block_keys else np.zeros(0, np.int64))
         self._keys = all_keys
         self.rows = all_keys // ndof
         self.cols = all_keys % ndof
         self.nnz = len(all_keys)
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.rows, minlength=ndof))])
-        slot = np.searchsorted(all_keys, keys)
-        order = np.argsort(slot, kind="stable")
-        counts = np.bincount(slot, minlength=self.nnz)
-        self._src = ti.ndarray(ti.i32, shape=len(contrib))
-        self._ptr = ti.ndarray(ti.i32, shape=self.nnz + 1)
+        slot_counts = np.zeros(self.nnz, np.int64)   # entries of the components only: no element entry
+        slot_counts[where] = counts
+        self._src = _device_array(sources.astype(np.int32, copy=False))
+        self._ptr = _device_array(np.concatenate([[0], np.cumsum(slot_counts)]).astype(np.int32))
         self._data = ti.ndarray(ti.f64 if body.dtype == np.float64 else ti.f32, shape=self.nnz)
-        self._src.from_numpy(contrib[order].astype(np.int32))
-        self._ptr.from_numpy(np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
         # Slots of each component block's upper entries, and which block entries they are.
         self._block_slots = []
         for dofs, mask in zip(self.blocks, masks):
