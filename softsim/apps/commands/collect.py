@@ -59,7 +59,7 @@ def run(args) -> int:
     from ..experiment.config import load_config
     from ..experiment.executors import make_executor
     from ..experiment.collect import check_existing
-    from ..experiment.plan import check_collection_size, coverage_lattice_settings, estimate_collection, robot_settings
+    from ..experiment.plan import check_collection_size, collection_estimate, coverage_lattice_settings, robot_settings
 
     out = check_output_dir(args.out)
     config = load_config(args.config)
@@ -87,7 +87,7 @@ def run(args) -> int:
     workers = args.workers or args.dask_local or c.workers
     progress = c.progress and not args.no_progress
     check_existing(specs, out)
-    check_collection_size(estimate_collection(specs, workers), out, yes=args.yes)
+    check_collection_size(collection_estimate(specs, workers, yes=args.yes), out, yes=args.yes)
     if args.scheduler or args.dask_local or (workers > 1 and len(specs) > 1):
         with make_executor(workers=min(workers, len(specs)), scheduler=args.scheduler,
                            dask_local=args.dask_local) as executor:

@@ -37,7 +37,7 @@ def run(args) -> int:
 
     from ..experiment.config import load_config
     from ..experiment.pipeline import check_out_dir, check_run_folder, run_experiment
-    from ..experiment.plan import check_collection_size, estimate_collection, trajectory_plan
+    from ..experiment.plan import check_collection_size, collection_estimate, trajectory_plan
 
     out = check_out_dir(args.out)
     config = load_config(args.config)
@@ -57,8 +57,8 @@ def run(args) -> int:
     check_run_folder(config, out)
     plan = trajectory_plan(config)
     c = config.collection
-    check_collection_size(estimate_collection(plan["train"] + plan["test"], c.dask_local or c.workers), out,
-                          yes=args.yes)
+    check_collection_size(collection_estimate(plan["train"] + plan["test"], c.dask_local or c.workers, yes=args.yes),
+                          out, yes=args.yes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", category=UserWarning)
         summary = run_experiment(config, out)

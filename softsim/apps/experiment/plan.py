@@ -89,24 +89,59 @@ def step_time_s(robot: dict) -> float:
     return INCHWORM_STEP_S_PER_3000_TETS * max(1.0, float(robot.get("target_tets", 3000))) / 3000.0
 
 
-def estimate_collection(specs, workers: int) -> dict:
+def estimate_collection(specs, workers: int, step_s: float | None = None) -> dict:
     """Size and duration of collecting ``specs`` on ``workers`` parallel workers.
+
+    Parameters
+    ----------
+    specs : list of TrajectorySpec
+    workers : int
+    step_s : float, optional
+        Wall time of one gait step of one worker measured on this machine (s,
+        :func:`softsim.apps.experiment.calibration.measured_step_time`); default
+        :func:`step_time_s`, a reference figure.
 
     Returns
     -------
     dict
         ``steps`` (total gait steps), ``wall_s`` (estimated wall time, s: the larger of the longest
         trajectory and the total spread over the workers), ``memory_bytes`` (peak, all workers),
-        ``disk_bytes`` (the CSV files), ``workers``.
+        ``disk_bytes`` (the CSV files), ``workers``, ``step_s`` (the step time of the first
+        spec's robot it used) and ``step_source`` (``"measured"`` or ``"reference"``).
     """
     specs = list(specs)
     workers = max(1, min(int(workers), len(specs)))
-    times = sorted((s.steps * step_time_s(s.robot) for s in specs), reverse=True)
+    times = sorted((s.steps * (step_time_s(s.robot) if step_s is None else float(step_s)) for s in specs),
+                   reverse=True)
     steps = sorted((s.steps for s in specs), reverse=True)
     factory = specs[0].robot.get("factory", "inchworm")
     memory = sum(steps[:workers]) * MEMORY_BYTES_PER_STEP + workers * WORKER_MEMORY_BYTES.get(factory, 400e6)
     return {"steps": sum(steps), "wall_s": max(times[0], sum(times) / workers), "memory_bytes": memory,
-            "disk_bytes": sum(steps) * DISK_BYTES_PER_STEP, "workers": workers}
+            "disk_bytes": sum(steps) * DISK_BYTES_PER_STEP, "workers": workers,
+            "step_s": step_time_s(specs[0].robot) if step_s is None else float(step_s),
+            "step_source": "reference" if step_s is None else "measured"}
+
+
+def collection_estimate(specs, workers: int, yes: bool = False, measure=None) -> dict:
+    """:func:`estimate_collection` with the step time measured on this machine where it matters.
+
+    A collection of the FEM robot that the reference step time (:func:`step_time_s`) puts above
+    :data:`ANNOUNCE_WALL_S` (so its estimate is printed) times a few steps of its robot first
+    (``measure(spec, workers)``, default
+    :func:`softsim.apps.experiment.calibration.measured_step_time`: about the start-up of one
+    worker, ~10 s) and estimates from that. Shorter collections, the analytic fake robot (its
+    step time is a setting) and collections the reference already finds huge (refused unless
+    ``yes``) keep the reference figure.
+    """
+    specs = list(specs)
+    estimate = estimate_collection(specs, workers)
+    if not specs or specs[0].robot.get("factory") == "fake" or estimate["wall_s"] <= ANNOUNCE_WALL_S:
+        return estimate
+    if estimate["wall_s"] > HUGE_WALL_S and not yes:
+        return estimate
+    if measure is None:
+        from .calibration import measured_step_time as measure
+    return estimate_collection(specs, workers, step_s=measure(specs[0], estimate["workers"]))
 
 
 def check_collection_size(estimate: dict, out_dir, yes: bool = False, log=None) -> None:
@@ -124,8 +159,12 @@ def check_collection_size(estimate: dict, out_dir, yes: bool = False, log=None) 
 
     from ...errors import ConfigError
 
+    step = estimate.get("step_s")
+    basis = "" if step is None else (f" ({1e3 * step:.0f} ms a step, measured on this machine)"
+                                     if estimate.get("step_source") == "measured" else
+                                     f" ({1e3 * step:.0f} ms a step on a reference machine)")
     text = (f"{estimate['steps']:,} gait steps on {estimate['workers']} worker(s): about "
-            f"{format_duration(estimate['wall_s'])}, {format_bytes(estimate['memory_bytes'])} of memory, "
+            f"{format_duration(estimate['wall_s'])}{basis}, {format_bytes(estimate['memory_bytes'])} of memory, "
             f"{format_bytes(estimate['disk_bytes'])} of files")
     try:
         ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
