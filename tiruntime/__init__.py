@@ -28,6 +28,20 @@ process.
 
 If the application called ``ti.init`` itself before any of the above, its runtime is adopted
 (its architecture and default float type are reported by :func:`settings`) rather than replaced.
+
+Compiled kernels (measured with ``benchmarks/bench_startup.py``, Taichi 1.7): Taichi's offline
+cache (on, in ``~/.cache/taichi/ticache`` or ``$TI_OFFLINE_CACHE_FILE_PATH``; every process that
+inherits the environment shares it) keeps the machine code of each kernel instance across
+processes, written when a process exits normally. Its key is the kernel's intermediate
+representation plus the compile settings, so it keeps kernels made inside functions (closures,
+e.g. one set per material model) as long as their code is the same in every process, but
+
+* not Taichi's front end (Python AST to IR), which every process runs for every kernel it
+  launches: for the elastic Hessian of linear tets, fully unrolled, about 1-4 s of a warm start;
+* not across thread settings: ``num_threads`` (Taichi's ``cpu_max_num_threads``) is compiled into
+  the parallel loops, so single-threaded collection workers and a process on all cores compile
+  (and cache) the same kernel separately, each once;
+* not a value captured from Python that differs between calls (a new entry per value).
 """
 from __future__ import annotations
 
