@@ -40,9 +40,22 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from ..errors import MeshError
+
+
+class _ImportedOnUse:
+    """``trimesh``, imported at its first use: importing it (and the parts of SciPy it loads)
+    takes ~1 s, which every ``import softsim`` paid, also the processes that never mesh
+    (issue 30, the first minute)."""
+
+    def __getattr__(self, name):
+        import trimesh as module
+
+        return getattr(module, name)
+
+
+trimesh = _ImportedOnUse()
 from ..units import length_scale
 from .tetmesh import TetMesh, signed_volumes
 
