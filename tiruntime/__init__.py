@@ -37,7 +37,8 @@ representation plus the compile settings, so it keeps kernels made inside functi
 e.g. one set per material model) as long as their code is the same in every process, but
 
 * not Taichi's front end (Python AST to IR), which every process runs for every kernel it
-  launches: for the elastic Hessian of linear tets, fully unrolled, about 1-4 s of a warm start;
+  launches: for the elastic Hessian of linear tets, fully unrolled, about 1-4 s of a warm start
+  (half of it formatting source positions, which :func:`init` makes Taichi do once per position);
 * not across thread settings: ``num_threads`` (Taichi's ``cpu_max_num_threads``) is compiled into
   the parallel loops, so single-threaded collection workers and a process on all cores compile
   (and cache) the same kernel separately, each once;
@@ -165,6 +166,7 @@ def init(arch: str | None = None, precision: str | None = None, num_threads: int
 
     import taichi as ti
 
+    _memoize_position_info()
     fp = ti.f64 if precision == "float64" else ti.f32
     kwargs = dict(default_fp=fp, default_ip=ti.i32, debug=bool(debug), unrolling_limit=0,
                   offline_cache=True)
@@ -191,6 +193,46 @@ def init(arch: str | None = None, precision: str | None = None, num_threads: int
     _state.update(initialized=True, arch=in_force, requested_arch=requested, precision=precision,
                   num_threads=int(num_threads) if num_threads else None, debug=bool(debug), adopted=False)
     return settings()
+
+
+def _memoize_position_info() -> None:
+    """Make Taichi's front end format each source position once per process.
+
+    Taichi 1.7 attaches to every statement it builds a text naming its source position (file,
+    line, the line with a ``^^^`` marker, wrapped with ``textwrap``) for error messages. An
+    unrolled ``ti.static`` loop builds the same source node many times: for the elastic Hessian
+    of linear tets about 65,000 ``textwrap.wrap`` calls, half the front end's time (which the
+    offline cache cannot keep). The text depends only on the position, the node's kind and the
+    source lines, so it is memoised on exactly those: the same text, at once. Taichi versions
+    without ``ASTTransformerContext.get_pos_info`` are left alone.
+    """
+    try:
+        from taichi.lang.ast import ast_transformer_utils
+    except ImportError:  # pragma: no cover - another Taichi layout
+        return
+    context = getattr(ast_transformer_utils, "ASTTransformerContext", None)
+    original = getattr(context, "get_pos_info", None)
+    if original is None or getattr(original, "memoized_by_tiruntime", False):
+        return
+    texts = {}
+
+    def get_pos_info(self, node):
+        try:
+            body = getattr(node, "body", None)
+            first = body[0].lineno if isinstance(body, list) and body else None
+            key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__, type(node).__name__,
+                   node.lineno, node.end_lineno, node.col_offset, node.end_col_offset, first,
+                   tuple(self.src[node.lineno - 1:max(node.end_lineno, node.lineno)]))
+        except (AttributeError, TypeError):
+            return original(self, node)
+        text = texts.get(key)
+        if text is None:
+            text = texts[key] = original(self, node)
+        return text
+
+    get_pos_info.memoized_by_tiruntime = True
+    get_pos_info.original, get_pos_info.texts = original, texts
+    context.get_pos_info = get_pos_info
 
 
 def _unavailable(requested: str, fallback: str = "cpu") -> ArchUnavailableError:

@@ -108,3 +108,53 @@ def test_bad_settings_are_rejected_before_taichi_is_touched(bad):
     import tiruntime
     with pytest.raises(ValueError, match=list(bad)[0]):
         tiruntime.init(**bad)
+
+
+
+def test_the_front_end_formats_each_source_position_once_with_taichi_s_own_text(tmp_path):
+    """tiruntime memoises Taichi's position texts (half the front end of an unrolled kernel): the
+    texts are Taichi's, each formatted once, and a compile error still names its line."""
+    script = tmp_path / "kernels.py"        # Taichi reads a kernel's source from its file
+    script.write_text(textwrap.dedent("""
+        import json
+        import numpy as np
+        import taichi as ti
+        import tiruntime
+        from taichi.lang.ast import ast_transformer_utils as utils
+        tiruntime.init(arch="cpu")
+        memoised = utils.ASTTransformerContext.get_pos_info
+        calls = {"n": 0, "differ": 0}
+        def spy(self, node):
+            calls["n"] += 1
+            text = memoised(self, node)
+            calls["differ"] += text != memoised.original(self, node)
+            return text
+        utils.ASTTransformerContext.get_pos_info = spy
+        @ti.kernel
+        def unrolled(a: ti.types.ndarray()):
+            for e in range(a.shape[0]):
+                for i in ti.static(range(8)):
+                    a[e] += i * 1.5
+        a = np.zeros(3)
+        unrolled(a)
+        utils.ASTTransformerContext.get_pos_info = memoised
+        @ti.kernel
+        def broken(a: ti.types.ndarray()):
+            for e in range(a.shape[0]):
+                a[e] = undefined_name
+        try:
+            broken(a)
+            message = ""
+        except Exception as exc:
+            message = str(exc)
+        print(json.dumps({"sum": float(a.sum()), "calls": calls["n"], "differ": calls["differ"],
+                          "formatted": len(memoised.texts), "message": message,
+                          "memoised": getattr(memoised, "memoized_by_tiruntime", False)}))
+    """))
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr[-3000:]
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["memoised"] and res["sum"] == 3 * 1.5 * sum(range(8))
+    assert res["differ"] == 0                        # Taichi's own text
+    assert res["formatted"] < res["calls"]          # the unrolled statement is formatted once
+    assert "undefined_name" in res["message"] and "line" in res["message"]
