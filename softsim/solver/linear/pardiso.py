@@ -13,6 +13,27 @@ from ...errors import SolverDivergedError
 from .base import Factorization
 
 
+def _point_pypardiso_at_mkl():
+    """Set ``$PYPARDISO_MKL_RT`` to the MKL runtime of this environment if it lies where pip puts
+    it (``sys.prefix/lib``). Without it pypardiso searches the whole environment for the library
+    (a recursive glob, 0.2-0.5 s) at its import and again at every solver it makes; worker
+    processes inherit the variable."""
+    if os.environ.get("PYPARDISO_MKL_RT"):
+        return
+    import ctypes
+    import glob
+    import sys
+
+    for pattern in ("lib/libmkl_rt.so*", "lib/libmkl_rt*.dylib", "Library/bin/mkl_rt*.dll"):
+        for path in sorted(glob.glob(os.path.join(sys.prefix, pattern)), key=len):
+            try:
+                ctypes.CDLL(path)
+            except OSError:
+                continue
+            os.environ["PYPARDISO_MKL_RT"] = path
+            return
+
+
 def _set_mkl_threads(libmkl):
     """MKL threads for PARDISO: ``$SOFTSIM_MKL_THREADS``, default 1. One thread keeps the
     factorisation bit-reproducible and leaves the cores to Taichi and to parallel workers (data
@@ -48,6 +69,7 @@ class PardisoSolver:
     @staticmethod
     def is_available() -> bool:
         """Whether pypardiso and an MKL runtime can be loaded here."""
+        _point_pypardiso_at_mkl()
         try:
             import pypardiso  # noqa: F401
         except (ImportError, OSError):
@@ -55,6 +77,7 @@ class PardisoSolver:
         return True
 
     def __init__(self, precision="double"):
+        _point_pypardiso_at_mkl()
         import pypardiso  # noqa: F401  (raises ImportError where MKL is missing)
         from pypardiso.pardiso_wrapper import PyPardisoError, PyPardisoSolver
         if precision not in ("double", "single"):
