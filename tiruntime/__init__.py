@@ -217,17 +217,23 @@ def _memoize_position_info() -> None:
     texts = {}
 
     def get_pos_info(self, node):
+        # the same node object comes back at every unrolled iteration: its text rides on it,
+        # tagged with the context it was made in (file, offsets, function)
+        context_key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__)
+        seen = getattr(node, "_tiruntime_position", None)
+        if seen is not None and seen[0] == context_key:
+            return seen[1]
         try:
             body = getattr(node, "body", None)
             first = body[0].lineno if isinstance(body, list) and body else None
-            key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__, type(node).__name__,
-                   node.lineno, node.end_lineno, node.col_offset, node.end_col_offset, first,
-                   tuple(self.src[node.lineno - 1:max(node.end_lineno, node.lineno)]))
+            key = (*context_key, type(node).__name__, node.lineno, node.end_lineno, node.col_offset,
+                   node.end_col_offset, first, tuple(self.src[node.lineno - 1:max(node.end_lineno, node.lineno)]))
         except (AttributeError, TypeError):
             return original(self, node)
         text = texts.get(key)
         if text is None:
             text = texts[key] = original(self, node)
+        node._tiruntime_position = (context_key, text)
         return text
 
     get_pos_info.memoized_by_tiruntime = True
