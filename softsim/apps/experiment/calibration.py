@@ -24,7 +24,7 @@ from ...units import mm_to_m
 from .robots import make_robot
 
 #: Gait steps timed by a calibration (the first is start-up, the median of the others counts).
-CALIBRATION_STEPS = 3
+CALIBRATION_STEPS = 6
 
 
 def measure_step_time(robot: dict, input_low_mm: float, input_high_mm: float, steps: int = CALIBRATION_STEPS,
@@ -36,7 +36,8 @@ def measure_step_time(robot: dict, input_low_mm: float, input_high_mm: float, st
     robot : dict
         The ``[robot]`` settings (:func:`softsim.apps.experiment.plan.robot_settings`).
     input_low_mm, input_high_mm : float
-        The input range of the collection (mm): the timed steps pull across it.
+        The input range of the collection (mm): the timed steps pull uniformly at random in it
+        (seeded), as the random policy does.
     steps : int
         Steps to time, at least 2 (the first is left out).
     clock : callable
@@ -44,11 +45,9 @@ def measure_step_time(robot: dict, input_low_mm: float, input_high_mm: float, st
     """
     steps = max(2, int(steps))
     machine = make_robot(robot)
-    fractions = np.linspace(0.25, 0.75, steps)
+    pulls = np.random.default_rng(0).uniform(input_low_mm, input_high_mm, (steps, 2))   # as the random policy
     times = []
-    for k, f in enumerate(fractions):
-        l1 = input_low_mm + f * (input_high_mm - input_low_mm)
-        l2 = input_low_mm + fractions[-1 - k] * (input_high_mm - input_low_mm)
+    for l1, l2 in pulls:
         tic = clock()
         machine.step(mm_to_m(l1), mm_to_m(l2))
         times.append(clock() - tic)
