@@ -333,6 +333,19 @@ def preset_path(name: str) -> Path:
     return Path(str(resources.files("softsim") / "configs" / f"{name}.toml"))
 
 
+def portable_source(source: str) -> str:
+    """``source`` (an :attr:`ExperimentConfig.source`) as a record that names nothing of this machine.
+
+    A shipped preset is read from its installed file, an absolute path (``/home/.../paper.toml``);
+    it is recorded as its path inside the package, ``softsim/configs/paper.toml``. Anything else
+    (the user's file, as typed on the command line) is returned unchanged.
+    """
+    for name in PRESETS:
+        if source == str(preset_path(name)):
+            return f"softsim/configs/{name}.toml"
+    return source
+
+
 def dump_toml(config: ExperimentConfig) -> str:
     """The configuration as TOML text that :func:`parse_config` reads back to an equal config."""
     lines = []

@@ -37,7 +37,7 @@ from pathlib import Path
 from ...errors import ConfigError
 from ...io.atomic import atomic_write
 from .collect import check_existing, collect_many
-from .config import ExperimentConfig, dump_toml, load_config
+from .config import ExperimentConfig, dump_toml, load_config, portable_source
 from .executors import make_executor
 from .plan import coverage_lattice, trajectory_plan
 from .table import PAPER_BASELINES, ratios_to_best
@@ -177,7 +177,7 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     with stage("report"):
         summary = {
             "name": config.experiment.name,
-            "config_source": config.source,
+            "config_source": portable_source(config.source),   # a preset as softsim/configs/NAME.toml
             "config_toml": dump_toml(config),
             "seed": config.experiment.seed,
             "robot": dict(plan["train"][0].robot),
