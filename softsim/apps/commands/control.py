@@ -10,7 +10,9 @@ measures the state and replans. The same is done with each ``--baselines`` model
 (``--radius``, ``--centre``, ``--turns``), ``line`` (``--length``, ``--direction``) or a CSV of
 points with columns ``y1_mm,y2_mm``; waypoints every ``--spacing`` mm, one per step. Writes
 ``control.md``/``.csv``/``.json``, ``path.png``, ``reference.csv`` and the executed
-trajectories ``trajectories/*.csv`` (as it goes).
+trajectories ``trajectories/*.csv`` (as it goes). A rerun into the same folder with the same
+model, training data and settings resumes: it keeps the oracle's simulated steps
+(``oracle_table.npz``) and every planner that finished, and runs only the rest.
 """
 from __future__ import annotations
 
@@ -72,6 +74,13 @@ def register(subparsers):
     r.add_argument("--config", default="quick", help="preset or TOML whose [robot] table is the robot (default quick)")
     r.add_argument("--train", nargs="+", default=None, metavar="FILE_OR_DIR",
                    help="training trajectories: fit the baselines on them")
+    from learning.data import VIEWS
+
+    r.add_argument("--view", default=None, choices=VIEWS,
+                   help="of --train files collected through a measurement model: the measured record or the "
+                        "simulator's truth (default: the view the model was trained on, which softsim train and "
+                        "softsim experiment record in the model file -- truth for an experiment's model.npz, "
+                        "measured for its model_realistic.npz; measured for a model that records none)")
     r.add_argument("--baselines", default=None, metavar="NAMES",
                    help="comma-separated baselines to plan with too (default gpr with --train; 'none')")
     r.add_argument("--no-oracle", action="store_true", help="skip the simulator-planned oracle")
@@ -106,11 +115,13 @@ def run(args) -> int:
     from ..experiment.config import load_config
     from ..experiment.datasets import read_named
     from ..experiment.plan import robot_settings
+    from ..experiment.train import trained_view
 
     config = load_config(args.config)
     if args.robot:
         config = config.replace(robot={"factory": args.robot})
-    train = read_named(args.train) if args.train else {}
+    view = args.view or trained_view(model) or "measured"
+    train = read_named(args.train, view) if args.train else {}
     low, high = _input_box(model, config)
 
     from ..control.models import baseline_step_models, dl_step_model
@@ -130,13 +141,35 @@ def run(args) -> int:
         fitted, fit_wall = baseline_step_models(model, train, baselines, fit_baselines,
                                                  config.evaluation.gpr_max_samples)
         step_models.update(fitted)
-    record = {"model": str(args.model), "robot": robot_settings(config), "train": list(train),
+    record = {"model": str(args.model), "robot": robot_settings(config), "train": list(train), "train_view": view,
               "baseline_fit_wall_s": fit_wall}
+    identity = run_identity(args.model, train, view, baselines, config.evaluation.gpr_max_samples)
     summary = run_control(reference, step_models, plant, out, settings, n_steps=args.steps,
-                          oracle=not args.no_oracle, record=record, dpi=config.figures.dpi)
+                          oracle=not args.no_oracle, record=record, dpi=config.figures.dpi, resume=True,
+                          identity=identity)
     print((out / "control.md").read_text(), end="")
     print(json.dumps({"out": str(out), "target": summary["target"]}))
     return 0
+
+
+def run_identity(model_path, train: dict, view: str, baselines, gpr_max_samples: int) -> str:
+    """What identifies a run's step models beyond their names (the ``identity`` of
+    :func:`softsim.apps.control.run.run_control`, part of the fingerprint a rerun resumes on): the
+    model file's arrays and, with baselines, the training trajectories they are fitted on (their
+    names, view and values) and the GPR subset size."""
+    import hashlib
+
+    import numpy as np
+
+    from ..experiment.control_stage import model_hash
+
+    h = hashlib.sha256()
+    for name, traj in train.items():
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(traj.inputs, dtype=float).tobytes())
+        h.update(np.ascontiguousarray(traj.states, dtype=float).tobytes())
+    fit = {"trajectories": h.hexdigest(), "view": view, "gpr_max_samples": int(gpr_max_samples)} if baselines else None
+    return str({"model": model_hash(model_path), "baselines_fit": fit})
 
 
 def build_reference(args):

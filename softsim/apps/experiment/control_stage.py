@@ -208,7 +208,7 @@ def control_checks(rows, factor: float) -> dict:
     return checks
 
 
-def _model_hash(path) -> str:
+def model_hash(path) -> str:
     """SHA-256 of a model file's arrays (names, dtypes, shapes, values): not of its zip bytes, which
     carry write times."""
     import numpy as np
@@ -251,7 +251,7 @@ def _control_task(config_toml: str, out_dir: str, files: dict, baseline: str | N
 
     models = {name: load_model(path) for name, path in files.items()}
     step_models = {name: dl_step_model(m) for name, m in models.items()}
-    identity = {name: _model_hash(path) for name, path in files.items()}
+    identity = {name: model_hash(path) for name, path in files.items()}
     fit_wall = {}
     if baseline is not None and "DL" in models:
         train = {s.name: read_trajectory(out / "data" / "train" / f"{s.name}.csv", view="truth")

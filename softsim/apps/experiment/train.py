@@ -84,7 +84,7 @@ def train_dl(trajectories, config):
     regressor = make_dl_estimator(config)
     regressor.fit_trajectories(training_pairs(named.values(), state_normalizer))
     model = regressor.to_model(state_normalizer)
-    model.settings["trajectories"] = list(named)
+    _record_data(model, named)
     info = {"wall_s": time.perf_counter() - t0, "pairs": {n: t.n_steps for n, t in named.items()},
             "nodes": model.lattice.n_nodes, "settings": {k: _plain(v) for k, v in regressor.get_params().items()}}
     return model, info
@@ -137,7 +137,7 @@ def train_dl_improved(trajectories, config, state_normalizer=None):
     regressor = make_dl_improved_estimator(config)
     regressor.fit_trajectories(training_pairs(named.values(), state_normalizer))
     model = regressor.to_model(state_normalizer)
-    model.settings["trajectories"] = list(named)
+    _record_data(model, named)
     info = {"wall_s": time.perf_counter() - t0, "eta": regressor.width_, "ridge": regressor.ridge_,
             "validation": regressor.validation_errors_, "nodes": model.lattice.n_nodes}
     return model, info
@@ -175,6 +175,24 @@ def coverage_of(model, trajectory, threshold: float, lattice=None) -> dict:
 
     lattice = lattice or model.lattice
     return coverage(excitation_of(model, trajectory, lattice), threshold, lattice, slice_axis=2, slice_value=0.0)
+
+
+def trained_view(model) -> str | None:
+    """The view (``"measured"`` or ``"truth"``, :data:`learning.data.VIEWS`) of the files ``model``
+    was trained on, as :func:`train_dl` recorded it; None when not recorded (files without
+    ground-truth columns, which are their own truth, or a model written before it was recorded)."""
+    view = (model.settings or {}).get("view")
+    return view if isinstance(view, str) else None
+
+
+def _record_data(model, named: dict) -> None:
+    """Keep in the model's settings what it was trained on: the trajectories' names and, when the
+    files had ground-truth columns, the view read of them (``softsim control`` reads ``--train``
+    in the same view)."""
+    model.settings["trajectories"] = list(named)
+    views = {t.metadata.get("view") for t in named.values()} - {None}
+    if len(views) == 1:
+        model.settings["view"] = views.pop()
 
 
 def _named(trajectories) -> dict:

@@ -82,3 +82,58 @@ def test_control_follows_a_points_file_without_oracle_or_baselines(fake_study, t
     assert [r["planner"] for r in summary["rows"]] == ["DL"] and summary["oracle"] is None
     assert summary["reference"]["name"] == "zigzag" and summary["steps"] == 5
     assert summary["rows"][0]["vs_oracle"] is None and summary["target"] is None
+
+
+@pytest.fixture(scope="module")
+def measured_study(fake_study, tmp_path_factory):
+    """The fake study's trajectories as a measured collection (the truth plus 2 mm / 2 deg of sensor
+    noise, and the truth in its columns) and the DL model marked as trained on the truth (what
+    ``train_dl`` records of files read with ``view="truth"``)."""
+    from learning.data import format_csv
+    from learning.model import load_model
+
+    from softsim.apps.experiment.train import save_model
+
+    root = tmp_path_factory.mktemp("measured_study")
+    rng = np.random.default_rng(1)
+    for name in ("a", "b"):
+        truth = read_trajectory(fake_study / "data" / f"{name}.csv")
+        measured = Trajectory(truth.inputs, truth.states + rng.normal(0.0, 2.0, truth.states.shape))
+        (root / "data").mkdir(exist_ok=True)
+        (root / "data" / f"{name}.csv").write_text(format_csv(measured, truth))
+    model = load_model(fake_study / "model.npz")
+    model.settings["view"] = "truth"
+    save_model(model, root / "model.npz")
+    return root
+
+
+def _control_rows(study, out, *extra):
+    assert main(["control", "--model", str(study / "model.npz"), "--path", "line", "--length", "30",
+                 "--spacing", "5", "--robot", "fake", "--train", str(study / "data"), "--baselines", "tree",
+                 "--grid", "6", "--samples", "10", "--no-oracle", "--out", str(out), *extra]) == 0
+    summary = json.loads((out / "control.json").read_text())
+    rows = {r["planner"]: {k: v for k, v in r.items() if k not in ("plan_ms", "robot_s")} for r in summary["rows"]}
+    return summary, rows
+
+
+def test_control_fits_the_baselines_on_the_view_of_the_data_the_model_was_trained_on(measured_study, tmp_path, capsys):
+    default, rows = _control_rows(measured_study, tmp_path / "default")
+    assert default["record"]["train_view"] == "truth"
+    _, truth_rows = _control_rows(measured_study, tmp_path / "truth", "--view", "truth")
+    measured, measured_rows = _control_rows(measured_study, tmp_path / "measured", "--view", "measured")
+    assert measured["record"]["train_view"] == "measured"
+    assert rows == truth_rows                               # the tree fitted on the truth, as the model
+    assert rows["tree"] != measured_rows["tree"] and rows["DL"] == measured_rows["DL"]
+    capsys.readouterr()
+
+
+def test_control_reads_the_measured_record_for_a_model_that_records_no_view(fake_study, measured_study, tmp_path,
+                                                                           capsys):
+    unmarked = tmp_path / "study"
+    (unmarked / "data").mkdir(parents=True)
+    for f in (measured_study / "data").iterdir():
+        (unmarked / "data" / f.name).write_bytes(f.read_bytes())
+    (unmarked / "model.npz").write_bytes((fake_study / "model.npz").read_bytes())
+    summary, _ = _control_rows(unmarked, tmp_path / "out")
+    assert summary["record"]["train_view"] == "measured"
+    capsys.readouterr()
