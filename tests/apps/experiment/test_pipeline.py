@@ -239,3 +239,43 @@ def test_the_report_carries_the_control_table_with_dl_the_best_baseline_and_the_
     assert "## Closed-loop control with the learned models" in report and "| × oracle |" in report
     assert check["text"] in report and "](control/path.png)" in report and (out / "control" / "path.png").is_file()
     assert (out / "control" / "trajectories" / "DL.csv").is_file()
+
+
+def test_every_model_records_the_view_of_the_data_it_was_trained_on(tiny_run):
+    from learning.model import load_model
+
+    out, _ = tiny_run
+    views = {name: load_model(out / f"{name}.npz").settings.get("view")
+             for name in ("model", "model_rls", "model_realistic", "model_realistic_rls")}
+    assert views == {"model": "truth", "model_rls": "truth", "model_realistic": "measured",
+                     "model_realistic_rls": "measured"}
+
+
+def _column(path, model):
+    with open(path, newline="") as fh:
+        return {(r["trajectory"], r["state"]): r[model] for r in csv.DictReader(fh)}
+
+
+def test_evaluate_scores_the_improved_dl_trained_as_the_experiment_trains_it(tiny_run, tmp_path, capsys):
+    out, config = tiny_run
+    common = ["evaluate", "--train", str(out / "data" / "train"), "--test", str(out / "data" / "test"),
+              "--model", str(out / "model.npz"), "--config", str(config), "--baselines", "tree", "--view", "truth"]
+    experiment = {k: float(v) for k, v in _column(out / "table1.csv", "DL_rls").items()}
+    assert main([*common, "--out", str(tmp_path / "trained")]) == 0
+    trained = _column(tmp_path / "trained" / "table1.csv", "DL_rls")
+    assert trained.keys() == experiment.keys() and all(trained.values())
+    assert {k: float(v) for k, v in trained.items()} == pytest.approx(experiment, rel=1e-9)
+    record = json.loads((tmp_path / "trained" / "evaluation.json").read_text())["improved"]
+    assert record["source"] == "trained on --train" and record["ridge"] > 0 and record["eta"] > 0
+    # a trained improved model is scored as given
+    assert main([*common, "--improved-model", str(out / "model_rls.npz"), "--out", str(tmp_path / "given")]) == 0
+    given = {k: float(v) for k, v in _column(tmp_path / "given" / "table1.csv", "DL_rls").items()}
+    assert given == pytest.approx(experiment, rel=1e-12)
+    assert main([*common, "--no-improved", "--out", str(tmp_path / "none")]) == 0
+    assert not any(_column(tmp_path / "none" / "table1.csv", "DL_rls").values())
+    capsys.readouterr()
+    assert main([*common, "--no-improved", "--improved-model", str(out / "model_rls.npz"),
+                 "--out", str(tmp_path / "both")]) == 2
+    assert "contradict" in capsys.readouterr().err
+    assert main([*common, "--improved-model", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "nope")]) == 2
+    assert "--improved-model" in capsys.readouterr().err and not (tmp_path / "nope").exists()

@@ -47,6 +47,8 @@ TABLE = [
     ("evaluate --train data --test data --out afile/sub",                      2, "--out afile/sub: cannot be created"),
     ("evaluate --train data --test data --passes 0 --out r",                   2, "argument --passes: must be an integer from 1"),
     ("evaluate --train data --test data --baselines nope --out r",             2, "unknown baselines ['nope']"),
+    ("evaluate --train data --test data --improved-model garbage.npz --out r", 2, "--improved-model garbage.npz: not a readable softsim model file"),
+    ("evaluate --train data --test data --improved-model m.npz --no-improved --out r", 2, "--improved-model and --no-improved contradict"),
     ("experiment --out afile/sub",                                             2, "--out afile/sub: cannot be created"),
     ("experiment --out afile",                                                 2, "--out afile: exists and is not a folder"),
     ("experiment --workers 0 --out r",                                         2, "argument --workers: must be an integer from 1 to 1024, got 0"),
@@ -71,6 +73,7 @@ TABLE = [
     ("control --model garbage.npz --path circle --baselines nope --train data --out r", 2, "unknown baselines ['nope']"),
     ("control --model garbage.npz --path circle --baselines gpr --out r",      2, "--baselines gpr needs --train"),
     ("control --model garbage.npz --path circle --out afile",                  2, "--out afile: exists and is not a folder"),
+    ("control --model garbage.npz --path circle --train data --view raw --out r", 2, "argument --view: invalid choice: 'raw'"),
 ]
 
 
