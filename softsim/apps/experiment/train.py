@@ -181,8 +181,10 @@ def trained_view(model) -> str | None:
     """The view (``"measured"`` or ``"truth"``, :data:`learning.data.VIEWS`) of the files ``model``
     was trained on, as :func:`train_dl` recorded it; None when not recorded (files without
     ground-truth columns, which are their own truth, or a model written before it was recorded)."""
+    from learning.data import VIEWS
+
     view = (model.settings or {}).get("view")
-    return view if isinstance(view, str) else None
+    return view if view in VIEWS else None
 
 
 def _record_data(model, named: dict) -> None:
