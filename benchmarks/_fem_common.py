@@ -147,14 +147,16 @@ class NewtonPhaseTimer:
 
         setattr(obj, name, wrapped)
 
-    def install(self, newton, damping=None):
+    def install(self, newton, damping=None, linear=None):
+        """Time ``newton``'s phases (``linear``: the linear solver to time, default ``newton.linear``;
+        an integrator's per-step strategy's for a time step)."""
         if damping is not None:
             self.wrap(damping, "begin_solve", "damping")
         self.wrap(newton.problem, "assemble", "assembly")
         self.wrap(newton.problem, "evaluate", "evaluation")
         if hasattr(newton.problem, "hessian_operator"):   # matrix-free K: the element stiffnesses
             self.wrap(newton.problem, "hessian_operator", "assembly")
-        linear = newton.linear
+        linear = newton.linear if linear is None else linear
         timer = self
         timed = set()
 

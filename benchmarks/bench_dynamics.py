@@ -117,10 +117,11 @@ class Run:
     def step(self, n, timed=True):
         integ = self.integrator
         if timed and not self.timer.installed:
-            self.timer.install(integ.newton, integ._damping)
-            rule = getattr(integ.newton.linear, "rule", None)   # reuse solvers count real factorisations
+            linear = integ.step_strategy().linear   # "auto": the strategy of this scene's steps
+            self.timer.install(integ.newton, integ._damping, linear=linear)
+            rule = getattr(linear, "rule", None)   # reuse solvers count real factorisations
             self._rule_start = None if rule is None else rule.factorizations
-            self._cg_start = getattr(integ.newton.linear, "cg_iterations", None)   # the CG solvers count theirs
+            self._cg_start = getattr(linear, "cg_iterations", None)   # the CG solvers count theirs
         for _ in range(n):
             # tip load ±weight at 2 Hz: the beam never comes to rest
             self.load.force[:, 2] = self.weight / len(self.tip) * np.sin(2 * np.pi * 2.0 * integ.time)
@@ -140,16 +141,17 @@ class Run:
         if reference is not None:
             ref = np.array(reference[:len(path)])
             err = float(np.abs(path - ref).max() / np.abs(ref).max() * 100)
-        linear = getattr(self.integrator.newton.linear, "name", self.solver)   # "auto": the one it took
+        used = self.integrator.step_strategy().linear
+        linear = getattr(used, "name", self.solver)   # "auto": the one it took
         return dict(solver=self.name, linear_solver=linear, tets=self.scene.body.n_tets,
                     newton_max=self.integrator.newton.max_iterations, tolerance=self.integrator.newton.tolerance,
                     steps=self.timed_steps, steps_per_s=self.timed_steps / max(self.wall, 1e-12),
                     ms_per_step=1e3 * self.wall / n, newton_per_step=self.iterations / n,
                     factorizations_per_step=(self.factorizations if getattr(self, "_rule_start", None) is None
-                                             else self.integrator.newton.linear.rule.factorizations -
+                                             else used.rule.factorizations -
                                              self._rule_start) / n,
                     cg_iterations_per_step=(float("nan") if getattr(self, "_cg_start", None) is None else
-                                            (self.integrator.newton.linear.cg_iterations - self._cg_start) / n),
+                                            (used.cg_iterations - self._cg_start) / n),
                     **{f"{k}_ms_per_step": 1e3 * v / n for k, v in self.timer.t.items()},
                     tip_mm=float(-path[-1, 2] * 1e3), error_pct=err, sim_time_s=self.integrator.time)
 

@@ -31,7 +31,9 @@ from ..errors import SolverDivergedError
 from ..terms.damping import RayleighDampingTerm
 from ..terms.inertia import InertiaTerm
 from .newton import Newton
+from .options import SolveOptions
 from .result import SolveResult
+from .strategy import make_step_strategy
 
 
 #: the linear solver of ``linear_solver="auto"``'s one-iteration steps without constraints or
@@ -117,11 +119,11 @@ class ImplicitEuler:
         self._inertia = InertiaTerm(self.body.masses)
         self._damping = RayleighDampingTerm(self.body)
         self._auto = isinstance(linear_solver, str) and linear_solver == "auto"
+        # Newton's own strategy: the exact direct one under "auto" (the steps the fast one does not
+        # take, and a direct call of newton.minimize), else the one asked for
         self.newton = Newton(scene, tolerance=tolerance, max_iterations=int(newton_iterations),
-                             linear_solver=FAST_LINEAR_SOLVER if self._auto else linear_solver, hessian=hessian,
-                             terms=[self._inertia, self._damping])
-        self._fast = self.newton.linear if self._auto else None   # "auto": the fast step's solver
-        self._direct = None                      # "auto": the exact solver of the steps the fast one does not take
+                             linear_solver=linear_solver, hessian=hessian, terms=[self._inertia, self._damping])
+        self._fast = make_step_strategy(FAST_LINEAR_SOLVER) if self._auto else None   # "auto": the fast step's
         # a step starts from its positions (see step): trial points on the same grid let it reuse
         # the last step's final evaluation
         self.newton.problem.round_to_positions = True
@@ -159,8 +161,31 @@ class ImplicitEuler:
         self.velocities = v.copy()
         self.scene.velocities = self.velocities
 
-    def step(self) -> SolveResult:
-        """Advance one time step; returns the step's :class:`SolveResult`."""
+    @property
+    def strategy(self):
+        """The step strategy of every step (None: ``linear_solver="auto"``'s choice per step);
+        setting it (a strategy, a registry name or a linear solver) ends the ``"auto"`` choice."""
+        return None if self._auto else self.newton.strategy
+
+    @strategy.setter
+    def strategy(self, value):
+        self._auto = False
+        self.newton.strategy = make_step_strategy(value)
+
+    def step(self, options=None) -> SolveResult:
+        """Advance one time step; returns the step's :class:`SolveResult`.
+
+        Parameters
+        ----------
+        options : SolveOptions, dict or None
+            This step's Newton options (:class:`~softsim.solver.options.SolveOptions`:
+            ``max_iterations``, ``tolerance``, ``hessian``, ``strategy``, ...); the integrator's
+            settings where left None (under ``linear_solver="auto"`` the strategy is chosen per
+            step, see :meth:`step_strategy`).
+        """
+        options = SolveOptions.of(options)
+        options = options.merged(max_iterations=self.newton.max_iterations, tolerance=self.newton.tolerance)
+        options = options.merged(strategy=self.step_strategy(options.max_iterations))
         # Prescribed (Dirichlet) positions take effect at the start of the step, so the
         # damping matrix is captured at the configuration Newton starts from.
         # Set as positions, as a state restored from SimState (positions) is: a step then starts
@@ -174,20 +199,19 @@ class ImplicitEuler:
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
-        self._choose_linear_solver()
         self._load_solver_memory()
         try:
-            result = self.newton.minimize(where)
+            result = self.newton.minimize(where, options)
         except SolverDivergedError as exc:
             history = list(exc.residual_history)
-            out_of_iterations = len(history) == self.newton.max_iterations + 1
+            out_of_iterations = len(history) == options.max_iterations + 1
             # A residual at round-off level cannot be reduced further, so the line search may fail
             # there (e.g. a body at rest with tolerance 0): the step is as converged as it gets.
             at_roundoff = bool(history) and history[-1] <= ROUNDOFF_RESIDUAL
             if not at_roundoff and (self.require_convergence or not out_of_iterations):
                 raise
             done = getattr(exc, "result", None)
-            result = SolveResult(converged=bool(history) and history[-1] <= self.newton.tolerance,
+            result = SolveResult(converged=bool(history) and history[-1] <= options.tolerance,
                                  iterations=len(history) - 1, residual_history=history,
                                  factorizations=getattr(done, "factorizations", 0),
                                  reused_factorizations=getattr(done, "reused_factorizations", 0),
@@ -208,46 +232,38 @@ class ImplicitEuler:
         self.steps += 1
         return result
 
-    def _choose_linear_solver(self):
-        """``linear_solver="auto"``: the fast step (``FAST_LINEAR_SOLVER``) for a one-iteration
-        step of a scene without constraints (cables, cavity volumes) and contact, the exact direct
-        solver otherwise (a Newton solve to a tolerance, or a KKT system, needs exact linear
-        solves: with CG to 1e-3 its line search stalls near 1e-4). Chosen per step from the
-        scene's components, so a restored run chooses alike."""
+    def step_strategy(self, max_iterations=None):
+        """The step strategy of the next step (with at most ``max_iterations`` Newton iterations,
+        default the integrator's). ``linear_solver="auto"``: the fast step (``FAST_LINEAR_SOLVER``)
+        for a one-iteration step of a scene without constraints (cables, cavity volumes) and
+        contact, the exact direct strategy otherwise (a Newton solve to a tolerance, or a KKT
+        system, needs exact linear solves: with CG to 1e-3 its line search stalls near 1e-4).
+        Chosen per step from the scene's components, so a restored run chooses alike. Otherwise
+        the one strategy of every step (:attr:`strategy`)."""
         if not self._auto:
-            return
-        if self.newton.linear is not self._fast and self.newton.linear is not self._direct:
-            self._auto = False   # a solver the user set on ``newton.linear``: theirs from now on
-            return
+            return self.newton.strategy
+        max_iterations = self.newton.max_iterations if max_iterations is None else int(max_iterations)
         terms, constraints, _ = self.newton.problem.components()
-        fast = self.newton.max_iterations == 1 and not constraints and not any(t.dynamic for t in terms)
-        if fast:
-            self.newton.linear = self._fast
-        else:
-            if self._direct is None:
-                from .linear import make_linear_solver
-                self._direct = make_linear_solver("auto")
-            self.newton.linear = self._direct
+        if max_iterations == 1 and not constraints and not any(t.dynamic for t in terms):
+            return self._fast
+        return self.newton.strategy
 
     @property
     def _remembering(self):
-        """The solver whose memory is the scene's ``solver_memory``: under ``"auto"`` the fast
+        """The strategy whose memory is the scene's ``solver_memory``: under ``"auto"`` the fast
         step's (kept across the exact steps between), else the one in use."""
-        return self._fast if self._auto else self.newton.linear
+        return self._fast if self._auto else self.newton.strategy
 
     def _load_solver_memory(self):
         """Continue from the scene's solver memory where it is not the one this integrator put
-        there (a restored :class:`~softsim.state.SimState`): the linear solver's stored
+        there (a restored :class:`~softsim.state.SimState`): the strategy's stored
         preconditioner and warm-start history are then those of the run that saved it."""
         memory = getattr(self.scene, "solver_memory", None)
-        linear = self._remembering
-        if memory is not self._memory and callable(getattr(linear, "set_memory", None)):
-            linear.set_memory(memory)
+        if memory is not self._memory:
+            self._remembering.set_memory(memory)
 
     def _save_solver_memory(self):
-        linear = self._remembering
-        memory = linear.memory() if callable(getattr(linear, "memory", None)) else {}
-        self._memory = self.scene.solver_memory = MappingProxyType(memory)
+        self._memory = self.scene.solver_memory = MappingProxyType(self._remembering.memory())
 
     def run(self, n_steps, callback=None):
         """Take ``n_steps`` steps; ``callback(integrator, result)`` after each. Returns the results."""

@@ -4,7 +4,10 @@ Newton is a short loop over three parts, each in its own module:
 
 - a :class:`~softsim.solver.problem.Problem` — the scene's terms (:mod:`softsim.terms`) and
   constraints over the free dofs: objective, gradient, KKT residual, assembled matrix, step;
-- a :class:`~softsim.solver.regularization.Regularization` — how the matrix is made
+- a step strategy (:mod:`softsim.solver.strategy`) — which factorisation each KKT step solves
+  with (a fresh regularised one, a stored one, CG preconditioned by a stored one) and what
+  happens after a step and after a failed one;
+- a :class:`~softsim.solver.regularization.Regularization` — how a fresh matrix is made
   factorisable (exact / projected / shifted);
 - a :class:`~softsim.solver.line_search.BacktrackingLineSearch` on the l1 merit function.
 
@@ -27,10 +30,11 @@ import numpy as np
 
 from ..errors import IndefiniteMatrixError, InvertedElementError, SolverDivergedError
 from .line_search import BacktrackingLineSearch
-from .linear import make_linear_solver
+from .options import SolveOptions
 from .problem import Problem, roundoff_force  # noqa: F401  (roundoff_force: public here since the first release)
 from .regularization import Regularization
 from .result import SolveResult
+from .strategy import StepContext, make_step_strategy
 
 
 class Newton:
@@ -50,7 +54,10 @@ class Newton:
         itself reaches 1e-11 to 1e-12 on small loads (measured on SoftRobots' finger), so
         tolerances down to 1e-10 are met by the relative test alone.
     max_iterations : int
-    linear_solver : {"auto", "pardiso", "splu"}
+    linear_solver : str, linear solver or step strategy
+        The step strategy (:func:`~softsim.solver.strategy.make_step_strategy`): a registry name
+        (``"auto"``, ``"pardiso"``, ``"splu"``, ``"stale"``, ``"warp_pcg"``, ...), a linear solver
+        object (used by the direct strategy) or a :class:`~softsim.solver.strategy.StepStrategy`.
     hessian : {"auto", "exact", "projected", "shift"}
         The :class:`~softsim.solver.regularization.Regularization` mode: ``auto`` uses the exact
         Hessian and, only when it is indefinite, projects every element block to SPD for that
@@ -74,11 +81,20 @@ class Newton:
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
         self.line_search = BacktrackingLineSearch(max_backtracks)
-        self.linear = make_linear_solver(linear_solver)
+        self.strategy = make_step_strategy(linear_solver)
         self.problem = Problem(scene, terms)
-        self._solve_rotations = None
 
     # ------------------------------------------------------------------ options
+    @property
+    def linear(self):
+        """The strategy's linear solver (setting it sets :attr:`strategy`:
+        :func:`~softsim.solver.strategy.make_step_strategy` of the value)."""
+        return self.strategy.linear
+
+    @linear.setter
+    def linear(self, solver):
+        self.strategy = make_step_strategy(solver)
+
     @property
     def hessian_mode(self) -> str:
         return self.regularization.mode
@@ -127,34 +143,6 @@ class Newton:
         raise NotImplementedError("Newton._add_blocks was replaced by Newton.problem.assemble")
 
     # ------------------------------------------------------------------ one iteration
-    def _stale_factorization(self, p):
-        """A stored factorisation of an earlier iteration or step, where the linear solver keeps
-        them (:class:`~softsim.solver.linear.reuse.StaleFactorSolver`) and its rule allows reuse;
-        never when a term has a dynamic pattern (contact). None: assemble and factorise."""
-        if not getattr(self.linear, "reuses_factorizations", False):
-            return None
-        if any(t.dynamic for t in p.terms):
-            self.linear.invalidate("pattern")
-            return None
-        if getattr(self.linear, "warps", False):
-            # turned by the node rotations since it was made: those at the start of the solve (a
-            # time step), taken once per solve (within one step they change by its small increment)
-            if self._solve_rotations is None:
-                self._solve_rotations = self.body.nodal_rotations()
-            return self.linear.stale(p.pattern.id, rotations=self._solve_rotations, free=p.pattern.free)
-        return self.linear.stale(p.pattern.id)
-
-    def _factorize(self, p, x, T, active, it, result, where, regularize=False):
-        """Assemble K at x and factorise it (regularised as needed; at once with ``regularize``)."""
-        result.factorizations += 1
-        if getattr(self.linear, "turns_preconditioner", False):   # a warped preconditioner: rotations at x
-            self.linear.turn_to(self.body.nodal_rotations(), p.pattern.free)
-        fact = self.regularization.factorize(p, self.linear, x, T, active, it, result, where, regularize)
-        if getattr(self.linear, "warps", False):   # this solve's later stale steps turn by nothing
-            self._solve_rotations = self.body.nodal_rotations()
-            self.linear.record_rotations(self._solve_rotations)
-        return fact
-
     def _iterate(self, fact, u, x, T, energy, g, vals, jacs, active, rel, cviol, it, where, history):
         """The KKT step with ``fact`` and its line search: (accepted trial point, new active set,
         the full step dx)."""
@@ -168,13 +156,30 @@ class Newton:
                                        where, history), active, dx
 
     # ------------------------------------------------------------------ solve
-    def minimize(self, where: str = "") -> SolveResult:
+    def minimize(self, where: str = "", options=None) -> SolveResult:
+        """Minimise at the current loads from the current positions.
+
+        Parameters
+        ----------
+        where : str
+            Prefix of error messages.
+        options : SolveOptions, dict or None
+            This solve's ``max_iterations``, ``tolerance``, ``hessian``,
+            ``regularize_first_iteration`` and ``strategy`` where set (:class:`SolveOptions
+            <softsim.solver.options.SolveOptions>`); the solver's own settings otherwise.
+        """
         t0 = time.perf_counter()
+        options = SolveOptions.of(options)
+        max_iterations = self.max_iterations if options.max_iterations is None else int(options.max_iterations)
+        tolerance = self.tolerance if options.tolerance is None else float(options.tolerance)
+        strategy = self.strategy if options.strategy is None else make_step_strategy(options.strategy)
         p = self.problem
         u, T, active = p.begin(where)
-        self._solve_rotations = None    # node rotations of a warped stale factorisation, once per solve
         result = SolveResult()
         history = result.residual_history
+        step = StepContext(p, self.regularization.with_options(options.hessian, options.regularize_first_iteration),
+                           result, where)
+        strategy.begin_solve(p)
         try:
             energy, g, f_int, f_ext, x = p.evaluate(u)
             if not np.isfinite(energy):
@@ -184,41 +189,29 @@ class Newton:
             p.activate_violated(vals, active)  # a slack cable pulled too far becomes taut
             r, rel, cviol = p.residual(g, vals, jacs, T, active, f_int, f_ext)
             history.append(max(rel, cviol))
-            ctol = max(self.tolerance, 64 * np.finfo(float).eps)
+            ctol = max(tolerance, 64 * np.finfo(float).eps)
             previous_step = None   # ‖dx‖ of the previous iteration of this solve
-            for it in range(self.max_iterations + 1):
-                if rel <= max(self.tolerance, p.roundoff_rel) and cviol <= ctol:
+            for it in range(max_iterations + 1):
+                if rel <= max(tolerance, p.roundoff_rel) and cviol <= ctol:
                     result.converged = True
                     break
-                if it == self.max_iterations:
+                if it == max_iterations:
                     break
-                stale = self._stale_factorization(p)
+                reused = False
                 try:
-                    s, active_new, dx = self._iterate(stale or self._factorize(p, x, T, active, it, result, where),
-                                                      u, x, T, energy, g, vals, jacs, active, rel, cviol, it,
-                                                      where, history)
-                    if stale is not None:
-                        result.reused_factorizations += 1
-                except IndefiniteMatrixError:
-                    # a Krylov solve met negative curvature that its stored preconditioner hid: the
-                    # iteration is redone with the regularised (projected) Hessian
-                    s, active_new, dx = self._iterate(self._factorize(p, x, T, active, it, result, where, True),
-                                                      u, x, T, energy, g, vals, jacs, active, rel, cviol, it,
-                                                      where, history)
-                    stale = None
-                except SolverDivergedError:
-                    if stale is None:
-                        raise
-                    # a stale matrix is never why a solve fails: refactorise and redo the iteration
-                    self.linear.invalidate("line search")
-                    s, active_new, dx = self._iterate(self._factorize(p, x, T, active, it, result, where),
-                                                      u, x, T, energy, g, vals, jacs, active, rel, cviol, it,
-                                                      where, history)
-                    stale = None
+                    fact, reused = strategy.factorization(step, x, T, active, it)
+                    s, active_new, dx = self._iterate(fact, u, x, T, energy, g, vals, jacs, active, rel, cviol,
+                                                      it, where, history)
+                except (IndefiniteMatrixError, SolverDivergedError) as error:
+                    fact = strategy.recover(step, x, T, active, it, error, reused)
+                    reused = False
+                    s, active_new, dx = self._iterate(fact, u, x, T, energy, g, vals, jacs, active, rel, cviol,
+                                                      it, where, history)
+                if reused:
+                    result.reused_factorizations += 1
                 step_norm = float(np.linalg.norm(dx))
-                if stale is not None:   # the contraction ‖dx_k‖/‖dx_(k-1)‖ of a stale iteration
-                    self.linear.observe(step_norm, previous_step,
-                                        converged=s.rel <= max(self.tolerance, p.roundoff_rel) and s.cviol <= ctol)
+                strategy.accepted(step_norm, previous_step,
+                                  s.rel <= max(tolerance, p.roundoff_rel) and s.cviol <= ctol, reused)
                 previous_step = step_norm
                 active = active_new
                 u, x, T, energy, g = s.u, s.x, s.T, s.energy, s.g
@@ -236,8 +229,8 @@ class Newton:
             result.multipliers[getattr(c, "name", f"constraint{i}")] = c.multiplier
         if not result.converged:
             error = SolverDivergedError(
-                f"{where}Newton did not converge in {self.max_iterations} iterations "
-                f"(relative residual {history[-1]:.3e}, tolerance {self.tolerance:.1e})", history)
+                f"{where}Newton did not converge in {max_iterations} iterations "
+                f"(relative residual {history[-1]:.3e}, tolerance {tolerance:.1e})", history)
             error.result = result   # what the solve did (a time step may accept it unconverged)
             raise error
         return result

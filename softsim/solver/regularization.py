@@ -47,21 +47,30 @@ class Regularization:
         finally:
             self.regularize_first_iteration = previous
 
-    def factorize(self, problem, linear, x, T, active, iteration, result, where="", regularize=False):
-        """Assemble K of ``problem`` at x and factorise it (regularised as needed, or at once with
-        ``regularize``: the exact matrix was found indefinite already); counts regularised
-        iterations in ``result.projected_iterations``. Returns the factorisation."""
+    def with_options(self, mode=None, regularize_first_iteration=None) -> "Regularization":
+        """This regularisation with ``mode`` and ``regularize_first_iteration`` changed where given
+        (itself when nothing changes): the regularisation of one solve's options."""
+        mode = self.mode if mode is None else mode
+        first = self.regularize_first_iteration if regularize_first_iteration is None else \
+            bool(regularize_first_iteration)
+        if mode == self.mode and first == self.regularize_first_iteration:
+            return self
+        return Regularization(mode, first)
+
+    def factorize(self, problem, linear, x, T, active, iteration, result, where="", regularize=False, attempt=None):
+        """Assemble K of ``problem`` at x and factorise it with ``linear`` (regularised as needed,
+        or at once with ``regularize``: the exact matrix was found indefinite already); counts
+        regularised iterations in ``result.projected_iterations``. ``attempt()``, where given, is
+        the exact attempt in the ``auto`` mode instead of assembling K (a Krylov strategy's
+        matrix-free K: None when it has none to offer); an indefinite one goes on to the
+        projection. Returns the factorisation."""
         mode = self.mode
         exact_ok = mode != "projected" and not regularize and \
             not (iteration == 0 and self.regularize_first_iteration)
         fact = data = K = None
-        if exact_ok and mode == "auto" and getattr(linear, "solves_operators", False):
-            # a Krylov solver with a stored preconditioner: K as products, assembled only where the
-            # solver refactorises; an indefinite fresh factorisation goes on to the projection below
-            operator = problem.hessian_operator(x, T, active)
-            if operator is not None:
-                fact = linear.factorize_operator(operator, lambda: problem.matrix(problem.assemble(x, T, active)),
-                                                 problem.pattern.id)
+        if exact_ok and mode == "auto" and attempt is not None:
+            fact = attempt()
+            if fact is not None:
                 if _usable(fact):
                     return fact
                 exact_ok = False   # that was the exact attempt

@@ -74,6 +74,11 @@ class ElasticTerm(Term):
         self._at(x)
         return self.body.hessian_product(v)
 
+    def node_rotations(self):
+        """The rotation of every node at the body's current positions, (n, 3, 3): what a warped
+        preconditioner is turned by (:mod:`softsim.solver.strategy.preconditioner`)."""
+        return self.body.nodal_rotations()
+
     def element_stiffness(self, x):
         if not self.body.has_hessian_products:
             return None

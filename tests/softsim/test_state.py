@@ -237,7 +237,7 @@ def _driven_beam(linear_solver="auto"):
 
 def test_the_fast_steps_solver_memory_is_in_the_state_and_a_restored_run_repeats_it_bit_for_bit():
     scene, dyn, run = _driven_beam()
-    assert dyn.newton.linear.name == "warp_pcg_fast"             # the default one-iteration step
+    assert dyn.step_strategy().name == "warp_pcg_fast"             # the default one-iteration step
     run(8)
     saved = scene.state()
     memory = saved.solver_memory

@@ -4,12 +4,9 @@
   symbolic analysis reused per sparsity pattern, Cholesky that doubles as the indefiniteness test;
 - :mod:`.splu` -- :class:`ScipySolver`: SciPy's SuperLU (fallback);
 - :mod:`.cg` -- :class:`CGSolver`: block-Jacobi preconditioned CG in Taichi kernels;
-- :mod:`.reuse` -- factorisations reused across Newton iterations and time steps:
-  :class:`StaleFactorSolver` (a stale-Hessian Newton), :class:`WarpedStaleFactorSolver` (the
-  same, its factorisation turned by the node rotations since) and :class:`StalePreconditionedCG`
-  (CG preconditioned by an earlier factorisation), :class:`WarpedPreconditionedCG` (the same,
-  that factorisation turned by the node rotations since; :class:`FastWarpedPreconditionedCG`:
-  its settings for the fast dynamics step), with the refactorisation rule :class:`ReuseRule`;
+- the reuse names (``"stale"``, ``"stale_warp"``, ``"pardiso_pcg"``, ``"warp_pcg"``,
+  ``"warp_pcg_fast"``) are step strategies that are also linear solvers
+  (:mod:`softsim.solver.strategy`; their old class names live on in :mod:`.reuse`);
 - :mod:`.amg` -- :class:`AMGSolver`: CG preconditioned by algebraic multigrid (pyamg).
 
 :mod:`.base` defines the interface (:class:`Factorization`, :class:`LinearSolver`) and how a

@@ -18,7 +18,8 @@ import scipy.sparse as sp
 
 from ...errors import SolverDivergedError
 from .base import Factorization
-from .reuse import _pcg, _SymmetricOperator
+from ..strategy.cg_solve import SymmetricOperator as _SymmetricOperator
+from ..strategy.cg_solve import pcg as _pcg
 
 
 class _AMGFactorization(Factorization):

@@ -7,14 +7,14 @@ where it loads, else SuperLU.
 from .amg import AMGSolver
 from .cg import CGSolver
 from .pardiso import PardisoSolver
-from .reuse import (FastWarpedPreconditionedCG, StaleFactorSolver, StalePreconditionedCG, WarpedPreconditionedCG,
-                    WarpedStaleFactorSolver)
 from .splu import ScipySolver
+from ..strategy.presets import PRESETS
 
-#: name -> solver class, in order of preference for ``"auto"`` (the first that loads).
-SOLVERS = {"pardiso": PardisoSolver, "splu": ScipySolver, "cg": CGSolver, "stale": StaleFactorSolver,
-           "pardiso_pcg": StalePreconditionedCG, "amg": AMGSolver, "stale_warp": WarpedStaleFactorSolver,
-           "warp_pcg": WarpedPreconditionedCG, "warp_pcg_fast": FastWarpedPreconditionedCG}
+#: name -> solver class (or factory), in order of preference for ``"auto"`` (the first that
+#: loads); the reuse names are step-strategy presets (:mod:`softsim.solver.strategy.presets`).
+SOLVERS = {"pardiso": PardisoSolver, "splu": ScipySolver, "cg": CGSolver, "stale": PRESETS["stale"],
+           "pardiso_pcg": PRESETS["pardiso_pcg"], "amg": AMGSolver, "stale_warp": PRESETS["stale_warp"],
+           "warp_pcg": PRESETS["warp_pcg"], "warp_pcg_fast": PRESETS["warp_pcg_fast"]}
 #: other names accepted for a registered solver.
 ALIASES = {"scipy": "splu"}
 _AUTO = ("pardiso", "splu")
@@ -59,14 +59,15 @@ def make_linear_solver(name: str = "auto"):
     ``"splu"`` (alias ``"scipy"``), ``"cg"`` (block-Jacobi preconditioned CG in Taichi kernels,
     :mod:`softsim.solver.linear.cg`), ``"stale"`` (the ``"auto"`` direct solver whose
     factorisations Newton reuses across iterations and time steps: a stale-Hessian Newton,
-    :mod:`softsim.solver.linear.reuse`), ``"stale_warp"`` (the same, its stored factorisation
+    :mod:`softsim.solver.strategy.stale`), ``"stale_warp"`` (the same, its stored factorisation
     turned by the node rotations since it was made), ``"pardiso_pcg"`` (CG on the current matrix
     preconditioned by the factorisation of an earlier one), ``"warp_pcg"`` (the same, that
     factorisation turned by the node rotations since it was made), ``"warp_pcg_fast"`` (the same
     to 1e-3 with a single-precision preconditioner: the fast dynamics step), ``"amg"`` (CG preconditioned by
     pyamg's smoothed-aggregation multigrid, :mod:`softsim.solver.linear.amg`), or any name added
     with :func:`register_linear_solver`. A solver object (anything with ``factorize``) is returned
-    as it is, so ``linear_solver=`` of the solvers also takes a configured instance.
+    as it is, so ``linear_solver=`` of the solvers also takes a configured instance. The reuse
+    names are step strategies (:mod:`softsim.solver.strategy`) that are also linear solvers.
 
     Raises
     ------
@@ -76,7 +77,7 @@ def make_linear_solver(name: str = "auto"):
         For ``"pardiso"`` where MKL cannot be loaded.
     """
     if not isinstance(name, str) and callable(getattr(name, "factorize", None)):
-        return name   # a solver object, configured by the caller (e.g. WarpedPreconditionedCG(tolerance=1e-3))
+        return name   # a solver object, configured by the caller (e.g. warp_pcg(tolerance=1e-3))
     if name == "auto":
         for candidate in _AUTO:
             try:

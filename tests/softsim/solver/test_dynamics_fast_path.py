@@ -11,9 +11,10 @@ from scipy.spatial.transform import Rotation
 
 from _solver_helpers import cantilever, driven_beam
 from softsim.solver import ImplicitEuler
-from softsim.solver.linear import (ScipySolver, StalePreconditionedCG, WarpedPreconditionedCG,
-                                   WarpedStaleFactorSolver, make_linear_solver)
-from softsim.solver.linear.reuse import WarpedFactorization, _SymmetricOperator, _SymmetricPattern
+from softsim.solver.linear import ScipySolver, StalePreconditionedCG, WarpedPreconditionedCG, make_linear_solver
+from softsim.solver.strategy import PreconditionedCG, StaleNewton, WarpedFactorization, stale_warp
+from softsim.solver.strategy.cg_solve import SymmetricOperator as _SymmetricOperator
+from softsim.solver.strategy.cg_solve import SymmetricPattern as _SymmetricPattern
 
 
 def _deformed(cells=(6, 2, 2), seed=0, amplitude=2e-4):
@@ -157,7 +158,7 @@ def test_the_warped_stale_newton_integrates_the_exact_trajectory_and_refactorise
     warped, results, integrator = driven_beam("stale_warp", 30, 20, 1e-9, kick_at=15)
     assert np.abs(warped - exact).max() <= 1e-6 * np.abs(exact).max()
     linear = integrator.newton.linear
-    assert isinstance(linear, WarpedStaleFactorSolver)
+    assert isinstance(linear, StaleNewton) and linear.warp and linear.name == "stale_warp"
     reused = sum(r.reused_factorizations for r in results)
     fresh = sum(r.factorizations for r in results)
     assert reused > 2 * fresh and linear.rule.reasons["contraction"] >= 1
@@ -165,8 +166,9 @@ def test_the_warped_stale_newton_integrates_the_exact_trajectory_and_refactorise
 
 
 def test_the_warped_solver_is_registered_and_leaves_partly_fixed_nodes_unturned():
-    assert isinstance(make_linear_solver("stale_warp"), WarpedStaleFactorSolver)
-    solver = WarpedStaleFactorSolver(base=ScipySolver())
+    registered = make_linear_solver("stale_warp")
+    assert isinstance(registered, StaleNewton) and registered.warp     # a preset, not a class of its own
+    solver = stale_warp(base=ScipySolver())
     K = sp.triu(sp.diags([np.full(5, -1.0), np.full(6, 4.0), np.full(5, -1.0)], [-1, 0, 1])).tocsr()
     solver.factorize(K, pattern_id="p")
     solver.record_rotations(np.repeat(np.eye(3)[None], 3, axis=0))
@@ -209,7 +211,8 @@ def test_warp_pcg_takes_the_exact_one_iteration_step_with_fewer_cg_iterations_th
         paths[name], solvers[name] = path, integrator.newton.linear
         assert all(r.iterations == 1 for r in results)
     warp, plain = solvers["warp_pcg"], solvers["pardiso_pcg"]
-    assert isinstance(warp, WarpedPreconditionedCG) and isinstance(plain, StalePreconditionedCG)
+    assert isinstance(warp, PreconditionedCG) and warp.warp
+    assert isinstance(plain, StalePreconditionedCG) and not plain.warp
     # every linear solve is the exact one to 1e-6: the one-iteration trajectory, not a cruder one
     assert np.abs(paths["warp_pcg"] - exact).max() <= 1e-5 * np.abs(exact).max()
     assert warp.rule.reuses >= 20                              # the turned factor served most steps
@@ -233,8 +236,9 @@ def test_warp_pcg_refactorises_when_cg_is_too_slow_and_turns_from_the_new_factor
     full = (K2 + sp.triu(K2, 1).T).toarray()
     assert np.abs(fact.solve(b) - np.linalg.solve(full, b)).max() <= 1e-9
     assert solver.rule.reasons["cg iterations"] == 1 and solver.rule.factorizations == 2
-    assert np.allclose(solver._reference, turned)              # turned from the new factor on
-    assert isinstance(make_linear_solver("warp_pcg"), WarpedPreconditionedCG)
+    assert np.allclose(solver.stored.reference, turned)        # turned from the new factor on
+    registered = make_linear_solver("warp_pcg")
+    assert isinstance(registered, PreconditionedCG) and registered.warp and registered.tolerance == 1e-6
 
 
 def test_a_configured_solver_object_is_accepted_as_the_linear_solver():
@@ -254,7 +258,7 @@ def test_auto_takes_the_fast_step_without_constraints_and_the_exact_one_with_a_c
     from softsim.actuators import Cable
     scene, integrator = _damped_step()
     integrator.step()
-    assert integrator.newton.linear.name == "warp_pcg_fast"
+    assert integrator.step_strategy().name == "warp_pcg_fast"
     assert scene.solver_memory and "matrix_data" in scene.solver_memory
     memory = scene.solver_memory
     pts = np.column_stack([np.linspace(0.095, 0.005, 5), np.zeros(5), np.full(5, -0.002)])
@@ -262,20 +266,21 @@ def test_auto_takes_the_fast_step_without_constraints_and_the_exact_one_with_a_c
     cable.set_shortening(1e-4)                                 # displacement control: a constraint
     integrator.step()
     # a KKT system (a cable) gets exact solves; the fast solver's memory is kept for later steps
-    assert integrator.newton.linear.name in ("pardiso", "splu")
+    assert integrator.step_strategy().name in ("pardiso", "splu")
     assert dict(scene.solver_memory).keys() == dict(memory).keys()
     several = ImplicitEuler(_deformed(), 0.01, newton_iterations=3, tolerance=1e-8)
     several.step()
-    assert several.newton.linear.name in ("pardiso", "splu")   # a Newton solve to a tolerance: exact
+    assert several.step_strategy().name in ("pardiso", "splu")   # a Newton solve to a tolerance: exact
 
 
 def test_an_indefinite_matrix_met_by_cg_redoes_the_iteration_with_the_projected_hessian():
     from softsim.errors import IndefiniteMatrixError
-    from softsim.solver.linear import FastWarpedPreconditionedCG
-
-    class Hidden(FastWarpedPreconditionedCG):
+    class Hidden(PreconditionedCG):
         """Reports the first matrix-free solve as indefinite (what a stale preconditioner hides)."""
         raised = 0
+
+        def __init__(self):   # the settings of the "warp_pcg_fast" preset
+            super().__init__(tolerance=1e-3, precision="single", warp=True, name="warp_pcg_fast")
 
         def factorize_operator(self, operator, assemble, pattern_id=None):
             fact = super().factorize_operator(operator, assemble, pattern_id)
@@ -290,7 +295,7 @@ def test_an_indefinite_matrix_met_by_cg_redoes_the_iteration_with_the_projected_
 
     scene, integrator = _damped_step(linear_solver=Hidden())
     result = integrator.step()
-    assert integrator.newton.linear.raised == 1 and result.projected_iterations == 1
+    assert integrator.strategy.raised == 1 and result.projected_iterations == 1
     reference, exact = _damped_step(linear_solver="pardiso", hessian="projected")
     exact.step()
     step = np.abs(reference.displacements - _deformed().displacements).max()
@@ -312,11 +317,11 @@ def test_cg_that_meets_an_indefinite_matrix_says_so():
         fact.solve(np.arange(1.0, 7.0))
 
 
-def test_a_solver_set_on_newton_after_construction_is_used_and_remembered():
+def test_a_strategy_set_on_the_integrator_after_construction_is_used_and_remembered():
     scene, integrator = _damped_step()
     mine = WarpedPreconditionedCG(tolerance=1e-4)
-    integrator.newton.linear = mine
+    integrator.strategy = mine                                 # ends the "auto" choice
     integrator.step()
     integrator.step()
-    assert integrator.newton.linear is mine and mine.rule.factorizations >= 1
+    assert integrator.strategy is mine and integrator.step_strategy() is mine and mine.rule.factorizations >= 1
     assert scene.solver_memory["solver"] == "warp_pcg" and "matrix_data" in scene.solver_memory

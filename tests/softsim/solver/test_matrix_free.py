@@ -126,9 +126,10 @@ def test_warp_pcg_in_single_precision_takes_the_exact_one_iteration_step():
 
 
 def test_the_fast_dynamics_step_is_a_registered_name():
-    from softsim.solver.linear import FastWarpedPreconditionedCG, available, make_linear_solver
+    from softsim.solver.linear import available, make_linear_solver
+    from softsim.solver.strategy import PreconditionedCG
     solver = make_linear_solver("warp_pcg_fast")
-    assert isinstance(solver, FastWarpedPreconditionedCG) and isinstance(solver, WarpedPreconditionedCG)
+    assert isinstance(solver, PreconditionedCG) and solver.warp and solver.name == "warp_pcg_fast"   # a preset
     assert solver.tolerance == 1e-3 and solver.warm_start and solver.matrix_free
     assert solver.preconditions_only == PardisoSolver.is_available()   # float32 PARDISO where MKL loads
     assert "warp_pcg_fast" in available()
