@@ -51,9 +51,6 @@ class Scene:
         #: simulated time in s: with the positions and multipliers they make :meth:`state`.
         self.velocities = None
         self.time = 0.0
-        #: What an integrator's linear solver remembers between steps (str -> array; empty for
-        #: direct solvers): part of :meth:`state`, so a restored run repeats the original exactly.
-        self.solver_memory = {}
         if gravity is not None:
             self.gravity = self.add(Gravity(gravity))
 
@@ -119,7 +116,8 @@ class Scene:
 
     def state(self):
         """Everything a solve or a time step changes, as a :class:`~softsim.state.SimState`:
-        positions, velocities, every constraint's multiplier and active flag, time, solver memory."""
+        positions, velocities, every constraint's multiplier and active flag, time (an integrator's
+        :meth:`~softsim.solver.ImplicitEuler.checkpoint` adds what its step strategy remembers)."""
         return scene_state(self)
 
     def set_state(self, state):
@@ -157,9 +155,13 @@ class Scene:
             self._static = StaticSolver(self, **self.solver_options)
         return self._static
 
-    def solve_static(self, where: str = ""):
-        """Static equilibrium at the current settings (warm-started from the current positions)."""
-        return self.static_solver.solve(where)
+    def solve_static(self, where: str = "", options=None):
+        """Static equilibrium at the current settings (warm-started from the current positions).
+
+        ``options``: this solve's :class:`~softsim.solver.options.SolveOptions` (or a dict of its
+        fields, e.g. ``{"max_iterations": 4, "hessian": "shift"}``); the solver's settings
+        otherwise."""
+        return self.static_solver.solve(where) if options is None else self.static_solver.solve(where, options)
 
     @property
     def positions(self) -> np.ndarray:

@@ -1,9 +1,10 @@
 """Simulation state and control as values (Warp/Newton's ``State`` and ``Control``).
 
 :class:`SimState` is everything a solve or a time step changes: vertex positions, velocities,
-the multiplier and active flag of every constraint, the time, and the memory a time step's
-linear solver carries from step to step (a stored preconditioner's matrix, the last solutions
-its CG starts from: :attr:`SimState.solver_memory`, empty for the direct solvers).
+the multiplier and active flag of every constraint, and the time: the physical state only (what
+a time integrator's step strategy remembers, a stored preconditioner's matrix and the last
+solutions its CG starts from, is in the integrator's checkpoint:
+:class:`~softsim.solver.checkpoint.IntegratorCheckpoint`).
 :class:`Control` is everything the user (or a robot's gait) sets: cable shortenings and
 tensions with their control mode, fixed-region targets and switches, the gravity vector,
 point-load forces. Both are frozen values
@@ -51,7 +52,7 @@ def _frozen(value, what, dtype=float) -> np.ndarray:
     return a
 
 
-def _memory(memory) -> MappingProxyType:
+def frozen_memory(memory) -> MappingProxyType:
     """A solver memory as stored: str -> read-only array of numbers, bools or str (an array that
     is read-only already is shared, not copied: a memory changes by replacing its arrays)."""
     out = {}
@@ -148,12 +149,6 @@ class SimState:
         Whether each constraint was active at the last solution (same keys as ``multipliers``).
     time : float
         Simulated time, s.
-    solver_memory : mapping str -> array
-        What an integrator's linear solver remembers between time steps, as arrays (e.g.
-        :meth:`StalePreconditionedCG.memory <softsim.solver.linear.reuse.StalePreconditionedCG.memory>`:
-        the matrix of its stored preconditioner, the last solutions its CG extrapolates from).
-        A run restored from the state then repeats the original bit for bit whatever solver it
-        uses; empty where the solver remembers nothing (the direct solvers, quasi-static scenes).
 
     ``==`` compares every array bit for bit; the value is not hashable.
     """
@@ -163,7 +158,6 @@ class SimState:
     multipliers: Mapping[str, float] = dataclasses.field(default_factory=dict)
     active: Mapping[str, bool] = dataclasses.field(default_factory=dict)
     time: float = 0.0
-    solver_memory: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         x = _frozen(self.positions, "positions")
@@ -187,12 +181,11 @@ class SimState:
         object.__setattr__(self, "multipliers", MappingProxyType(multipliers))
         object.__setattr__(self, "active", MappingProxyType(active))
         object.__setattr__(self, "time", time)
-        object.__setattr__(self, "solver_memory", _memory(self.solver_memory))
 
     __hash__ = None
 
     @classmethod
-    def _of_owned(cls, positions, velocities, multipliers, active, time, solver_memory=None) -> "SimState":
+    def _of_owned(cls, positions, velocities, multipliers, active, time) -> "SimState":
         """A state of fresh arrays that nothing else references (``body.positions`` returns a
         copy): frozen in place, not copied again (a snapshot per solve stays one copy)."""
         positions.setflags(write=False)
@@ -202,13 +195,13 @@ class SimState:
         self = object.__new__(cls)
         for name, value in (("positions", positions), ("velocities", velocities),
                             ("multipliers", MappingProxyType(multipliers)), ("active", MappingProxyType(active)),
-                            ("time", float(time)), ("solver_memory", _memory(solver_memory or {}))):
+                            ("time", float(time))):
             object.__setattr__(self, name, value)
         return self
 
     def __reduce__(self):
         return (type(self), (self.positions, self.velocities, dict(self.multipliers), dict(self.active),
-                             self.time, dict(self.solver_memory)))
+                             self.time))
 
     def __eq__(self, other):
         if not isinstance(other, SimState):
@@ -234,12 +227,6 @@ class SimState:
                 return f"active flag of {key}: {self.active[key]} != {other.active[key]}"
         if self.time != other.time:
             return f"time {self.time!r} != {other.time!r} s"
-        if set(self.solver_memory) != set(other.solver_memory):
-            return f"solver memories differ: {sorted(self.solver_memory)} vs {sorted(other.solver_memory)}"
-        for key, a in self.solver_memory.items():
-            b = other.solver_memory[key]
-            if a.dtype != b.dtype or a.shape != b.shape or not np.array_equal(a, b):
-                return f"solver memory {key}: {_describe(a, b) if a.dtype.kind in 'iuf' else 'differs'}"
         return None
 
     def replace(self, **changes) -> "SimState":
@@ -248,34 +235,31 @@ class SimState:
 
     def to_arrays(self, prefix: str = "state__") -> dict:
         """The state as plain arrays (for ``np.savez``; loads without pickle): ``positions``,
-        ``velocities`` (if set), ``time``, ``multiplier__<key>``, ``active__<key>``,
-        ``solver__<name>`` (the solver memory)."""
+        ``velocities`` (if set), ``time``, ``multiplier__<key>``, ``active__<key>`` (an
+        integrator's checkpoint adds its strategy's memory as ``solver__<name>``)."""
         out = {f"{prefix}positions": np.array(self.positions), f"{prefix}time": np.array(self.time)}
         if self.velocities is not None:
             out[f"{prefix}velocities"] = np.array(self.velocities)
         for key, m in self.multipliers.items():
             out[f"{prefix}multiplier{_SEP}{key}"] = np.array(m)
             out[f"{prefix}active{_SEP}{key}"] = np.array(self.active[key])
-        for name, a in self.solver_memory.items():
-            out[f"{prefix}solver{_SEP}{name}"] = np.array(a)
         return out
 
     @classmethod
     def from_arrays(cls, arrays: Mapping, prefix: str = "state__") -> "SimState":
-        """Inverse of :meth:`to_arrays` (other keys are ignored)."""
+        """Inverse of :meth:`to_arrays` (other keys are ignored: a solver memory ``solver__*``
+        is the integrator checkpoint's, :class:`~softsim.solver.checkpoint.IntegratorCheckpoint`)."""
         if f"{prefix}positions" not in arrays:
             raise KeyError(f"no simulation state in the arrays (no {prefix}positions)")
-        multipliers, active, memory = {}, {}, {}
+        multipliers, active = {}, {}
         for name, a in arrays.items():
             if name.startswith(f"{prefix}multiplier{_SEP}"):
                 multipliers[name[len(f"{prefix}multiplier{_SEP}"):]] = float(a)
             elif name.startswith(f"{prefix}active{_SEP}"):
                 active[name[len(f"{prefix}active{_SEP}"):]] = bool(a)
-            elif name.startswith(f"{prefix}solver{_SEP}"):
-                memory[name[len(f"{prefix}solver{_SEP}"):]] = a
         return cls(np.asarray(arrays[f"{prefix}positions"], float),
                    None if f"{prefix}velocities" not in arrays else np.asarray(arrays[f"{prefix}velocities"], float),
-                   multipliers, active, float(arrays.get(f"{prefix}time", 0.0)), memory)
+                   multipliers, active, float(arrays.get(f"{prefix}time", 0.0)))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -372,8 +356,8 @@ def checkpoint_difference(saved: Mapping, restored: Mapping) -> str | None:
             if difference:
                 return f"{kind.__name__}: {difference}"
     for key, a in saved.items():
-        if key.startswith(("state__", "control__")):
-            continue
+        if key.startswith(("state__", "control__")) and not key.startswith(f"state__solver{_SEP}"):
+            continue   # decoded above (a solver memory, an integrator checkpoint's, is compared here)
         b = restored[key]
         if np.shape(a) != np.shape(b) or not np.array_equal(a, b):
             return f"{key}: {_describe(np.asarray(a), np.asarray(b))}"
@@ -384,7 +368,7 @@ def checkpoint_difference(saved: Mapping, restored: Mapping) -> str | None:
 # the scene side (Scene.state / set_state / control / set_control delegate here)
 def scene_state(scene) -> SimState:
     """The :class:`SimState` of ``scene``: positions, velocities, constraint multipliers, time and
-    the solver memory an integrator keeps in ``scene.solver_memory``."""
+    the time (the physical state)."""
     multipliers, active = {}, {}
     for i, c in enumerate(scene.components):
         s = c.solver_state()
@@ -392,12 +376,11 @@ def scene_state(scene) -> SimState:
             key = component_key(i, c)
             multipliers[key], active[key] = float(s[0]), bool(s[1])
     return SimState._of_owned(scene.body.positions, getattr(scene, "velocities", None), multipliers, active,
-                              getattr(scene, "time", 0.0), getattr(scene, "solver_memory", None))
+                              getattr(scene, "time", 0.0))
 
 
 def set_scene_state(scene, state: SimState):
-    """Put ``state`` into ``scene`` (positions, velocities, multipliers and active flags, time,
-    solver memory)."""
+    """Put ``state`` into ``scene`` (positions, velocities, multipliers and active flags, time)."""
     if not isinstance(state, SimState):
         raise TypeError(f"expected a SimState, got {type(state).__name__}")
     n = scene.body.n_vertices
@@ -410,7 +393,6 @@ def set_scene_state(scene, state: SimState):
     scene.body.positions = state.positions
     scene.velocities = None if state.velocities is None else np.array(state.velocities)
     scene.time = state.time
-    scene.solver_memory = state.solver_memory
     for key, c in parts.items():
         c.set_solver_state((state.multipliers[key], state.active[key]))
 

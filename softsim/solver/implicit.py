@@ -23,8 +23,6 @@ Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEule
 so a moved fixed region jumps to its new targets before the step and its vertices have zero
 velocity within that step.
 """
-from types import MappingProxyType
-
 import numpy as np
 
 from ..errors import SolverDivergedError
@@ -74,10 +72,10 @@ class ImplicitEuler:
         K applied matrix-free where the terms allow, warm-started from the last solutions: the
         exact one-iteration step to 0.02 % of the tip path of ``bench_dynamics.py`` at 2.5×
         its speed on 19k tets (6.1× on 100k), refactorised only when CG needs more than 8
-        iterations (:class:`~softsim.solver.linear.reuse.FastWarpedPreconditionedCG`). Its
-        memory (stored matrix, last solutions) is part of the scene's state
-        (:attr:`SimState.solver_memory <softsim.state.SimState.solver_memory>`), so a restored
-        run repeats the original bit for bit. Other steps (a Newton solve to ``tolerance``, a
+        iterations (the ``"warp_pcg_fast"`` preset of
+        :class:`~softsim.solver.strategy.PreconditionedCG`). Its memory (stored matrix, last
+        solutions) is part of the integrator's :meth:`checkpoint`, so a run restored from it
+        repeats the original bit for bit. Other steps (a Newton solve to ``tolerance``, a
         KKT system) use the exact direct solver (PARDISO, else SuperLU), chosen per step.
         ``"pardiso"`` (or ``"splu"``) takes exact steps with a fresh factorisation each; any
         other name of
@@ -131,7 +129,6 @@ class ImplicitEuler:
         scene.velocities = self.velocities
         self.time = 0.0
         self.steps = 0
-        self._memory = None   # the solver memory this integrator last put into the scene
 
     @property
     def velocities(self) -> np.ndarray:
@@ -199,7 +196,6 @@ class ImplicitEuler:
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
         self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
-        self._load_solver_memory()
         try:
             result = self.newton.minimize(where, options)
         except SolverDivergedError as exc:
@@ -226,7 +222,6 @@ class ImplicitEuler:
             raise SolverDivergedError(f"{where}non-finite positions", result.residual_history)
         self.velocities = (x - x_n) / self.dt
         self.scene.velocities = self.velocities
-        self._save_solver_memory()
         self.scene.commit()
         self.time += self.dt
         self.steps += 1
@@ -250,20 +245,37 @@ class ImplicitEuler:
 
     @property
     def _remembering(self):
-        """The strategy whose memory is the scene's ``solver_memory``: under ``"auto"`` the fast
-        step's (kept across the exact steps between), else the one in use."""
+        """The strategy whose memory is the integrator's: under ``"auto"`` the fast step's (kept
+        across the exact steps between), else the one in use."""
         return self._fast if self._auto else self.newton.strategy
 
-    def _load_solver_memory(self):
-        """Continue from the scene's solver memory where it is not the one this integrator put
-        there (a restored :class:`~softsim.state.SimState`): the strategy's stored
-        preconditioner and warm-start history are then those of the run that saved it."""
-        memory = getattr(self.scene, "solver_memory", None)
-        if memory is not self._memory:
-            self._remembering.set_memory(memory)
+    # ------------------------------------------------------------------ checkpoints
+    def memory(self):
+        """What the step strategy remembers between steps (its stored preconditioner's matrix,
+        the last solutions its CG starts from), read-only arrays by name; {} for the direct
+        strategies."""
+        from ..state import frozen_memory
+        return frozen_memory(self._remembering.memory())
 
-    def _save_solver_memory(self):
-        self._memory = self.scene.solver_memory = MappingProxyType(self._remembering.memory())
+    def set_memory(self, memory):
+        """Continue from a :meth:`memory` (an empty one, or another strategy's: start afresh)."""
+        self._remembering.set_memory(memory)
+
+    def checkpoint(self):
+        """The scene's state, the step strategy's memory and the step count, as an
+        :class:`~softsim.solver.checkpoint.IntegratorCheckpoint`: :meth:`restore` continues from
+        it bit for bit (also in a new integrator on a scene built alike)."""
+        from .checkpoint import IntegratorCheckpoint
+        return IntegratorCheckpoint(self.scene.state(), self.memory(), self.steps)
+
+    def restore(self, checkpoint):
+        """Put back a :meth:`checkpoint` (the scene's state, the strategy's memory, the steps)."""
+        from .checkpoint import IntegratorCheckpoint
+        if not isinstance(checkpoint, IntegratorCheckpoint):
+            raise TypeError(f"expected an IntegratorCheckpoint, got {type(checkpoint).__name__}")
+        self.scene.set_state(checkpoint.state)
+        self.set_memory(checkpoint.memory)
+        self.steps = checkpoint.steps
 
     def run(self, n_steps, callback=None):
         """Take ``n_steps`` steps; ``callback(integrator, result)`` after each. Returns the results."""

@@ -7,6 +7,7 @@ import numpy as np
 from ..errors import InvertedElementError, SolverDivergedError
 from ..state import Control
 from .newton import Newton
+from .options import SolveOptions
 from .result import SolveResult
 
 
@@ -39,19 +40,30 @@ class StaticSolver:
                              linear_solver=linear_solver, hessian=hessian)
         self.max_load_halvings = int(max_load_halvings)
 
-    def solve(self, where: str = "") -> SolveResult:
-        """Equilibrium at the components' current settings; commits them on success."""
+    def solve(self, where: str = "", options=None) -> SolveResult:
+        """Equilibrium at the components' current settings; commits them on success.
+
+        ``options`` (:class:`~softsim.solver.options.SolveOptions` or a dict of its fields):
+        this solve's Newton options (``max_iterations``, ``tolerance``, ``hessian``,
+        ``regularize_first_iteration``, ``strategy``) and ``load_stepping`` (False: a failed
+        Newton solve raises instead of retrying in load increments)."""
         t0 = time.perf_counter()
         start = self.scene.snapshot()
         try:
-            result = self.newton.minimize(where)
+            result = self._minimize(where, options)
         except (SolverDivergedError, InvertedElementError) as first_failure:
-            result = self._load_stepping(start, where, first_failure)
+            if SolveOptions.of(options).load_stepping is False:
+                raise
+            result = self._load_stepping(start, where, first_failure, options)
         self.scene.commit()
         result.time = time.perf_counter() - t0
         return result
 
-    def _load_stepping(self, start, where, first_failure):
+    def _minimize(self, where, options):
+        """One Newton solve (with ``options`` where given)."""
+        return self.newton.minimize(where) if options is None else self.newton.minimize(where, options)
+
+    def _load_stepping(self, start, where, first_failure, options=None):
         """Retry from ``start`` (a :meth:`Scene.snapshot`) in load increments: every component's
         change since the last commit is applied in fractions, each increment warm-started from
         the last converged one; a failed increment is undone (positions and multipliers) and
@@ -68,7 +80,7 @@ class StaticSolver:
             scene.set_control(Control.lerp(committed, requested, target), "applied")
             saved = scene.snapshot()
             try:
-                r = self.newton.minimize(where)
+                r = self._minimize(where, options)
             except (SolverDivergedError, InvertedElementError) as exc:
                 history += list(getattr(exc, "residual_history", []))
                 scene.restore(saved)

@@ -235,46 +235,60 @@ def _driven_beam(linear_solver="auto"):
     return scene, dyn, run
 
 
-def test_the_fast_steps_solver_memory_is_in_the_state_and_a_restored_run_repeats_it_bit_for_bit():
+def test_the_fast_steps_memory_is_in_the_integrators_checkpoint_and_a_restored_run_repeats_it_bit_for_bit():
+    from softsim.solver.checkpoint import IntegratorCheckpoint
     scene, dyn, run = _driven_beam()
     assert dyn.step_strategy().name == "warp_pcg_fast"             # the default one-iteration step
     run(8)
-    saved = scene.state()
-    memory = saved.solver_memory
+    saved = dyn.checkpoint()
+    assert saved.state == scene.state() and saved.steps == 8
+    memory = saved.memory
     assert {"matrix_data", "reference_rotations", "history0"} <= set(memory)   # preconditioner, warm start
     assert memory["history0"].shape[0] == 4                     # the last four solutions (cubic start)
+    assert not any("solver" in k for k in scene.state().to_arrays())   # the physical state holds no cache
     arrays = io.BytesIO()
     np.savez(arrays, **saved.to_arrays())
     arrays.seek(0)
-    loaded = SimState.from_arrays(dict(np.load(arrays, allow_pickle=False)))
+    loaded = IntegratorCheckpoint.from_arrays(dict(np.load(arrays, allow_pickle=False)))
     assert loaded == saved
     run(12)
-    original = scene.state()
-    # a new scene, as a resumed run builds it, continued from the checkpoint
-    other, _, run_other = _driven_beam()
-    other.set_state(loaded)
-    assert other.state() == saved
+    original = dyn.checkpoint()
+    # a new scene and integrator, as a resumed run builds them, continued from the checkpoint
+    other, other_dyn, run_other = _driven_beam()
+    other_dyn.restore(loaded)
+    assert other_dyn.checkpoint() == saved
     run_other(12)
-    assert other.state() == original
+    assert other_dyn.checkpoint() == original
     # without the memory the steps start CG elsewhere: the same to the CG tolerance, not the same bits
-    bare, _, run_bare = _driven_beam()
-    bare.set_state(loaded.replace(solver_memory={}))
+    bare, bare_dyn, run_bare = _driven_beam()
+    bare_dyn.restore(loaded.replace(memory={}))
     run_bare(12)
-    difference = bare.state().difference(original)
+    difference = bare.state().difference(original.state)
     assert difference is not None and difference.startswith("positions")
-    assert np.abs(bare.state().positions - original.positions).max() < 1e-6
+    assert np.abs(bare.state().positions - original.state.positions).max() < 1e-6
+
+
+def test_a_checkpoint_written_with_the_memory_inside_the_state_still_loads():
+    from softsim.solver.checkpoint import IntegratorCheckpoint
+    scene, dyn, run = _driven_beam()
+    run(3)
+    saved = dyn.checkpoint()
+    old_form = saved.to_arrays(steps=False)                     # the keys of a state with its memory inside
+    assert any(k.startswith("state__solver__") for k in old_form)
+    assert IntegratorCheckpoint.from_arrays(old_form) == saved.replace(steps=0)
+    assert SimState.from_arrays(old_form) == saved.state
 
 
 def test_a_solver_memory_is_compared_bit_for_bit_and_read_only(solved):
-    scene = solved[0]
-    s = scene.state()
-    a = s.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
-    assert a == s.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
+    from softsim.solver.checkpoint import IntegratorCheckpoint
+    s = IntegratorCheckpoint(solved[0].state())
+    a = s.replace(memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
+    assert a == s.replace(memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
     assert a != s and "solver memories differ" in a.difference(s)
-    b = a.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3)) + 1e-16 * 4})
+    b = a.replace(memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3)) + 1e-16 * 4})
     assert "solver memory history0" in b.difference(a)
     with pytest.raises(ValueError):
-        a.solver_memory["history0"][0, 0] = 2.0
+        a.memory["history0"][0, 0] = 2.0
     with pytest.raises(TypeError, match="solver memory 'x'"):
-        s.replace(solver_memory={"x": np.array([object()])})
+        s.replace(memory={"x": np.array([object()])})
     assert pickle.loads(pickle.dumps(a)) == a

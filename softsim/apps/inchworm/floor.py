@@ -152,18 +152,19 @@ class FloorInchworm(Inchworm):
         self.reset()
         self._settled = self.body.positions   # the library's start (rest, settled at the origin)
 
-    def _solve(self, phase, info):
+    def _solve(self, phase, info, options=None):
         """A phase: the quasi-static solve, then up to ``lagged_iterations − 1`` more with the
         normal forces and tangent bases lagged at the last solution (IPC's lagged iterations),
-        until they change by less than ``lag_tolerance``. The slip of every solve of the phase
+        until they change by less than ``lag_tolerance`` (``options``: a dict of
+        :class:`~softsim.solver.options.SolveOptions` fields for its solves). The slip of every solve of the phase
         (its load increments included) is measured from the phase's start."""
         if self.params.mode != "quasi-static":
-            return super()._solve(phase, info)
+            return super()._solve(phase, info, options)
         f = self.floor_params
         start = self.body.positions
         self.friction.hold_reference(start)
         try:
-            result = self._solve_from_guess(phase, info, start)
+            result = self._solve_from_guess(phase, info, start, options)
             record = info["phases"][phase]
             record["lagged_iterations"] = 1
             for _ in range(f.lagged_iterations - 1 if phase in f.lagged_phases else 0):
@@ -174,18 +175,14 @@ class FloorInchworm(Inchworm):
                 t0 = time.perf_counter()
                 solved = self.scene.snapshot()
                 self.body.positions = self._slid_back(self.body.positions, start)
-                newton = self.scene.static_solver.newton
-                most, newton.max_iterations = newton.max_iterations, f.lag_newton_iterations
+                lagged = dict(options or {}, max_iterations=f.lag_newton_iterations, load_stepping=False)
                 try:     # one Newton solve: nothing to ramp (the settings are those just solved)
-                    extra = newton.minimize(f"{phase} phase (lagged friction): ")
-                    self.scene.commit()
+                    extra = self.scene.solve_static(f"{phase} phase (lagged friction): ", lagged)
                 except (SolverDivergedError, InvertedElementError):   # keep the last lag's equilibrium
                     self.scene.restore(solved)
                     record["lag_failed"] = True
                     record["time"] += time.perf_counter() - t0
                     break
-                finally:
-                    newton.max_iterations = most
                 record["iterations"] += extra.iterations
                 record["time"] += time.perf_counter() - t0
                 record["lagged_iterations"] += 1
@@ -198,27 +195,22 @@ class FloorInchworm(Inchworm):
             info["frames"][phase] = self.body.positions
         return result
 
-    def _solve_from_guess(self, phase, info, start):
+    def _solve_from_guess(self, phase, info, start, options=None):
         """The phase's solve, from its library guess when there is one (a guess that a term
         rejects, or that Newton cannot finish from, is dropped: the phase is solved from its
         start)."""
         guess = self._guesses.pop(phase, None)
         if guess is None:
-            return super()._solve(phase, info)
+            return super()._solve(phase, info, options)
         saved = self.scene.snapshot()
         self.body.positions = guess
         try:
             if not all(t.is_valid(guess) for t in self.scene.energy_terms()):
                 raise InvertedElementError("the warm-start guess is not a valid state")
-            regularization = self.scene.static_solver.newton.regularization
             wanted = self.floor_params.warm_start_hessian or \
                 ("shift" if self.floor_params.contact_mode == "fixed-box" else self.params.hessian)
-            mode, regularization.mode = regularization.mode, wanted
-            try:       # the guess is off equilibrium: its Hessian is (almost always) indefinite
-                with regularization.using(regularize_first_iteration=True):
-                    result = super()._solve(phase, info)
-            finally:
-                regularization.mode = mode
+            # the guess is off equilibrium: its Hessian is (almost always) indefinite
+            result = super()._solve(phase, info, dict(options or {}, hessian=wanted, regularize_first_iteration=True))
             info["phases"][phase]["warm_start"] = True
             return result
         except (SolverDivergedError, InvertedElementError):

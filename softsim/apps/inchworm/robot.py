@@ -41,6 +41,7 @@ from ...material import Material
 from .body import (InchwormBodyParams, cable_path_mm, front_box_mm, make_inchworm_mesh,
                                   quadratic_inchworm_mesh, rear_box_mm)
 from ...scene import Scene
+from ...solver.checkpoint import memory_from_arrays, memory_to_arrays
 from ...state import Control, SimState
 from ...units import MM, wrap_radians
 from . import warm_start
@@ -347,14 +348,16 @@ class Inchworm:
         info["time"] = time.perf_counter() - t_step
         return StepResult(self.state(), info)
 
-    def _solve(self, phase, info):
+    def _solve(self, phase, info, options=None):
+        """One phase's solve (``options``: a dict of :class:`~softsim.solver.options.SolveOptions`
+        fields for a quasi-static solve)."""
         t0 = time.perf_counter()
         if self.params.mode == "dynamic":
             result = self._integrate(phase)
             if phase == "release":
                 self._integrator().set_velocities(np.zeros((self.body.n_vertices, 3)))
         else:
-            result = self.scene.solve_static(f"{phase} phase: ")
+            result = self.scene.solve_static(f"{phase} phase: ", options)
         info["phases"][phase] = {"iterations": result.iterations, "time": time.perf_counter() - t0,
                                  "load_steps": result.load_steps, "projected": result.projected_iterations}
         if info["frames"] is not None:
@@ -377,9 +380,7 @@ class Inchworm:
         self.cables[0].set_shortening(l1)
         self.cables[1].set_shortening(l2)
         # the interpolated guess is off equilibrium and its Hessian (almost always) indefinite
-        regularization = self.scene.static_solver.newton.regularization
-        with regularization.using(regularize_first_iteration=p.warm_start and p.mode == "quasi-static"):
-            self._solve("pull", info)
+        self._solve("pull", info, {"regularize_first_iteration": p.warm_start and p.mode == "quasi-static"})
         info["tensions"] = [c.tension for c in self.cables]
         info["shortenings"] = [c.shortening for c in self.cables]
         # 3. move the fix to the rear: the rear legs set the rear foot down flat where it is
@@ -436,18 +437,23 @@ class Inchworm:
 
     # ------------------------------------------------------------------ checkpoints
     def _save(self):
-        """The scene's :class:`~softsim.state.SimState` and :class:`~softsim.state.Control`."""
-        return self.scene.state(), self.scene.control()
+        """The scene's :class:`~softsim.state.SimState` and :class:`~softsim.state.Control`, and
+        what the integrator's step strategy remembers (dynamic mode; else {})."""
+        memory = {} if self._dynamics is None else self._dynamics.memory()
+        return self.scene.state(), self.scene.control(), memory
 
     def _load(self, saved):
         """Put back a value of :meth:`_save`: the control (requested and committed, as after a
-        converged solve), then the state (positions, velocities, multipliers, time)."""
-        state, control = saved
+        converged solve), then the state (positions, velocities, multipliers, time) and the
+        integrator's memory."""
+        state, control, memory = saved
         if state.velocities is not None:
             self._integrator()  # created first: a new integrator starts the scene at rest
         self.scene.set_control(control)
         self.scene.commit()
         self.scene.set_state(state)
+        if self._dynamics is not None:
+            self._dynamics.set_memory(memory)
 
     def get_checkpoint(self) -> dict:
         """Everything needed to continue bit-exactly, as plain arrays (an NPZ loads it without
@@ -457,8 +463,8 @@ class Inchworm:
         and the gait's own bookkeeping (``gait__integrator_steps`` in dynamic mode). Between
         steps every setting is committed, so this is the robot's whole state; the warm-start
         library is a function of the parameters."""
-        state, control = self._save()
-        ck = {**state.to_arrays("state__"), **control.to_arrays("control__")}
+        state, control, memory = self._save()
+        ck = {**state.to_arrays("state__"), **memory_to_arrays(memory, "state__"), **control.to_arrays("control__")}
         if self._dynamics is not None:
             ck["gait__integrator_steps"] = np.array(self._dynamics.steps)
         return ck
@@ -476,6 +482,7 @@ class Inchworm:
         if "state__positions" not in checkpoint:
             raise ValueError(f"not an inchworm checkpoint: no simulation state (state__positions) among "
                              f"{sorted(checkpoint)}")
-        self._load((SimState.from_arrays(checkpoint, "state__"), Control.from_arrays(checkpoint, "control__")))
+        self._load((SimState.from_arrays(checkpoint, "state__"), Control.from_arrays(checkpoint, "control__"),
+                    memory_from_arrays(checkpoint, "state__")))
         if "gait__integrator_steps" in checkpoint:
             self._integrator().steps = int(checkpoint["gait__integrator_steps"])

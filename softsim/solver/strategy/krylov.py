@@ -254,7 +254,9 @@ class PreconditionedCG(StrategyBase):
         ``history<i>_pattern``, ``history<i>_column``). :meth:`set_memory` puts it back. Patterns
         without a portable key (a free-dof mask) are left out; empty while the strategy holds
         neither a matrix nor a solution (then a fresh one makes the same solves)."""
-        stored = self._stored_matrix
+        stored, reference = self._stored_matrix, self.stored.reference
+        if self._imported is not None:   # restored, not factorised yet: the restored matrix
+            stored, reference = self._imported[:4], self._imported[4].get("reference_rotations")
         if stored is None and not self._solutions:
             return {}
         out = {"solver": np.array(self.name), "age": np.array(self.rule._age),
@@ -269,8 +271,8 @@ class PreconditionedCG(StrategyBase):
                 out[f"history{i}_pattern"] = np.frombuffer(pattern, np.uint8)
                 out[f"history{i}_column"] = np.array(column)
                 i += 1
-        if self.warp and self.stored.reference is not None and "matrix_data" in out:
-            out["reference_rotations"] = self.stored.reference
+        if self.warp and reference is not None and "matrix_data" in out:
+            out["reference_rotations"] = reference
         return out
 
     def set_memory(self, memory):

@@ -144,7 +144,7 @@ def test_a_failed_step_leaves_state_and_control_as_they_were(robot, monkeypatch)
     robot.step(10 * MM, 5 * MM)
     state, control = robot.scene.state(), robot.scene.control()
 
-    def diverge(where=""):
+    def diverge(where="", options=None):
         raise SolverDivergedError("no convergence (test)", [])
 
     monkeypatch.setattr(robot.scene.static_solver, "solve", diverge)

@@ -259,15 +259,15 @@ def test_auto_takes_the_fast_step_without_constraints_and_the_exact_one_with_a_c
     scene, integrator = _damped_step()
     integrator.step()
     assert integrator.step_strategy().name == "warp_pcg_fast"
-    assert scene.solver_memory and "matrix_data" in scene.solver_memory
-    memory = scene.solver_memory
+    memory = integrator.memory()
+    assert memory and "matrix_data" in memory
     pts = np.column_stack([np.linspace(0.095, 0.005, 5), np.zeros(5), np.full(5, -0.002)])
     cable = scene.add(Cable(pts))
     cable.set_shortening(1e-4)                                 # displacement control: a constraint
     integrator.step()
     # a KKT system (a cable) gets exact solves; the fast solver's memory is kept for later steps
     assert integrator.step_strategy().name in ("pardiso", "splu")
-    assert dict(scene.solver_memory).keys() == dict(memory).keys()
+    assert dict(integrator.memory()).keys() == dict(memory).keys()
     several = ImplicitEuler(_deformed(), 0.01, newton_iterations=3, tolerance=1e-8)
     several.step()
     assert several.step_strategy().name in ("pardiso", "splu")   # a Newton solve to a tolerance: exact
@@ -324,4 +324,4 @@ def test_a_strategy_set_on_the_integrator_after_construction_is_used_and_remembe
     integrator.step()
     integrator.step()
     assert integrator.strategy is mine and integrator.step_strategy() is mine and mine.rule.factorizations >= 1
-    assert scene.solver_memory["solver"] == "warp_pcg" and "matrix_data" in scene.solver_memory
+    assert integrator.memory()["solver"] == "warp_pcg" and "matrix_data" in integrator.memory()
