@@ -11,7 +11,7 @@ import numpy as np
 from .constraints.base import Component, Constraint, Dirichlet, PotentialForce
 from .forces import Gravity
 from .terms.elastic import ElasticTerm
-from .state import Control, scene_control, scene_state, set_scene_control, set_scene_state
+from .state import Control, component_name, scene_control, scene_state, set_scene_control, set_scene_state
 
 
 class Scene:
@@ -47,6 +47,8 @@ class Scene:
         self.gravity = None
         self.solver_options = solver_options
         self._static = None
+        self._keys = {}          # id(component) -> its key in states and controls (see key_of)
+        self._given = set()      # every key given in this scene (never given again)
         #: Vertex velocities (n, 3) m/s set by an integrator (None: quasi-static), and the
         #: simulated time in s: with the positions and multipliers they make :meth:`state`.
         self.velocities = None
@@ -60,10 +62,29 @@ class Scene:
             raise TypeError(f"expected a softsim component, got {type(component).__name__}")
         component.attach(self.body)
         self.components.append(component)
+        name = key = component_name(component)
+        k = 1
+        while key in self._given:
+            k += 1
+            key = f"{name}-{k}"
+        self._given.add(key)
+        self._keys[id(component)] = key
         return component
 
     def remove(self, component: Component):
+        """Detach a component; the keys of the others stay as they were (see :meth:`key_of`)."""
         self.components.remove(component)
+        self._keys.pop(id(component), None)
+
+    def key_of(self, component) -> str:
+        """The key of ``component`` in this scene's states and controls: its ``name`` (or class
+        name) when added, with ``"-2"``, ``"-3"``, ... where that was given already. Stable: removing
+        a component renames no other, and a scene built alike gives the same keys."""
+        try:
+            return self._keys[id(component)]
+        except KeyError:
+            raise ValueError(f"{type(component).__name__} {component_name(component)!r} is not a component "
+                             f"of this scene") from None
 
     # ------------------------------------------------------------------ the one walk
     def parts(self):

@@ -22,8 +22,12 @@ last converged solve and the requested one (exactly the committed control at 0 a
 requested one at 1). Switches (a cable's mode, a fixed region's ``enabled``) are not ramped:
 they take the requested value at every fraction.
 
-Entries are keyed by component: ``"<index>-<name>"`` (index in ``scene.components``, name the
-component's ``name`` or its class name), e.g. ``"1-front_box"``, ``"3-left_cable"``.
+Entries are keyed by component, by a name the scene gives it when it is added
+(:meth:`Scene.key_of <softsim.scene.Scene.key_of>`): the component's ``name`` or its class name,
+``"-2"``, ``"-3"``, ... appended to a name already given in that scene, e.g. ``"front_box"``,
+``"Cable"``, ``"Cable-2"``. Removing a component renames no other, so a state saved before stays
+a state of the remaining components. States and controls keyed the old way, by position
+(``"<index>-<name>"``, :func:`component_key`), still load into a scene of the same components.
 Both values convert to and from a flat dict of plain NumPy arrays (:meth:`SimState.to_arrays`,
 :meth:`Control.to_arrays`) for NPZ checkpoints that load with ``allow_pickle=False``.
 """
@@ -35,15 +39,29 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["SimState", "Control", "lerp_values", "component_key", "checkpoint_difference"]
+__all__ = ["SimState", "Control", "lerp_values", "component_key", "component_name", "checkpoint_difference"]
 
 _SEP = "__"
 
 
-def component_key(index: int, component) -> str:
-    """The key of ``component`` at position ``index`` of ``scene.components``: ``"<index>-<name>"``."""
+def component_name(component) -> str:
+    """A component's own name for keys: its ``name`` or its class name (``__`` made ``_``)."""
     name = getattr(component, "name", None) or type(component).__name__
-    return f"{int(index)}-{str(name).replace(_SEP, '_')}"
+    return str(name).replace(_SEP, "_")
+
+
+def component_key(index: int, component) -> str:
+    """The positional key of ``component`` at ``index`` of ``scene.components``, ``"<index>-<name>"``:
+    how states and controls were keyed before the scene named its components (read when loading
+    such a one)."""
+    return f"{int(index)}-{component_name(component)}"
+
+
+def _legacy(scene, keys):
+    """The map positional key -> the scene's key where ``keys`` are the positional keys of this
+    scene's components, else None."""
+    old = {component_key(i, c): scene.key_of(c) for i, c in enumerate(scene.components)}
+    return old if keys and set(keys) <= set(old) else None
 
 
 def _frozen(value, what, dtype=float) -> np.ndarray:
@@ -370,10 +388,10 @@ def scene_state(scene) -> SimState:
     """The :class:`SimState` of ``scene``: positions, velocities, constraint multipliers, time and
     the time (the physical state)."""
     multipliers, active = {}, {}
-    for i, c in enumerate(scene.components):
+    for c in scene.components:
         s = c.solver_state()
         if s is not None:
-            key = component_key(i, c)
+            key = scene.key_of(c)
             multipliers[key], active[key] = float(s[0]), bool(s[1])
     return SimState._of_owned(scene.body.positions, getattr(scene, "velocities", None), multipliers, active,
                               getattr(scene, "time", 0.0))
@@ -386,7 +404,11 @@ def set_scene_state(scene, state: SimState):
     n = scene.body.n_vertices
     if state.positions.shape != (n, 3):
         raise ValueError(f"the state has {state.positions.shape[0]} vertices, the scene's body {n}")
-    parts = {component_key(i, c): c for i, c in enumerate(scene.components) if c.solver_state() is not None}
+    parts = {scene.key_of(c): c for c in scene.components if c.solver_state() is not None}
+    legacy = None if set(parts) == set(state.multipliers) else _legacy(scene, state.multipliers)
+    if legacy is not None:   # keyed by position (a checkpoint written before the scene named them)
+        state = state.replace(multipliers={legacy[k]: m for k, m in state.multipliers.items()},
+                              active={legacy[k]: a for k, a in state.active.items()})
     if set(parts) != set(state.multipliers):
         raise ValueError(f"the state's constraints {sorted(state.multipliers)} do not match the scene's "
                          f"{sorted(parts)}")
@@ -399,10 +421,10 @@ def set_scene_state(scene, state: SimState):
 
 def _controlled(scene, which):
     out = {}
-    for i, c in enumerate(scene.components):
+    for c in scene.components:
         values = c.control_values(which)
         if values is not None:
-            out[component_key(i, c)] = (c, values)
+            out[scene.key_of(c)] = (c, values)
     return out
 
 
@@ -419,6 +441,9 @@ def set_scene_control(scene, control: Control, which: str = "requested"):
     if not isinstance(control, Control):
         raise TypeError(f"expected a Control, got {type(control).__name__}")
     parts = _controlled(scene, "applied")
+    legacy = None if set(parts) == set(control.values) else _legacy(scene, control.values)
+    if legacy is not None:   # keyed by position (a checkpoint written before the scene named them)
+        control = Control({legacy[k]: v for k, v in control.values.items()})
     if set(parts) != set(control.values):
         raise ValueError(f"the control's components {sorted(control.values)} do not match the scene's "
                          f"{sorted(parts)}")

@@ -50,8 +50,8 @@ def test_state_holds_positions_velocities_every_multiplier_and_time(solved):
     s = scene.state()
     assert np.array_equal(s.positions, scene.positions)
     assert s.velocities is None and s.time == 0.0          # a quasi-static scene has no velocities
-    assert dict(s.multipliers) == {"2-cable": cable._constraint.multiplier} and cable.tension > 0
-    assert dict(s.active) == {"2-cable": True}
+    assert dict(s.multipliers) == {"cable": cable._constraint.multiplier} and cable.tension > 0
+    assert dict(s.active) == {"cable": True}
 
 
 def test_save_perturb_restore_gives_an_equal_state(solved):
@@ -63,7 +63,7 @@ def test_save_perturb_restore_gives_an_equal_state(solved):
     assert scene.state() != saved
     scene.set_state(saved)
     assert scene.state() == saved
-    assert cable._constraint.multiplier == saved.multipliers["2-cable"] and cable._constraint.active
+    assert cable._constraint.multiplier == saved.multipliers["cable"] and cable._constraint.active
 
 
 def test_state_equality_is_bit_for_bit(solved):
@@ -74,7 +74,7 @@ def test_state_equality_is_bit_for_bit(solved):
     t = s.replace(positions=x)
     assert t != s and "positions differ by up to" in s.difference(t)
     assert s.replace(time=1e-300) != s
-    assert s.replace(multipliers={"2-cable": np.nextafter(s.multipliers["2-cable"], 0)}) != s
+    assert s.replace(multipliers={"cable": np.nextafter(s.multipliers["cable"], 0)}) != s
     assert s.replace(velocities=np.zeros_like(x)) != s
     assert SimState(np.array(s.positions), None, dict(s.multipliers), dict(s.active), 0.0) == s
 
@@ -87,7 +87,7 @@ def test_a_state_is_a_frozen_value(solved):
     with pytest.raises(ValueError):
         s.positions[0, 0] = 1.0                             # read-only
     with pytest.raises(TypeError):
-        s.multipliers["2-cable"] = 0.0
+        s.multipliers["cable"] = 0.0
     scene.body.positions = scene.positions + 1e-3            # the scene moves on, the value does not
     assert not np.array_equal(s.positions, scene.positions)
     with pytest.raises(TypeError):
@@ -113,7 +113,7 @@ def test_set_state_refuses_a_state_of_another_scene(solved):
     s = scene.state()
     with pytest.raises(ValueError, match="the state has 3 vertices"):
         scene.set_state(SimState(np.zeros((3, 3))))
-    with pytest.raises(ValueError, match=r"constraints \[\] do not match the scene's \['2-cable'\]"):
+    with pytest.raises(ValueError, match=r"constraints \[\] do not match the scene's \['cable'\]"):
         scene.set_state(s.replace(multipliers={}, active={}))
     with pytest.raises(ValueError, match="velocities must have the positions' shape"):
         s.replace(velocities=np.zeros((2, 3)))
@@ -121,17 +121,60 @@ def test_set_state_refuses_a_state_of_another_scene(solved):
         scene.set_state(s.positions)
 
 
+def _two_cables():
+    scene, first = _cable_bar()
+    pts = np.column_stack([np.linspace(0.095, 0.005, 7), np.full(7, -0.006), np.full(7, -0.006)])
+    second = scene.add(Cable(pts))                               # a cable's default name, given already
+    third = scene.add(Cable(pts * [1, -1, -1]))                  # and again
+    for c in (first, second, third):
+        c.set_shortening(0.002)
+    scene.solve_static()
+    return scene, first, second, third
+
+
+def test_components_are_keyed_by_a_stable_name_and_a_removal_renames_no_other():
+    scene, first, second, third = _two_cables()
+    saved = scene.state()
+    assert list(saved.multipliers) == ["cable", "cable-2", "cable-3"]
+    assert list(scene.control()) == ["clamp", "cable", "cable-2", "cable-3"]
+    scene.remove(second)
+    assert scene.key_of(third) == "cable-3"                     # not renumbered
+    remaining = {k: v for k, v in saved.multipliers.items() if k != "cable-2"}
+    old = saved.replace(multipliers=remaining, active={k: saved.active[k] for k in remaining})
+    third._constraint.multiplier = 0.0
+    scene.set_state(old)                                        # an old state of the remaining ones
+    assert third._constraint.multiplier == saved.multipliers["cable-3"] and scene.state() == old
+    scene.add(second)
+    assert scene.key_of(second) == "cable-4"                    # a key once given is never given again
+    with pytest.raises(ValueError, match="is not a component of this scene"):
+        scene.key_of(Cable(np.zeros((2, 3))))
+
+
+def test_states_and_controls_keyed_by_position_still_load():
+    scene, first, second, third = _two_cables()
+    saved, control = scene.state(), scene.control()
+    positional = {"cable": "1-cable", "cable-2": "2-cable", "cable-3": "3-cable"}
+    old = saved.replace(multipliers={positional[k]: m for k, m in saved.multipliers.items()},
+                        active={positional[k]: a for k, a in saved.active.items()})
+    old_control = Control({{"clamp": "0-clamp"}.get(k, positional.get(k)): v for k, v in control.values.items()})
+    for c in (first, second, third):
+        c._constraint.multiplier = 0.0
+    scene.set_state(old)
+    scene.set_control(old_control)
+    assert scene.state() == saved and scene.control("requested") == control
+
+
 # ------------------------------------------------------------------ Control
 def test_control_holds_every_actuation(solved):
     scene, cable, load = solved
     c = scene.control()
-    assert list(c) == ["0-Gravity", "1-clamp", "2-cable", "3-PointLoad"]
-    assert np.array_equal(c["0-Gravity"]["acceleration"], [0.0, 0.0, -9.81])
-    assert c["1-clamp"]["enabled"] is True and c["1-clamp"]["targets"].shape == (len(scene.components[1].vertices), 3)
-    assert dict(c["2-cable"]) == {"mode": "displacement", "shortening": 0.004}
-    assert np.array_equal(c["3-PointLoad"]["force"], [[0.0, 0.01, 0.0]])
+    assert list(c) == ["Gravity", "clamp", "cable", "PointLoad"]
+    assert np.array_equal(c["Gravity"]["acceleration"], [0.0, 0.0, -9.81])
+    assert c["clamp"]["enabled"] is True and c["clamp"]["targets"].shape == (len(scene.components[1].vertices), 3)
+    assert dict(c["cable"]) == {"mode": "displacement", "shortening": 0.004}
+    assert np.array_equal(c["PointLoad"]["force"], [[0.0, 0.01, 0.0]])
     cable.set_tension(0.5)
-    assert dict(scene.control()["2-cable"]) == {"mode": "force", "tension": 0.5}
+    assert dict(scene.control()["cable"]) == {"mode": "force", "tension": 0.5}
 
 
 def test_set_control_requests_the_saved_actuation(solved):
@@ -141,7 +184,7 @@ def test_set_control_requests_the_saved_actuation(solved):
     scene.gravity.set((0.0, -1.0, 0.0))
     load.set((1.0, 0.0, 0.0))
     scene.components[1].disable()
-    assert scene.control() != saved and "0-Gravity acceleration" in saved.difference(scene.control())
+    assert scene.control() != saved and "Gravity acceleration" in saved.difference(scene.control())
     scene.set_control(saved)
     assert scene.control() == saved == scene.control("requested")
     scene.solve_static()

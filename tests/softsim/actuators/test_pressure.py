@@ -93,7 +93,7 @@ def test_control_and_state_round_trip():
     cavity.set_volume_growth(30e-9)
     assert scene.solve_static().converged
     control, state = scene.control(), scene.state()
-    key = "1-void"
+    key = "void"
     assert dict(control[key]) == {"mode": "volume", "volume_growth": 30e-9}
     assert state.multipliers[key] == pytest.approx(cavity.pressure) and state.active[key]
     cavity.set_pressure(5e3)
