@@ -81,7 +81,7 @@ class ImplicitEuler:
         other name of
         :func:`~softsim.solver.linear.make_linear_solver`. ``"stale"`` reuses the
         factorisation of an earlier iteration or step while its iterations contract (a
-        stale-Hessian Newton, :mod:`softsim.solver.linear.reuse`); use it with several
+        stale-Hessian Newton, :mod:`softsim.solver.strategy.stale`); use it with several
         ``newton_iterations`` and a ``tolerance`` (e.g. 6 and 1e-3), since one iteration with
         a stale matrix is a cruder step than one exact iteration.
     require_convergence : bool

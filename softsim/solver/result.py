@@ -25,7 +25,7 @@ class SolveResult:
         Iterations that assembled and factorised a matrix.
     reused_factorizations : int
         Iterations that took their step with a stored factorisation of an earlier iteration or
-        step (``linear_solver="stale"``, :mod:`softsim.solver.linear.reuse`).
+        step (``linear_solver="stale"``, :mod:`softsim.solver.strategy.stale`).
     multipliers : dict
         Lagrange multiplier of each constraint by name (e.g. cable tension in N).
     """
