@@ -11,7 +11,7 @@ import numpy as np
 from .constraints.base import Component, Constraint, Dirichlet, PotentialForce
 from .forces import Gravity
 from .terms.elastic import ElasticTerm
-from .state import Control, scene_control, scene_state, set_scene_control, set_scene_state
+from .state import Control, component_name, scene_control, scene_state, set_scene_control, set_scene_state
 
 
 class Scene:
@@ -47,13 +47,12 @@ class Scene:
         self.gravity = None
         self.solver_options = solver_options
         self._static = None
+        self._keys = {}          # id(component) -> its key in states and controls (see key_of)
+        self._given = set()      # every key given in this scene (never given again)
         #: Vertex velocities (n, 3) m/s set by an integrator (None: quasi-static), and the
         #: simulated time in s: with the positions and multipliers they make :meth:`state`.
         self.velocities = None
         self.time = 0.0
-        #: What an integrator's linear solver remembers between steps (str -> array; empty for
-        #: direct solvers): part of :meth:`state`, so a restored run repeats the original exactly.
-        self.solver_memory = {}
         if gravity is not None:
             self.gravity = self.add(Gravity(gravity))
 
@@ -63,10 +62,29 @@ class Scene:
             raise TypeError(f"expected a softsim component, got {type(component).__name__}")
         component.attach(self.body)
         self.components.append(component)
+        name = key = component_name(component)
+        k = 1
+        while key in self._given:
+            k += 1
+            key = f"{name}-{k}"
+        self._given.add(key)
+        self._keys[id(component)] = key
         return component
 
     def remove(self, component: Component):
+        """Detach a component; the keys of the others stay as they were (see :meth:`key_of`)."""
         self.components.remove(component)
+        self._keys.pop(id(component), None)
+
+    def key_of(self, component) -> str:
+        """The key of ``component`` in this scene's states and controls: its ``name`` (or class
+        name) when added, with ``"-2"``, ``"-3"``, ... where that was given already. Stable: removing
+        a component renames no other, and a scene built alike gives the same keys."""
+        try:
+            return self._keys[id(component)]
+        except KeyError:
+            raise ValueError(f"{type(component).__name__} {component_name(component)!r} is not a component "
+                             f"of this scene") from None
 
     # ------------------------------------------------------------------ the one walk
     def parts(self):
@@ -119,7 +137,8 @@ class Scene:
 
     def state(self):
         """Everything a solve or a time step changes, as a :class:`~softsim.state.SimState`:
-        positions, velocities, every constraint's multiplier and active flag, time, solver memory."""
+        positions, velocities, every constraint's multiplier and active flag, time (an integrator's
+        :meth:`~softsim.solver.ImplicitEuler.checkpoint` adds what its step strategy remembers)."""
         return scene_state(self)
 
     def set_state(self, state):
@@ -157,9 +176,13 @@ class Scene:
             self._static = StaticSolver(self, **self.solver_options)
         return self._static
 
-    def solve_static(self, where: str = ""):
-        """Static equilibrium at the current settings (warm-started from the current positions)."""
-        return self.static_solver.solve(where)
+    def solve_static(self, where: str = "", options=None):
+        """Static equilibrium at the current settings (warm-started from the current positions).
+
+        ``options``: this solve's :class:`~softsim.solver.options.SolveOptions` (or a dict of its
+        fields, e.g. ``{"max_iterations": 4, "hessian": "shift"}``); the solver's settings
+        otherwise."""
+        return self.static_solver.solve(where) if options is None else self.static_solver.solve(where, options)
 
     @property
     def positions(self) -> np.ndarray:

@@ -55,11 +55,10 @@ BODY_STATE = frozenset({"positions", "displacements", "rest_positions", "n_verti
                         "materials", "dtype", "elem_hess"})
 #: Packages the solver must not import.
 SOLVER_MUST_NOT_IMPORT = ("softsim.body", "softsim.elements")
-#: Uses of a body beyond its state tolerated for now, as (module, attribute); the list can only
-#: shrink (a stale entry fails). softsim.solver.newton turns the warped preconditioner by the
-#: body's node rotations; the step-strategy work (issue 25, item 1) asks the elastic term
-#: (``ElasticTerm.node_rotations()``) instead and deletes this entry.
-KNOWN_BODY_USES: frozenset = frozenset({("softsim.solver.newton", "nodal_rotations")})
+#: Uses of a body beyond its state tolerated for now, as (module, attribute): none (the warped
+#: preconditioner asks the elastic term for node rotations). Should one ever be tolerated, add it
+#: with a comment saying who removes it; a stale entry fails, so the list can only shrink.
+KNOWN_BODY_USES: frozenset = frozenset()
 
 
 # ----------------------------------------------------------------------------------------------

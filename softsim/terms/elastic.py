@@ -78,7 +78,8 @@ class ElasticTerm(Term):
         return ElasticStiffnessOperator(self.body.element)
 
     def node_rotations(self):
-        """The body's node rotations at its current positions, (n_vertices, 3, 3)."""
+        """The rotation of every node at the body's current positions, (n_vertices, 3, 3): what a
+        warped preconditioner is turned by (:mod:`softsim.solver.strategy.preconditioner`)."""
         return self.body.nodal_rotations()
 
     def roundoff_force(self):

@@ -50,8 +50,8 @@ def test_state_holds_positions_velocities_every_multiplier_and_time(solved):
     s = scene.state()
     assert np.array_equal(s.positions, scene.positions)
     assert s.velocities is None and s.time == 0.0          # a quasi-static scene has no velocities
-    assert dict(s.multipliers) == {"2-cable": cable._constraint.multiplier} and cable.tension > 0
-    assert dict(s.active) == {"2-cable": True}
+    assert dict(s.multipliers) == {"cable": cable._constraint.multiplier} and cable.tension > 0
+    assert dict(s.active) == {"cable": True}
 
 
 def test_save_perturb_restore_gives_an_equal_state(solved):
@@ -63,7 +63,7 @@ def test_save_perturb_restore_gives_an_equal_state(solved):
     assert scene.state() != saved
     scene.set_state(saved)
     assert scene.state() == saved
-    assert cable._constraint.multiplier == saved.multipliers["2-cable"] and cable._constraint.active
+    assert cable._constraint.multiplier == saved.multipliers["cable"] and cable._constraint.active
 
 
 def test_state_equality_is_bit_for_bit(solved):
@@ -74,7 +74,7 @@ def test_state_equality_is_bit_for_bit(solved):
     t = s.replace(positions=x)
     assert t != s and "positions differ by up to" in s.difference(t)
     assert s.replace(time=1e-300) != s
-    assert s.replace(multipliers={"2-cable": np.nextafter(s.multipliers["2-cable"], 0)}) != s
+    assert s.replace(multipliers={"cable": np.nextafter(s.multipliers["cable"], 0)}) != s
     assert s.replace(velocities=np.zeros_like(x)) != s
     assert SimState(np.array(s.positions), None, dict(s.multipliers), dict(s.active), 0.0) == s
 
@@ -87,7 +87,7 @@ def test_a_state_is_a_frozen_value(solved):
     with pytest.raises(ValueError):
         s.positions[0, 0] = 1.0                             # read-only
     with pytest.raises(TypeError):
-        s.multipliers["2-cable"] = 0.0
+        s.multipliers["cable"] = 0.0
     scene.body.positions = scene.positions + 1e-3            # the scene moves on, the value does not
     assert not np.array_equal(s.positions, scene.positions)
     with pytest.raises(TypeError):
@@ -113,7 +113,7 @@ def test_set_state_refuses_a_state_of_another_scene(solved):
     s = scene.state()
     with pytest.raises(ValueError, match="the state has 3 vertices"):
         scene.set_state(SimState(np.zeros((3, 3))))
-    with pytest.raises(ValueError, match=r"constraints \[\] do not match the scene's \['2-cable'\]"):
+    with pytest.raises(ValueError, match=r"constraints \[\] do not match the scene's \['cable'\]"):
         scene.set_state(s.replace(multipliers={}, active={}))
     with pytest.raises(ValueError, match="velocities must have the positions' shape"):
         s.replace(velocities=np.zeros((2, 3)))
@@ -121,17 +121,60 @@ def test_set_state_refuses_a_state_of_another_scene(solved):
         scene.set_state(s.positions)
 
 
+def _two_cables():
+    scene, first = _cable_bar()
+    pts = np.column_stack([np.linspace(0.095, 0.005, 7), np.full(7, -0.006), np.full(7, -0.006)])
+    second = scene.add(Cable(pts))                               # a cable's default name, given already
+    third = scene.add(Cable(pts * [1, -1, -1]))                  # and again
+    for c in (first, second, third):
+        c.set_shortening(0.002)
+    scene.solve_static()
+    return scene, first, second, third
+
+
+def test_components_are_keyed_by_a_stable_name_and_a_removal_renames_no_other():
+    scene, first, second, third = _two_cables()
+    saved = scene.state()
+    assert list(saved.multipliers) == ["cable", "cable-2", "cable-3"]
+    assert list(scene.control()) == ["clamp", "cable", "cable-2", "cable-3"]
+    scene.remove(second)
+    assert scene.key_of(third) == "cable-3"                     # not renumbered
+    remaining = {k: v for k, v in saved.multipliers.items() if k != "cable-2"}
+    old = saved.replace(multipliers=remaining, active={k: saved.active[k] for k in remaining})
+    third._constraint.multiplier = 0.0
+    scene.set_state(old)                                        # an old state of the remaining ones
+    assert third._constraint.multiplier == saved.multipliers["cable-3"] and scene.state() == old
+    scene.add(second)
+    assert scene.key_of(second) == "cable-4"                    # a key once given is never given again
+    with pytest.raises(ValueError, match="is not a component of this scene"):
+        scene.key_of(Cable(np.zeros((2, 3))))
+
+
+def test_states_and_controls_keyed_by_position_still_load():
+    scene, first, second, third = _two_cables()
+    saved, control = scene.state(), scene.control()
+    positional = {"cable": "1-cable", "cable-2": "2-cable", "cable-3": "3-cable"}
+    old = saved.replace(multipliers={positional[k]: m for k, m in saved.multipliers.items()},
+                        active={positional[k]: a for k, a in saved.active.items()})
+    old_control = Control({{"clamp": "0-clamp"}.get(k, positional.get(k)): v for k, v in control.values.items()})
+    for c in (first, second, third):
+        c._constraint.multiplier = 0.0
+    scene.set_state(old)
+    scene.set_control(old_control)
+    assert scene.state() == saved and scene.control("requested") == control
+
+
 # ------------------------------------------------------------------ Control
 def test_control_holds_every_actuation(solved):
     scene, cable, load = solved
     c = scene.control()
-    assert list(c) == ["0-Gravity", "1-clamp", "2-cable", "3-PointLoad"]
-    assert np.array_equal(c["0-Gravity"]["acceleration"], [0.0, 0.0, -9.81])
-    assert c["1-clamp"]["enabled"] is True and c["1-clamp"]["targets"].shape == (len(scene.components[1].vertices), 3)
-    assert dict(c["2-cable"]) == {"mode": "displacement", "shortening": 0.004}
-    assert np.array_equal(c["3-PointLoad"]["force"], [[0.0, 0.01, 0.0]])
+    assert list(c) == ["Gravity", "clamp", "cable", "PointLoad"]
+    assert np.array_equal(c["Gravity"]["acceleration"], [0.0, 0.0, -9.81])
+    assert c["clamp"]["enabled"] is True and c["clamp"]["targets"].shape == (len(scene.components[1].vertices), 3)
+    assert dict(c["cable"]) == {"mode": "displacement", "shortening": 0.004}
+    assert np.array_equal(c["PointLoad"]["force"], [[0.0, 0.01, 0.0]])
     cable.set_tension(0.5)
-    assert dict(scene.control()["2-cable"]) == {"mode": "force", "tension": 0.5}
+    assert dict(scene.control()["cable"]) == {"mode": "force", "tension": 0.5}
 
 
 def test_set_control_requests_the_saved_actuation(solved):
@@ -141,7 +184,7 @@ def test_set_control_requests_the_saved_actuation(solved):
     scene.gravity.set((0.0, -1.0, 0.0))
     load.set((1.0, 0.0, 0.0))
     scene.components[1].disable()
-    assert scene.control() != saved and "0-Gravity acceleration" in saved.difference(scene.control())
+    assert scene.control() != saved and "Gravity acceleration" in saved.difference(scene.control())
     scene.set_control(saved)
     assert scene.control() == saved == scene.control("requested")
     scene.solve_static()
@@ -235,46 +278,60 @@ def _driven_beam(linear_solver="auto"):
     return scene, dyn, run
 
 
-def test_the_fast_steps_solver_memory_is_in_the_state_and_a_restored_run_repeats_it_bit_for_bit():
+def test_the_fast_steps_memory_is_in_the_integrators_checkpoint_and_a_restored_run_repeats_it_bit_for_bit():
+    from softsim.solver.checkpoint import IntegratorCheckpoint
     scene, dyn, run = _driven_beam()
-    assert dyn.newton.linear.name == "warp_pcg_fast"             # the default one-iteration step
+    assert dyn.step_strategy().name == "warp_pcg_fast"             # the default one-iteration step
     run(8)
-    saved = scene.state()
-    memory = saved.solver_memory
+    saved = dyn.checkpoint()
+    assert saved.state == scene.state() and saved.steps == 8
+    memory = saved.memory
     assert {"matrix_data", "reference_rotations", "history0"} <= set(memory)   # preconditioner, warm start
     assert memory["history0"].shape[0] == 4                     # the last four solutions (cubic start)
+    assert not any("solver" in k for k in scene.state().to_arrays())   # the physical state holds no cache
     arrays = io.BytesIO()
     np.savez(arrays, **saved.to_arrays())
     arrays.seek(0)
-    loaded = SimState.from_arrays(dict(np.load(arrays, allow_pickle=False)))
+    loaded = IntegratorCheckpoint.from_arrays(dict(np.load(arrays, allow_pickle=False)))
     assert loaded == saved
     run(12)
-    original = scene.state()
-    # a new scene, as a resumed run builds it, continued from the checkpoint
-    other, _, run_other = _driven_beam()
-    other.set_state(loaded)
-    assert other.state() == saved
+    original = dyn.checkpoint()
+    # a new scene and integrator, as a resumed run builds them, continued from the checkpoint
+    other, other_dyn, run_other = _driven_beam()
+    other_dyn.restore(loaded)
+    assert other_dyn.checkpoint() == saved
     run_other(12)
-    assert other.state() == original
+    assert other_dyn.checkpoint() == original
     # without the memory the steps start CG elsewhere: the same to the CG tolerance, not the same bits
-    bare, _, run_bare = _driven_beam()
-    bare.set_state(loaded.replace(solver_memory={}))
+    bare, bare_dyn, run_bare = _driven_beam()
+    bare_dyn.restore(loaded.replace(memory={}))
     run_bare(12)
-    difference = bare.state().difference(original)
+    difference = bare.state().difference(original.state)
     assert difference is not None and difference.startswith("positions")
-    assert np.abs(bare.state().positions - original.positions).max() < 1e-6
+    assert np.abs(bare.state().positions - original.state.positions).max() < 1e-6
+
+
+def test_a_checkpoint_written_with_the_memory_inside_the_state_still_loads():
+    from softsim.solver.checkpoint import IntegratorCheckpoint
+    scene, dyn, run = _driven_beam()
+    run(3)
+    saved = dyn.checkpoint()
+    old_form = saved.to_arrays(steps=False)                     # the keys of a state with its memory inside
+    assert any(k.startswith("state__solver__") for k in old_form)
+    assert IntegratorCheckpoint.from_arrays(old_form) == saved.replace(steps=0)
+    assert SimState.from_arrays(old_form) == saved.state
 
 
 def test_a_solver_memory_is_compared_bit_for_bit_and_read_only(solved):
-    scene = solved[0]
-    s = scene.state()
-    a = s.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
-    assert a == s.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
+    from softsim.solver.checkpoint import IntegratorCheckpoint
+    s = IntegratorCheckpoint(solved[0].state())
+    a = s.replace(memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
+    assert a == s.replace(memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3))})
     assert a != s and "solver memories differ" in a.difference(s)
-    b = a.replace(solver_memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3)) + 1e-16 * 4})
+    b = a.replace(memory={"solver": np.array("warp_pcg_fast"), "history0": np.ones((2, 3)) + 1e-16 * 4})
     assert "solver memory history0" in b.difference(a)
     with pytest.raises(ValueError):
-        a.solver_memory["history0"][0, 0] = 2.0
+        a.memory["history0"][0, 0] = 2.0
     with pytest.raises(TypeError, match="solver memory 'x'"):
-        s.replace(solver_memory={"x": np.array([object()])})
+        s.replace(memory={"x": np.array([object()])})
     assert pickle.loads(pickle.dumps(a)) == a
