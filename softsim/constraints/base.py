@@ -128,6 +128,7 @@ class Constraint(Component):
     multiplier ≥ 0 (a cable may go slack but cannot push)."""
 
     unilateral = False
+    name = None    #: how the solve result names the multiplier (``constraint<i>`` when None)
     multiplier = 0.0
     active = True  #: whether the constraint was active at the last solution
     dynamic = False  #: whether :meth:`pattern` may change between solves

@@ -226,7 +226,7 @@ class Newton:
         result.energy = float(energy)
         result.time = time.perf_counter() - t0
         for i, c in enumerate(p.constraints):
-            result.multipliers[getattr(c, "name", f"constraint{i}")] = c.multiplier
+            result.multipliers[c.name or f"constraint{i}"] = c.multiplier
         if not result.converged:
             error = SolverDivergedError(
                 f"{where}Newton did not converge in {max_iterations} iterations "

@@ -23,11 +23,11 @@ import scipy.sparse as sp
 from ..linear.base import Factorization
 from .base import StrategyBase
 from .cg_solve import PCGFactorization, SymmetricOperator, SymmetricPattern, portable
-from .preconditioner import StoredFactorization, direct_solver, node_rotations, read_only
+from .preconditioner import StoredFactorization, StoresFactorization, direct_solver, node_rotations, read_only
 from .rule import ReuseRule
 
 
-class PreconditionedCG(StrategyBase):
+class PreconditionedCG(StoresFactorization, StrategyBase):
     """CG on the current matrix, preconditioned by the factorisation of an earlier one (see the
     module docstring); a step strategy and a linear solver.
 
@@ -107,18 +107,6 @@ class PreconditionedCG(StrategyBase):
         self._stored_matrix = None   # read-only (pattern key, data, indices, indptr) of the stored factorisation
         self._imported = None        # a restored memory's matrix, factorised when its pattern is next asked for
         self._now = self._free = None   # node rotations at the next factorize and its pattern's free dofs
-
-    @property
-    def base(self):
-        return self.stored.base
-
-    @property
-    def rule(self) -> ReuseRule:
-        return self.stored.rule
-
-    @property
-    def warp(self) -> bool:
-        return self.stored.warp
 
     # ------------------------------------------------------------------ step strategy
     def factorization(self, context, x, T, active, iteration):

@@ -126,3 +126,23 @@ def whole_nodes(free) -> bool:
         return False
     triples = free.reshape(-1, 3)
     return bool(np.all(triples[:, 0] % 3 == 0) and np.all(triples - triples[:, :1] == np.arange(3)))
+
+
+class StoresFactorization:
+    """What a reuse strategy that keeps a :class:`StoredFactorization` (``self.stored``) shows of
+    it: the direct solver that factorises, the reuse rule, whether it is warped."""
+
+    stored: "StoredFactorization"
+
+    @property
+    def base(self):
+        return self.stored.base
+
+    @property
+    def rule(self):
+        """The :class:`~softsim.solver.strategy.rule.ReuseRule` that decides when to refactorise."""
+        return self.stored.rule
+
+    @property
+    def warp(self) -> bool:
+        return self.stored.warp

@@ -18,11 +18,11 @@ import scipy.sparse as sp
 
 from ..linear.base import Factorization
 from .base import StrategyBase
-from .preconditioner import StoredFactorization, node_rotations
+from .preconditioner import StoredFactorization, StoresFactorization, node_rotations
 from .rule import ReuseRule
 
 
-class StaleNewton(StrategyBase):
+class StaleNewton(StoresFactorization, StrategyBase):
     """A stale-Hessian (modified) Newton strategy (see the module docstring); also a linear
     solver (``factorize`` is the base solver's, exact, and stores the factorisation).
 
@@ -48,18 +48,6 @@ class StaleNewton(StrategyBase):
         self.stored = StoredFactorization(base, ReuseRule(max_contraction, max_age), warp)
         self.name = name or ("stale_warp" if warp else "stale")
         self._solve_rotations = None   # node rotations of this solve's stale steps (warp)
-
-    @property
-    def base(self):
-        return self.stored.base
-
-    @property
-    def rule(self) -> ReuseRule:
-        return self.stored.rule
-
-    @property
-    def warp(self) -> bool:
-        return self.stored.warp
 
     # ------------------------------------------------------------------ linear solver
     def factorize(self, K_upper: sp.csr_matrix, pattern_id=None, indefinite=False) -> Factorization:
