@@ -564,8 +564,13 @@ class _Collector:
         except (KeyError, ValueError) as exc:  # e.g. a checkpoint written by an older softsim
             _warn(f"{ckpt}: the robot cannot restore this checkpoint ({exc}); starting {self.spec.name!r} afresh")
             return None
+        restored = robot.get_checkpoint()
+        if set(restored) != set(robot_ckpt):   # another layout: written by an older softsim (e.g. positional keys)
+            _warn(f"{ckpt}: written by another softsim version (entries {sorted(set(robot_ckpt) ^ set(restored))[:4]} "
+                  f"differ); starting {self.spec.name!r} afresh")
+            return None
         # the resume guarantee: the restored state equals the saved one, value for value
-        difference = checkpoint_difference(robot_ckpt, robot.get_checkpoint())
+        difference = checkpoint_difference(robot_ckpt, restored)
         if difference is not None:
             raise CollectionError(
                 f"trajectory {self.spec.name!r}: the robot does not resume bit-exactly: its restored checkpoint "

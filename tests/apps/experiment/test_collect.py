@@ -214,6 +214,28 @@ def test_a_checkpoint_the_robot_cannot_restore_starts_the_trajectory_afresh(tmp_
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
 
 
+def test_a_checkpoint_with_other_entries_starts_the_trajectory_afresh(tmp_path, monkeypatch, make_spec):
+    """A checkpoint the robot restores but whose entries differ from what the robot now records
+    (e.g. component states keyed by position, as before the scene named its components) is another
+    softsim's layout, not a failed bit-exact resume: the trajectory is collected afresh, with a
+    warning, and ends identical to an uninterrupted run."""
+    spec = make_spec(steps=30, chunk_steps=10)
+    with monkeypatch.context() as m:
+        _interrupt_after(m, 15)
+        with pytest.raises(_Interrupted):
+            collect_trajectory(spec, tmp_path / "a", progress=False)
+    ckpt = paths_for(spec, tmp_path / "a")["ckpt"]
+    with np.load(ckpt, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["robot__multiplier__3-left_cable"] = np.float64(0.0)   # an entry today's robot does not record
+    with open(ckpt, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.warns(RuntimeWarning, match="written by another softsim version .* afresh"):
+        collect_trajectory(spec, tmp_path / "a", progress=False)
+    collect_trajectory(spec, tmp_path / "b", progress=False)
+    assert _files(tmp_path / "a") == _files(tmp_path / "b")
+
+
 def test_truncate_on_failure_ends_the_trajectory_deterministically(tmp_path, make_spec):
     spec = make_spec(steps=30, chunk_steps=10, on_failure="truncate", fail_at_step=17)
     with pytest.warns(RuntimeWarning, match="stopped early at step 17"):
