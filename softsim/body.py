@@ -167,6 +167,35 @@ class SoftBody:
         self._positions = self.mesh.vertices + self._displacements
         self._upload_displacements()
 
+    def set_positions_and_displacements(self, positions, displacements):
+        """Put back a state the body had: positions and displacements (n, 3) m, both bit for bit.
+
+        Either setter alone derives the other array (``rest + u`` or ``x − rest``), which rounds;
+        a saved state (:class:`~softsim.state.SimState`) restored through this one holds exactly
+        the bits it held, so a solve that starts from it repeats the original.
+
+        Raises
+        ------
+        InvertedElementError
+            For non-finite values.
+        ValueError
+            If the displacements are not the positions minus the rest positions (beyond
+            rounding: 4 ulp of the larger of |x| and |rest|).
+        """
+        x = np.asarray(positions, dtype=np.float64).reshape(self.n_vertices, 3)
+        u = np.asarray(displacements, dtype=np.float64).reshape(self.n_vertices, 3)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            raise InvertedElementError("refusing to set non-finite vertex positions or displacements")
+        rest = self.mesh.vertices
+        mismatch = np.abs(x - rest - u) > 4 * np.finfo(float).eps * np.maximum(np.abs(x), np.abs(rest))
+        if mismatch.any():
+            v = int(np.flatnonzero(mismatch.any(axis=1))[0])
+            raise ValueError(f"the displacements are not the positions minus the rest positions (vertex {v}: "
+                             f"x − X = {(x - rest)[v].tolist()} m, u = {u[v].tolist()} m)")
+        self._positions = x.copy()
+        self._displacements = u.copy()
+        self._upload_displacements()
+
     def _upload_displacements(self):
         """Copy the displacements into the kernels' ``u`` unless it holds these bits already (a
         solver sets the same state several times per step; the copy is the costly part)."""

@@ -1,7 +1,9 @@
 """Simulation state and control as values (Warp/Newton's ``State`` and ``Control``).
 
-:class:`SimState` is everything a solve or a time step changes: vertex positions, velocities,
-the multiplier and active flag of every constraint, and the time: the physical state only (what
+:class:`SimState` is everything a solve or a time step changes: vertex positions (and, where
+they are not the positions minus the rest positions to the last bit, the displacements the body
+iterates on), velocities, the multiplier and active flag of every constraint, and the time: the
+physical state only (what
 a time integrator's step strategy remembers, a stored preconditioner's matrix and the last
 solutions its CG starts from, is in the integrator's checkpoint:
 :class:`~softsim.solver.checkpoint.IntegratorCheckpoint`).
@@ -167,8 +169,20 @@ class SimState:
         Whether each constraint was active at the last solution (same keys as ``multipliers``).
     time : float
         Simulated time, s.
+    displacements : (n, 3) array or None
+        The body's displacements from its rest positions, m, where they are not ``positions −
+        rest`` to the last bit (None: they are). The body keeps both
+        (:attr:`SoftBody.displacements <softsim.body.SoftBody.displacements>`): a solve sets the
+        displacements and the positions follow as ``rest + u``, whose difference ``positions −
+        rest`` has lost u's low bits; a solve that starts from the restored state starts from
+        those bits, so a state restored from positions alone continues ~1e-16 m off the
+        original (the floor robot's next step 1e-13 mm off). :func:`scene_state` records them
+        only where they differ, so a state after ``body.positions = ...`` (and every state
+        written before they were recorded) holds none and restores as positions alone.
 
-    ``==`` compares every array bit for bit; the value is not hashable.
+    ``==`` compares every array bit for bit; the value is not hashable. :meth:`replace` with new
+    ``positions`` and no ``displacements`` drops the displacements (they belonged to the old
+    positions).
     """
 
     positions: np.ndarray
@@ -176,6 +190,7 @@ class SimState:
     multipliers: Mapping[str, float] = dataclasses.field(default_factory=dict)
     active: Mapping[str, bool] = dataclasses.field(default_factory=dict)
     time: float = 0.0
+    displacements: np.ndarray | None = None
 
     def __post_init__(self):
         x = _frozen(self.positions, "positions")
@@ -186,6 +201,11 @@ class SimState:
             v = _frozen(v, "velocities")
             if v.shape != x.shape:
                 raise ValueError(f"state velocities must have the positions' shape {x.shape}, got {v.shape}")
+        u = self.displacements
+        if u is not None:
+            u = _frozen(u, "displacements")
+            if u.shape != x.shape:
+                raise ValueError(f"state displacements must have the positions' shape {x.shape}, got {u.shape}")
         multipliers = {str(k): float(m) for k, m in dict(self.multipliers).items()}
         active = {str(k): bool(a) for k, a in dict(self.active).items()}
         if set(multipliers) != set(active):
@@ -196,6 +216,7 @@ class SimState:
             raise ValueError(f"state time must be a finite number of seconds, got {self.time!r}")
         object.__setattr__(self, "positions", x)
         object.__setattr__(self, "velocities", v)
+        object.__setattr__(self, "displacements", u)
         object.__setattr__(self, "multipliers", MappingProxyType(multipliers))
         object.__setattr__(self, "active", MappingProxyType(active))
         object.__setattr__(self, "time", time)
@@ -203,15 +224,18 @@ class SimState:
     __hash__ = None
 
     @classmethod
-    def _of_owned(cls, positions, velocities, multipliers, active, time) -> "SimState":
-        """A state of fresh arrays that nothing else references (``body.positions`` returns a
-        copy): frozen in place, not copied again (a snapshot per solve stays one copy)."""
+    def _of_owned(cls, positions, velocities, multipliers, active, time, displacements=None) -> "SimState":
+        """A state of fresh arrays that nothing else references (``body.positions`` and
+        ``body.displacements`` return copies): frozen in place, not copied again (a snapshot per
+        solve stays one copy)."""
         positions.setflags(write=False)
+        if displacements is not None:
+            displacements.setflags(write=False)
         if velocities is not None:
             velocities = np.array(velocities, float)
             velocities.setflags(write=False)
         self = object.__new__(cls)
-        for name, value in (("positions", positions), ("velocities", velocities),
+        for name, value in (("positions", positions), ("velocities", velocities), ("displacements", displacements),
                             ("multipliers", MappingProxyType(multipliers)), ("active", MappingProxyType(active)),
                             ("time", float(time))):
             object.__setattr__(self, name, value)
@@ -219,7 +243,7 @@ class SimState:
 
     def __reduce__(self):
         return (type(self), (self.positions, self.velocities, dict(self.multipliers), dict(self.active),
-                             self.time))
+                             self.time, self.displacements))
 
     def __eq__(self, other):
         if not isinstance(other, SimState):
@@ -236,6 +260,10 @@ class SimState:
             return "velocities are set in one state only"
         if self.velocities is not None and not np.array_equal(self.velocities, other.velocities):
             return f"velocities {_describe(self.velocities, other.velocities)} m/s"
+        if (self.displacements is None) != (other.displacements is None):
+            return "displacements are recorded in one state only (the other's are its positions minus the rest)"
+        if self.displacements is not None and not np.array_equal(self.displacements, other.displacements):
+            return f"displacements {_describe(self.displacements, other.displacements)} m"
         if set(self.multipliers) != set(other.multipliers):
             return f"constraints differ: {sorted(self.multipliers)} vs {sorted(other.multipliers)}"
         for key, m in self.multipliers.items():
@@ -248,16 +276,22 @@ class SimState:
         return None
 
     def replace(self, **changes) -> "SimState":
-        """A copy with some fields changed."""
+        """A copy with some fields changed (new ``positions`` without ``displacements``: none
+        recorded, they are the new positions minus the rest)."""
+        if "positions" in changes:
+            changes.setdefault("displacements", None)
         return dataclasses.replace(self, **changes)
 
     def to_arrays(self, prefix: str = "state__") -> dict:
         """The state as plain arrays (for ``np.savez``; loads without pickle): ``positions``,
-        ``velocities`` (if set), ``time``, ``multiplier__<key>``, ``active__<key>`` (an
-        integrator's checkpoint adds its strategy's memory as ``solver__<name>``)."""
+        ``velocities`` and ``displacements`` (if set), ``time``, ``multiplier__<key>``,
+        ``active__<key>`` (an integrator's checkpoint adds its strategy's memory as
+        ``solver__<name>``)."""
         out = {f"{prefix}positions": np.array(self.positions), f"{prefix}time": np.array(self.time)}
         if self.velocities is not None:
             out[f"{prefix}velocities"] = np.array(self.velocities)
+        if self.displacements is not None:
+            out[f"{prefix}displacements"] = np.array(self.displacements)
         for key, m in self.multipliers.items():
             out[f"{prefix}multiplier{_SEP}{key}"] = np.array(m)
             out[f"{prefix}active{_SEP}{key}"] = np.array(self.active[key])
@@ -266,7 +300,9 @@ class SimState:
     @classmethod
     def from_arrays(cls, arrays: Mapping, prefix: str = "state__") -> "SimState":
         """Inverse of :meth:`to_arrays` (other keys are ignored: a solver memory ``solver__*``
-        is the integrator checkpoint's, :class:`~softsim.solver.checkpoint.IntegratorCheckpoint`)."""
+        is the integrator checkpoint's, :class:`~softsim.solver.checkpoint.IntegratorCheckpoint`).
+        Arrays without ``displacements`` (all those written before they were recorded) give a
+        state without them: it restores as its positions alone, as it did then."""
         if f"{prefix}positions" not in arrays:
             raise KeyError(f"no simulation state in the arrays (no {prefix}positions)")
         multipliers, active = {}, {}
@@ -277,7 +313,8 @@ class SimState:
                 active[name[len(f"{prefix}active{_SEP}"):]] = bool(a)
         return cls(np.asarray(arrays[f"{prefix}positions"], float),
                    None if f"{prefix}velocities" not in arrays else np.asarray(arrays[f"{prefix}velocities"], float),
-                   multipliers, active, float(arrays.get(f"{prefix}time", 0.0)))
+                   multipliers, active, float(arrays.get(f"{prefix}time", 0.0)),
+                   None if f"{prefix}displacements" not in arrays else np.asarray(arrays[f"{prefix}displacements"], float))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -385,20 +422,35 @@ def checkpoint_difference(saved: Mapping, restored: Mapping) -> str | None:
 # ---------------------------------------------------------------------------------------------
 # the scene side (Scene.state / set_state / control / set_control delegate here)
 def scene_state(scene) -> SimState:
-    """The :class:`SimState` of ``scene``: positions, velocities, constraint multipliers, time and
-    the time (the physical state)."""
+    """The :class:`SimState` of ``scene``: positions (and the body's displacements where they
+    are not ``positions − rest`` to the last bit), velocities, constraint multipliers and the
+    time (the physical state)."""
     multipliers, active = {}, {}
     for c in scene.components:
         s = c.solver_state()
         if s is not None:
             key = scene.key_of(c)
             multipliers[key], active[key] = float(s[0]), bool(s[1])
-    return SimState._of_owned(scene.body.positions, getattr(scene, "velocities", None), multipliers, active,
-                              getattr(scene, "time", 0.0))
+    body = scene.body
+    positions, displacements = body.positions, body.displacements
+    if np.array_equal(displacements, positions - body.rest_positions):
+        displacements = None        # implied by the positions: restoring them restores these bits
+    return SimState._of_owned(positions, getattr(scene, "velocities", None), multipliers, active,
+                              getattr(scene, "time", 0.0), displacements)
 
 
 def set_scene_state(scene, state: SimState):
-    """Put ``state`` into ``scene`` (positions, velocities, multipliers and active flags, time)."""
+    """Put ``state`` into ``scene`` (positions and displacements, velocities, multipliers and
+    active flags, time). A state with displacements puts both back bit for bit
+    (:meth:`SoftBody.set_positions_and_displacements <softsim.body.SoftBody.set_positions_and_displacements>`);
+    one without sets the positions (the displacements become ``positions − rest``).
+
+    Raises
+    ------
+    ValueError
+        For a state of another scene (vertex count, constraints), or whose displacements are not
+        its positions minus the body's rest positions (beyond rounding: a state edited by hand).
+    """
     if not isinstance(state, SimState):
         raise TypeError(f"expected a SimState, got {type(state).__name__}")
     n = scene.body.n_vertices
@@ -412,7 +464,10 @@ def set_scene_state(scene, state: SimState):
     if set(parts) != set(state.multipliers):
         raise ValueError(f"the state's constraints {sorted(state.multipliers)} do not match the scene's "
                          f"{sorted(parts)}")
-    scene.body.positions = state.positions
+    if state.displacements is None:
+        scene.body.positions = state.positions
+    else:
+        scene.body.set_positions_and_displacements(state.positions, state.displacements)
     scene.velocities = None if state.velocities is None else np.array(state.velocities)
     scene.time = state.time
     for key, c in parts.items():

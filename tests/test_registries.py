@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 REGISTRIES = {
     frozenset({"tree", "tree_ensemble", "gpr", "svr_rbf", "svr_linear", "ridge_rbf"}): ("learning/names.py",
                                                                                       "learning/baselines.py"),
-    frozenset({"inchworm", "fake"}): ("softsim/apps/experiment/robots.py",),
+    frozenset({"inchworm", "inchworm_floor", "inchworm_floor_friction", "fake"}): ("softsim/apps/experiment/robots.py",),
     frozenset({"random", "map_tracking"}): ("learning/policy.py",),
     frozenset({"error", "truncate"}): ("softsim/apps/experiment/config.py",),
     # linear solvers (issue 15: stale-factor reuse, stale-preconditioned CG, AMG-preconditioned CG)
@@ -50,7 +50,8 @@ def test_no_registry_is_spelt_out_twice():
 
 def test_the_copy_check_finds_a_copy(tmp_path):
     (tmp_path / "softsim").mkdir()
-    (tmp_path / "softsim" / "x.py").write_text('CHOICES = ("inchworm", "fake")\nOK = ("inchworm",)\n')
+    (tmp_path / "softsim" / "x.py").write_text('CHOICES = ("inchworm", "inchworm-floor", "inchworm-floor-friction", "fake")\n'
+                                             'OK = ("inchworm", "fake")\n')
     assert literal_copies(tmp_path) == ["softsim/x.py:1 copies the registry of softsim/apps/experiment/robots.py"]
 
 

@@ -130,17 +130,22 @@ def test_the_inchworm_keeps_the_robot_protocols_promises():
 
 @pytest.fixture(scope="module")
 def floor_robot():
-    return FloorInchworm(floor=FloorParams(contact_mode="fixed-box"), target_tets=600)
+    """The fixed-box robot on the floor, built by its factory (``[robot] factory = "inchworm-floor"``)."""
+    robot = robots.make_robot({"factory": "inchworm-floor", "target_tets": 600})
+    assert isinstance(robot, FloorInchworm) and robot.floor_params == FloorParams(contact_mode="fixed-box")
+    assert robot.params.gravity and robot.params.hessian == "auto"
+    return robot
 
 
 def test_the_floor_robot_keeps_the_robot_protocols_promises_to_rounding(floor_robot):
     _behaves_as_a_robot(floor_robot, resume_atol_mm=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="SimState holds positions, the body iterates on displacements: a restored "
-                   "body's displacements (positions - rest) lose their low bits, and the floor robot's next step "
-                   "starts from them (the inchworm without floor re-places the body first); differs by ~1e-13 mm")
 def test_the_floor_robot_resumes_bit_for_bit(floor_robot):
+    """Its next step starts from the body's displacements (no re-placing as without floor): the
+    checkpoint's SimState records them (``state__displacements``) and the restore puts them back
+    bit for bit (a restore from the positions alone was ~1e-13 mm off)."""
+    assert "state__displacements" in floor_robot.get_checkpoint()
     _behaves_as_a_robot(floor_robot)
 
 

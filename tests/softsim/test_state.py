@@ -76,7 +76,75 @@ def test_state_equality_is_bit_for_bit(solved):
     assert s.replace(time=1e-300) != s
     assert s.replace(multipliers={"cable": np.nextafter(s.multipliers["cable"], 0)}) != s
     assert s.replace(velocities=np.zeros_like(x)) != s
-    assert SimState(np.array(s.positions), None, dict(s.multipliers), dict(s.active), 0.0) == s
+    assert SimState(np.array(s.positions), None, dict(s.multipliers), dict(s.active), 0.0, s.displacements) == s
+    if s.displacements is not None:      # a solved state: its displacements are part of it
+        assert "displacements" in s.difference(s.replace(displacements=None))
+        u = np.array(s.displacements)
+        u[3, 1] = np.nextafter(u[3, 1], np.inf)
+        assert s.replace(displacements=u) != s
+
+
+def test_a_solved_state_restores_the_displacements_bit_for_bit(solved):
+    """A solve sets the body's displacements u; its positions are X + u, from which X + u − X
+    does not give u back to the last bit. The state records u, and a restored body holds both
+    arrays exactly as saved, so a solve that starts from it starts from the same bits."""
+    scene, cable, _ = solved
+    body = scene.body
+    s = scene.state()
+    assert s.displacements is not None
+    assert not np.array_equal(s.positions - body.rest_positions, s.displacements)   # the bits positions lose
+    assert np.array_equal(s.displacements, body.displacements)
+    body.positions = s.positions                           # restored from the positions alone
+    assert not np.array_equal(body.displacements, s.displacements)
+    scene.set_state(s)
+    assert np.array_equal(body.displacements, s.displacements) and np.array_equal(body.positions, s.positions)
+    assert scene.state() == s
+    control = scene.control()
+    cable.set_shortening(0.005)                             # the next solve, continued ...
+    scene.solve_static()
+    continued = scene.state()
+    scene.set_control(control)
+    scene.commit()
+    body.positions = s.positions + 1e-4
+    scene.set_state(s)                                     # ... and from the restored state
+    cable.set_shortening(0.005)
+    scene.solve_static()
+    assert scene.state() == continued
+
+
+def test_a_state_whose_displacements_are_its_positions_minus_the_rest_records_none(solved):
+    scene, _, _ = solved
+    scene.body.positions = scene.positions                  # u = x − X exactly
+    s = scene.state()
+    assert s.displacements is None and "state__displacements" not in s.to_arrays()
+
+
+def test_a_state_written_without_displacements_restores_its_positions_as_before(solved):
+    """Checkpoints written before states recorded the displacements hold positions only: they
+    load, and restore the positions (the displacements x − X), as they did."""
+    scene, _, _ = solved
+    s = scene.state()
+    old = {k: v for k, v in s.to_arrays().items() if k != "state__displacements"}
+    assert "state__displacements" in s.to_arrays()
+    loaded = SimState.from_arrays(old)
+    assert loaded.displacements is None and loaded != s
+    scene.set_state(loaded)
+    assert np.array_equal(scene.positions, s.positions)
+    assert np.array_equal(scene.body.displacements, s.positions - scene.body.rest_positions)
+    assert scene.state() == loaded                         # and reads back as it was written
+
+
+def test_new_positions_drop_the_displacements_and_a_mismatched_pair_is_refused(solved):
+    scene, _, _ = solved
+    s = scene.state()
+    moved = s.replace(positions=s.positions + 1e-3)
+    assert moved.displacements is None                     # they belonged to the old positions
+    scene.set_state(moved)
+    assert np.array_equal(scene.positions, moved.positions)
+    with pytest.raises(ValueError, match="displacements are not the positions minus the rest positions"):
+        scene.set_state(s.replace(displacements=s.displacements + 1e-6))
+    with pytest.raises(ValueError, match="displacements must have the positions' shape"):
+        s.replace(displacements=np.zeros((2, 3)))
 
 
 def test_a_state_is_a_frozen_value(solved):

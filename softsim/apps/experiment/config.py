@@ -12,13 +12,21 @@ naming the valid keys.
     ``seed`` (int)            -- base seed; trajectory seeds are derived from it (see
                                  :func:`softsim.apps.experiment.plan.trajectory_plan`).
 ``[robot]``
-    ``factory`` (str)         -- ``"inchworm"`` (the FEM robot) or ``"fake"`` (an analytic
+    ``factory`` (str)         -- which robot (:mod:`softsim.apps.experiment.robots`):
+                                 ``"inchworm"`` (the FEM robot without floor or gravity; the
+                                 presets' default), ``"inchworm-floor"`` (the same robot on the
+                                 floor z = 0 with gravity, IPC contact and friction, its legs the
+                                 paper's fixed boxes), ``"inchworm-floor-friction"`` (on the floor
+                                 with friction legs: mu_down / mu_up) or ``"fake"`` (an analytic
                                  stand-in for tests and demos, see
-                                 :mod:`softsim.apps.experiment.fake_robot`).
+                                 :mod:`softsim.apps.experiment.fake_robot`). The report and
+                                 ``summary.json`` (``robot_model``) state which robot ran.
     ``target_tets`` (int)     -- approximate tetrahedron count of the body mesh.
     ``mode`` (str)            -- simulation mode of the gait step, e.g. ``"quasi-static"``.
     ``params`` (table)        -- any further robot parameters, passed verbatim to the robot
-                                 (``InchwormParams`` field overrides).
+                                 (``InchwormParams`` field overrides; the floor robots also take
+                                 ``floor = {...}``, ``FloorParams`` fields other than
+                                 ``contact_mode``, e.g. ``params = {floor = {warm_start = true}}``).
 ``[collection]``
     ``train_random`` (int)        -- number of random-input training trajectories.
     ``train_map_tracking`` (int)  -- number of map-tracking-input training trajectories.

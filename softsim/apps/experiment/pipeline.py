@@ -79,7 +79,7 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
     """
     from .evaluate import evaluate, write_tables
     from .figures import make_figures
-    from .report import software_versions, write_report
+    from .report import robot_model, software_versions, write_report
     from .train import coverage_of, save_model, train_dl, train_dl_improved
 
     if not isinstance(config, ExperimentConfig):
@@ -181,6 +181,8 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             "config_toml": dump_toml(config),
             "seed": config.experiment.seed,
             "robot": dict(plan["train"][0].robot),
+            "robot_model": robot_model(plan["train"][0].robot,
+                                       [t.metadata for t in {**train_trajs, **test_trajs}.values()]),
             "trajectories": [{"name": s.name, "role": role, "policy": s.policy, "seed": s.seed,
                               "requested_steps": s.steps,
                               "steps": {**train_trajs, **test_trajs}[s.name].n_steps,

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .collect import TrajectorySpec
 from .config import ExperimentConfig
-from .robots import WORKER_MEMORY_BYTES
+from .robots import RELATIVE_STEP_TIME, WORKER_MEMORY_BYTES
 
 
 def robot_settings(config: ExperimentConfig) -> dict:
@@ -67,7 +67,8 @@ def trajectory_plan(config: ExperimentConfig) -> dict:
 # ----------------------------------------------------------------------------------------------
 #: Wall time of one gait step of one worker (s): the FEM inchworm at 3,000 target tets (measured
 #: 145 ms: the paper preset's 40,489 steps took 2,935 s on 2 workers of a 2-core machine; the
-#: quick preset's median step is 138-153 ms), scaled linearly with ``target_tets``; the analytic fake
+#: quick preset's median step is 138-153 ms), scaled linearly with ``target_tets`` and, for the
+#: floor robots, by :data:`~softsim.apps.experiment.robots.RELATIVE_STEP_TIME`; the analytic fake
 #: robot costs its ``step_delay_s`` plus the collector's bookkeeping.
 INCHWORM_STEP_S_PER_3000_TETS = 0.145
 FAKE_STEP_OVERHEAD_S = 5e-5
@@ -86,7 +87,8 @@ def step_time_s(robot: dict) -> float:
     """Estimated wall time (s) of one gait step of one worker for the ``[robot]`` settings."""
     if robot.get("factory") == "fake":
         return float(robot.get("params", {}).get("step_delay_s", 0.0)) + FAKE_STEP_OVERHEAD_S
-    return INCHWORM_STEP_S_PER_3000_TETS * max(1.0, float(robot.get("target_tets", 3000))) / 3000.0
+    relative = RELATIVE_STEP_TIME.get(robot.get("factory", "inchworm"), 1.0)
+    return relative * INCHWORM_STEP_S_PER_3000_TETS * max(1.0, float(robot.get("target_tets", 3000))) / 3000.0
 
 
 def estimate_collection(specs, workers: int, step_s: float | None = None) -> dict:

@@ -37,6 +37,37 @@ def software_versions() -> dict:
     return versions
 
 
+def robot_model(settings: dict, metadata=()) -> dict:
+    """Which robot ran, for ``summary.json`` (``robot_model``) and the report's first lines.
+
+    Parameters
+    ----------
+    settings : dict
+        The ``[robot]`` table (``factory``, ``target_tets``, ``mode``, ``params``).
+    metadata : iterable of dict
+        The collected trajectories' sidecars: their ``mesh`` entries say which mesh(es) ran.
+
+    Returns
+    -------
+    dict
+        :func:`softsim.apps.experiment.robots.describe_robot` (``factory``, ``model``, ``floor``,
+        ``contact_mode``, ``gravity``, ``element_order``, ``target_tets``), ``mode``, and
+        ``meshes``: one entry per distinct mesh (``n_tets``, ``n_vertices``, ``sha256``,
+        ``file``, ``source``), ``mesh_tets``: their tet counts.
+    """
+    from .robots import describe_robot
+
+    meshes = {}
+    for m in metadata:
+        mesh = (m or {}).get("mesh")
+        if mesh and mesh.get("sha256") not in meshes:
+            meshes[mesh.get("sha256")] = {k: mesh.get(k) for k in ("n_tets", "n_vertices", "sha256", "file", "source")}
+    record = {**describe_robot(settings), "mode": settings.get("mode") if settings.get("factory") != "fake" else None}
+    record["meshes"] = list(meshes.values())
+    record["mesh_tets"] = [m["n_tets"] for m in meshes.values()]
+    return record
+
+
 def write_summary(summary: dict, out_dir) -> Path:
     """Write ``summary.json`` (sorted keys, no NaN: missing values are ``null``)."""
     path = Path(out_dir) / "summary.json"
@@ -51,7 +82,8 @@ def write_report(summary: dict, out_dir) -> Path:
     s = summary
     lines = [f"# softsim experiment `{s['name']}`", ""]
     lines += [f"Configuration: `{s['config_source']}` (full settings in [`config.toml`](config.toml)). "
-              f"Robot: `{s['robot']['factory']}` ({_robot_text(s['robot'])}){_mesh_text(out)}. Total wall time "
+              f"Robot: `{s['robot']['factory']}` ({_robot_text(s['robot'], s.get('robot_model'))}){_mesh_text(out)}. "
+              f"Total wall time "
               f"{_duration(sum(s['wall_s'].values()))}.", ""]
     checks = s.get("checks", {})
     if checks:
@@ -201,10 +233,21 @@ def _regime_lines(s):
     return lines
 
 
-def _robot_text(robot):
+def _robot_text(robot, model=None):
+    """The robot in a phrase: what it is (floor, contact mode, gravity), its target mesh size and mode."""
     if robot.get("factory") == "fake":
         return "analytic stand-in, no FEM"
-    return f"~{robot.get('target_tets')} tetrahedra, {robot.get('mode')}"
+    text = f"~{robot.get('target_tets')} tetrahedra, {robot.get('mode')}"
+    if not model:
+        return text
+    if model.get("floor"):
+        where = f"on the floor z = 0, contact mode `{model['contact_mode']}`"
+    elif model.get("floor") is False:
+        where = "no floor"
+    else:
+        where = str(model.get("model"))
+    gravity = {True: "gravity on", False: "no gravity"}.get(model.get("gravity"), "gravity unknown")
+    return f"{where}, {gravity}, {text}"   # the mesh that ran follows (the sidecars' record)
 
 
 def _mesh_text(out):
