@@ -1,5 +1,4 @@
-"""Collection with the real FEM inchworm (coarse mesh): an interrupted run resumes byte-identically,
-also from a checkpoint written before states recorded the body's displacements.
+"""Collection with the real FEM inchworm (coarse mesh): an interrupted run resumes byte-identically.
 
 Runs in a subprocess so that this process's Taichi state stays untouched. Skipped while
 ``softsim.apps.inchworm`` is not importable.
@@ -35,27 +34,17 @@ SCRIPT = textwrap.dedent("""
         calls[0] += 1
         return original(self, l1, l2)
     Inchworm.step = step
-    for folder in ("resumed", "old-checkpoint"):
-        calls[0] = 0
-        try:
-            collect_trajectory(spec, out / folder, progress=False)
-        except Interrupted:
-            pass
+    try:
+        collect_trajectory(spec, out / "resumed", progress=False)
+    except Interrupted:
+        pass
     Inchworm.step = original
-    # a checkpoint as softsim wrote it before states recorded the body's displacements
-    ckpt = paths_for(spec, out / "old-checkpoint")["ckpt"]
-    with np.load(ckpt, allow_pickle=False) as z:
-        had_displacements = "robot__state__displacements" in z.files
-        old = {k: z[k] for k in z.files if k != "robot__state__displacements"}
-    with open(ckpt, "wb") as fh:
-        np.savez(fh, **old)
+    with np.load(paths_for(spec, out / "resumed")["ckpt"], allow_pickle=False) as z:
+        keys = sorted(z.files)
     result = collect_trajectory(spec, out / "resumed", progress=False)
-    from_old = collect_trajectory(spec, out / "old-checkpoint", progress=False)
     files = lambda d: {p.name: p.read_bytes() for p in sorted(d.iterdir())}
-    print(json.dumps({"resumed_from": result.resumed_from, "old_resumed_from": from_old.resumed_from,
-                      "had_displacements": had_displacements,
+    print(json.dumps({"resumed_from": result.resumed_from, "checkpoint_keys": keys,
                       "identical": files(out / "straight") == files(out / "resumed"),
-                      "old_identical": files(out / "straight") == files(out / "old-checkpoint"),
                       "names": sorted(files(out / "resumed"))}))
 """)
 
@@ -68,6 +57,7 @@ def test_interrupted_inchworm_collection_resumes_to_identical_files(tmp_path):
     assert result["resumed_from"] == 6
     assert result["names"] == ["worm.csv", "worm.json"]
     assert result["identical"]
-    # a checkpoint of positions only (written by an older softsim) still resumes to the same files:
-    # the robot without floor re-places its body before each pull
-    assert result["had_displacements"] and result["old_resumed_from"] == 6 and result["old_identical"]
+    # each step ends at the rest shape placed on the rear foot (positions set): the state records
+    # no displacements, so the checkpoint files are those softsim wrote before it recorded them
+    assert "robot__state__positions" in result["checkpoint_keys"]
+    assert "robot__state__displacements" not in result["checkpoint_keys"]
