@@ -146,6 +146,9 @@ def test_kill_9_of_a_floor_robot_collection_reruns_to_an_uninterrupted_runs_file
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
     assert (out / "random-seed4.csv.part").exists() and not (out / "random-seed4.csv").exists()
-    rerun = subprocess.run(_cmd(out, config), capture_output=True, timeout=600)
-    assert rerun.returncode == 0, rerun.stderr.decode()[-2000:]
+    rerun = subprocess.run(_cmd(out, config), capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr[-2000:]
+    assert "afresh" not in rerun.stderr, rerun.stderr[-2000:]
+    summary = json.loads([line for line in rerun.stdout.splitlines() if line.startswith("{")][-1])
+    assert summary["resumed_from"] >= 4, summary        # it continued from a checkpoint
     assert _files(out) == expected
