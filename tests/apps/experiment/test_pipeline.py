@@ -98,6 +98,8 @@ def test_summary_json_has_the_key_figures(tiny_run):
     assert set(summary["coverage"]) == {"train-random-1", "train-map-1", "test-1", "test-2"}
     assert all(0 <= c["slice"] <= 1 for c in summary["coverage"].values())
     assert len(summary["table1"]) == 6 and summary["seed"] == 5
+    model = summary["robot_model"]                      # which robot ran (the report's first line too)
+    assert model["factory"] == summary["robot"]["factory"] == "fake" and model["mesh_tets"] == []
     assert set(summary["checks"]) == {"coverage", "dl_clean", "dl_rls_clean", "dl_rls_vs_ridge_clean",
                                       "dl_realistic", "dl_rls_realistic", "control_dl", "control_dl_rls"}
     assert set(summary["regimes"]) == {"clean", "realistic"}
