@@ -11,7 +11,7 @@
   robot's weight less the vertical pull of the cables and the fixed boxes' reactions, to 1e-3.
 
 The robots are the shipped 2,076-tet inchworm (``target_tets=600``, the smallest shipped mesh)
-without warm start. A step costs 0.1-2 s; the module ~1 min on the shared 2-core machine.
+without warm start. A step costs 0.3-4 s; the module 27 s on the shared 2-core machine.
 """
 import numpy as np
 import pytest
