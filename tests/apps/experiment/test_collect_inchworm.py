@@ -16,7 +16,8 @@ SCRIPT = textwrap.dedent("""
     from softsim.apps.experiment.threads import limit_threads
     limit_threads()
     from softsim.apps.inchworm import Inchworm
-    from softsim.apps.experiment.collect import TrajectorySpec, collect_trajectory
+    import numpy as np
+    from softsim.apps.experiment.collect import TrajectorySpec, collect_trajectory, paths_for
 
     out = Path(sys.argv[1])
     spec = TrajectorySpec("worm", "random", steps=10, seed=2, chunk_steps=3,
@@ -38,9 +39,11 @@ SCRIPT = textwrap.dedent("""
     except Interrupted:
         pass
     Inchworm.step = original
+    with np.load(paths_for(spec, out / "resumed")["ckpt"], allow_pickle=False) as z:
+        keys = sorted(z.files)
     result = collect_trajectory(spec, out / "resumed", progress=False)
     files = lambda d: {p.name: p.read_bytes() for p in sorted(d.iterdir())}
-    print(json.dumps({"resumed_from": result.resumed_from,
+    print(json.dumps({"resumed_from": result.resumed_from, "checkpoint_keys": keys,
                       "identical": files(out / "straight") == files(out / "resumed"),
                       "names": sorted(files(out / "resumed"))}))
 """)
@@ -54,3 +57,7 @@ def test_interrupted_inchworm_collection_resumes_to_identical_files(tmp_path):
     assert result["resumed_from"] == 6
     assert result["names"] == ["worm.csv", "worm.json"]
     assert result["identical"]
+    # each step ends at the rest shape placed on the rear foot (positions set): the state records
+    # no displacements, so the checkpoint files are those softsim wrote before it recorded them
+    assert "robot__state__positions" in result["checkpoint_keys"]
+    assert "robot__state__displacements" not in result["checkpoint_keys"]
