@@ -23,6 +23,8 @@ TIMEOUT_S = 300  # per script; a smoke run takes seconds, so this only catches h
 
 #: what each known benchmark's JSON must hold besides the envelope: (top-level keys, keys of every row)
 EXPECTED = {
+    "analysis_turns": ({"date", "machine", "tets"},
+                       {"model", "l1_mm", "l2_mm", "stride_mm", "turn_deg", "bend_at_pull_deg", "phases"}),
     "bench_collection": ({"median_step_s", "mean_step_s", "extrapolated", "steps"}, {"median_step_s", "wall_s"}),
     "bench_dynamics": ({"threads"}, {"solver", "tets", "steps_per_s", "ms_per_step", "tip_mm"}),
     "bench_gait": ({"configurations", "accuracy", "steps"}, {"configuration", "tets", "median_step_ms", "phases"}),
