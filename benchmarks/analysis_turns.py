@@ -25,8 +25,13 @@ the phase's start), by a subclass of :class:`~softsim.apps.inchworm.floor.FloorI
 reads them after each phase's solve; everything else comes from the positions before and after
 each phase (``step(record=True)``).
 
-``--figure PNG``: both floor gaits (and the no-floor robot) from above over 10 steps of
-(18, 27) mm: the body's outline after each step, the front foot red, the rear foot blue.
+``--figure PNG``: the floor gaits (fixed boxes, friction legs, corners pinned) from above over 10
+steps of (18, 27) mm: the body's outline after each step, the front foot red, the rear foot blue;
+the JSON's ``walks`` holds the turn, distance and rest-shape error of every step.
+
+Measuring does not change the gait: a friction-leg robot stepped twice with and without the
+force readings lands on bit-identical states (checked on the 2,076-tet mesh at μ_down 5, where
+the pull drops a re-lagged solve).
 
 Sizes: full run: the shipped 2,000-tet mesh (2,228 tets), 4 inputs × 4 models (the three and
 :class:`HingedGripInchworm`), μ_down 0.5/2/5 and μ_up 0.01/0.2 on (18, 27) mm, and the two floor
