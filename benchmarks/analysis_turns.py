@@ -6,8 +6,8 @@ turn ~18° (pull (18, 27) mm; no floor: 23°), measured phase by phase and foot 
 For every model of the robot (no floor; fixed boxes + floor; friction legs + floor, with several
 μ_down and μ_up) and every input (l1, l2) it runs one gait step from rest and reports
 
-* the step: stride Δy1, drift Δy2 (mm) and turn Δθ (deg), and its budget: the body ends in its
-  rest shape, so the turn is the rear sole's yaw = the front sole's yaw change while the front
+* the step: stride Δy1, drift Δy2 (mm) and turn Δθ (deg), and its budget: a body that ends in
+  its rest shape (``rest_shape_error_mm`` ≈ 0) has the turn equal to the rear sole's yaw = the front sole's yaw change while the front
   grips (fix_front, pull) + the bend (rear minus front sole yaw at the end of the pull) + the rear
   sole's yaw change while the rear grips (switch, release); a sole is a foot's bottom 2 mm (the
   vertices of its fixed box), its attitude the best rigid fit to its rest shape;
