@@ -7,9 +7,10 @@ For every model of the robot (no floor; fixed boxes + floor; friction legs + flo
 μ_down and μ_up) and every input (l1, l2) it runs one gait step from rest and reports
 
 * the step: stride Δy1, drift Δy2 (mm) and turn Δθ (deg), and its budget: a body that ends in
-  its rest shape (``rest_shape_error_mm`` ≈ 0) has the turn equal to the rear sole's yaw = the front sole's yaw change while the front
-  grips (fix_front, pull) + the bend (rear minus front sole yaw at the end of the pull) + the rear
-  sole's yaw change while the rear grips (switch, release); a sole is a foot's bottom 2 mm (the
+  its rest shape (``rest_shape_error_mm`` ≈ 0) has the turn equal to the rear sole's yaw = the
+  front sole's yaw change while the front grips (fix_front, pull) + the bend (rear minus front
+  sole yaw at the end of the pull) + the rear sole's yaw change while the rear grips (switch,
+  release); a sole is a foot's bottom 2 mm (the
   vertices of its fixed box), its attitude the best rigid fit to its rest shape;
 * per phase (fix_front, pull, switch, release): the body's Δθ; per foot its yaw, pitch and roll
   at the phase's end and its yaw change; the slip of its *standing* vertices (boundary vertices
@@ -35,9 +36,10 @@ the pull drops a re-lagged solve).
 
 Sizes: full run: the shipped 2,000-tet mesh (2,228 tets), 4 inputs × 4 models (the three and
 :class:`HingedGripInchworm`), μ_down 0.5/2/5 and μ_up 0.01/0.2 on (18, 27) mm, and the two floor
-models at (18, 27) mm on the other shipped meshes (2,076, 3,344, 4,300, 5,718 tets) (about 5 min on the loaded 2-core
-machine, with the figure); ``--quick``: the shipped 600-tet mesh (2,076 tets), (18, 27) mm, the four models and μ_down 5
-(< 1 min on an idle machine); ``--smoke``: the same mesh, (18, 27) mm, the two floor models.
+models at (18, 27) mm on the other shipped meshes (2,076, 3,344, 4,300, 5,718 tets): about
+2 min with the figure on the loaded 2-core machine; ``--quick``: the shipped 600-tet mesh (2,076
+tets), (18, 27) mm, the four models and μ_down 5 (about 25 s); ``--smoke``: the same mesh,
+(18, 27) mm, the two floor models. Results and their reading: ``docs/turns.md``.
 """
 import argparse
 import datetime
@@ -164,7 +166,8 @@ def planar_motion(a, b):
     if len(a) < 2:
         return cb - ca, np.nan
     p, q = a - ca, b - cb
-    return cb - ca, float(np.arctan2(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]), np.sum(p[:, 0] * q[:, 0] + p[:, 1] * q[:, 1])))
+    cross = np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0])
+    return cb - ca, float(np.arctan2(cross, np.sum(p * q)))
 
 
 def torque_z(r, f, about):
