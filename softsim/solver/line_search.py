@@ -31,6 +31,10 @@ class Trial:
     r: np.ndarray
     rel: float
     cviol: float
+    #: the l1 merit at this point (weights of the step that found it), J
+    merit: float = float("nan")
+    #: whether it met the search's acceptance test (False: a relaxed step, see ``search``)
+    sufficient: bool = True
 
 
 class BacktrackingLineSearch:
@@ -43,12 +47,32 @@ class BacktrackingLineSearch:
     def __init__(self, max_backtracks=20):
         self.max_backtracks = int(max_backtracks)
 
+    @staticmethod
+    def weights(T_new, active) -> np.ndarray:
+        """The l1 merit's weights ν_i = 2|T_i| on the active constraints (0 elsewhere)."""
+        return active.astype(float) * (2.0 * np.abs(T_new) + 1e-300)
+
+    @staticmethod
+    def merit(energy, vals, weights) -> float:
+        """φ = Φ + Σ ν_i |c_i|, J."""
+        return float(energy) + float(np.sum(weights * np.abs(vals)))
+
+    @staticmethod
+    def slope(g, dx, vals, weights) -> float:
+        """Dφ along dx: g·dx − Σ ν_i |c_i| (the KKT step makes J dx = −c), J."""
+        return float(np.dot(g, dx)) - float(np.sum(weights * np.abs(vals)))
+
     def search(self, problem, u, x, T, dT, dx, T_new, energy, g, vals, active, rel, cviol, iteration, where,
-               history) -> Trial:
-        nu = 2.0 * np.abs(T_new) + 1e-300
-        on = active.astype(float)
-        merit0 = energy + float(np.sum(on * nu * np.abs(vals)))
-        dmerit = float(np.dot(g, dx)) - float(np.sum(on * nu * np.abs(vals)))
+               history, relaxed=False) -> Trial:
+        """The accepted trial point along dx (multipliers along dT).
+
+        ``relaxed``: along a descent direction (Dφ < 0), the first valid trial point with a
+        finite energy is accepted without Armijo's condition (the watchdog's relaxed step, see
+        :class:`~softsim.solver.newton.Newton`); its ``sufficient`` says whether it would have
+        passed the test."""
+        w = self.weights(T_new, active)
+        merit0 = self.merit(energy, vals, w)
+        dmerit = self.slope(g, dx, vals, w)
         dx3 = dx.reshape(-1, 3)
         alpha = min(1.0, problem.max_step(x, dx3))
         rejected = {}
@@ -63,11 +87,12 @@ class BacktrackingLineSearch:
                 if not bad:
                     vt, jt = problem.constraint_state(xt)
                     rt, relt, cvt = problem.residual(gt, vt, jt, Tt, active, f_int, f_ext)
-                    merit = et + float(np.sum(on * nu * np.abs(vt)))
+                    merit = self.merit(et, vt, w)
                     roundoff = -alpha * dmerit <= 1e-10 * max(abs(merit0), abs(merit))
-                    if merit <= merit0 + 1e-4 * alpha * dmerit or ((max(rel, cviol) < 1e-4 or roundoff) and
-                                                                     max(relt, cvt) < max(rel, cviol)):
-                        return Trial(ut, xt, Tt, et, gt, f_int, f_ext, vt, jt, rt, relt, cvt)
+                    sufficient = merit <= merit0 + 1e-4 * alpha * dmerit or (
+                        (max(rel, cviol) < 1e-4 or roundoff) and max(relt, cvt) < max(rel, cviol))
+                    if sufficient or (relaxed and dmerit < 0):
+                        return Trial(ut, xt, Tt, et, gt, f_int, f_ext, vt, jt, rt, relt, cvt, merit, sufficient)
             alpha *= 0.5
         problem.restore(u)
         why = "".join(t.explain_invalid(n, self.max_backtracks) for t, n in rejected.values())

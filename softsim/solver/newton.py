@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from ..errors import IndefiniteMatrixError, InvertedElementError, SolverDivergedError
-from .line_search import BacktrackingLineSearch
+from .line_search import BacktrackingLineSearch, Trial
 from .options import SolveOptions
 from .problem import Problem, roundoff_force  # noqa: F401  (roundoff_force: public here since the first release)
 from .regularization import Regularization
@@ -71,16 +71,31 @@ class Newton:
     regularize_first_iteration : bool
         Regularise at once in the first iteration (see
         :class:`~softsim.solver.regularization.Regularization`).
+    watchdog_steps : int
+        The watchdog (non-monotone) line search: when a full step along a descent direction fails
+        Armijo's condition, it is taken anyway (a *relaxed* step: the trial point only has to be
+        valid with a finite energy), and so are the next ones, up to ``watchdog_steps`` in all;
+        if by then the merit has not fallen by Armijo's decrease below the point where the
+        relaxed steps began, Newton goes back there and takes the backtracking line search it
+        skipped (Chamberlain, Powell, Lemaréchal & Pedersen 1982: globally convergent like the
+        monotone search). 0: the monotone search only. An equilibrium reached by relaxed steps
+        is kept only if its merit is no higher than at their start. Full steps matter where
+        geometric nonlinearity makes the first Newton step stretch a bending body (a cantilever
+        at 8 g: 6 iterations instead of 10). Relaxed steps are taken only away from the solution
+        (relative residual ≥ 1e-4) and never with a stored (stale) factorisation.
     """
 
     def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
-                 max_backtracks=20, terms=(), regularize_first_iteration=False):
+                 max_backtracks=20, terms=(), regularize_first_iteration=False, watchdog_steps=0):
         self.regularization = Regularization(hessian, regularize_first_iteration)
         self.scene = scene
         self.body = scene.body
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
         self.line_search = BacktrackingLineSearch(max_backtracks)
+        if int(watchdog_steps) < 0:
+            raise ValueError(f"watchdog_steps must be >= 0, got {watchdog_steps}")
+        self.watchdog_steps = int(watchdog_steps)
         self.strategy = make_step_strategy(linear_solver)
         self.problem = Problem(scene, terms)
 
@@ -143,9 +158,10 @@ class Newton:
         raise NotImplementedError("Newton._add_blocks was replaced by Newton.problem.assemble")
 
     # ------------------------------------------------------------------ one iteration
-    def _iterate(self, fact, u, x, T, energy, g, vals, jacs, active, rel, cviol, it, where, history):
-        """The KKT step with ``fact`` and its line search: (accepted trial point, new active set,
-        the full step dx)."""
+    def _iterate(self, fact, u, x, T, energy, g, vals, jacs, active, rel, cviol, it, where, history,
+                 relaxed=False):
+        """The KKT step with ``fact`` and its line search (``relaxed``: the watchdog's relaxed
+        step): (accepted trial point, new active set, the full step dx, dT, the new multipliers)."""
         p = self.problem
         dx, T_new, active = p.kkt_step(fact, g, vals, jacs, active)
         dT = T_new - T
@@ -153,7 +169,7 @@ class Newton:
             raise SolverDivergedError(f"{where}linear solve produced non-finite values at Newton iteration "
                                       f"{it}", history)
         return self.line_search.search(p, u, x, T, dT, dx, T_new, energy, g, vals, active, rel, cviol, it,
-                                       where, history), active, dx
+                                       where, history, relaxed), active, dx, dT, T_new
 
     # ------------------------------------------------------------------ solve
     def minimize(self, where: str = "", options=None) -> SolveResult:
@@ -191,22 +207,61 @@ class Newton:
             history.append(max(rel, cviol))
             ctol = max(tolerance, 64 * np.finfo(float).eps)
             previous_step = None   # ‖dx‖ of the previous iteration of this solve
+            watch = None           # the watchdog's checkpoint while relaxed steps are out
+            relax = self.watchdog_steps > 0
+            search = self.line_search
             for it in range(max_iterations + 1):
-                if rel <= max(tolerance, p.roundoff_rel) and cviol <= ctol:
+                converged = rel <= max(tolerance, p.roundoff_rel) and cviol <= ctol
+                back = False
+                if watch is not None:
+                    merit = search.merit(energy, vals, watch.weights)
+                    if merit <= watch.merit + 1e-4 * watch.slope:
+                        watch = None   # the relaxed steps paid off: Armijo's decrease from the checkpoint
+                    elif converged:   # an equilibrium no higher than the checkpoint is kept
+                        back = merit > watch.merit + 1e-10 * abs(watch.merit)
+                        watch = None if not back else watch
+                    elif watch.steps >= self.watchdog_steps:
+                        back = True
+                if back:
+                    converged = False
+                if converged:
                     result.converged = True
                     break
                 if it == max_iterations:
                     break
                 reused = False
-                try:
+                if back:   # to the checkpoint, and along its step with the line search it skipped
+                    u, x, T, energy, g = watch.point.u, watch.point.x, watch.point.T, watch.point.energy, watch.point.g
+                    vals, jacs, rel, cviol = watch.point.vals, watch.point.jacs, watch.point.rel, watch.point.cviol
+                    p.restore(u)
+                    active_new, dx = watch.active_new.copy(), watch.dx
+                    s = search.search(p, u, x, T, watch.dT, dx, watch.T_new, energy, g, vals, active_new, rel,
+                                      cviol, it, where, history)
+                    result.watchdog_returns += 1
+                    watch, relax, previous_step = None, False, None
+                else:
                     fact, reused = strategy.factorization(step, x, T, active, it)
-                    s, active_new, dx = self._iterate(fact, u, x, T, energy, g, vals, jacs, active, rel, cviol,
-                                                      it, where, history)
-                except (IndefiniteMatrixError, SolverDivergedError) as error:
-                    fact = strategy.recover(step, x, T, active, it, error, reused)
-                    reused = False
-                    s, active_new, dx = self._iterate(fact, u, x, T, energy, g, vals, jacs, active, rel, cviol,
-                                                      it, where, history)
+                    relaxed = relax and not reused and max(rel, cviol) >= 1e-4
+                    try:
+                        s, active_new, dx, dT, T_new = self._iterate(fact, u, x, T, energy, g, vals, jacs, active,
+                                                                     rel, cviol, it, where, history, relaxed)
+                    except (IndefiniteMatrixError, SolverDivergedError) as error:
+                        fact = strategy.recover(step, x, T, active, it, error, reused)
+                        reused = False
+                        relaxed = relax and max(rel, cviol) >= 1e-4
+                        s, active_new, dx, dT, T_new = self._iterate(fact, u, x, T, energy, g, vals, jacs, active,
+                                                                     rel, cviol, it, where, history, relaxed)
+                    if watch is None and not s.sufficient:
+                        weights = search.weights(T_new, active_new)
+                        slope = search.slope(g, dx, vals, weights)
+                        if slope < 0:   # a relaxed step along a descent direction: keep where it began
+                            point = Trial(u, x, T, energy, g, f_int, f_ext, vals, jacs, r, rel, cviol)
+                            watch = _Checkpoint(point, active_new.copy(), dx, dT, T_new, weights,
+                                                search.merit(energy, vals, weights), slope)
+                    if watch is not None:
+                        watch.steps += 1
+                        result.relaxed_steps += 1
+                    relax = self.watchdog_steps > 0
                 if reused:
                     result.reused_factorizations += 1
                 step_norm = float(np.linalg.norm(dx))
@@ -216,6 +271,7 @@ class Newton:
                 active = active_new
                 u, x, T, energy, g = s.u, s.x, s.T, s.energy, s.g
                 vals, jacs, r, rel, cviol = s.vals, s.jacs, s.r, s.rel, s.cviol
+                f_int, f_ext = s.f_int, s.f_ext
                 if p.activate_violated(vals, active):  # slack constraints that became violated
                     r, rel, cviol = p.residual(g, vals, jacs, T, active, s.f_int, s.f_ext)
                 result.iterations += 1
@@ -234,3 +290,17 @@ class Newton:
             error.result = result   # what the solve did (a time step may accept it unconverged)
             raise error
         return result
+
+
+class _Checkpoint:
+    """Where the watchdog's relaxed steps began: the point (a :class:`Trial`), the step taken
+    from it (its active set, dx, dT, new multipliers) and its merit's weights, value and slope;
+    ``steps`` counts the relaxed steps since."""
+
+    __slots__ = ("point", "active_new", "dx", "dT", "T_new", "weights", "merit", "slope", "steps")
+
+    def __init__(self, point, active_new, dx, dT, T_new, weights, merit, slope):
+        self.point, self.active_new = point, active_new
+        self.dx, self.dT, self.T_new = dx, dT, T_new
+        self.weights, self.merit, self.slope = weights, merit, slope
+        self.steps = 0

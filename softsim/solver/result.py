@@ -26,6 +26,11 @@ class SolveResult:
     reused_factorizations : int
         Iterations that took their step with a stored factorisation of an earlier iteration or
         step (``linear_solver="stale"``, :mod:`softsim.solver.strategy.stale`).
+    relaxed_steps : int
+        Iterations whose step the watchdog line search took without Armijo's decrease
+        (:class:`~softsim.solver.newton.Newton`'s ``watchdog_steps``).
+    watchdog_returns : int
+        Times the watchdog went back to where its relaxed steps began (they did not pay off).
     multipliers : dict
         Lagrange multiplier of each constraint by name (e.g. cable tension in N).
     """
@@ -39,6 +44,8 @@ class SolveResult:
     projected_iterations: int = 0
     factorizations: int = 0
     reused_factorizations: int = 0
+    relaxed_steps: int = 0
+    watchdog_returns: int = 0
     multipliers: dict = field(default_factory=dict)
 
     @property

@@ -31,13 +31,16 @@ class StaticSolver:
     max_load_halvings : int
         How often a failed load increment may be halved before
         :class:`~softsim.errors.SolverDivergedError` is raised.
+    watchdog_steps : int
+        Relaxed full steps the line search may take before it must show Armijo's decrease
+        (:class:`~softsim.solver.newton.Newton`'s watchdog, default 4; 0: the monotone line search).
     """
 
     def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
-                 max_load_halvings=6):
+                 max_load_halvings=6, watchdog_steps=4):
         self.scene = scene
         self.newton = Newton(scene, tolerance=tolerance, max_iterations=max_iterations,
-                             linear_solver=linear_solver, hessian=hessian)
+                             linear_solver=linear_solver, hessian=hessian, watchdog_steps=watchdog_steps)
         self.max_load_halvings = int(max_load_halvings)
 
     def solve(self, where: str = "", options=None) -> SolveResult:
@@ -96,6 +99,8 @@ class StaticSolver:
             total.projected_iterations += r.projected_iterations
             total.factorizations += r.factorizations
             total.reused_factorizations += r.reused_factorizations
+            total.relaxed_steps += r.relaxed_steps
+            total.watchdog_returns += r.watchdog_returns
             total.residual_history += r.residual_history
             total.load_steps += 1
             total.energy, total.multipliers, total.converged = r.energy, r.multipliers, True
