@@ -7,6 +7,11 @@ trial point is valid for every term (``is_valid``: no inverted element, ...) and
 Armijo's condition φ(α) ≤ φ(0) + 1e-4 α Dφ — or, near the solution (relative residual below
 1e-4, where Newton converges quadratically and energy differences drown in round-off) or where
 the predicted decrease is below the round-off of the energy itself, reduces the residual.
+
+A *relaxed* search (``search(..., relaxed=True)``) accepts the first valid trial point with a
+finite energy along a descent direction without that test: the watchdog of
+:class:`~softsim.solver.newton.Newton` (``watchdog_steps``) takes such full steps and goes back
+when they do not pay off.
 """
 from dataclasses import dataclass
 

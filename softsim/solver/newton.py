@@ -22,7 +22,10 @@ iteration solves the KKT system
 by the Schur complement with one factorisation of K: Y = K⁻¹Jᵀ, (J Y) T = J u + c,
 dx = u − Y T with u = −K⁻¹ g (the new multipliers directly). Unilateral constraints (cables:
 c ≤ 0, T ≥ 0) use an active set. Steps are globalised with a backtracking line search on the l1
-merit function E + Σ ν|c| (the energy when no constraint is active).
+merit function E + Σ ν|c| (the energy when no constraint is active); with ``watchdog_steps``
+a first full step that fails Armijo's condition is taken anyway and the merit must fall below
+where it began within that many steps, else Newton goes back there and backtracks (the
+watchdog technique, see :class:`Newton`).
 """
 import time
 
@@ -72,17 +75,22 @@ class Newton:
         Regularise at once in the first iteration (see
         :class:`~softsim.solver.regularization.Regularization`).
     watchdog_steps : int
-        The watchdog (non-monotone) line search: when a full step along a descent direction fails
-        Armijo's condition, it is taken anyway (a *relaxed* step: the trial point only has to be
-        valid with a finite energy), and so are the next ones, up to ``watchdog_steps`` in all;
+        The watchdog (non-monotone) line search: when the first iteration's full step (along a
+        descent direction) fails Armijo's condition, it is taken anyway (a *relaxed* step: the
+        trial point only has to be valid with a finite energy), and so are the next ones, up to
+        ``watchdog_steps`` in all;
         if by then the merit has not fallen by Armijo's decrease below the point where the
         relaxed steps began, Newton goes back there and takes the backtracking line search it
         skipped (Chamberlain, Powell, Lemaréchal & Pedersen 1982: globally convergent like the
         monotone search). 0: the monotone search only. An equilibrium reached by relaxed steps
         is kept only if its merit is no higher than at their start. Full steps matter where
         geometric nonlinearity makes the first Newton step stretch a bending body (a cantilever
-        at 8 g: 6 iterations instead of 10). Relaxed steps are taken only away from the solution
-        (relative residual ≥ 1e-4) and never with a stored (stale) factorisation.
+        at 8 g, 22k tets: 6 iterations as full-step Newton, not 11 with backtracking; see
+        ``benchmarks/bench_newton.py``). Relaxed steps begin only with the first iteration, which
+        starts from the equilibrium of the previous load. They are taken only away from the
+        solution (relative residual ≥ 1e-4) and never with a stored (stale) factorisation. On
+        the inchworm's cable and contact solves relaxed steps cost iterations instead of saving
+        them (see :class:`~softsim.solver.static.StaticSolver`): off by default.
     """
 
     def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
@@ -238,17 +246,17 @@ class Newton:
                     s = search.search(p, u, x, T, watch.dT, dx, watch.T_new, energy, g, vals, active_new, rel,
                                       cviol, it, where, history)
                     result.watchdog_returns += 1
-                    watch, relax, previous_step = None, False, None
+                    watch, previous_step = None, None
                 else:
                     fact, reused = strategy.factorization(step, x, T, active, it)
-                    relaxed = relax and not reused and max(rel, cviol) >= 1e-4
+                    relaxed = (relax or watch is not None) and not reused and max(rel, cviol) >= 1e-4
                     try:
                         s, active_new, dx, dT, T_new = self._iterate(fact, u, x, T, energy, g, vals, jacs, active,
                                                                      rel, cviol, it, where, history, relaxed)
                     except (IndefiniteMatrixError, SolverDivergedError) as error:
                         fact = strategy.recover(step, x, T, active, it, error, reused)
                         reused = False
-                        relaxed = relax and max(rel, cviol) >= 1e-4
+                        relaxed = (relax or watch is not None) and max(rel, cviol) >= 1e-4
                         s, active_new, dx, dT, T_new = self._iterate(fact, u, x, T, energy, g, vals, jacs, active,
                                                                      rel, cviol, it, where, history, relaxed)
                     if watch is None and not s.sufficient:
@@ -261,7 +269,7 @@ class Newton:
                     if watch is not None:
                         watch.steps += 1
                         result.relaxed_steps += 1
-                    relax = self.watchdog_steps > 0
+                    relax = False   # relaxed steps start only with the first iteration's step
                 if reused:
                     result.reused_factorizations += 1
                 step_norm = float(np.linalg.norm(dx))

@@ -33,11 +33,15 @@ class StaticSolver:
         :class:`~softsim.errors.SolverDivergedError` is raised.
     watchdog_steps : int
         Relaxed full steps the line search may take before it must show Armijo's decrease
-        (:class:`~softsim.solver.newton.Newton`'s watchdog, default 4; 0: the monotone line search).
+        (:class:`~softsim.solver.newton.Newton`'s watchdog; default 0: the monotone line search).
+        2 brings an elastic body bent far by a load from rest to full-step Newton's iteration
+        count (a cantilever at 8 g: 6 instead of 11 iterations on 22k tets); on the inchworm's
+        cable and contact solves it was measured to cost iterations (+5 % to +20 %), hence off by
+        default. ``Scene(..., watchdog_steps=2)`` turns it on for a scene.
     """
 
     def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
-                 max_load_halvings=6, watchdog_steps=4):
+                 max_load_halvings=6, watchdog_steps=0):
         self.scene = scene
         self.newton = Newton(scene, tolerance=tolerance, max_iterations=max_iterations,
                              linear_solver=linear_solver, hessian=hessian, watchdog_steps=watchdog_steps)

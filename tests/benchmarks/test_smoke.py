@@ -27,6 +27,7 @@ EXPECTED = {
     "bench_dynamics": ({"threads"}, {"solver", "tets", "steps_per_s", "ms_per_step", "tip_mm"}),
     "bench_gait": ({"configurations", "accuracy", "steps"}, {"configuration", "tets", "median_step_ms", "phases"}),
     "bench_learning": ({"us_per_update", "updates", "max_abs_weight_diff_vs_dense"}, {"row", "updates", "wall_s"}),
+    "bench_newton": ({"g", "threads"}, {"tets", "method", "iterations", "wall_s", "relaxed", "returns"}),
     "bench_mesh": ({"repeat"}, {"case", "tets", "seconds", "min_dihedral_deg"}),
     "bench_startup": ({"date", "machine", "patterns", "pattern_target_s"},
                       {"scene", "caches", "to_first_step_s", "first_step_s", "kernels", "frontend_s"}),

@@ -2,8 +2,9 @@
 first Newton step from rest stretches the beam (a linearised step cannot rotate it), its energy
 rises and a monotone line search cuts it, and every later step with it; full steps get there in
 few iterations. The watchdog takes such full steps and goes back only when they do not pay off,
-so the static solve needs no more than one iteration more than full-step Newton, and ends at the
-same equilibrium as the monotone search."""
+so the static solve with ``watchdog_steps=2`` needs no more than one iteration more than
+full-step Newton, and ends at the same equilibrium as the monotone search (the default,
+``watchdog_steps=0``, which takes 9 iterations here where full-step Newton takes 5)."""
 import numpy as np
 import pytest
 
@@ -16,11 +17,13 @@ from softsim.scene import Scene
 L, SIDE = 0.1, 0.01   # m
 
 
-def beam_at(g_factor, cells=(24, 3, 3), **solver_options):
+def beam_at(g_factor, cells=(24, 3, 3), watchdog_steps=2, **solver_options):
     """A 0.1 × 0.01 × 0.01 m stable neo-Hookean beam (E = 5 MPa, ν = 0.3, ρ = 1100 kg/m³) clamped
-    at x = 0, under ``g_factor`` × 9.81 m/s² along −z (8 g: tip sag ≈ 19 % of the length)."""
+    at x = 0, under ``g_factor`` × 9.81 m/s² along −z (8 g: tip sag ≈ 17 % of the length), its
+    static solver with ``watchdog_steps``."""
     mesh = softsim.box_mesh((0, -SIDE / 2, -SIDE / 2), (L, SIDE / 2, SIDE / 2), cells)
-    scene = Scene(SoftBody(mesh, Material(5e6, 0.3, 1100.0)), gravity=(0, 0, -9.81 * g_factor), **solver_options)
+    scene = Scene(SoftBody(mesh, Material(5e6, 0.3, 1100.0)), gravity=(0, 0, -9.81 * g_factor),
+                  watchdog_steps=watchdog_steps, **solver_options)
     scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1), name="clamp"))
     return scene
 
@@ -85,6 +88,14 @@ def test_relaxed_steps_that_do_not_pay_off_are_undone():
     result = scene.solve_static()
     assert result.converged and result.watchdog_returns >= 1
     assert tip_sag(scene) == pytest.approx(tip_sag(monotone), rel=1e-7)
+
+
+def test_the_static_solver_searches_monotonically_by_default():
+    mesh = softsim.box_mesh((0, -SIDE / 2, -SIDE / 2), (L, SIDE / 2, SIDE / 2), (24, 3, 3))
+    scene = Scene(SoftBody(mesh, Material(5e6, 0.3, 1100.0)), gravity=(0, 0, -9.81 * 8))
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1), name="clamp"))
+    result = scene.solve_static()
+    assert result.converged and result.relaxed_steps == 0 and result.watchdog_returns == 0
 
 
 def test_a_negative_watchdog_is_an_error():
