@@ -78,16 +78,15 @@ class Newton:
         The watchdog (non-monotone) line search: when the first iteration's full step (along a
         descent direction) fails Armijo's condition, it is taken anyway (a *relaxed* step: the
         trial point only has to be valid with a finite energy), and so are the next ones, up to
-        ``watchdog_steps`` in all;
-        if by then the merit has not fallen by Armijo's decrease below the point where the
-        relaxed steps began, Newton goes back there and takes the backtracking line search it
-        skipped (Chamberlain, Powell, Lemaréchal & Pedersen 1982: globally convergent like the
+        ``watchdog_steps`` in all; if by then the merit has not fallen by Armijo's decrease
+        below the point where the relaxed steps began, Newton goes back there and takes the
+        backtracking line search it skipped (Chamberlain, Powell, Lemaréchal & Pedersen 1982: globally convergent like the
         monotone search). 0: the monotone search only. An equilibrium reached by relaxed steps
         is kept only if its merit is no higher than at their start. Full steps matter where
         geometric nonlinearity makes the first Newton step stretch a bending body (a cantilever
         at 8 g, 22k tets: 6 iterations as full-step Newton, not 11 with backtracking; see
-        ``benchmarks/bench_newton.py``). Relaxed steps begin only with the first iteration, which
-        starts from the equilibrium of the previous load. They are taken only away from the
+        ``benchmarks/bench_newton.py``). Relaxed steps begin only with the first iteration (from
+        the equilibrium of the previous load, as a rule). They are taken only away from the
         solution (relative residual ≥ 1e-4) and never with a stored (stale) factorisation. On
         the inchworm's cable and contact solves relaxed steps cost iterations instead of saving
         them (see :class:`~softsim.solver.static.StaticSolver`): off by default.
@@ -189,7 +188,7 @@ class Newton:
             Prefix of error messages.
         options : SolveOptions, dict or None
             This solve's ``max_iterations``, ``tolerance``, ``hessian``,
-            ``regularize_first_iteration`` and ``strategy`` where set (:class:`SolveOptions
+            ``regularize_first_iteration``, ``strategy`` and ``watchdog_steps`` where set (:class:`SolveOptions
             <softsim.solver.options.SolveOptions>`); the solver's own settings otherwise.
         """
         t0 = time.perf_counter()
@@ -216,7 +215,8 @@ class Newton:
             ctol = max(tolerance, 64 * np.finfo(float).eps)
             previous_step = None   # ‖dx‖ of the previous iteration of this solve
             watch = None           # the watchdog's checkpoint while relaxed steps are out
-            relax = self.watchdog_steps > 0
+            watchdog_steps = self.watchdog_steps if options.watchdog_steps is None else int(options.watchdog_steps)
+            relax = watchdog_steps > 0
             search = self.line_search
             for it in range(max_iterations + 1):
                 converged = rel <= max(tolerance, p.roundoff_rel) and cviol <= ctol
@@ -228,7 +228,7 @@ class Newton:
                     elif converged:   # an equilibrium no higher than the checkpoint is kept
                         back = merit > watch.merit + 1e-10 * abs(watch.merit)
                         watch = None if not back else watch
-                    elif watch.steps >= self.watchdog_steps:
+                    elif watch.steps >= watchdog_steps:
                         back = True
                 if back:
                     converged = False

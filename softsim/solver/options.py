@@ -28,6 +28,9 @@ class SolveOptions:
     load_stepping : bool or None
         Whether a static solve that fails retries in load increments (False: one Newton solve,
         its failure raised).
+    watchdog_steps : int or None
+        Relaxed full steps of the watchdog line search (:class:`~softsim.solver.newton.Newton`;
+        0: the monotone backtracking search).
     """
 
     max_iterations: int | None = None
@@ -36,12 +39,15 @@ class SolveOptions:
     regularize_first_iteration: bool | None = None
     strategy: object = None
     load_stepping: bool | None = None
+    watchdog_steps: int | None = None
 
     def __post_init__(self):
         if self.max_iterations is not None and int(self.max_iterations) < 1:
             raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
         if self.tolerance is not None and not float(self.tolerance) >= 0.0:
             raise ValueError(f"tolerance must be >= 0, got {self.tolerance}")
+        if self.watchdog_steps is not None and int(self.watchdog_steps) < 0:
+            raise ValueError(f"watchdog_steps must be >= 0, got {self.watchdog_steps}")
         if self.hessian is not None and self.hessian not in MODES:
             raise ValueError(f"hessian must be one of {', '.join(map(repr, MODES))}, got {self.hessian!r}")
 

@@ -37,7 +37,8 @@ class StaticSolver:
         2 brings an elastic body bent far by a load from rest to full-step Newton's iteration
         count (a cantilever at 8 g: 6 instead of 11 iterations on 22k tets); on the inchworm's
         cable and contact solves it was measured to cost iterations (+5 % to +20 %), hence off by
-        default. ``Scene(..., watchdog_steps=2)`` turns it on for a scene.
+        default. ``Scene(..., watchdog_steps=2)`` turns it on for a scene, the solve option
+        ``watchdog_steps`` for one solve.
     """
 
     def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
@@ -52,7 +53,7 @@ class StaticSolver:
 
         ``options`` (:class:`~softsim.solver.options.SolveOptions` or a dict of its fields):
         this solve's Newton options (``max_iterations``, ``tolerance``, ``hessian``,
-        ``regularize_first_iteration``, ``strategy``) and ``load_stepping`` (False: a failed
+        ``regularize_first_iteration``, ``strategy``, ``watchdog_steps``) and ``load_stepping`` (False: a failed
         Newton solve raises instead of retrying in load increments)."""
         t0 = time.perf_counter()
         start = self.scene.snapshot()

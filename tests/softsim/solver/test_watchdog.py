@@ -98,6 +98,14 @@ def test_the_static_solver_searches_monotonically_by_default():
     assert result.converged and result.relaxed_steps == 0 and result.watchdog_returns == 0
 
 
+def test_one_solve_can_turn_the_watchdog_on_or_off():
+    on = beam_at(8.0, watchdog_steps=0).solve_static(options={"watchdog_steps": 2})
+    off = beam_at(8.0, watchdog_steps=2).solve_static(options={"watchdog_steps": 0})
+    assert on.relaxed_steps >= 1 and off.relaxed_steps == 0 and on.iterations < off.iterations
+
+
 def test_a_negative_watchdog_is_an_error():
     with pytest.raises(ValueError, match="watchdog_steps"):
         beam_at(1.0, watchdog_steps=-1).solve_static()
+    with pytest.raises(ValueError, match="watchdog_steps"):
+        beam_at(1.0).solve_static(options={"watchdog_steps": -1})
