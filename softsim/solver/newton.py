@@ -80,8 +80,8 @@ class Newton:
         trial point only has to be valid with a finite energy), and so are the next ones, up to
         ``watchdog_steps`` in all; if by then the merit has not fallen by Armijo's decrease
         below the point where the relaxed steps began, Newton goes back there and takes the
-        backtracking line search it skipped (Chamberlain, Powell, Lemaréchal & Pedersen 1982: globally convergent like the
-        monotone search). 0: the monotone search only. An equilibrium reached by relaxed steps
+        backtracking line search it skipped (Chamberlain, Powell, Lemaréchal & Pedersen 1982:
+        globally convergent like the monotone search). 0: the monotone search only. An equilibrium reached by relaxed steps
         is kept only if its merit is no higher than at their start. Full steps matter where
         geometric nonlinearity makes the first Newton step stretch a bending body (a cantilever
         at 8 g, 22k tets: 6 iterations as full-step Newton, not 11 with backtracking; see
