@@ -31,13 +31,21 @@ class StaticSolver:
     max_load_halvings : int
         How often a failed load increment may be halved before
         :class:`~softsim.errors.SolverDivergedError` is raised.
+    watchdog_steps : int
+        Relaxed full steps the line search may take before it must show Armijo's decrease
+        (:class:`~softsim.solver.newton.Newton`'s watchdog; default 0: the monotone line search).
+        2 brings an elastic body bent far by a load from rest to full-step Newton's iteration
+        count (a cantilever at 8 g: 6 instead of 11 iterations on 22k tets); on the inchworm's
+        cable and contact solves it was measured to cost iterations (+5 % to +20 %), hence off by
+        default. ``Scene(..., watchdog_steps=2)`` turns it on for a scene, the solve option
+        ``watchdog_steps`` for one solve.
     """
 
     def __init__(self, scene, tolerance=1e-8, max_iterations=30, linear_solver="auto", hessian="auto",
-                 max_load_halvings=6):
+                 max_load_halvings=6, watchdog_steps=0):
         self.scene = scene
         self.newton = Newton(scene, tolerance=tolerance, max_iterations=max_iterations,
-                             linear_solver=linear_solver, hessian=hessian)
+                             linear_solver=linear_solver, hessian=hessian, watchdog_steps=watchdog_steps)
         self.max_load_halvings = int(max_load_halvings)
 
     def solve(self, where: str = "", options=None) -> SolveResult:
@@ -45,7 +53,7 @@ class StaticSolver:
 
         ``options`` (:class:`~softsim.solver.options.SolveOptions` or a dict of its fields):
         this solve's Newton options (``max_iterations``, ``tolerance``, ``hessian``,
-        ``regularize_first_iteration``, ``strategy``) and ``load_stepping`` (False: a failed
+        ``regularize_first_iteration``, ``strategy``, ``watchdog_steps``) and ``load_stepping`` (False: a failed
         Newton solve raises instead of retrying in load increments)."""
         t0 = time.perf_counter()
         start = self.scene.snapshot()
@@ -96,6 +104,8 @@ class StaticSolver:
             total.projected_iterations += r.projected_iterations
             total.factorizations += r.factorizations
             total.reused_factorizations += r.reused_factorizations
+            total.relaxed_steps += r.relaxed_steps
+            total.watchdog_returns += r.watchdog_returns
             total.residual_history += r.residual_history
             total.load_steps += 1
             total.energy, total.multipliers, total.converged = r.energy, r.multipliers, True
