@@ -18,12 +18,15 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from ...errors import MeshError
 from ...units import MM
+
+if TYPE_CHECKING:
+    import trimesh
 
 FRONT, GRID, REAR = 0, 1, 2
 REGION_NAMES = {FRONT: "front", GRID: "grid", REAR: "rear"}
@@ -163,6 +166,7 @@ def make_inchworm_surface(params: InchwormBodyParams | None = None, half: bool =
     """Watertight, outward-oriented surface of the body, in millimetres (with ``half=True`` only
     its left half, y >= 0, closed by the plane y = 0)."""
     import manifold3d
+    import trimesh   # here, not at import: 0.4 s that a robot built from a cached mesh never needs
 
     p = params or InchwormBodyParams()
     L, W, H = p.length_mm, p.width_mm, p.height_mm
