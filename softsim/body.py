@@ -85,7 +85,7 @@ class SoftBody:
         self.dtype = np.float64 if fp == ti.f64 else np.float32
         # Kernels see displacements u = x − X, not positions: F = I + Σ_a u_a ⊗ B_a keeps its
         # relative precision in float32 too (absolute positions would lose it to the offset).
-        self.u = ti.Vector.ndarray(3, fp, shape=n)
+        self.u = ti.ndarray(fp, shape=3 * n)   # flat (3 n,): softsim.elements.kinematics
         self.element = kind(mesh, self.model_name, self.u, per_element["shear_modulus"], per_element["lame_lambda"],
                             per_element["density"], **options)
         self.mu, self.lam = self.element.mu, self.element.lam       # Lamé parameters on the device
@@ -180,11 +180,11 @@ class SoftBody:
         return self.mesh.vertices
 
     def device_displacements(self, displacements, out=None):
-        """Displacements (n, 3) m in a Taichi vector ndarray (``out`` if given, overwritten), e.g.
-        a reference state of the element's matrix-free rest-stiffness product."""
+        """Displacements (n, 3) m in a flat (3 n,) Taichi ndarray laid out as ``u`` (``out`` if given,
+        overwritten), e.g. a reference state of the element's matrix-free rest-stiffness product."""
         if out is None:
-            out = ti.Vector.ndarray(3, self.u.dtype, shape=self.n_vertices)
-        out.from_numpy(np.ascontiguousarray(displacements, dtype=self.dtype).reshape(self.n_vertices, 3))
+            out = ti.ndarray(self.u.dtype, shape=self.n_dofs)
+        out.from_numpy(np.ascontiguousarray(displacements, dtype=self.dtype).reshape(self.n_dofs))
         return out
 
     # ------------------------------------------------------------------ physics (the element's kernels)

@@ -32,8 +32,8 @@ class Element:
         Rest configuration, m; ``mesh.tets`` has :attr:`nodes` columns.
     model_name : str
         Material model (:mod:`softsim.material`) of every element.
-    u : Taichi vector ndarray (n,)
-        The body's displacements on the device, m (kept current by the body).
+    u : Taichi ndarray (3 n,)
+        The body's displacements on the device, m, flat (dof = 3 v + axis; kept current by the body).
     mu, lam : (m,) float arrays
         Lamé parameters per element, Pa.
     density : (m,) float array
@@ -49,9 +49,9 @@ class Element:
         Element nodes, int32.
     geometry : tuple of Taichi ndarrays
         What the model kernels take after ``(u, tets)``.
-    B : Taichi (m, k, 3) ndarray
-        A gradient scale per element node, 1/m (the shape-function gradients of a linear tet; the
-        root-mean-square over the quadrature points of a quadratic one).
+    gradients : (m, k, 3) ndarray
+        A gradient scale per element node, 1/m, float64 (the shape-function gradients of a linear
+        tet; the root-mean-square over the quadrature points of a quadratic one).
     kernels : dict
         The model's compiled kernels (a cached dict shared by elements of the same type and model).
     """
@@ -96,8 +96,8 @@ class Element:
         self._grad_ptr = np.searchsorted(dof[order], np.arange(3 * mesh.n_vertices + 1))
 
     def upload(self, displacements):
-        """Copy displacements (n, 3), in the kernels' dtype, into ``u``."""
-        self.u.from_numpy(displacements)
+        """Copy displacements (n, 3) (C-contiguous, in the kernels' dtype) into ``u``."""
+        self.u.from_numpy(displacements.reshape(-1))
         self.version += 1
 
     # ------------------------------------------------------------------ masses (kg)
@@ -189,7 +189,7 @@ class Element:
         """Each element's Hessian at the rest state (linear elasticity, PSD) in a Taichi ndarray laid
         out as ``elem_hess``, computed once."""
         if self._rest_hess is None:
-            zero = ti.Vector.ndarray(3, self.u.dtype, shape=self.n_vertices)
+            zero = ti.ndarray(self.u.dtype, shape=3 * self.n_vertices)
             zero.fill(0)
             self._rest_hess = ti.ndarray(self.elem_hess.dtype, shape=self.n_tets * self.block ** 2)
             self.kernels["hessian"](zero, self.tets, *self.geometry, self.mu, self.lam, self._rest_hess)
@@ -288,7 +288,7 @@ class Element:
         ε ‖Σ_e V_e (μ_e + λ'_e) |B_e,a|‖ over the vertices a (ε machine epsilon of the kernels'
         dtype): measured residuals of converged solves stall at 0.2-0.3 of it.
         """
-        B = self.B.to_numpy().astype(np.float64)                                  # (m, k, 3), 1/m
+        B = self.gradients                                                        # (m, k, 3), 1/m
         weight = self.rest_volumes * (2.0 * self.shear_moduli + self.lame_lambdas)  # V (μ + λ'), N·m
         per_vertex = np.bincount(self.mesh.tets.ravel(), (weight[:, None] * np.linalg.norm(B, axis=2)).ravel(),
                                  minlength=self.n_vertices)

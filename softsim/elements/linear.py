@@ -33,12 +33,14 @@ class LinearTet(Element):
         Dm_inv = np.linalg.inv(Dm)
         # B[e, a, j] = ∂F_ij/∂x_{a,i}: rows 1..3 of Dm⁻¹ for vertices 1..3, minus their sum for vertex 0.
         B = np.concatenate([-Dm_inv.sum(axis=1, keepdims=True), Dm_inv], axis=1)
-        # Taichi ndarrays (not fields): kernels compile once per dtype, not once per body.
-        self.tets = ti.Vector.ndarray(4, ti.i32, shape=m)
-        self.B = ti.Matrix.ndarray(4, 3, fp, shape=m)
+        self.gradients = B.astype(self.dtype).astype(np.float64)          # (m, 4, 3), as the kernels see it
+        # Taichi ndarrays (not fields): kernels compile once per dtype, not once per body; flat
+        # (softsim.elements.kinematics): copied in by the copy kernel the volumes use already
+        self.tets = ti.ndarray(ti.i32, shape=4 * m)
+        self.B = ti.ndarray(fp, shape=12 * m)
         self.vol = ti.ndarray(fp, shape=m)
-        self.tets.from_numpy(mesh.tets.astype(np.int32))
-        self.B.from_numpy(B.astype(self.dtype))
+        self.tets.from_numpy(mesh.tets.astype(np.int32).ravel())
+        self.B.from_numpy(B.astype(self.dtype).ravel())
         self.vol.from_numpy(self.rest_volumes.astype(self.dtype))
         self.geometry = (self.B, self.vol)       # what the kernels take after (u, tets)
         self.corotation_geometry = (self.B,)
@@ -59,7 +61,7 @@ class LinearTet(Element):
     # ------------------------------------------------------------------ deformation
     def deformation_gradients(self, positions, displacements):
         x = positions[self.mesh.tets]
-        return np.einsum("eai,eaj->eij", x, self.B.to_numpy())
+        return np.einsum("eai,eaj->eij", x, self.gradients)
 
     def point_deformation_gradients(self, positions, displacements):
         return self.deformation_gradients(positions, displacements)[:, None]
@@ -89,7 +91,7 @@ class LinearTet(Element):
         neighbour nodes, G (pairs, 3)), built once."""
         tets, n = self.mesh.tets, self.n_vertices
         k = tets.shape[1]
-        B = self.B.to_numpy().astype(np.float64)                         # (m, 4, 3)
+        B = self.gradients                                               # (m, 4, 3)
         V = self.rest_volumes
         rows = np.repeat(tets, k, axis=1).ravel()                        # v of every (e, a, b)
         cols = np.tile(tets, (1, k)).ravel()                             # w
@@ -168,7 +170,7 @@ class LinearTet(Element):
         """½ s dᵀ K d (J) and s K d ((3n,) N), d = u − u_ref, for the corotated rest stiffness
         K = Σ_e Q_e K⁰_e Q_eᵀ (R_e from ``rotations``), matrix-free: one kernel over the elements
         (K⁰_e = V Bᵀ D⁰ B applied through D⁰ = ∂P/∂F at F = I, never formed) and the fixed-order
-        gather. ``reference``: displacements u_ref on the device (a Taichi vector ndarray)."""
+        gather. ``reference``: displacements u_ref on the device (a flat (3 n,) Taichi ndarray)."""
         out_e, out_g = self.host_buffers("rotated")
         self.kernels["rest_product"](self.u, reference, self.tets, self.B, self.vol, self.mu, self.lam, rotations,
                                      float(scale), out_e, out_g)

@@ -1,15 +1,16 @@
 """Compile-once Taichi kernels of the linear (4-node) tetrahedron, per material model.
 
-Arguments: displacements ``u`` (n 3-vectors), ``tets`` (m 4-vectors, int32), shape-function
-gradients ``B`` (m, 4×3), rest volumes ``vol`` (m,), Lamé ``mu``, ``lam`` (m,). Each element (or
-node) is computed by one thread and written to its own slots (no atomics): bit-reproducible
-whatever the number of threads. :class:`~softsim.elements.linear.LinearTet` calls them.
+Arguments: displacements ``u`` (3 n,), ``tets`` (4 m,) int32, shape-function gradients ``B``
+(12 m,) (flat arrays: :mod:`softsim.elements.kinematics`), rest volumes ``vol`` (m,), Lamé ``mu``,
+``lam`` (m,). Each element (or node) is computed by one thread and written to its own slots (no
+atomics): bit-reproducible whatever the number of threads.
+:class:`~softsim.elements.linear.LinearTet` calls them.
 """
 import taichi as ti
 
 from ..material import get_model
 from ..material.tensor import polar_rotation
-from .kinematics import deformation_gradient, rotation_of, turn_rest_block
+from .kinematics import deformation_gradient, element_nodes, node_vector, rotation_of, shape_gradients, turn_rest_block
 
 _KERNEL_CACHE: dict = {}
 
@@ -34,29 +35,29 @@ def kernels_for(model_name: str) -> dict:
 
     @ti.kernel
     def energy(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             F = deformation_gradient(x, tets, B, e)
             out[e] = vol[e] * model.energy_density(F, mu[e], lam[e])
 
     @ti.kernel
     def det(x: arr, tets: arr, B: arr, out: arr):
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             out[e] = deformation_gradient(x, tets, B, e).determinant()
 
     @ti.kernel
     def gradient(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
         # ∂E_e/∂x_(a,i) = V Σ_j P_ij B[a,j]
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             F = deformation_gradient(x, tets, B, e)
-            scatter_gradient(model.first_piola(F, mu[e], lam[e]), B[e], vol[e], out, e)
+            scatter_gradient(model.first_piola(F, mu[e], lam[e]), shape_gradients(B, e), vol[e], out, e)
 
     @ti.kernel
     def hessian(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
         # H_(a,i),(b,k) = V Σ_jl B[a,j] ∂P_ij/∂F_kl B[b,l]
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             F = deformation_gradient(x, tets, B, e)
             D = model.stress_derivative(F, mu[e], lam[e])
-            Bm = B[e]
+            Bm = shape_gradients(B, e)
             V = vol[e]
             for a, i in ti.static(ti.ndrange(4, 3)):
                 G = ti.Matrix.zero(float, 3, 3)  # G[k, l] = Σ_j B[a,j] D[3i+j, 3k+l]
@@ -73,16 +74,16 @@ def kernels_for(model_name: str) -> dict:
     def corotate(x: arr, tets: arr, B: arr, rest: arr, out: arr):
         # out_e = Q K⁰_e Qᵀ, Q = diag(R, R, R, R), R the polar rotation of F (identity if F is
         # near singular): (a i, b k) entry Σ_jl R_ij K⁰_(a j),(b l) R_kl
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             turn_rest_block(rotation_of(deformation_gradient(x, tets, B, e)), rest, out, e)
 
     @ti.kernel
     def energy_gradient(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out_e: arr, out_g: arr):
         # energy and gradient in one pass (F once per element): the arithmetic of energy and gradient
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             F = deformation_gradient(x, tets, B, e)
             out_e[e] = vol[e] * model.energy_density(F, mu[e], lam[e])
-            scatter_gradient(model.first_piola(F, mu[e], lam[e]), B[e], vol[e], out_g, e)
+            scatter_gradient(model.first_piola(F, mu[e], lam[e]), shape_gradients(B, e), vol[e], out_g, e)
 
     @ti.kernel
     def rest_product(u: arr, u_ref: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, rot: arr, scale: ti.f64,
@@ -90,13 +91,13 @@ def kernels_for(model_name: str) -> dict:
         # y_e = s Q K⁰_e Qᵀ d_e with K⁰_e = V Bᵀ D⁰ B (D⁰ = ∂P/∂F at F = I, the rest Hessian's
         # arithmetic), applied without forming K⁰: G = Σ_a (Rᵀ d_a) ⊗ B_a, P = D⁰ : G,
         # y_a = V R P B_a; energy ½ s d_eᵀ y_e / s
-        for e in range(tets.shape[0]):
-            t = tets[e]
+        for e in range(tets.shape[0] // 4):
+            t = element_nodes(tets, e)
             R = rot[e]
-            Bm = B[e]
+            Bm = shape_gradients(B, e)
             G = ti.Matrix.zero(float, 3, 3)
             for a in ti.static(range(4)):
-                da = R.transpose() @ (u[t[a]] - u_ref[t[a]])
+                da = R.transpose() @ (node_vector(u, t[a]) - node_vector(u_ref, t[a]))
                 for i, j in ti.static(ti.ndrange(3, 3)):
                     G[i, j] += da[i] * Bm[a, j]
             D = model.stress_derivative(ti.Matrix.identity(float, 3), mu[e], lam[e])
@@ -127,13 +128,13 @@ def _rotation_kernels() -> dict:
 
     @ti.kernel
     def rotations(x: arr, tets: arr, B: arr, out: arr):
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             out[e] = rotation_of(deformation_gradient(x, tets, B, e))
 
     @ti.kernel
     def corotate_with(tets: arr, rot: arr, rest: arr, out: arr):
         # out_e = Q K⁰_e Qᵀ, Q = diag(R, R, R, R) with R = rot[e]
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             turn_rest_block(rot[e], rest, out, e)
 
     @ti.kernel
@@ -143,7 +144,7 @@ def _rotation_kernels() -> dict:
         for v in range(ptr.shape[0] - 1):
             F = ti.Matrix.identity(float, 3)
             for p in range(ptr[v], ptr[v + 1]):
-                uw = u[cols[p]]
+                uw = node_vector(u, cols[p])
                 for i, j in ti.static(ti.ndrange(3, 3)):
                     F[i, j] += uw[i] * G[p, j]
             R = ti.Matrix.identity(float, 3)

@@ -16,12 +16,13 @@ and gathers nothing into a sparse matrix.
 
 Element results go to an (m·12,) buffer and are summed into the dofs by :func:`gather`, over
 each dof's element slots in a fixed order (bit-reproducible whatever the number of threads).
-Vectors are flat (3 n,) arrays in dof order (dof = 3 vertex + axis).
+Vectors are flat (3 n,) arrays in dof order (dof = 3 vertex + axis); ``tets`` (4 m,) and ``B`` (12 m,)
+are flat too (:mod:`softsim.elements.kinematics`).
 """
 import taichi as ti
 
 from ..material import get_model
-from .kinematics import deformation_gradient
+from .kinematics import deformation_gradient, element_nodes, shape_gradients
 
 #: values per element of a packed symmetric 9×9 C
 PACKED = 45
@@ -67,9 +68,9 @@ def stress_product(v: ti.types.ndarray(), tets: ti.types.ndarray(), B: ti.types.
                    result: ti.types.ndarray()):
     """out_(e,a,i) = Σ_j (C_e : dF)_ij B_aj, dF = Σ_b v_b ⊗ B_b (element e's K_e v_e), then
     result = their fixed-order gather (as :func:`gather`; one launch)."""
-    for e in range(tets.shape[0]):
-        t = tets[e]
-        Bm = B[e]
+    for e in range(tets.shape[0] // 4):
+        t = element_nodes(tets, e)
+        Bm = shape_gradients(B, e)
         dF = ti.Matrix.zero(float, 3, 3)
         for b in ti.static(range(4)):
             for k, l in ti.static(ti.ndrange(3, 3)):
@@ -134,19 +135,19 @@ def kernels_for(model_name: str) -> dict:
 
     @ti.kernel
     def stress_derivatives(u: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             elastic(u, tets, B, vol, mu, lam, e, out, 1.0, out, 0.0, False)
 
     @ti.kernel
     def rotated_rest(tets: arr, vol: arr, mu: arr, lam: arr, rot: arr, out: arr):
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             rotated(tets, vol, mu, lam, rot, e, out)
 
     @ti.kernel
     def stiffness_sum(u: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, a: ti.f64, other: arr, b: ti.f64,
                       out: arr):
         # a C_elastic + b C_other, element by element (no C_elastic stored on its own)
-        for e in range(tets.shape[0]):
+        for e in range(tets.shape[0] // 4):
             elastic(u, tets, B, vol, mu, lam, e, out, a, other, b, True)
 
     kernels = dict(stress_derivatives=stress_derivatives, rotated_rest=rotated_rest, stiffness_sum=stiffness_sum)

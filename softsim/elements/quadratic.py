@@ -215,10 +215,9 @@ class QuadraticTet(Element):
         self.tets.from_numpy(mesh.tets.astype(np.int32))
         self.Bq.from_numpy(B.astype(self.dtype))
         self.Wq.from_numpy(W.astype(self.dtype))
-        # B: the root-mean-square shape-function gradient of each node over the quadrature
-        # points, (m, 10, 3) 1/m: the gradient scale the solver's round-off floor reads.
-        self.B = ti.Matrix.ndarray(NODES, 3, fp, shape=m)
-        self.B.from_numpy(np.sqrt(np.mean(B ** 2, axis=1)).astype(self.dtype))
+        # the root-mean-square shape-function gradient of each node over the quadrature points,
+        # (m, 10, 3) 1/m: the gradient scale the solver's round-off floor reads
+        self.gradients = np.sqrt(np.mean(B ** 2, axis=1)).astype(self.dtype).astype(np.float64)
         self.geometry = (self.Bq, self.Wq)
         self.corotation_geometry = (self.Bq, self.Wq)
         self.kernels = kernels_for(model_name)

@@ -5,6 +5,7 @@ import taichi as ti
 
 from ..material import get_model
 from ..material.tensor import polar_rotation
+from .kinematics import node_vector
 
 #: Nodes per element and the local dofs of one element (3 per node).
 NODES = 10
@@ -16,7 +17,7 @@ _KERNEL_CACHE: dict = {}
 def kernels_for(model_name: str) -> dict:
     """Compile-once Taichi kernels of the quadratic element for a material model.
 
-    Arguments: displacements ``u`` (n 3-vectors), ``tets`` (m, 10) int32, ``B`` (m, q, 10, 3),
+    Arguments: displacements ``u`` (3 n,) (dof = 3 v + axis), ``tets`` (m, 10) int32, ``B`` (m, q, 10, 3),
     ``W`` (m, q), Lamé ``mu``, ``lam`` (m,). Each element is computed by one thread, its
     quadrature points and nodes in a fixed order, and written to its own slots (no atomics):
     bit-reproducible whatever the number of threads.
@@ -32,7 +33,7 @@ def kernels_for(model_name: str) -> dict:
     def deformation_gradient(u: ti.template(), tets: ti.template(), B: ti.template(), e, q):
         F = ti.Matrix.identity(float, 3)
         for a in range(NODES):
-            ua = u[tets[e, a]]
+            ua = node_vector(u, tets[e, a])
             for i, j in ti.static(ti.ndrange(3, 3)):
                 F[i, j] += ua[i] * B[e, q, a, j]
         return F
