@@ -53,22 +53,27 @@ def kernels_for(model_name: str) -> dict:
 
     @ti.kernel
     def hessian(x: arr, tets: arr, B: arr, vol: arr, mu: arr, lam: arr, out: arr):
-        # H_(a,i),(b,k) = V Σ_jl B[a,j] ∂P_ij/∂F_kl B[b,l]
+        # H_(a,i),(b,k) = V Σ_jl B[a,j] ∂P_ij/∂F_kl B[b,l]. The node loop a runs, not unrolled: a
+        # quarter of the code, 3x less LLVM time on a cold cache, as fast. The sums are written in
+        # the order of the unrolled kernel, but LLVM's fast-math code rounds up to a tenth of the
+        # entries 1 ulp apart from it (at most 3e-16 relative)
         for e in range(tets.shape[0] // 4):
             F = deformation_gradient(x, tets, B, e)
             D = model.stress_derivative(F, mu[e], lam[e])
             Bm = shape_gradients(B, e)
             V = vol[e]
-            for a, i in ti.static(ti.ndrange(4, 3)):
-                G = ti.Matrix.zero(float, 3, 3)  # G[k, l] = Σ_j B[a,j] D[3i+j, 3k+l]
-                for k, l in ti.static(ti.ndrange(3, 3)):
-                    for j in ti.static(range(3)):
-                        G[k, l] += Bm[a, j] * D[3 * i + j, 3 * k + l]
-                for b, k in ti.static(ti.ndrange(4, 3)):
-                    h = 0.0
-                    for l in ti.static(range(3)):
-                        h += G[k, l] * Bm[b, l]
-                    out[e * 144 + (3 * a + i) * 12 + 3 * b + k] = V * h
+            for a in range(4):
+                Ba = ti.Vector([B[12 * e + 3 * a], B[12 * e + 3 * a + 1], B[12 * e + 3 * a + 2]])
+                for i in ti.static(range(3)):
+                    G = ti.Matrix.zero(float, 3, 3)  # G[k, l] = Σ_j B[a,j] D[3i+j, 3k+l]
+                    for k, l in ti.static(ti.ndrange(3, 3)):
+                        for j in ti.static(range(3)):
+                            G[k, l] += Ba[j] * D[3 * i + j, 3 * k + l]
+                    for b, k in ti.static(ti.ndrange(4, 3)):
+                        h = 0.0
+                        for l in ti.static(range(3)):
+                            h += G[k, l] * Bm[b, l]
+                        out[e * 144 + (3 * a + i) * 12 + 3 * b + k] = V * h
 
     @ti.kernel
     def corotate(x: arr, tets: arr, B: arr, rest: arr, out: arr):
