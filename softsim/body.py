@@ -141,12 +141,8 @@ class SoftBody:
 
     @positions.setter
     def positions(self, value):
-        value = np.asarray(value, dtype=np.float64).reshape(self.n_vertices, 3)
-        if not np.all(np.isfinite(value)):
-            raise InvertedElementError("refusing to set non-finite vertex positions")
-        self._positions = value.copy()
-        self._displacements = self._positions - self.mesh.vertices
-        self._upload_displacements()
+        x = self._checked(value, "positions")
+        self._set(x, x - self.mesh.vertices)
 
     @property
     def displacements(self) -> np.ndarray:
@@ -160,12 +156,8 @@ class SoftBody:
 
     @displacements.setter
     def displacements(self, value):
-        value = np.asarray(value, dtype=np.float64).reshape(self.n_vertices, 3)
-        if not np.all(np.isfinite(value)):
-            raise InvertedElementError("refusing to set non-finite vertex displacements")
-        self._displacements = value.copy()
-        self._positions = self.mesh.vertices + self._displacements
-        self._upload_displacements()
+        u = self._checked(value, "displacements")
+        self._set(self.mesh.vertices + u, u)
 
     def set_positions_and_displacements(self, positions, displacements):
         """Put back a state the body had: positions and displacements (n, 3) m, both bit for bit.
@@ -182,18 +174,24 @@ class SoftBody:
             If the displacements are not the positions minus the rest positions (beyond
             rounding: 4 ulp of the larger of |x| and |rest|).
         """
-        x = np.asarray(positions, dtype=np.float64).reshape(self.n_vertices, 3)
-        u = np.asarray(displacements, dtype=np.float64).reshape(self.n_vertices, 3)
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
-            raise InvertedElementError("refusing to set non-finite vertex positions or displacements")
+        x, u = self._checked(positions, "positions"), self._checked(displacements, "displacements")
         rest = self.mesh.vertices
         mismatch = np.abs(x - rest - u) > 4 * np.finfo(float).eps * np.maximum(np.abs(x), np.abs(rest))
         if mismatch.any():
             v = int(np.flatnonzero(mismatch.any(axis=1))[0])
             raise ValueError(f"the displacements are not the positions minus the rest positions (vertex {v}: "
                              f"x − X = {(x - rest)[v].tolist()} m, u = {u[v].tolist()} m)")
-        self._positions = x.copy()
-        self._displacements = u.copy()
+        self._set(x, u)
+
+    def _checked(self, value, what) -> np.ndarray:
+        """A finite (n, 3) float64 copy of ``value`` (``what``: for the error)."""
+        value = np.array(value, dtype=np.float64).reshape(self.n_vertices, 3)
+        if not np.all(np.isfinite(value)):
+            raise InvertedElementError(f"refusing to set non-finite vertex {what}")
+        return value
+
+    def _set(self, positions, displacements):
+        self._positions, self._displacements = positions, displacements
         self._upload_displacements()
 
     def _upload_displacements(self):
@@ -283,7 +281,7 @@ class SoftBody:
         """A rotation per node, (n, 3, 3): the polar rotation of the volume-weighted mean
         deformation gradient of the node's elements (F_v = Σ_e∋v V_e F_e / Σ_e∋v V_e; the
         identity where F_v is near singular). The rotation field a warped (corotated)
-        factorisation is turned by (:mod:`softsim.solver.linear.reuse`)."""
+        factorisation is turned by (:mod:`softsim.solver.strategy.preconditioner`)."""
         return self.element.node_rotations(self._positions, self._displacements)
 
     def deformation_gradients(self) -> np.ndarray:
@@ -294,16 +292,6 @@ class SoftBody:
     def quadrature_deformation_gradients(self) -> np.ndarray:
         """Quadratic elements: F at every quadrature point, (m, q, 3, 3) (NumPy, float64)."""
         return self.element.quadrature_deformation_gradients(self._displacements)
-
-    @property
-    def has_hessian_products(self) -> bool:
-        """Whether the element offers matrix-free Hessian products (linear tets)."""
-        return self.element.has_products
-
-    def hessian_product(self, v) -> np.ndarray:
-        """(∂²E/∂x²) v at the current positions, (n_dofs,) N for v (n_dofs,) m, matrix-free: the
-        matrix :meth:`compute_element_hessians` assembles (unprojected). Linear tets only."""
-        return self.element.stress_product(v, self.element.stiffness())
 
     def element_determinants(self) -> np.ndarray:
         """det F of every element at the current positions (quadratic elements: the smallest

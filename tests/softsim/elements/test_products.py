@@ -31,17 +31,22 @@ def test_the_packed_layout_is_the_upper_triangle_row_by_row():
     assert slots == list(range(PACKED)) and all(SLOT[r][c] == SLOT[c][r] for r in range(9) for c in range(9))
 
 
+def _hessian_product(body, v):
+    """(∂²E/∂x²) v at the body's positions, matrix-free: the element's stiffnesses applied to v."""
+    return body.element.stress_product(v, body.element.stiffness())
+
+
 @pytest.mark.parametrize("model", ["stable_neo_hookean",
                                    pytest.param("corotational", marks=pytest.mark.slow)])   # 35 s of compiling
 def test_the_hessian_product_equals_the_element_hessians_times_the_vector(model):
     body = _body(model)
     v = np.random.default_rng(1).standard_normal(body.n_dofs)
     expected = _apply(body, body.element_hessians(), v)
-    assert np.abs(body.hessian_product(v) - expected).max() <= 1e-12 * np.abs(expected).max()
+    assert np.abs(_hessian_product(body, v) - expected).max() <= 1e-12 * np.abs(expected).max()
     # a new state: the stiffnesses are recomputed (they are cached per state, not forever)
     body.displacements = -body.displacements
     expected = _apply(body, body.element_hessians(), v)
-    assert np.abs(body.hessian_product(v) - expected).max() <= 1e-12 * np.abs(expected).max()
+    assert np.abs(_hessian_product(body, v) - expected).max() <= 1e-12 * np.abs(expected).max()
 
 
 def test_the_rotated_rest_product_equals_the_corotated_rest_stiffness_times_the_vector():
@@ -68,9 +73,9 @@ def test_quadratic_bodies_have_no_matrix_free_products():
     from softsim.mesh import to_quadratic
     mesh = to_quadratic(softsim.box_mesh((0, 0, 0), (0.02, 0.01, 0.01), (2, 1, 1)))
     body = SoftBody(mesh, Material(1e6, 0.3, 1000.0))
-    assert not body.has_hessian_products
+    assert not body.element.has_products
     with pytest.raises(NotImplementedError, match="linear tets"):
-        body.hessian_product(np.zeros(body.n_dofs))
+        _hessian_product(body, np.zeros(body.n_dofs))
 
 
 def test_the_one_pass_stiffness_sum_equals_the_combined_stiffnesses():
