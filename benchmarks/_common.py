@@ -35,3 +35,17 @@ def write_json(path, benchmark: str, mode: str, rows: list, **extra):
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     payload = {"benchmark": benchmark, "mode": mode, "rows": list(rows), **extra}
     Path(path).write_text(json.dumps(payload, indent=1, default=float) + "\n")
+
+
+def machine() -> dict:
+    """Where and when a benchmark ran: UTC date, host, processor, cores, Python, 1-minute load."""
+    import datetime
+    import os
+    import platform
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    return {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "machine": f"{platform.node()}: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+                       f"Python {platform.python_version()}", "load_average": load}

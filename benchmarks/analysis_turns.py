@@ -42,14 +42,12 @@ tets), (18, 27) mm, the four models and μ_down 5 (about 25 s); ``--smoke``: the
 (18, 27) mm, the two floor models. Results and their reading: ``docs/turns.md``.
 """
 import argparse
-import datetime
 import os
-import platform
 import time
 
 import numpy as np
 
-from _common import add_mode_arguments, mode_of, write_json
+from _common import add_mode_arguments, machine, mode_of, write_json
 from softsim.apps.inchworm import Inchworm, InchwormParams
 from softsim.apps.inchworm.floor import FRONT, REAR, FloorInchworm, FloorParams
 from softsim.apps.inchworm.pose import rigid_fit
@@ -376,16 +374,6 @@ def draw_gaits(walks, path, l1_mm, l2_mm):
 
 
 # ------------------------------------------------------------------ main
-def machine() -> dict:
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        load = float("nan")
-    return {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "machine": f"{platform.node()}: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-                       f"Python {platform.python_version()}", "load_average": load}
-
-
 def main(argv=None):
     parser = add_mode_arguments(argparse.ArgumentParser(description=__doc__.split("\n")[0]),
                                 quick_help="600 tets, (18, 27) mm, three models and mu_down 5: < 1 min",

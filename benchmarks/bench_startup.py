@@ -33,13 +33,11 @@ is warm).
 import sys
 
 sys.path.insert(0, __import__("os").path.dirname(__file__))
-from _common import add_mode_arguments, mode_of, write_json  # noqa: E402
+from _common import add_mode_arguments, machine, mode_of, write_json  # noqa: E402
 
 import argparse  # noqa: E402
-import datetime  # noqa: E402
 import json  # noqa: E402
 import os  # noqa: E402
-import platform  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -181,16 +179,6 @@ def pattern_build(cells, repeats: int) -> dict:
         times.append(time.perf_counter() - t0)
     return {"tets": int(body.mesh.n_tets), "dofs": body.n_dofs, "nnz": int(assembler.nnz),
             "pattern_s": min(times)}
-
-
-def machine() -> dict:
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        load = float("nan")
-    return {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "machine": f"{platform.node()}: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-                       f"Python {platform.python_version()}", "load_average": load}
 
 
 def main():
