@@ -42,7 +42,6 @@ tets), (18, 27) mm, the four models and μ_down 5 (about 25 s); ``--smoke``: the
 (18, 27) mm, the two floor models. Results and their reading: ``docs/turns.md``.
 """
 import argparse
-import os
 import time
 
 import numpy as np
