@@ -1,16 +1,20 @@
 """Benchmark of the inchworm gait step (quasi-static).
 
-Reports, for each configuration measured side by side in one run: the median wall time of one
-gait step over random inputs (l1, l2 uniform in [0, 30] mm), its split by phase, the Newton
-iterations per phase, and the start-up cost (mesh + warm-start library). Then the error of the
-default (quick) setting against a refined reference (finer mesh, tighter tolerance) on
-(Δy1, Δy2, Δθ) for a few inputs.
+Reports, for each configuration measured side by side in one run (the robots stepped in turn on
+the same inputs, so machine load hits all alike): the median wall time of one gait step over
+random inputs (l1, l2 uniform in [0, 30] mm), its split by phase, the Newton iterations per
+phase (a floor phase's lagged friction re-solves included; ``lag``: solves per pull), and the
+start-up cost (mesh + warm-start library). The floor robot on the same mesh (fixed boxes, and
+friction legs; gravity, IPC contact, friction, warm-started from its shipped library) is measured
+beside the no-floor robot, with its ratio to it. Then the error of the default (quick) setting
+against a refined reference (finer mesh, tighter tolerance) on (Δy1, Δy2, Δθ) for a few inputs.
 
     python benchmarks/bench_gait.py [--smoke | --quick] [--json PATH] [--steps N]
 
-``--quick``: 15 steps, two configurations, a 6k-tet reference (< 1 min on an idle machine);
-``--smoke``: the default configuration only, 2 steps, and the increments of one input without
-the refined reference (proves the script runs in a few seconds; the numbers then mean little).
+``--quick``: 15 steps (the floor robots 5), four configurations, a 6k-tet reference (about 1 min
+on an idle machine); ``--smoke``: the default configuration only, 2 steps, and the increments of
+one input without the refined reference (proves the script runs in a few seconds; the numbers
+then mean little).
 
 Thread settings: Taichi uses all cores (2 here) for its kernels; PARDISO runs on
 ``$SOFTSIM_MKL_THREADS`` threads (default 1). Both are printed with the results.
@@ -24,29 +28,54 @@ import numpy as np
 
 from _common import add_mode_arguments, mode_of, write_json
 from softsim.apps.inchworm import Inchworm, InchwormParams
+from softsim.apps.inchworm.floor import FloorInchworm, FloorParams
+from softsim.errors import ActuationError
 from softsim.units import MM
 
 DEFAULT = "default (3k tets, shifted Hessian)"
+FIXED_FLOOR = "fixed boxes + floor (warm start)"
+FRICTION_FLOOR = "friction legs + floor (warm start)"
 
 
-def measure(params, steps, seed=0):
-    t0 = time.perf_counter()
-    robot = Inchworm(params)
-    robot.step(15 * MM, 15 * MM)  # builds the warm-start library, compiles kernels
-    startup = time.perf_counter() - t0
-    rng = np.random.default_rng(seed)
-    times, phases = [], {}
-    for _ in range(steps):
-        r = robot.step(*rng.uniform(0, 30 * MM, 2))
-        times.append(r.info["time"])
-        for name, ph in r.info["phases"].items():
-            phases.setdefault(name, {"time": [], "iterations": []})
-            phases[name]["time"].append(ph["time"])
-            phases[name]["iterations"].append(ph["iterations"])
-    return {"tets": robot.mesh.n_tets, "startup_s": startup, "median_step_ms": 1e3 * float(np.median(times)),
-            "p90_step_ms": 1e3 * float(np.percentile(times, 90)),
-            "phases": {k: {"median_ms": 1e3 * float(np.median(v["time"])),
-                           "mean_iterations": float(np.mean(v["iterations"]))} for k, v in phases.items()}}
+def measure(makers, steps, seed=0, floor_steps=None):
+    """Each robot of ``makers`` ({name: factory}) built and warmed up (one step: kernels, warm-start
+    library), then stepped on the same ``steps`` random inputs in turn (the floor robots on the
+    first ``floor_steps`` of them)."""
+    robots, startup = {}, {}
+    for name, make in makers.items():
+        t0 = time.perf_counter()
+        robots[name] = make()
+        robots[name].step(15 * MM, 15 * MM)  # builds (or loads) the warm-start library, compiles kernels
+        startup[name] = time.perf_counter() - t0
+    inputs = np.random.default_rng(seed).uniform(0, 30 * MM, (steps, 2))
+    log = {name: {"times": [], "phases": {}, "failed": 0} for name in robots}
+    for k, (l1, l2) in enumerate(inputs):
+        for name, robot in robots.items():     # interleaved
+            if isinstance(robot, FloorInchworm) and floor_steps is not None and k >= floor_steps:
+                continue
+            try:
+                r = robot.step(l1, l2)
+            except ActuationError as exc:      # reported, not hidden
+                log[name]["failed"] += 1
+                print(f"{name}: ({l1 / MM:.1f}, {l2 / MM:.1f}) mm failed: {str(exc)[:160]}")
+                continue
+            log[name]["times"].append(r.info["time"])
+            for phase, ph in r.info["phases"].items():
+                rec = log[name]["phases"].setdefault(phase, {"time": [], "iterations": [], "lagged": []})
+                rec["time"].append(ph["time"])
+                rec["iterations"].append(ph["iterations"])
+                rec["lagged"].append(ph.get("lagged_iterations", 1))
+    out = {}
+    for name, robot in robots.items():
+        times, phases = log[name]["times"], log[name]["phases"]
+        out[name] = {"tets": robot.mesh.n_tets, "steps": len(times), "failed": log[name]["failed"],
+                     "startup_s": startup[name],
+                     "median_step_ms": 1e3 * float(np.median(times)),
+                     "p90_step_ms": 1e3 * float(np.percentile(times, 90)),
+                     "phases": {k: {"median_ms": 1e3 * float(np.median(v["time"])),
+                                    "mean_iterations": float(np.mean(v["iterations"])),
+                                    "mean_solves": float(np.mean(v["lagged"]))} for k, v in phases.items()}}
+    return out
 
 
 def deltas(params, inputs_mm):
@@ -72,25 +101,36 @@ def main():
     if steps < 1:
         ap.error(f"--steps must be at least 1, got {steps}")
     threads = {"taichi_cpu_threads": os.cpu_count(), "mkl_threads": int(os.environ.get("SOFTSIM_MKL_THREADS", "1"))}
-    configs = {DEFAULT: InchwormParams(),
-               "projected Hessian": InchwormParams(hessian="auto"),
-               "no warm start": InchwormParams(warm_start=False)}
+    configs = {DEFAULT: lambda: Inchworm(InchwormParams()),
+               "projected Hessian": lambda: Inchworm(InchwormParams(hessian="auto")),
+               "no warm start": lambda: Inchworm(InchwormParams(warm_start=False)),
+               FIXED_FLOOR: lambda: FloorInchworm(InchwormParams(), FloorParams(contact_mode="fixed-box",
+                                                                                warm_start=True)),
+               FRICTION_FLOOR: lambda: FloorInchworm(InchwormParams(), FloorParams(contact_mode="friction",
+                                                                                   warm_start=True))}
     if mode != "full":
         configs.pop("no warm start")
     if mode == "smoke":
-        configs.pop("projected Hessian")
-    results = {name: measure(p, steps) for name, p in configs.items()}
+        for name in ("projected Hessian", FIXED_FLOOR, FRICTION_FLOOR):
+            configs.pop(name)
+    results = measure(configs, steps, floor_steps=5 if mode == "quick" else None)
 
-    print(f"gait step, {steps} random steps per configuration, {platform.processor() or platform.machine()}, "
-          f"threads {threads}")
-    print(f"{'configuration':38s} {'tets':>5s} {'median ms':>10s} {'p90 ms':>8s} {'pull ms':>8s} {'pull it':>8s} "
-          f"{'release ms':>10s} {'release it':>10s} {'startup s':>9s}")
+    print(f"gait step, {steps} random steps per configuration (floor robots: the first {min(steps, 5) if mode == 'quick' else steps}), "
+          f"interleaved, {platform.processor() or platform.machine()}, threads {threads}, load average "
+          f"{os.getloadavg()[0]:.1f}")
+    print("Newton iterations per phase (mean; a floor pull's lagged friction re-solves included, 'lag': solves "
+          "per pull)")
+    print(f"{'configuration':38s} {'tets':>5s} {'median ms':>10s} {'p90 ms':>8s} {'ratio':>6s} {'fix it':>6s} "
+          f"{'pull ms':>8s} {'pull it':>8s} {'lag':>4s} {'switch it':>9s} {'release ms':>10s} {'release it':>10s} "
+          f"{'startup s':>9s}")
+    base = results[DEFAULT]["median_step_ms"]
     for name, r in results.items():
         ph = r["phases"]
         print(f"{name:38s} {r['tets']:5d} {r['median_step_ms']:10.1f} {r['p90_step_ms']:8.1f} "
-              f"{ph['pull']['median_ms']:8.1f} {ph['pull']['mean_iterations']:8.2f} "
-              f"{ph['release']['median_ms']:10.1f} {ph['release']['mean_iterations']:10.2f} {r['startup_s']:9.1f}")
-    base = results[DEFAULT]["median_step_ms"]
+              f"{r['median_step_ms'] / base:6.2f} {ph['fix_front']['mean_iterations']:6.2f} "
+              f"{ph['pull']['median_ms']:8.1f} {ph['pull']['mean_iterations']:8.2f} {ph['pull']['mean_solves']:4.1f} "
+              f"{ph['switch']['mean_iterations']:9.2f} {ph['release']['median_ms']:10.1f} "
+              f"{ph['release']['mean_iterations']:10.2f} {r['startup_s']:9.1f}")
     for name, r in results.items():
         print(f"  ratio {name} / default: {r['median_step_ms'] / base:.2f}")
 

@@ -8,6 +8,10 @@ package (the default robot's ships with softsim, :func:`softsim.apps.inchworm.sh
 then in the disk cache (:func:`cache_path`, ``$SOFTSIM_CACHE_DIR/warm_start/KEY.npz``); only if
 both miss does the robot build it (:meth:`softsim.apps.inchworm.Inchworm._build_library`) and
 :func:`store` it. Grid and shapes are in metres.
+
+The floor robot (:class:`~softsim.apps.inchworm.floor.FloorInchworm`) keeps a library of its own
+the same way (key ``floor-…``; the default robot's ships for both contact modes), stored as float32
+displacements (:func:`quantize`) and interpolated cubically (:func:`interpolate_cubic`).
 """
 from __future__ import annotations
 
@@ -60,7 +64,8 @@ def load(key: str, vertices_shape: tuple):
 
 
 def store(key: str, grid, shapes) -> None:
-    """Write library ``key`` into the disk cache; a read-only cache only costs the start-up time."""
+    """Write library ``key`` into the disk cache (the arrays as given: float64 positions, or the
+    floor library's float32 displacements); a read-only cache only costs the start-up time."""
     from tiruntime.atomic import atomic_writer  # mode 0o666 & ~umask, not mkstemp's 0o600
     path = cache_path(key)
     try:
@@ -69,6 +74,44 @@ def store(key: str, grid, shapes) -> None:
             np.savez(f, grid=grid, shapes=shapes)
     except OSError:
         pass
+
+
+def quantize(shapes, origin) -> np.ndarray:
+    """``shapes`` (…, n, 3) m as float32 displacements from ``origin`` (n, 3) m: how the floor
+    library is stored (half the size; a float32 ulp is 4 nm at the largest displacement, 40 mm,
+    far below the solver's tolerance, so the guesses are as good)."""
+    return (np.asarray(shapes, float) - origin).astype(np.float32)
+
+
+def dequantize(stored, origin) -> np.ndarray:
+    """The positions (…, n, 3) m of :func:`quantize`'s float32 displacements from ``origin``."""
+    return origin + np.asarray(stored, np.float64)
+
+
+def cubic_weights(grid, value: float):
+    """``(indices, weights)`` of the cubic Lagrange interpolation at ``value`` through the four grid
+    nodes around it (the window shifted inward at the ends; all nodes if fewer than four):
+    exact for cubics, so a smooth field's error is O(h⁴) against the bilinear O(h²)."""
+    n = len(grid)
+    k = min(4, n)
+    h = grid[1] - grid[0]
+    i = min(max(int(value // h) - 1, 0), n - k)
+    nodes = np.arange(i, i + k)
+    t = value / h - nodes                       # offsets from each node, in grid steps
+    weights = np.ones(k)
+    for a in range(k):
+        for b in range(k):
+            if a != b:
+                weights[a] *= t[b] / (nodes[a] - nodes[b])
+    return nodes, weights
+
+
+def interpolate_cubic(grid, shapes, l1: float, l2: float) -> np.ndarray:
+    """Tensor-product cubic Lagrange interpolation (:func:`cubic_weights`) of the library at
+    shortenings (l1, l2) m, in the rest placement; exact at the nodes."""
+    (i, wi), (j, wj) = cubic_weights(grid, l1), cubic_weights(grid, l2)
+    w = np.outer(wi, wj)
+    return np.tensordot(w, shapes[i[0]:i[-1] + 1, j[0]:j[-1] + 1], axes=([0, 1], [0, 1]))
 
 
 def interpolate(grid, shapes, l1: float, l2: float) -> np.ndarray:

@@ -20,6 +20,30 @@ def test_interpolation_is_exact_at_the_nodes_and_bilinear_between():
         assert np.allclose(warm_start.interpolate(grid, linear, l1, l2), f(l1, l2), rtol=0, atol=1e-12)
 
 
+def test_cubic_interpolation_is_exact_at_the_nodes_and_for_cubics():
+    grid = np.linspace(0.0, 0.03, 5)                       # m
+    shapes = np.random.default_rng(1).normal(size=(5, 5, 7, 3))
+    assert np.allclose(warm_start.interpolate_cubic(grid, shapes, grid[1], grid[4]), shapes[1, 4], rtol=0, atol=1e-14)
+    f = lambda a, b: 1 + 2 * a + 3 * b ** 3 + 4 * a ** 2 * b + (a * b) ** 3 / 1e-6   # noqa: E731  bicubic
+    cubic = np.array([[np.full((7, 3), f(a, b)) for b in grid] for a in grid])
+    for l1, l2 in [(0.0031, 0.0177), (0.03, 0.0), (0.03, 0.03), (0.0, 0.0), (0.029, 0.0011)]:
+        assert np.allclose(warm_start.interpolate_cubic(grid, cubic, l1, l2), f(l1, l2), rtol=1e-12, atol=1e-12)
+    smooth = np.array([[np.full((7, 3), np.sin(40 * a) * np.cos(30 * b)) for b in grid] for a in grid])
+    exact = np.sin(40 * 0.0131) * np.cos(30 * 0.0219)
+    err_cubic = abs(warm_start.interpolate_cubic(grid, smooth, 0.0131, 0.0219)[0, 0] - exact)
+    err_linear = abs(warm_start.interpolate(grid, smooth, 0.0131, 0.0219)[0, 0] - exact)
+    assert err_cubic < 0.2 * err_linear
+
+
+def test_the_floor_library_is_stored_as_float32_displacements():
+    origin = np.random.default_rng(2).normal(size=(6, 3)) * 0.05
+    shapes = origin + np.random.default_rng(3).normal(size=(2, 2, 3, 6, 3)) * 0.02
+    stored = warm_start.quantize(shapes, origin)
+    assert stored.dtype == np.float32
+    assert np.abs(warm_start.dequantize(stored, origin) - shapes).max() < 1e-8     # m: float32 of 0.02 m
+    assert np.array_equal(warm_start.quantize(warm_start.dequantize(stored, origin), origin), stored)
+
+
 def test_a_stored_library_loads_back_from_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SOFTSIM_CACHE_DIR", str(tmp_path))
     grid, shapes = np.linspace(0, 1e-2, 3), np.arange(3 * 3 * 4 * 3, dtype=float).reshape(3, 3, 4, 3)
