@@ -30,11 +30,6 @@ into contact during a solve but lies outside the pattern has each off-diagonal H
 moved to the two diagonals as |h| (the difference is positive semi-definite, so a PSD Hessian
 stays PSD and the Newton step stays a descent direction): the gradient and energy are always
 exact, only that iteration's matrix is approximate (counted in ``stats["outside_pattern"]``).
-
-Broad phase. With mesh obstacles or self-contact, the CCD of a line search also builds the
-broad-phase candidates of its whole segment x → x + dx (boxes over the segment inflated by d̂);
-the collision sets of the trial points on it are built from those candidates (a narrow phase
-only), the same set a broad phase of their own finds (``stats["reused_candidates"]`` counts them).
 """
 import time
 
@@ -165,10 +160,6 @@ class Contact(PotentialForce):
     True
     """
 
-    #: Build the line search's trial collision sets from the candidates of its segment (see
-    #: :meth:`_remember_sweep`); False: a broad phase at every trial point (for measurements).
-    reuse_candidates = True
-
     def __init__(self, obstacles=(), self_contact=False, activation_distance=None, stiffness=None,
                  pattern_margin=None, name="contact"):
         obstacles = list(obstacles)
@@ -195,8 +186,7 @@ class Contact(PotentialForce):
         self._dhat, self._kappa, self._margin = activation_distance, stiffness, pattern_margin
         self.name = str(name)
         self.stats = {"ccd_calls": 0, "ccd_time": 0.0, "collisions": 0, "candidates": 0, "outside_pattern": 0,
-                      "pattern_builds": 0, "reused_candidates": 0}
-        self._sweep = None
+                      "pattern_builds": 0}
 
     # ------------------------------------------------------------------ set-up
     def attach(self, body):
@@ -268,12 +258,7 @@ class Contact(PotentialForce):
         if self.ipc is not None:
             V = self._ipc_vertices(x)
             collisions = self._ipctk.NormalCollisions()
-            candidates = self._sweep_candidates(V)
-            if candidates is not None:     # a line-search trial: the pairs lie among the sweep's
-                collisions.build(candidates, self.ipc, V, dhat, 0.0)
-                self.stats["reused_candidates"] += 1
-            else:
-                collisions.build(self.ipc, V, dhat, 0.0, self._ipctk.LBVH())
+            collisions.build(self.ipc, V, dhat, 0.0, self._ipctk.LBVH())
             ipc = (V, collisions)
             self.stats["collisions"] = len(collisions) + sum(len(c) for c, _, _ in planes)
         else:
@@ -283,34 +268,6 @@ class Contact(PotentialForce):
 
     def solution_changed(self, x):
         pass   # the state is recomputed lazily when x differs from the cached one
-
-    # ------------------------------------------------------------------ the line search's sweep
-    def _remember_sweep(self, V0, V1):
-        """The broad-phase candidates of the whole line-search segment V0 → V1 (every primitive's
-        box over the segment, inflated by d̂): every pair within d̂ at a trial point on the
-        segment is among them, so the trial points' collision sets are built from them (a narrow
-        phase only) instead of a broad phase each."""
-        candidates = self._ipctk.Candidates()
-        candidates.build(self.ipc, V0, V1, self.activation_distance, self._ipctk.LBVH())
-        D = V1 - V0
-        self._sweep = (V0, D, float(np.sum(D * D)), candidates)
-
-    def _sweep_candidates(self, V):
-        """The sweep's candidates if V lies on its segment (within 0.1 d̂ of V0 + α (V1 − V0),
-        0 ≤ α ≤ 1: the trial points of the line search, up to the rounding of u + α dx), else None."""
-        if self._sweep is None:
-            return None
-        V0, D, DD, candidates = self._sweep
-        if V.shape != V0.shape:
-            return None
-        W = V - V0
-        alpha = min(max(float(np.sum(W * D)) / DD, 0.0), 1.0) if DD > 0 else 0.0
-        if float(np.abs(W - alpha * D).max(initial=0.0)) > 0.1 * self.activation_distance:
-            return None
-        return candidates
-
-    def end_solve(self, x):
-        self._sweep = None
 
     # ------------------------------------------------------------------ values
     def energy(self, x):
@@ -483,14 +440,11 @@ class Contact(PotentialForce):
             V1 = self._ipc_vertices(x + dx)
             alpha = min(alpha, float(self._ipctk.compute_collision_free_stepsize(self.ipc, V0, V1, 0.0,
                                                                                   self._ipctk.LBVH())))
-            if self.reuse_candidates:
-                self._remember_sweep(V0, V1)
         self.stats["ccd_calls"] += 1
         self.stats["ccd_time"] += time.perf_counter() - t0
         return alpha
 
     def begin_solve(self, x):
-        self._sweep = None
         self.check_valid(x)   # a start on or behind an obstacle: say so (the energy would be inf)
 
     def is_valid(self, x):

@@ -259,36 +259,3 @@ def test_self_contact_solves_give_the_same_bits_every_time():
             history = exc.residual_history
         histories.add(tuple(history))
     assert len(histories) == 1
-
-
-def test_line_search_trials_find_the_pairs_a_broad_phase_of_their_own_finds():
-    """Self-contact: the trial points of a line search build their collision sets from the
-    candidates of the segment's CCD sweep (Contact.reuse_candidates); at every trial point the
-    pairs, the energy and the gradient are those of a fresh broad phase there."""
-    a = box_mesh((0, 0, 0), (0.02, 0.02, 0.01), (2, 2, 1))
-    b = box_mesh((0.002, 0.003, 0.0112), (0.018, 0.017, 0.02), (2, 2, 1))
-    mesh = TetMesh.from_arrays(np.vstack([a.vertices, b.vertices]), np.vstack([a.tets, b.tets + a.n_vertices]))
-    scene = Scene(SoftBody(mesh, Material(1e5, 0.4, 1070.0)))
-    contact = scene.add(Contact(self_contact=True, activation_distance=2e-3, stiffness=5.0))
-    fresh = Contact(self_contact=True, activation_distance=2e-3, stiffness=5.0)
-    fresh.reuse_candidates = False
-    fresh.attach(scene.body)
-    rng = np.random.default_rng(3)
-    x = scene.body.rest_positions + 1e-4 * rng.standard_normal(mesh.vertices.shape)
-    dx = np.zeros_like(x)
-    dx[a.n_vertices:, 2] = -3e-3                       # the upper block moves down through d̂
-    dx += 2e-4 * rng.standard_normal(x.shape)
-    alpha = contact.max_step(x, dx)
-    assert 0 < alpha < 1 and alpha == fresh.max_step(x, dx)
-    pairs = []
-    for t in (alpha, alpha / 2, alpha / 4, 0.0):
-        xt = x + t * dx
-        assert contact.energy(xt) == pytest.approx(fresh.energy(xt), rel=1e-12)
-        np.testing.assert_allclose(contact.gradient(xt)[1], fresh.gradient(xt)[1], rtol=1e-10, atol=1e-14)
-        assert contact.stats["collisions"] == fresh.stats["collisions"]
-        pairs.append(contact.stats["collisions"])
-    assert contact.stats["reused_candidates"] == 4 and fresh.stats["reused_candidates"] == 0
-    assert max(pairs) > 0, "no pair within d̂ on the segment: the test checked nothing"
-    far = x + 2 * dx                                   # off the segment: a broad phase of its own
-    contact.is_valid(far)
-    assert contact.stats["reused_candidates"] == 4
