@@ -38,7 +38,14 @@ from .robot import Inchworm, InchwormParams
 CONTACT_MODES = ("fixed-box", "friction")
 #: The phases whose solutions the floor warm-start library holds.
 FLOOR_LIBRARY_PHASES = ("pull", "switch", "release")
+#: The phases a warm-started step starts from the library, per contact mode (the others start
+#: where the last phase ended). The friction legs' switch changes only μ: the pull's end is closer
+#: than any interpolation.
+GUESSED_PHASES = {"fixed-box": ("pull", "switch", "release"), "friction": ("pull", "release")}
 FRONT, GRID, REAR = 0, 1, 2        # region labels of the inchworm mesh
+#: The recipe of the floor library, part of its key: bump it when the gait's solves change what
+#: a library built from scratch holds (an old cache or shipped file is then missed, not used).
+FLOOR_LIBRARY_RECIPE = "floor-library-2"
 
 
 @dataclass
@@ -78,7 +85,7 @@ class FloorParams:
         phase record).
     warm_start : bool
         Start the pull, switch (fixed boxes only: with the friction legs only μ changes) and
-        release phases from the bilinear interpolation of a library
+        release phases from the cubic interpolation of a library
         of those phases' solutions, from rest, on a ``warm_start_grid``² grid of (l1, l2) over
         [0, max_shortening]² (placed at the step's start by the yaw and planar position of the
         settled body). A step from rest on the floor is a function of (l1, l2) alone up to that
@@ -86,8 +93,9 @@ class FloorParams:
         lagged at the guess (near the phase's end: the gripping foot's normal forces are those of
         the pitched foot) and its slip still measured from the phase's start. The library is
         solved once (``warm_start_grid``² cold steps) and cached on disk
-        (:mod:`softsim.apps.inchworm.warm_start`); a guess the contact rejects is dropped (cold
-        start).
+        (:mod:`softsim.apps.inchworm.warm_start`); the default robot's, for both contact modes,
+        ships with softsim (:mod:`softsim.apps.inchworm.rebuild`), so it starts at once. A guess
+        the contact rejects is dropped (cold start).
     warm_start_grid : int
     warm_start_hessian : str, optional
         The Hessian regularisation of a phase started from its guess (see
@@ -222,28 +230,45 @@ class FloorInchworm(Inchworm):
 
     # ------------------------------------------------------------------ warm-start library
     def _library_key(self) -> str:
+        """The floor library's key: ``"floor-"`` and the SHA-256 of the no-floor library's key
+        (mesh, materials, solver settings, version, eyelets), :data:`FLOOR_LIBRARY_RECIPE` and the
+        floor settings that decide its shapes (the ``floor-`` prefix tells the shipped floor
+        libraries from the no-floor one, :mod:`softsim.apps.inchworm.rebuild`)."""
         import hashlib
         f = self.floor_params
         h = hashlib.sha256(warm_start.library_key(self.mesh, self.params).encode())
-        h.update(repr(("floor-library-1", f.contact_mode, f.mu_down, f.mu_up, f.mu_grid, f.activation_distance_mm,
+        h.update(repr((FLOOR_LIBRARY_RECIPE, f.contact_mode, f.mu_down, f.mu_up, f.mu_grid, f.activation_distance_mm,
                        f.self_contact, self.friction.slip_displacement, f.lagged_iterations, f.lag_tolerance,
                        tuple(f.lagged_phases), f.lag_newton_iterations, f.warm_start_grid)).encode())
-        return h.hexdigest()
+        return "floor-" + h.hexdigest()
 
     def _floor_shapes(self):
         """``(grid m, shapes (n, n, 3, vertices, 3) m)``: the pull, switch and release solutions of
-        a step from rest at the origin for every grid point, loaded or solved (and cached)."""
+        a step from rest at the origin for every grid point, from the package or the disk cache
+        (:func:`softsim.apps.inchworm.warm_start.load`), else solved and cached. They are held as
+        float32 displacements from the settled rest shape (:func:`warm_start.quantize`), the form
+        the files store, so a built, a cached and a shipped library give the same guesses."""
         if self._floor_library is None:
             shape = (len(FLOOR_LIBRARY_PHASES),) + self.mesh.vertices.shape
             found = warm_start.load(self._library_key(), shape)
             if found is not None:
-                self._floor_library = found[:2]
-                self.library_source = str(found[2])
+                grid, stored, source = found
+                self.library_source = str(source)
             else:
-                self._floor_library = self._build_floor_library()
+                grid, shapes = self._build_floor_library()
+                stored = warm_start.quantize(shapes, self._settled)
                 self.library_source = "built"
-                warm_start.store(self._library_key(), *self._floor_library)
+                warm_start.store(self._library_key(), grid, stored)
+            self._floor_stored = grid, stored
+            self._floor_library = grid, warm_start.dequantize(stored, self._settled)
         return self._floor_library
+
+    def floor_library(self):
+        """The floor warm-start library as it is stored: ``(grid m, float32 displacements
+        (n, n, 3, vertices, 3) m from the settled rest shape)`` (loaded or built; what
+        :mod:`softsim.apps.inchworm.rebuild` ships)."""
+        self._floor_shapes()
+        return self._floor_stored
 
     def _build_floor_library(self):
         saved = self._save()
@@ -262,7 +287,10 @@ class FloorInchworm(Inchworm):
         return grid, shapes
 
     def _prepare_guesses(self, l1, l2):
-        """The library's phase solutions at (l1, l2), moved to the body's placement now."""
+        """The library's phase solutions at (l1, l2) (cubic interpolation,
+        :func:`~softsim.apps.inchworm.warm_start.interpolate_cubic`: from the bilinear guess the
+        fixed-box phases took 3–5 Newton iterations, from the cubic one 2–4, on the 2,076-tet
+        robot), moved to the body's placement now."""
         grid, shapes = self._floor_shapes()
         rest = self._settled
         x = self.body.positions
@@ -272,9 +300,8 @@ class FloorInchworm(Inchworm):
         t[2] = 0.0
         self._guesses = {}
         for k, phase in enumerate(FLOOR_LIBRARY_PHASES):
-            if phase == "switch" and self.floor_params.contact_mode == "friction":
-                continue     # only μ changes: the pull's end is closer than any interpolation
-            self._guesses[phase] = warm_start.interpolate(grid, shapes[:, :, k], l1, l2) @ Rz.T + t
+            if phase in GUESSED_PHASES[self.floor_params.contact_mode]:
+                self._guesses[phase] = warm_start.interpolate_cubic(grid, shapes[:, :, k], l1, l2) @ Rz.T + t
 
     def _slid_back(self, x, start):
         """The start of a lagged iteration: x slid rigidly along the floor so that the contact

@@ -1,8 +1,16 @@
-"""Rebuild (or check) the inchworm meshes shipped in ``softsim/data/meshes`` and the default
-robot's warm-start library with the installed mesher (see :mod:`softsim.apps.inchworm.shipped`)::
+"""Rebuild (or check) the inchworm meshes shipped in ``softsim/data/meshes``, the default
+robot's warm-start library and the floor robot's (:data:`SHIPPED_FLOOR_LIBRARIES`) with the
+installed mesher (see :mod:`softsim.apps.inchworm.shipped`)::
 
     python -m softsim.apps.inchworm.rebuild --regenerate     # rewrites the files, warns on every difference
     python -m softsim.apps.inchworm.rebuild --check          # compares only; exit status 1 if any differs
+    python -m softsim.apps.inchworm.rebuild --floor-libraries  # only the floor robot's libraries
+    python -m softsim.apps.inchworm.rebuild --check-libraries  # exit status 1 if one is not found
+
+A shipped library is found by its key, which hashes the code's settings and softsim's version
+(:func:`~softsim.apps.inchworm.warm_start.library_key`, :data:`~softsim.apps.inchworm.floor.FLOOR_LIBRARY_RECIPE`):
+``--check-libraries`` names every library the current code would not find (then ``--regenerate``
+or ``--floor-libraries``).
 
 Its own module because it needs the body generator and the robot, both of which read the shipped
 files (:mod:`.shipped` imports neither).
@@ -20,9 +28,16 @@ from . import shipped
 from .shipped import SHIPPED_TARGETS, ShippedMeshWarning
 
 
+#: The floor robots whose warm-start libraries ship with softsim: the default mesh, every setting
+#: default but these :class:`~softsim.apps.inchworm.floor.FloorParams` (``warm_start=True``).
+SHIPPED_FLOOR_LIBRARIES = ({"contact_mode": "fixed-box"}, {"contact_mode": "friction"})
+FLOOR_PREFIX = "floor-"
+
+
 def ship_default_library(directory: Path | None = None) -> Path:
     """Build the default robot's warm-start library from scratch and write it into the package
-    (``npz``, compressed) under its cache key; returns the path."""
+    (``npz``, compressed) under its cache key, replacing the old one (the floor libraries,
+    ``floor-*.npz``, are kept); returns the path."""
     from .robot import Inchworm
     robot = Inchworm()
     grid, shapes = robot._build_library()  # from scratch: neither the package nor the cache
@@ -30,10 +45,54 @@ def ship_default_library(directory: Path | None = None) -> Path:
     folder = Path(directory) if directory else shipped.WARM_START_DIR
     folder.mkdir(parents=True, exist_ok=True)
     for stale in folder.glob("*.npz"):
-        stale.unlink()
+        if not stale.name.startswith(FLOOR_PREFIX):
+            stale.unlink()
     path = folder / f"{key}.npz"
     np.savez_compressed(path, grid=grid, shapes=shapes)
     return path
+
+
+def floor_robot(settings: dict):
+    """The default-mesh floor robot of one :data:`SHIPPED_FLOOR_LIBRARIES` entry."""
+    from .floor import FloorInchworm, FloorParams
+    return FloorInchworm(floor=FloorParams(warm_start=True, **settings))
+
+
+def ship_floor_libraries(directory: Path | None = None, out=print) -> list:
+    """Build the floor libraries of :data:`SHIPPED_FLOOR_LIBRARIES` from scratch and write them
+    into the package (``floor-KEY.npz``, compressed: the grid and the float32 displacements from
+    the settled rest shape), replacing the old ones; returns the paths."""
+    folder = Path(directory) if directory else shipped.WARM_START_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    for stale in folder.glob(f"{FLOOR_PREFIX}*.npz"):
+        stale.unlink()
+    paths = []
+    for settings in SHIPPED_FLOOR_LIBRARIES:
+        robot = floor_robot(settings)
+        grid, shapes = robot._build_floor_library()     # from scratch: neither the package nor the cache
+        from .warm_start import quantize
+        path = folder / f"{robot._library_key()}.npz"
+        np.savez_compressed(path, grid=grid, shapes=quantize(shapes, robot._settled))
+        out(f"floor warm-start library {settings}: {path} ({path.stat().st_size / 1e6:.2f} MB)")
+        paths.append(path)
+    return paths
+
+
+def missing_libraries(out=print) -> int:
+    """How many shipped warm-start libraries (the default robot's and the floor robot's) the
+    current code does not find in the package under its key (a setting, the recipe or the version
+    changed since they were built: rebuild with ``--regenerate``)."""
+    from .robot import Inchworm
+    robots = [("default robot", Inchworm())] + [(f"floor robot {s}", floor_robot(s)) for s in SHIPPED_FLOOR_LIBRARIES]
+    missing = 0
+    for name, robot in robots:
+        path = shipped.shipped_library_path(robot._library_key())
+        if not path.is_file():
+            missing += 1
+            out(f"warm-start library of the {name}: MISSING (wanted {path.name}; rebuild with --regenerate)")
+        else:
+            out(f"warm-start library of the {name}: {path.name} shipped")
+    return missing
 
 
 def regenerate(targets=SHIPPED_TARGETS, write: bool = True, directory: Path | None = None, out=print) -> int:
@@ -84,15 +143,25 @@ def main(argv=None) -> int:
     mode.add_argument("--regenerate", action="store_true",
                       help="rewrite every shipped mesh and the default robot's warm-start library")
     mode.add_argument("--check", action="store_true", help="only compare; exit status 1 if any mesh differs")
+    mode.add_argument("--check-libraries", action="store_true",
+                      help="exit status 1 if the current code does not find a shipped warm-start library")
+    mode.add_argument("--floor-libraries", action="store_true",
+                      help="only rebuild the floor robot's warm-start libraries")
     ap.add_argument("--targets", type=lambda s: [int(v) for v in s.split(",")], default=list(SHIPPED_TARGETS),
                     help="comma-separated target_tets (default: %(default)s)")
-    ap.add_argument("--no-library", action="store_true", help="with --regenerate: keep the warm-start library")
+    ap.add_argument("--no-library", action="store_true", help="with --regenerate: keep the warm-start libraries")
     args = ap.parse_args(argv)
+    if args.floor_libraries:
+        ship_floor_libraries()
+        return 0
+    if args.check_libraries:
+        return 1 if missing_libraries() else 0
     warnings.simplefilter("always", ShippedMeshWarning)
     differ = regenerate(args.targets, write=args.regenerate)
     if args.regenerate and not args.no_library:
         path = ship_default_library()
         print(f"warm-start library of the default robot: {path}")
+        ship_floor_libraries()
     print(f"{differ} of {len(args.targets)} meshes differ from the shipped files"
           + (" (rewritten)" if args.regenerate and differ else ""))
     return 1 if (args.check and differ) else 0
