@@ -42,6 +42,11 @@ FLOOR_LIBRARY_PHASES = ("pull", "switch", "release")
 #: where the last phase ended). The friction legs' switch changes only μ: the pull's end is closer
 #: than any interpolation.
 GUESSED_PHASES = {"fixed-box": ("pull", "switch", "release"), "friction": ("pull", "release")}
+#: How the guesses are interpolated in the library, per contact mode. Cubic for the fixed boxes
+#: (13.5 → 11.7 Newton iterations a step, 2,076 tets, ``bench_contact.py --quick --steps 6``);
+#: bilinear for the friction legs, whose pulls took more iterations from the cubic guess
+#: (14.8 → 21.2: they converge to the equilibrium of friction lagged at the guess).
+INTERPOLATION = {"fixed-box": "cubic", "friction": "bilinear"}
 FRONT, GRID, REAR = 0, 1, 2        # region labels of the inchworm mesh
 #: The recipe of the floor library, part of its key: bump it when the gait's solves change what
 #: a library built from scratch holds (an old cache or shipped file is then missed, not used).
@@ -85,7 +90,7 @@ class FloorParams:
         phase record).
     warm_start : bool
         Start the pull, switch (fixed boxes only: with the friction legs only μ changes) and
-        release phases from the cubic interpolation of a library
+        release phases from the interpolation (:data:`INTERPOLATION`) of a library
         of those phases' solutions, from rest, on a ``warm_start_grid``² grid of (l1, l2) over
         [0, max_shortening]² (placed at the step's start by the yaw and planar position of the
         settled body). A step from rest on the floor is a function of (l1, l2) alone up to that
@@ -287,10 +292,9 @@ class FloorInchworm(Inchworm):
         return grid, shapes
 
     def _prepare_guesses(self, l1, l2):
-        """The library's phase solutions at (l1, l2) (cubic interpolation,
-        :func:`~softsim.apps.inchworm.warm_start.interpolate_cubic`: from the bilinear guess the
-        fixed-box phases took 3–5 Newton iterations, from the cubic one 2–4, on the 2,076-tet
-        robot), moved to the body's placement now."""
+        """The library's phase solutions at (l1, l2) (interpolated as :data:`INTERPOLATION` says:
+        from the bilinear guess the fixed-box phases took 3–5 Newton iterations, from the cubic
+        one 2–4, on the 2,076-tet robot), moved to the body's placement now."""
         grid, shapes = self._floor_shapes()
         rest = self._settled
         x = self.body.positions
@@ -298,10 +302,12 @@ class FloorInchworm(Inchworm):
         Rz = yaw_rotation(yaw_of(R))
         t = self._weights @ x - Rz @ (self._weights @ rest)
         t[2] = 0.0
+        mode = self.floor_params.contact_mode
+        interpolate = warm_start.interpolate_cubic if INTERPOLATION[mode] == "cubic" else warm_start.interpolate
         self._guesses = {}
         for k, phase in enumerate(FLOOR_LIBRARY_PHASES):
-            if phase in GUESSED_PHASES[self.floor_params.contact_mode]:
-                self._guesses[phase] = warm_start.interpolate_cubic(grid, shapes[:, :, k], l1, l2) @ Rz.T + t
+            if phase in GUESSED_PHASES[mode]:
+                self._guesses[phase] = interpolate(grid, shapes[:, :, k], l1, l2) @ Rz.T + t
 
     def _slid_back(self, x, start):
         """The start of a lagged iteration: x slid rigidly along the floor so that the contact
