@@ -127,7 +127,7 @@ def main():
     for name, r in results.items():
         ph = r["phases"]
         print(f"{name:38s} {r['tets']:5d} {r['median_step_ms']:10.1f} {r['p90_step_ms']:8.1f} "
-              f"{r['median_step_ms'] / base:6.2f} {ph['fix_front']['mean_iterations']:6.2f} "
+              f"{r['median_step_ms'] / base:6.2f} {ph.get('fix_front', {}).get('mean_iterations', 0.0):6.2f} "
               f"{ph['pull']['median_ms']:8.1f} {ph['pull']['mean_iterations']:8.2f} {ph['pull']['mean_solves']:4.1f} "
               f"{ph['switch']['mean_iterations']:9.2f} {ph['release']['median_ms']:10.1f} "
               f"{ph['release']['mean_iterations']:10.2f} {r['startup_s']:9.1f}")

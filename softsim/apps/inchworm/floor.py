@@ -294,13 +294,18 @@ class FloorInchworm(Inchworm):
     def _prepare_guesses(self, l1, l2):
         """The library's phase solutions at (l1, l2) (interpolated as :data:`INTERPOLATION` says:
         from the bilinear guess the fixed-box phases took 3–5 Newton iterations, from the cubic
-        one 2–4, on the 2,076-tet robot), moved to the body's placement now."""
+        one 2–4, on the 2,076-tet robot), moved to the body's placement now: the yaw and planar
+        position of the front foot's best rigid fit (the foot that stands in the pull; from the
+        whole body's, a walking fixed-box step on 3,344 tets took 340 instead of 278 ms, median
+        of 4, the same states to 1e-4 mm; from rest both are the identity)."""
         grid, shapes = self._floor_shapes()
         rest = self._settled
         x = self.body.positions
-        R, _ = rigid_fit(rest, x, self._weights)
+        v = self.front.vertices            # placed by the front foot: it stands (or is held) in the pull
+        rest, x, w = rest[v], x[v], self._weights[v] / self._weights[v].sum()
+        R, _ = rigid_fit(rest, x, w)
         Rz = yaw_rotation(yaw_of(R))
-        t = self._weights @ x - Rz @ (self._weights @ rest)
+        t = w @ x - Rz @ (w @ rest)
         t[2] = 0.0
         mode = self.floor_params.contact_mode
         interpolate = warm_start.interpolate_cubic if INTERPOLATION[mode] == "cubic" else warm_start.interpolate
