@@ -61,10 +61,11 @@ def measure(makers, steps, seed=0, floor_steps=None):
                 continue
             log[name]["times"].append(r.info["time"])
             for phase, ph in r.info["phases"].items():
-                rec = log[name]["phases"].setdefault(phase, {"time": [], "iterations": [], "lagged": []})
+                rec = log[name]["phases"].setdefault(phase, {"time": [], "iterations": [], "lagged": [], "failed": []})
                 rec["time"].append(ph["time"])
                 rec["iterations"].append(ph["iterations"])
                 rec["lagged"].append(ph.get("lagged_iterations", 1))
+                rec["failed"].append(bool(ph.get("lag_failed", False)))
     out = {}
     for name, robot in robots.items():
         times, phases = log[name]["times"], log[name]["phases"]
@@ -74,7 +75,8 @@ def measure(makers, steps, seed=0, floor_steps=None):
                      "p90_step_ms": 1e3 * float(np.percentile(times, 90)),
                      "phases": {k: {"median_ms": 1e3 * float(np.median(v["time"])),
                                     "mean_iterations": float(np.mean(v["iterations"])),
-                                    "mean_solves": float(np.mean(v["lagged"]))} for k, v in phases.items()}}
+                                    "mean_solves": float(np.mean(v["lagged"])),
+                                    "dropped_relags": int(np.sum(v["failed"]))} for k, v in phases.items()}}
     return out
 
 
@@ -119,16 +121,17 @@ def main():
           f"interleaved, {platform.processor() or platform.machine()}, threads {threads}, load average "
           f"{os.getloadavg()[0]:.1f}")
     print("Newton iterations per phase (mean; a floor pull's lagged friction re-solves included, 'lag': solves "
-          "per pull)")
+          "per pull, 'drop': pulls whose re-lagged solve failed and was dropped: its iterations are in the pull's "
+          "time, not in its count)")
     print(f"{'configuration':38s} {'tets':>5s} {'median ms':>10s} {'p90 ms':>8s} {'ratio':>6s} {'fix it':>6s} "
-          f"{'pull ms':>8s} {'pull it':>8s} {'lag':>4s} {'switch it':>9s} {'release ms':>10s} {'release it':>10s} "
+          f"{'pull ms':>8s} {'pull it':>8s} {'lag':>4s} {'drop':>4s} {'switch it':>9s} {'release ms':>10s} {'release it':>10s} "
           f"{'startup s':>9s}")
     base = results[DEFAULT]["median_step_ms"]
     for name, r in results.items():
         ph = r["phases"]
         print(f"{name:38s} {r['tets']:5d} {r['median_step_ms']:10.1f} {r['p90_step_ms']:8.1f} "
               f"{r['median_step_ms'] / base:6.2f} {ph.get('fix_front', {}).get('mean_iterations', 0.0):6.2f} "
-              f"{ph['pull']['median_ms']:8.1f} {ph['pull']['mean_iterations']:8.2f} {ph['pull']['mean_solves']:4.1f} "
+              f"{ph['pull']['median_ms']:8.1f} {ph['pull']['mean_iterations']:8.2f} {ph['pull']['mean_solves']:4.1f} {ph['pull']['dropped_relags']:4d} "
               f"{ph['switch']['mean_iterations']:9.2f} {ph['release']['median_ms']:10.1f} "
               f"{ph['release']['mean_iterations']:10.2f} {r['startup_s']:9.1f}")
     for name, r in results.items():
