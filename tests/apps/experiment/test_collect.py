@@ -195,19 +195,26 @@ def test_resume_rests_on_equal_checkpoints_not_on_a_re_simulated_step(tmp_path, 
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
 
 
+def _rewrite_checkpoint(spec, out, monkeypatch, edit):
+    """Collect ``spec`` into ``out`` until an interruption after step 15, then rewrite its
+    checkpoint's arrays with ``edit(arrays) -> arrays`` (another layout)."""
+    with monkeypatch.context() as m:
+        _interrupt_after(m, 15)
+        with pytest.raises(_Interrupted):
+            collect_trajectory(spec, out, progress=False)
+    ckpt = paths_for(spec, out)["ckpt"]
+    with np.load(ckpt, allow_pickle=False) as z:
+        arrays = edit({k: z[k] for k in z.files})
+    with open(ckpt, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
 def test_a_checkpoint_the_robot_cannot_restore_starts_the_trajectory_afresh(tmp_path, monkeypatch, make_spec):
     """A checkpoint in another layout (e.g. written by an older softsim) is not guessed at: the
     trajectory is collected afresh, with a warning, and ends identical to an uninterrupted run."""
     spec = make_spec(steps=30, chunk_steps=10)
-    with monkeypatch.context() as m:
-        _interrupt_after(m, 15)
-        with pytest.raises(_Interrupted):
-            collect_trajectory(spec, tmp_path / "a", progress=False)
-    ckpt = paths_for(spec, tmp_path / "a")["ckpt"]
-    with np.load(ckpt, allow_pickle=False) as z:
-        arrays = {k.replace("robot__state", "robot__pose"): z[k] for k in z.files}
-    with open(ckpt, "wb") as fh:
-        np.savez(fh, **arrays)
+    _rewrite_checkpoint(spec, tmp_path / "a", monkeypatch,
+                        lambda arrays: {k.replace("robot__state", "robot__pose"): v for k, v in arrays.items()})
     with pytest.warns(RuntimeWarning, match="the robot cannot restore this checkpoint .* afresh"):
         collect_trajectory(spec, tmp_path / "a", progress=False)
     collect_trajectory(spec, tmp_path / "b", progress=False)
@@ -220,16 +227,9 @@ def test_a_checkpoint_with_other_entries_starts_the_trajectory_afresh(tmp_path, 
     softsim's layout, not a failed bit-exact resume: the trajectory is collected afresh, with a
     warning, and ends identical to an uninterrupted run."""
     spec = make_spec(steps=30, chunk_steps=10)
-    with monkeypatch.context() as m:
-        _interrupt_after(m, 15)
-        with pytest.raises(_Interrupted):
-            collect_trajectory(spec, tmp_path / "a", progress=False)
-    ckpt = paths_for(spec, tmp_path / "a")["ckpt"]
-    with np.load(ckpt, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    arrays["robot__multiplier__3-left_cable"] = np.float64(0.0)   # an entry today's robot does not record
-    with open(ckpt, "wb") as fh:
-        np.savez(fh, **arrays)
+    # an entry today's robot does not record
+    _rewrite_checkpoint(spec, tmp_path / "a", monkeypatch,
+                        lambda arrays: {**arrays, "robot__multiplier__3-left_cable": np.float64(0.0)})
     with pytest.warns(RuntimeWarning, match="written by another softsim version .* afresh"):
         collect_trajectory(spec, tmp_path / "a", progress=False)
     collect_trajectory(spec, tmp_path / "b", progress=False)
