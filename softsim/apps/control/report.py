@@ -71,10 +71,13 @@ def write_table(rows: list, out_dir, caption: str = "") -> dict:
 
 
 def write_json(summary: dict, path) -> Path:
-    """``summary`` as indented JSON (atomic; NaN and infinities as null)."""
+    """``summary`` as indented JSON (atomic; NaN and infinities as null; paths inside the file's
+    folder relative to it)."""
     from tiruntime.atomic import atomic_write
 
-    return atomic_write(Path(path), json.dumps(_finite(summary), indent=2, sort_keys=False) + "\n")
+    from ...io.paths import relative_to_folder
+    summary = relative_to_folder(_finite(summary), Path(path).parent)
+    return atomic_write(Path(path), json.dumps(summary, indent=2, sort_keys=False) + "\n")
 
 
 def _finite(value):

@@ -69,9 +69,12 @@ def robot_model(settings: dict, metadata=()) -> dict:
 
 
 def write_summary(summary: dict, out_dir) -> Path:
-    """Write ``summary.json`` (sorted keys, no NaN: missing values are ``null``)."""
+    """Write ``summary.json`` (sorted keys, no NaN: missing values are ``null``; paths inside
+    ``out_dir`` relative to it)."""
+    from ...io.paths import relative_to_folder
     path = Path(out_dir) / "summary.json"
-    path.write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True, allow_nan=False) + "\n")
+    summary = relative_to_folder(_jsonable(summary), out_dir)   # paths inside the run folder: relative to it
+    path.write_text(json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n")
     return path
 
 

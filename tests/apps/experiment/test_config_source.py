@@ -30,3 +30,5 @@ def test_report_and_summary_of_a_preset_run_name_no_absolute_path(tmp_path):
     report = (tmp_path / "out" / "report.md").read_text()
     assert "Configuration: `softsim/configs/quick.toml`" in report
     assert installed not in report and installed not in (tmp_path / "out" / "summary.json").read_text()
+    # the trajectories' files are named relative to the run folder, not by this machine's paths
+    assert str(tmp_path) not in (tmp_path / "out" / "summary.json").read_text()
