@@ -100,10 +100,9 @@ def test_a_robot_that_returns_a_bad_state_is_named():
         driven.step(10.0, 10.0)
 
 
-def _behaves_as_a_robot(robot, pull_mm=(12.0, 18.0), resume_atol_mm=0.0):
+def _behaves_as_a_robot(robot, pull_mm=(12.0, 18.0)):
     """The protocol's promises on a FEM robot: reset to a pose, a step's state in mm/deg equal to
-    its SI state, and a checkpoint that restores the same next step (bit for bit unless
-    ``resume_atol_mm``)."""
+    its SI state, and a checkpoint that restores the same next step bit for bit."""
     driven = MmDegRobot(robot)
     start = driven.reset(10.0, -5.0, 30.0)
     np.testing.assert_allclose(start[:2], [10.0, -5.0], atol=0.5)   # the floor robot settles
@@ -115,7 +114,7 @@ def _behaves_as_a_robot(robot, pull_mm=(12.0, 18.0), resume_atol_mm=0.0):
     assert np.hypot(*(after[:2] - start[:2])) > 1.0                 # it walked
     driven.set_checkpoint(saved)
     assert checkpoint_difference(saved, driven.get_checkpoint()) is None
-    np.testing.assert_allclose(driven.step(*pull_mm), after, rtol=0.0, atol=resume_atol_mm)
+    np.testing.assert_array_equal(driven.step(*pull_mm), after)
 
 
 def test_the_inchworm_keeps_the_robot_protocols_promises():
@@ -135,10 +134,6 @@ def floor_robot():
     assert isinstance(robot, FloorInchworm) and robot.floor_params == FloorParams(contact_mode="fixed-box")
     assert robot.params.gravity and robot.params.hessian == "auto"
     return robot
-
-
-def test_the_floor_robot_keeps_the_robot_protocols_promises_to_rounding(floor_robot):
-    _behaves_as_a_robot(floor_robot, resume_atol_mm=1e-9)
 
 
 def test_the_floor_robot_resumes_bit_for_bit(floor_robot):
