@@ -1,6 +1,6 @@
 """Experiment configuration: a TOML file (stdlib ``tomllib``) with documented, checked keys.
 
-A configuration has eight tables. Every key is optional; a missing key takes the value of the
+A configuration has nine tables. Every key is optional; a missing key takes the value of the
 preset named by ``experiment.base`` (``"quick"`` or ``"paper"``) or, without a base, the
 default listed below (the defaults are the paper's scale, section VI of the paper).
 Unknown tables or keys, and values of the wrong type, raise :class:`~softsim.errors.ConfigError`
@@ -116,6 +116,16 @@ naming the valid keys.
     ``improved`` (bool)       -- also plan with the improved DL (when ``[learning] improved``).
     ``dl_factor`` (float)     -- the report's check fails when a DL model's position RMS error is
                                  more than this factor times the oracle's (issue 14: 2).
+``[comparison]``
+    The same experiment, small, on a second robot, reported side by side with the main one
+    (:mod:`softsim.apps.experiment.comparison`): per-step motion at fixed pulls and Table I.
+    ``enabled`` (bool)        -- run it (the quick preset: the floor robot beside the no-floor one).
+    ``factory`` (str)         -- the second robot (a ``[robot] factory`` other than the main one);
+                                 ``target_tets`` and ``mode`` are the main robot's.
+    ``params`` (table)        -- its ``[robot] params``.
+    ``train_random`` (int), ``train_steps`` (int), ``test_steps`` (list of int) -- its collection:
+                                 the main plan's first random training and test trajectories
+                                 (same names and seeds), this long.
 """
 from __future__ import annotations
 
@@ -252,6 +262,16 @@ class ControlSection:
     dl_factor: float = 2.0
 
 
+@dataclass(frozen=True)
+class ComparisonSection:
+    enabled: bool = False
+    factory: str = "inchworm"
+    params: dict = field(default_factory=dict)
+    train_random: int = 2
+    train_steps: int = 300
+    test_steps: list = field(default_factory=lambda: [40, 80])
+
+
 SECTIONS = {
     "experiment": ExperimentSection,
     "robot": RobotSection,
@@ -261,12 +281,14 @@ SECTIONS = {
     "evaluation": EvaluationSection,
     "figures": FiguresSection,
     "control": ControlSection,
+    "comparison": ComparisonSection,
 }
 
 # Element types of list-valued keys and exact lengths where fixed.
 _LIST_ITEMS = {("collection", "test_steps"): (int, None), ("collection", "start_pose"): (float, 3),
                ("evaluation", "baselines"): (str, None), ("learning", "improved_eta_factors"): (float, None),
-               ("learning", "improved_ridges"): (float, None)}
+               ("learning", "improved_ridges"): (float, None),
+               ("comparison", "test_steps"): (int, None)}
 
 
 @dataclass(frozen=True)
@@ -281,6 +303,7 @@ class ExperimentConfig:
     evaluation: EvaluationSection = field(default_factory=EvaluationSection)
     figures: FiguresSection = field(default_factory=FiguresSection)
     control: ControlSection = field(default_factory=ControlSection)
+    comparison: ComparisonSection = field(default_factory=ComparisonSection)
     source: str = "defaults"
 
     def to_dict(self) -> dict:
@@ -515,6 +538,20 @@ def _check_values(cfg, source):
     if cfg.figures.dpi < 10:
         fail("[figures] dpi must be >= 10")
     _check_control(cfg.control, cfg.evaluation, fail)
+    _check_comparison(cfg.comparison, cfg.robot, fail)
+
+
+def _check_comparison(cm, robot, fail):
+    if not cm.enabled:
+        return
+    if cm.factory not in ROBOT_FACTORIES:
+        fail(f"[comparison] factory = {cm.factory!r}; valid factories: {', '.join(ROBOT_FACTORIES)}")
+    if cm.factory == robot.factory and cm.params == robot.params:
+        fail(f"[comparison] names the main robot ({cm.factory!r}, the same params): compare with another one")
+    if cm.train_random < 1 or cm.train_steps < 1:
+        fail("[comparison] needs train_random >= 1 and train_steps >= 1")
+    if not cm.test_steps or min(cm.test_steps) < 1:
+        fail("[comparison] test_steps must be a non-empty list of positive integers")
 
 
 #: The analytic reference paths of ``[control] path`` (anything else is a points file).

@@ -1,4 +1,4 @@
-"""``run_experiment(config, out_dir)``: collect -> train -> evaluate -> figures -> convergence -> control -> report.
+"""``run_experiment(config, out_dir)``: collect -> train -> evaluate -> figures -> convergence -> control -> comparison -> report.
 
 The output folder::
 
@@ -15,6 +15,8 @@ The output folder::
     OUT/control/               closed-loop tracking with DL, DL_rls, the best baseline and the
                                oracle (``[control]``, :mod:`softsim.apps.experiment.control_stage`):
                                control.md/.csv/.json, path.png, the executed trajectories
+    OUT/comparison/            the same experiment, small, on a second robot (``[comparison]``,
+                               :mod:`softsim.apps.experiment.comparison`), and motion.json
     OUT/report.md              the report; OUT/summary.json the key numbers for scripts
 
 Regimes: *clean* trains and tests on the simulator's truth; with ``[measurement] enabled`` the
@@ -42,7 +44,7 @@ from .executors import make_executor
 from .plan import coverage_lattice, trajectory_plan
 from .table import PAPER_BASELINES, ratios_to_best
 
-STAGES = ("collect", "train", "evaluate", "figures", "convergence", "control", "report")
+STAGES = ("collect", "train", "evaluate", "figures", "convergence", "control", "comparison", "report")
 #: The models of the paper's Table I: DL and the five Matlab baselines (ridge_rbf is ours).
 PAPER_MODELS = ("DL", *PAPER_BASELINES)
 #: Regime -> the view of the trajectory files it reads (:func:`learning.data.read_trajectory`).
@@ -170,6 +172,12 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             if control.get("figure") and config.figures.enabled:
                 figures["control_path"] = {"path": control["figure"],
                                            "title": f"Closed-loop tracking of the {control['reference']['name']} path"}
+    comparison = None
+    if config.comparison.enabled:
+        from .comparison import run_comparison
+
+        with stage("comparison"):
+            comparison = run_comparison(config, out, progress, log)
     checks = qualitative_checks(coverage, {k: r["evaluation"]["table1"] for k, r in regimes.items()},
                                 plan, config.evaluation.dl_factor, config.evaluation.dl_ridge_factor)
     if control is not None:
@@ -209,6 +217,7 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
             "figures": {k: {**v, "path": str(Path(v["path"]).relative_to(out))} for k, v in figures.items()},
             "checks": checks,
             "control": control,
+            "comparison": comparison,
             "versions": software_versions(),
             "wall_s": wall,
         }
@@ -359,9 +368,10 @@ def check_run_folder(config: ExperimentConfig, out_dir) -> None:
         for d in (old, new):
             for key in EXECUTION_KEYS:
                 d["collection"].pop(key, None)
-        if "[control]" not in existing.read_text():   # a run from before the control stage existed
-            old.pop("control")
-            new.pop("control")
+        for table in ("control", "comparison"):   # a run from before the table existed
+            if f"[{table}]" not in existing.read_text():
+                old.pop(table)
+                new.pop(table)
         diffs = [f"[{t}] {k}: {old[t].get(k)!r} -> {new[t].get(k)!r}"
                  for t in new for k in sorted(set(old.get(t, {})) | set(new[t])) if old.get(t, {}).get(k) != new[t].get(k)]
         if diffs:

@@ -142,6 +142,7 @@ def write_report(summary: dict, out_dir) -> Path:
                          f"{r['final_theta_error_deg']:.3g} | {r['rms_position_error_mm']:.3g} |")
         lines.append("")
     lines += _control_lines(s.get("control"))
+    lines += comparison_lines(s)
     if s.get("figures"):
         lines += ["## Figures", ""]
         for key, fig in s["figures"].items():
@@ -152,6 +153,63 @@ def write_report(summary: dict, out_dir) -> Path:
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _robot_label(robot: dict) -> str:
+    return f"`{robot.get('factory')}`"
+
+
+def comparison_lines(s) -> list:
+    """The ``[comparison]`` section: per-step motion at fixed pulls and Table I (physical units),
+    the main robot beside the comparison robot."""
+    c = s.get("comparison")
+    if not c:
+        return []
+    main, other = _robot_label(s["robot"]), _robot_label(c["robot"])
+    if main == other:
+        main, other = f"{main} (main)", f"{other} (comparison)"
+    lines = [f"## What the robot model changes: {main} beside {other}", "",
+             f"The same gait on the two robots ({_robot_text(s['robot'], s.get('robot_model'))}; and "
+             f"{_robot_text(c['robot'], c.get('robot_model'))}). One step from rest at fixed pulls "
+             "(lowest point: the body's lowest vertex during the pull; below 0 mm it is under the floor):", "",
+             "| l1, l2 (mm) | robot | Δy1 (mm) | Δy2 (mm) | Δθ (deg) | tensions (N) | lowest point (mm) | step (s) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for a, b in zip(c["motion"]["main"], c["motion"]["comparison"]):
+        for who, row in ((main, a), (other, b)):
+            tensions = ", ".join(f"{t:.3g}" for t in row["tensions_N"]) if row.get("tensions_N") else ""
+            low = "" if row.get("lowest_point_mm") is None else f"{row['lowest_point_mm']:.3g}"
+            lines.append(f"| {row['l1_mm']:g}, {row['l2_mm']:g} | {who} | {row['dy1_mm']:.3g} | {row['dy2_mm']:.3g} | "
+                         f"{row['dtheta_deg']:.3g} | {tensions} | {low} | {row['wall_s']:.3g} |")
+    plan = ", ".join(f"{t['name']} ({t['steps']})" for t in c["trajectories"])
+    lines += ["", f"Table I in physical units (mm, degrees) of the two robots. The comparison robot's models "
+              f"were trained on its own small collection ({plan} steps: the main plan's first random "
+              "trajectories, same seeds), so the rows compare like with like only for the test "
+              "trajectories both ran; its training data are fewer.", ""]
+    ours = {(r["trajectory"], r["state"]): r for r in s["table1_physical"]}
+    lines += ["| test trajectory | state | DL " + main + " | DL " + other + " | best baseline " + main +
+              " | best baseline " + other + " |", "|---|---|---:|---:|---:|---:|"]
+    for row in c["table1_physical"]:
+        mine = ours.get((row["trajectory"], row["state"]))
+        if mine is None or mine["steps"] != row["steps"]:
+            continue
+        lines.append(f"| {row['trajectory']} ({row['steps']}) | {row['state']} | {_cell(mine.get('DL'))} | "
+                     f"{_cell(row.get('DL'))} | {_best_text(mine)} | {_best_text(row)} |")
+    lines += ["", f"The comparison run's own report: [`comparison/report.md`](comparison/report.md).", ""]
+    return lines
+
+
+def _cell(value):
+    return "" if value is None else f"{value:.4g}"
+
+
+def _best_text(row):
+    from .table import PAPER_BASELINES
+
+    values = {m: row.get(m) for m in PAPER_BASELINES if row.get(m) is not None}
+    if not values:
+        return ""
+    best = min(values, key=values.get)
+    return f"{values[best]:.4g} ({best})"
 
 
 def _control_lines(c):

@@ -384,6 +384,7 @@ class Inchworm:
         self._solve("pull", info, {"regularize_first_iteration": p.warm_start and p.mode == "quasi-static"})
         info["tensions"] = [c.tension for c in self.cables]
         info["shortenings"] = [c.shortening for c in self.cables]
+        info["lowest_point_mm"] = float(self.body.positions[:, 2].min() / MM)   # the floor (implied) is z = 0
         # 3. move the fix to the rear: the rear legs set the rear foot down flat where it is
         t0 = time.perf_counter()
         R, t = self._flat_placement(self.rear)

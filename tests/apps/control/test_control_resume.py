@@ -20,7 +20,7 @@ from softsim.apps.control.plant import RobotPlant
 from softsim.apps.experiment.robots import make_robot
 from softsim.cli import main
 
-CONFIG = "[experiment]\nbase = 'quick'\n[robot]\nfactory = 'fake'\nparams = {step_delay_s = 0.02}\n"
+CONFIG = "[experiment]\nbase = 'quick'\n[robot]\nfactory = 'fake'\nparams = {step_delay_s = 0.02}\n[comparison]\nenabled = false\n"
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ def test_report_and_summary_of_a_preset_run_name_no_absolute_path(tmp_path):
 
     config = load_config("quick").replace(
         robot={"factory": "fake"}, measurement={"enabled": False}, figures={"enabled": False},
-        control={"enabled": False}, evaluation={"baselines": ["tree"]},
+        control={"enabled": False}, comparison={"enabled": False}, evaluation={"baselines": ["tree"]},
         collection={"train_random": 1, "train_map_tracking": 0, "train_steps": 30, "test_steps": [10],
                     "workers": 1, "progress": False},
         learning={"passes": 2, "improved": False, "convergence": False})

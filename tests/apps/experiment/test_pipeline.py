@@ -38,6 +38,13 @@ dpi = 40
 steps = 6
 grid = 4
 samples = 4
+[comparison]
+enabled = true
+factory = "fake"
+params = {turn_gain = 0.5}
+train_random = 1
+train_steps = 40
+test_steps = [15]
 """
 
 
@@ -94,7 +101,8 @@ def test_report_embeds_existing_figures_and_states_settings_seeds_versions_times
 def test_summary_json_has_the_key_figures(tiny_run):
     out, _ = tiny_run
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["wall_s"]) == {"collect", "train", "evaluate", "figures", "convergence", "control", "report"}
+    assert set(summary["wall_s"]) == {"collect", "train", "evaluate", "figures", "convergence", "control", "comparison",
+                                  "report"}
     assert set(summary["coverage"]) == {"train-random-1", "train-map-1", "test-1", "test-2"}
     assert all(0 <= c["slice"] <= 1 for c in summary["coverage"].values())
     assert len(summary["table1"]) == 6 and summary["seed"] == 5
@@ -281,3 +289,39 @@ def test_evaluate_scores_the_improved_dl_trained_as_the_experiment_trains_it(tin
     assert "contradict" in capsys.readouterr().err
     assert main([*common, "--improved-model", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "nope")]) == 2
     assert "--improved-model" in capsys.readouterr().err and not (tmp_path / "nope").exists()
+
+
+def test_the_report_puts_the_comparison_robot_beside_the_main_one(tiny_run):
+    out, _ = tiny_run
+    summary = json.loads((out / "summary.json").read_text())
+    comparison = summary["comparison"]
+    assert comparison["robot"]["params"] == {"turn_gain": 0.5}
+    assert (out / "comparison" / "report.md").exists() and (out / "comparison" / "motion.json").exists()
+    # one step from rest at each fixed pull, on both robots: equal pulls walk straight on both,
+    # and the comparison robot (half the turn gain) turns half as much at unequal pulls
+    main_rows, other_rows = comparison["motion"]["main"], comparison["motion"]["comparison"]
+    assert len(main_rows) == len(other_rows) == 5
+    for a, b in zip(main_rows, other_rows):
+        assert (a["l1_mm"], a["l2_mm"]) == (b["l1_mm"], b["l2_mm"])
+        if a["l1_mm"] == a["l2_mm"]:
+            assert abs(a["dtheta_deg"]) < 1e-9 and abs(b["dtheta_deg"]) < 1e-9
+        else:
+            assert b["dtheta_deg"] == pytest.approx(0.5 * a["dtheta_deg"], rel=1e-6)
+    # its trajectories are the main plan's first ones: same names, seeds, inputs
+    assert [t["name"] for t in comparison["trajectories"]] == ["train-random-1", "test-1"]
+    main_inputs = np.loadtxt(out / "data" / "test" / "test-1.csv", delimiter=",", skiprows=1, usecols=(1, 2),
+                             max_rows=15)
+    other_inputs = np.loadtxt(out / "comparison" / "data" / "test" / "test-1.csv", delimiter=",", skiprows=1,
+                              usecols=(1, 2), max_rows=15)
+    np.testing.assert_array_equal(main_inputs, other_inputs)   # the commanded inputs
+    report = (out / "report.md").read_text()
+    assert "## What the robot model changes: `fake` (main) beside `fake` (comparison)" in report
+    assert re.search(r"\| test-1 \(15\) \| y1 \| [0-9.e-]+ \| [0-9.e-]+ \|", report), report
+
+
+def test_a_comparison_with_the_main_robot_itself_is_refused():
+    from softsim.apps.experiment.config import load_config
+    from softsim.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"\[comparison\] names the main robot"):
+        load_config("quick").replace(robot={"factory": "fake"}, comparison={"enabled": True, "factory": "fake"})

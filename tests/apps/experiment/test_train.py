@@ -18,6 +18,8 @@ name = "range-0-20"
 seed = 2
 [robot]
 factory = "fake"
+[comparison]
+enabled = false
 [collection]
 train_random = 1
 train_map_tracking = 1
