@@ -33,6 +33,7 @@ _LAZY = {
     "Material": "softsim.material",
     "Scene": "softsim.scene",
     "FixedBox": "softsim.constraints", "FixedRegion": "softsim.constraints",
+    "SymmetryPlane": "softsim.constraints", "RestShapeSprings": "softsim.constraints",
     "Gravity": "softsim.forces", "PointLoad": "softsim.forces",
     "Cable": "softsim.actuators", "PressureCavity": "softsim.actuators",
     "EmbeddedPoints": "softsim.embedding",
@@ -47,7 +48,7 @@ if TYPE_CHECKING:  # the same names, for type checkers and the import-rule test 
     from .actuators import Cable, PressureCavity
     from .body import SoftBody
     from .contact import Contact, Friction, MeshObstacle, Plane
-    from .constraints import FixedBox, FixedRegion
+    from .constraints import FixedBox, FixedRegion, RestShapeSprings, SymmetryPlane
     from .embedding import EmbeddedPoints
     from .forces import Gravity, PointLoad
     from .io import VTUSeries, write_vtu
@@ -58,7 +59,7 @@ if TYPE_CHECKING:  # the same names, for type checkers and the import-rule test 
 
 __all__ = ["init",
            "TetMesh", "box_mesh", "beam_mesh", "load_mesh", "save_mesh",
-           "SoftBody", "Material", "Scene", "FixedBox", "FixedRegion", "Gravity", "PointLoad", "Cable", "PressureCavity",
+           "SoftBody", "Material", "Scene", "FixedBox", "FixedRegion", "SymmetryPlane", "RestShapeSprings", "Gravity", "PointLoad", "Cable", "PressureCavity",
            "EmbeddedPoints", "SimState", "Control", "StaticSolver", "ImplicitEuler", "SolveResult", "make_linear_solver",
            "write_vtu", "VTUSeries", "MM", "Contact", "Friction", "Plane", "MeshObstacle",
            "SoftsimError", "MeshError", "SolverDivergedError", "InvertedElementError", "ActuationError",

@@ -169,11 +169,25 @@ class Constraint(Component):
 
 
 class Dirichlet(Component):
-    """Fixes ``vertices`` at ``targets`` (n_fixed, 3) while ``enabled``."""
+    """Fixes the ``axes`` components of ``vertices`` at ``targets`` (n_fixed, 3) while ``enabled``
+    (all three by default; a roller or a symmetry plane fixes one, the others stay free and the
+    targets' other columns are ignored)."""
 
     enabled = True
     vertices = np.zeros(0, dtype=np.int64)
     targets = np.zeros((0, 3))
+    axes = (0, 1, 2)
+
+    def fixed_dofs(self) -> np.ndarray:
+        """The dofs ``3 * vertex + axis`` this part holds, vertex-major."""
+        return (3 * np.asarray(self.vertices)[:, None] + np.asarray(self.axes)).ravel()
+
+    def apply_to(self, x: np.ndarray, rest: np.ndarray = None) -> None:
+        """Write the targets into the fixed components of the (n, 3) positions ``x`` (in place);
+        with ``rest`` (the rest positions), ``x`` holds displacements and gets targets − rest."""
+        axes, v = np.asarray(self.axes), np.asarray(self.vertices)[:, None]
+        values = np.asarray(self.targets)[:, axes]
+        x[v, axes] = values if rest is None else values - rest[v, axes]
 
 
 def _block_pattern(part):

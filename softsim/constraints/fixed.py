@@ -1,4 +1,5 @@
-"""Fixed regions (Dirichlet conditions), selected by a box or by vertex indices.
+"""Fixed regions (Dirichlet conditions), selected by a box or by vertex indices, on all three
+components or on chosen ones (rollers, symmetry planes: :func:`SymmetryPlane`).
 
 A fixed region can be switched at run time. When it is (re-)enabled it fixes its vertices
 *where they are at that moment* — this is how the inchworm's friction-switching legs are
@@ -25,11 +26,16 @@ class FixedRegion(Dirichlet):
         positions.
     name : str
         For reports.
+    axes : str or sequence of int
+        The components fixed: ``"xyz"`` (default, SOFA's FixedConstraint), or some of them, e.g.
+        ``"z"`` (a roller on a floor: the vertices slide in x and y) or ``(0, 2)`` (SOFA's
+        PartialFixedConstraint). The others are free and the targets' other columns unused.
     """
 
-    def __init__(self, vertices=None, box=None, enabled=True, name="fixed"):
+    def __init__(self, vertices=None, box=None, enabled=True, name="fixed", axes="xyz"):
         if (vertices is None) == (box is None):
             raise ValueError("give exactly one of vertices= or box=")
+        self.axes = parse_axes(axes, name)
         self._given = None if vertices is None else np.unique(np.asarray(vertices, dtype=np.int64))
         self.box = None if box is None else (np.asarray(box[0], float), np.asarray(box[1], float))
         self.enabled = bool(enabled)
@@ -85,6 +91,37 @@ class FixedRegion(Dirichlet):
         self._committed = self._requested = self.targets.copy()
 
 
-def FixedBox(lo, hi, enabled=True, name="fixed_box") -> FixedRegion:
+def FixedBox(lo, hi, enabled=True, name="fixed_box", axes="xyz") -> FixedRegion:
     """A :class:`FixedRegion` selecting the vertices inside the box ``[lo, hi]`` (metres)."""
-    return FixedRegion(box=(lo, hi), enabled=enabled, name=name)
+    return FixedRegion(box=(lo, hi), enabled=enabled, name=name, axes=axes)
+
+
+def SymmetryPlane(axis, position: float = 0.0, tolerance: float = 1e-9, name="symmetry") -> FixedRegion:
+    """The symmetry condition on the plane ``x[axis] = position`` (metres): the vertices whose rest
+    position lies on it (within ``tolerance``) keep their normal component there and slide freely
+    in the plane, so a quarter (or half) model of a symmetric body and load equals the whole.
+
+    Only planes normal to a coordinate axis: a slanted plane needs a rotated dof basis (not
+    supported; rotate the mesh instead).
+    """
+    (a,) = parse_axes(axis, name) if not isinstance(axis, (int, np.integer)) else (int(axis),)
+    if a not in (0, 1, 2):
+        raise ValueError(f"{name}: axis must be 0, 1, 2 or 'x', 'y', 'z', got {axis!r}")
+    lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
+    lo[a], hi[a] = position - tolerance, position + tolerance
+    return FixedRegion(box=(lo, hi), name=name, axes=(a,))
+
+
+def parse_axes(axes, name="fixed") -> tuple:
+    """``"xz"``, ``"z"``, ``(0, 2)`` -> the sorted tuple of axis indices; ValueError naming the problem."""
+    letters = {"x": 0, "y": 1, "z": 2}
+    try:
+        if isinstance(axes, str):
+            out = tuple(sorted({letters[c] for c in axes.lower()}))
+        else:
+            out = tuple(sorted({int(a) for a in axes}))
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"{name}: axes must be letters of 'xyz' or indices 0-2, got {axes!r}") from None
+    if not out or any(a not in (0, 1, 2) for a in out):
+        raise ValueError(f"{name}: axes must be a non-empty choice of x, y, z (0-2), got {axes!r}")
+    return out

@@ -22,7 +22,9 @@ class Material:
     model : str
         Constitutive model: ``"stable_neo_hookean"`` (default, survives inversion) or
         ``"corotational"`` (SOFA's TetrahedronFEMForceField with ``method="polar"``:
-        the polar rotation of F, not the first-edge frame of ``method="large"``), or any name
+        the polar rotation of F, not the first-edge frame of ``method="large"``), or
+        ``"linear_elastic"`` (small strain, ``method="small"``: for comparisons with linear codes
+        and small deformations, not rotation invariant), or any name
         added with :func:`softsim.material.register_model`.
     """
 

@@ -17,7 +17,7 @@ entry of :data:`CAPABILITIES`:
 
 :func:`SoftBody <softsim.body.SoftBody>` reads these flags; it never switches on a model's name.
 """
-from . import corotational, neohookean
+from . import corotational, linear_elastic, neohookean
 
 #: Capability flags every model must declare (as bools).
 CAPABILITIES = ("supports_inversion", "has_analytic_eigensystem")
@@ -80,3 +80,4 @@ def capabilities(name: str) -> dict:
 
 register_model("stable_neo_hookean", neohookean)
 register_model("corotational", corotational)
+register_model("linear_elastic", linear_elastic)

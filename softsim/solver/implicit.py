@@ -191,7 +191,7 @@ class ImplicitEuler:
         # (Problem.round_to_positions), so the last step's final evaluation is reused.
         x_n = self.body.positions
         for part in self.scene.fixed_regions():
-            x_n[part.vertices] = part.targets
+            part.apply_to(x_n)
         self.body.positions = x_n
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
         self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)

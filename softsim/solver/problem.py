@@ -112,8 +112,8 @@ class Problem:
         u = body.displacements
         fixed = np.zeros(body.n_dofs, dtype=bool)
         for d in self.dirichlet:
-            u[d.vertices] = d.targets - X[d.vertices]
-            fixed[(3 * d.vertices[:, None] + np.arange(3)).ravel()] = True
+            d.apply_to(u, rest=X)
+            fixed[d.fixed_dofs()] = True
         self.free = ~fixed
         self.pattern = self.assembler.reduced(self.free)
         if len(self.pattern.free) == 0:

@@ -44,7 +44,8 @@ import pytest
 import softsim
 from softsim.actuators import Cable, CavitySurface, PressureCavity
 from softsim.body import SoftBody
-from softsim.constraints import Component, Constraint, Dirichlet, FixedBox, PotentialForce
+from softsim.constraints import (Component, Constraint, Dirichlet, FixedBox, PotentialForce, RestShapeSprings,
+                                 SymmetryPlane)
 from softsim.forces import Gravity, PointLoad
 from softsim.material import MODELS, Material
 from softsim.mesh import beam_mesh
@@ -193,6 +194,21 @@ def scene_fixed_box():
     return scene
 
 
+def scene_partial_fixed():
+    """A roller (z fixed) at the clamped end and a symmetry plane y = 0 (only y fixed)."""
+    scene = _bar(gravity=(0.0, -2.0, -9.81))
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1), axes="z"))
+    scene.add(SymmetryPlane("y", 0.0, tolerance=0.011))   # the bar's y = ±0.01 faces: rollers in y
+    return scene
+
+
+def scene_rest_shape_springs():
+    scene = _bar(gravity=(0.0, 0.0, -9.81))
+    springs = scene.add(RestShapeSprings(box=((-1e-9, -1, -1), (0.03, 1, 1)), stiffness=200.0))
+    springs.set_targets(springs.targets + [0.001, -0.002, 0.0005])
+    return scene
+
+
 def scene_clamped_under_gravity():
     scene = _bar(gravity=(0.0, 0.0, -9.81))
     scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)))
@@ -278,6 +294,9 @@ REGISTRY = [
     Entry("cable_force", scene_cable_force, static_setup, ("Cable", "CableForceTerm", "ScalarActuator", "ActuatorForceTerm")),
     Entry("cable_constraint", scene_cable_constraint, static_setup, ("Cable", "_LengthConstraint", "ActuatorConstraint"), True),
     Entry("fixed_box", scene_fixed_box, static_setup, ("FixedRegion",)),
+    Entry("fixed_partial", scene_partial_fixed, static_setup, ()),
+    Entry("rest_shape_springs", scene_rest_shape_springs, static_setup, ("RestShapeSprings",)),
+    Entry("elastic_linear_elastic", lambda: _bar("linear_elastic"), static_setup, ("model:linear_elastic",)),
     Entry("inertia_rayleigh", scene_clamped_under_gravity, dynamic_setup, ("InertiaTerm", "RayleighDampingTerm")),
     Entry("mixed_static", scene_mixed, static_setup, (), True),
     # pneumatic actuation (issue 13)
@@ -547,6 +566,11 @@ def test_every_component_honours_the_load_fraction(entry):
             for s in (1.0 / 128, 0.3):
                 comp.set_load_fraction(s)
                 assert np.allclose(comp.targets - here, [0.0, 0.0, 0.01 * s], rtol=0, atol=1e-15)
+        elif isinstance(comp, RestShapeSprings):              # soft attachments: the targets ramp
+            start, goal = comp.control_values("committed")["targets"], comp.control_values("requested")["targets"]
+            for s in (1.0 / 128, 0.3):
+                comp.set_load_fraction(s)
+                assert np.allclose(comp.targets, start + s * (goal - start), rtol=0, atol=1e-15)
         elif isinstance(comp, (Contact, Friction)):   # no settings to ramp (issue 12)
             assert comp.control_values() is None
         else:

@@ -53,6 +53,14 @@ def test_stress_derivative_is_piola_jacobian(model_name, evaluate):
     assert np.allclose(D, np.transpose(D, (0, 2, 1)), rtol=0, atol=1e-9 * np.abs(D).max())
 
 
+def _skip_small_strain(model_name):
+    from softsim.material import get_model
+
+    if not getattr(get_model(model_name), "frame_indifferent", True):
+        pytest.skip(f"{model_name} is small strain, not frame indifferent (test_linear_elastic.py pins what "
+                    "a rotation does to it)")
+
+
 def test_rest_state_is_free_of_stress_and_energy(model_name, evaluate):
     psi, P, D = evaluate(np.eye(3)[None], MU, LAM)
     assert abs(psi[0]) < 1e-12 * MU
@@ -67,6 +75,7 @@ def test_rest_state_is_free_of_stress_and_energy(model_name, evaluate):
 
 
 def test_energy_is_frame_indifferent_and_stress_rotates(model_name, evaluate):
+    _skip_small_strain(model_name)
     rng = np.random.default_rng(4)
     F = random_deformation_gradients(rng, 5)
     Q = random_rotations(rng, 5)
@@ -78,6 +87,7 @@ def test_energy_is_frame_indifferent_and_stress_rotates(model_name, evaluate):
 
 
 def test_rigid_rotation_is_free_of_stress_and_energy(model_name, evaluate):
+    _skip_small_strain(model_name)
     Q = random_rotations(np.random.default_rng(5), 4)
     psi, P, _ = evaluate(Q, MU, LAM)
     assert np.abs(psi).max() < 1e-10 * MU
