@@ -180,6 +180,8 @@ class SimState:
         only where they differ, so a state after ``body.positions = ...`` (and every state
         written before they were recorded) holds none and restores as positions alone.
 
+    Notes
+    -----
     ``==`` compares every array bit for bit; the value is not hashable. :meth:`replace` with new
     ``positions`` and no ``displacements`` drops the displacements (they belonged to the old
     positions).
