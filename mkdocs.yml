@@ -16,7 +16,6 @@ theme:
 
 exclude_docs: |
   *.py
-  /results/paper/config.toml
 
 not_in_nav: |
   /results/**
