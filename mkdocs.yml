@@ -64,7 +64,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Gallery:
-      - gallery/index.md
+      - Overview: gallery/index.md
       - Cantilever: gallery/cantilever.md
       - Cube drop: gallery/cube_drop.md
       - Finger: gallery/finger.md
@@ -107,4 +107,5 @@ nav:
       - Contact: api/contact.md
       - Solvers: api/solver.md
       - Output and pictures: api/io.md
+      - The inchworm and robots: api/apps.md
       - learning estimators: api/learning.md

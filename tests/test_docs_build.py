@@ -41,6 +41,7 @@ def test_the_site_builds_strict_with_every_section(site):
 def test_generated_parts_are_filled_in(site):
     cli = (site / "cli" / "index.html").read_text(encoding="utf-8")
     assert "usage: softsim run" in cli and "usage: softsim experiment" in cli      # --help, generated
+    assert "lattice_spacing" in cli                                                 # the presets, included
     bench = (site / "benchmarks" / "index.html").read_text(encoding="utf-8")
     assert "bench_dynamics.json" in bench and "<table>" in bench
     api = (site / "api" / "scene" / "index.html").read_text(encoding="utf-8")

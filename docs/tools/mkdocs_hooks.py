@@ -5,11 +5,13 @@ At build time each page's Markdown gets its generated parts:
 * ``<!-- results: NAME -->``: a table of measured figures from the JSON under ``docs/results``
   (``docs/tools/render_results.py``);
 * ``<!-- softsim-help -->``: ``softsim --help`` and every sub-command's ``--help``, as the installed
-  command line prints them (never pasted).
+  command line prints them (never pasted);
+* ``<!-- file: PATH -->``: the repository file PATH in a fenced block (e.g. a configuration preset).
 """
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -21,6 +23,17 @@ for path in (ROOT, ROOT / "docs" / "tools"):
 from render_results import expand  # noqa: E402
 
 HELP_MARKER = "<!-- softsim-help -->"
+FILE_MARKER = re.compile(r"<!-- file: ([\w./-]+) -->")
+LANGUAGES = {".toml": "toml", ".py": "python", ".json": "json", ".csv": "text"}
+
+
+def included_file(match) -> str:
+    """The file a ``<!-- file: PATH -->`` marker names, as a fenced block (PATH from the root)."""
+    path = (ROOT / match.group(1)).resolve()
+    if ROOT not in path.parents or not path.is_file():
+        raise FileNotFoundError(f"<!-- file: {match.group(1)} -->: no such file in the repository")
+    language = LANGUAGES.get(path.suffix, "text")
+    return f"`{match.group(1)}`:\n\n```{language}\n{path.read_text(encoding='utf-8').rstrip()}\n```"
 
 
 def cli_help() -> str:
@@ -38,6 +51,7 @@ def cli_help() -> str:
 
 def on_page_markdown(markdown, page, config, files):
     markdown = expand(markdown)
+    markdown = FILE_MARKER.sub(included_file, markdown)
     if HELP_MARKER in markdown:
         markdown = markdown.replace(HELP_MARKER, cli_help())
     return markdown

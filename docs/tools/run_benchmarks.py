@@ -58,10 +58,13 @@ def run(name: str, mode: str) -> Path:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("names", nargs="*", choices=[[]] + sorted(BENCHMARKS), metavar="BENCHMARK",
+    parser.add_argument("names", nargs="*", metavar="BENCHMARK",
                         help=f"benchmarks to run (default all: {', '.join(BENCHMARKS)})")
     parser.add_argument("--mode", choices=("smoke", "quick", "full"), default="quick")
     args = parser.parse_args(argv)
+    unknown = sorted(set(args.names) - set(BENCHMARKS))
+    if unknown:
+        parser.error(f"no such benchmark: {', '.join(unknown)} (choose from {', '.join(sorted(BENCHMARKS))})")
     failed = []
     for name in args.names or list(BENCHMARKS):
         try:
