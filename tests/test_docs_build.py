@@ -16,6 +16,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "tools"))
 
+import plot_results  # noqa: E402
 import render_results  # noqa: E402
 
 @pytest.fixture(scope="module")
@@ -70,3 +71,11 @@ def test_every_benchmark_json_records_when_and_where_it_ran():
         payload = json.loads(path.read_text())
         for key in ("benchmark", "mode", "rows", "date", "machine"):
             assert key in payload, f"{path.name} has no {key!r}"
+
+
+def test_the_result_figures_are_drawn_from_the_json(tmp_path):
+    drawn = plot_results.main(tmp_path)
+    assert [p.name for p in drawn] == ["cantilever_convergence.png", "dynamics_strategies.png"]
+    for path in drawn:
+        assert path.stat().st_size > 10_000, path
+        assert (plot_results.OUT / path.name).is_file(), f"docs/images/results/{path.name} is not committed"
