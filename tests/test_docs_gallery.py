@@ -80,3 +80,27 @@ def test_the_comparison_catches_a_changed_figure():
     assert same_value("3.25357", "3.253570001") and not same_value("3.25357", "3.2536")
     assert not same_value("out/a.vtu", "out/b.vtu")
     assert generate.TIMING_KEY.search("static_solve_s") and not generate.TIMING_KEY.search("tip_deflection_mm")
+
+
+def test_a_scene_without_a_picture_gets_one_drawn_from_its_body_vtu(tmp_path):
+    """Both VTU layouts: rest points + ``displacement_m`` (the run-folder contract) and deformed
+    points + ``displacement``; a VTU holding no tets (a cables or floor part) is passed over."""
+    import meshio
+    import numpy as np
+
+    from softsim.mesh import box_mesh
+
+    mesh = box_mesh(hi=(0.02, 0.01, 0.01), divisions=(2, 1, 1))
+    shift = np.zeros_like(mesh.vertices)
+    shift[:, 2] = 0.002 * mesh.vertices[:, 0] / 0.02
+    out = tmp_path / "out" / "scene"
+    out.mkdir(parents=True)
+    meshio.write(out / "a.vtu", meshio.Mesh(mesh.vertices, [("tetra", mesh.tets)], point_data={"displacement_m": shift}))
+    meshio.write(out / "b.vtu", meshio.Mesh(mesh.vertices + shift, [("tetra", mesh.tets)],
+                                            point_data={"displacement": shift}))
+    for name in ("a", "b"):
+        png = generate.draw_vtu(out / f"{name}.vtu", tmp_path / f"{name}.png", "scene")
+        assert png is not None and png.stat().st_size > 5_000
+    meshio.write(out / "c.vtu", meshio.Mesh(mesh.vertices, [("triangle", mesh.boundary_faces())]))
+    assert generate.draw_vtu(out / "c.vtu", tmp_path / "c.png", "scene") is None
+    assert generate.picture_of("scene", {}, tmp_path).name == "scene_gallery.png"   # from a body VTU, not c.vtu

@@ -119,13 +119,17 @@ def picture_of(name: str, summary: dict[str, str], workdir: Path) -> Path | None
     for key in PICTURE_KEYS:
         if key in summary and (workdir / summary[key]).is_file():
             return workdir / summary[key]
-    vtus = sorted((workdir / "out").rglob("*.vtu"), key=lambda p: p.stat().st_mtime)
-    return draw_vtu(vtus[-1], workdir / f"{name}_gallery.png", title(name)) if vtus else None
+    for vtu in sorted((workdir / "out").rglob("*.vtu"), key=lambda p: (p.stat().st_mtime, p.name), reverse=True):
+        picture = draw_vtu(vtu, workdir / f"{name}_gallery.png", title(name))
+        if picture is not None:
+            return picture
+    return None
 
 
-def draw_vtu(vtu: Path, png: Path, label: str) -> Path:
-    """A picture of a VTU snapshot: its points are either the rest positions with a
-    ``displacement_m`` field or the deformed positions with a ``displacement`` field."""
+def draw_vtu(vtu: Path, png: Path, label: str) -> Path | None:
+    """A picture of a VTU snapshot of the body (None if it holds no tets): its points are either
+    the rest positions with a ``displacement_m`` field or the deformed positions with a
+    ``displacement`` field."""
     import meshio
     import numpy as np
 
@@ -133,7 +137,9 @@ def draw_vtu(vtu: Path, png: Path, label: str) -> Path:
     from softsim.viz import render_surface
 
     data = meshio.read(vtu)
-    tets = next(block.data for block in data.cells if block.type in ("tetra", "tetra10"))
+    tets = next((block.data for block in data.cells if block.type in ("tetra", "tetra10")), None)
+    if tets is None:                      # a part without a body (cables, floor): not this one
+        return None
     points = np.asarray(data.points, float)
     if "displacement_m" in data.point_data:
         rest, positions = points, points + data.point_data["displacement_m"]
