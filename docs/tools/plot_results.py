@@ -9,7 +9,6 @@ temporary folder, so a change of the JSON layout that breaks a figure is caught.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -81,5 +80,9 @@ def main(out: Path = OUT) -> list[Path]:
 
 
 if __name__ == "__main__":
-    for path in main(Path(sys.argv[1]) if len(sys.argv) > 1 else OUT):
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=OUT, help=f"folder of the figures (default {OUT.relative_to(ROOT)})")
+    for path in main(parser.parse_args().out):
         print(path)
