@@ -239,3 +239,17 @@ class Cable(ScalarActuator):
 
     def state(self) -> dict:
         return {"length": self.length, "shortening": self.shortening, "tension": self.tension}
+
+    def output_geometry(self, x) -> list:
+        """The cable as a polyline in the output files: from its pull point (if it has one) through
+        its points at positions ``x``, with cell data ``tension_N``, ``shortening_m`` and
+        ``length_m``."""
+        from ..io.parts import polyline_piece
+
+        points = self._geometry.points(x)
+        if self._geometry.pull_point is not None:
+            points = np.vstack([self._geometry.pull_point, points])
+        length = self._geometry.length(x)
+        return [polyline_piece("cables", self.name, points,
+                               {"tension_N": self.tension, "shortening_m": self.rest_length - length,
+                                "length_m": length})]

@@ -189,3 +189,14 @@ class PressureCavity(ScalarActuator):
 
     def state(self) -> dict:
         return {"volume": self.volume, "volume_growth": self.volume_growth, "pressure": self.pressure}
+
+    def output_geometry(self, x) -> list:
+        """The cavity's wall (its lids too, for an open chamber) at positions ``x`` in the output
+        files: triangles with cell data ``pressure_Pa``, field data ``volume_m3`` and
+        ``volume_growth_m3``."""
+        from ..io.parts import OutputPiece
+
+        s = self._surface
+        volume = s.volume(x)
+        return [OutputPiece("cavities", self.name, s.points(x), s.point_triangles, {"pressure_Pa": self.pressure},
+                            {"volume_m3": volume, "volume_growth_m3": volume - s.rest_volume})]

@@ -83,6 +83,18 @@ class Component:
         control mode."""
         return [self]
 
+    def output_geometry(self, x) -> list:
+        """What this component draws in a frame of the output files at body positions ``x``
+        (n, 3) m: a list of :class:`softsim.io.parts.OutputPiece` (a cable's polyline, a cavity's
+        wall, a contact's obstacles); none by default."""
+        return []
+
+    def output_body_fields(self, x) -> dict:
+        """Fields this component adds to the body's frame at positions ``x``:
+        ``{name: ("point" | "cell", values)}`` with units in the names (a contact's
+        ``contact_pressure_Pa``); none by default."""
+        return {}
+
 
 class PotentialForce(Component, Term):
     """A scene component that is a :class:`~softsim.terms.base.Term` of the potential: energy,

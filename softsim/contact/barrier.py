@@ -307,6 +307,33 @@ class Contact(PotentialForce):
         f[self.surface.vertices] = -self._surface_gradient(x)
         return f
 
+    def output_geometry(self, x) -> list:
+        """The obstacles in the output files: each one's :meth:`~softsim.contact.obstacles.Obstacle.surface`
+        beside the body at ``x`` (a plane as a finite square under the body, part ``floor``; a
+        mesh obstacle as its triangles, part ``obstacles``)."""
+        from ..io.parts import OutputPiece
+
+        return [OutputPiece(o.output_part, o.name, *o.surface(x)) for o in self.obstacles]
+
+    def output_body_fields(self, x) -> dict:
+        """``contact_pressure_Pa`` (point data): the magnitude of the barrier's force on each
+        boundary vertex at ``x`` over the vertex's share of the boundary area seen along that force
+        (a third of every boundary triangle it is a corner of, projected on the plane normal to the
+        force: a floor's pressure counts the bottom faces, not the side walls); 0 away from contact
+        and inside."""
+        s = self.surface
+        tri = x[s.vertices][s.faces]
+        area_vectors = 0.5 * np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])      # (f, 3) m²
+        force = -self._surface_gradient(x)                                               # (k, 3) N
+        magnitude = np.linalg.norm(force, axis=1)
+        direction = force / np.where(magnitude > 0, magnitude, 1.0)[:, None]
+        seen = np.abs(np.einsum("fcj,fj->fc", direction[s.faces], area_vectors)) / 3.0      # (f, 3) m²
+        share = np.zeros(len(s.vertices))
+        np.add.at(share, s.faces.ravel(), seen.ravel())
+        pressure = np.zeros(self.body.n_vertices)
+        pressure[s.vertices] = np.where(share > 0, magnitude / np.where(share > 0, share, 1.0), 0.0)
+        return {"contact_pressure_Pa": ("point", pressure)}
+
     def total_force(self, x) -> np.ndarray:
         """Resultant force (3,) N the obstacles (and the body itself: zero sum) exert on the body."""
         return self.contact_forces(x).sum(axis=0)

@@ -25,6 +25,13 @@ class Obstacle:
     """Base class of the static obstacles (``name`` names it in friction tables and messages)."""
 
     name = "obstacle"
+    #: The part of the output files that draws it (:mod:`softsim.io.parts`).
+    output_part = "obstacles"
+
+    def surface(self, body_positions):
+        """The triangles that draw the obstacle beside a body at ``body_positions`` (n, 3) m:
+        ``(vertices (k, 3) m, faces (f, 3))``."""
+        raise NotImplementedError(f"{type(self).__name__}.surface")
 
 
 class Plane(Obstacle):
@@ -62,6 +69,23 @@ class Plane(Obstacle):
     def signed_distances(self, x) -> np.ndarray:
         """n·x − n·p of points ``x`` (k, 3) m: positive on the free side."""
         return np.asarray(x, float) @ self.normal - self.offset
+
+    output_part = "floor"
+
+    def surface(self, body_positions):
+        """A finite square of the plane under the body: centred on the body's bounding-box centre
+        projected onto the plane, as wide as the body's footprint plus its largest dimension (at
+        least 1 mm), two triangles whose normal is the plane's."""
+        x = np.asarray(body_positions, float).reshape(-1, 3)
+        lo, hi = x.min(axis=0), x.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        centre = centre - (centre @ self.normal - self.offset) * self.normal
+        t = self.tangents                                      # (3, 2)
+        span = (x @ t).max(axis=0) - (x @ t).min(axis=0)       # the footprint along t1, t2
+        half = 0.5 * span + 0.5 * max(float(np.max(hi - lo)), 1e-3)
+        corners = np.array([centre + a * half[0] * t[:, 0] + b * half[1] * t[:, 1]
+                            for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+        return corners, np.array([[0, 1, 2], [0, 2, 3]])
 
     def __repr__(self):
         return f"Plane(point={self.point.tolist()}, normal={self.normal.tolist()}, name={self.name!r})"
@@ -115,6 +139,10 @@ class MeshObstacle(Obstacle):
         surface.merge_vertices()          # STL repeats every corner per triangle
         return cls(np.asarray(surface.vertices, float) * length_scale(units), np.asarray(surface.faces),
                    name or path.stem)
+
+    def surface(self, body_positions):
+        """Its own triangles, ``(vertices, faces)`` (static: the body does not change them)."""
+        return self.vertices, self.faces
 
     def __repr__(self):
         return f"MeshObstacle({len(self.vertices)} vertices, {len(self.faces)} faces, name={self.name!r})"

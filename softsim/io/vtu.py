@@ -1,15 +1,21 @@
-"""VTU snapshot of a body's current state (meshio).
+"""VTU snapshot of a body's current state (meshio), in the layout of softsim's run folders.
 
-Points are the *current* vertex positions in metres, cells the tetrahedra (``tetra``, or
-``tetra10`` = VTK_QUADRATIC_TETRA for a quadratic body, which ParaView draws with curved edges
-and faces; its "Tessellate" filter refines them further). Point data:
-``displacement`` (m, current − rest) and, when given, ``velocity`` (m/s). Cell data: ``region``
-(int), ``von_mises`` (Pa, Cauchy stress; Kirchhoff stress for inverted elements) and
-``piola_norm`` (Pa, Frobenius norm of the first Piola–Kirchhoff stress), from each element's F
-(a quadratic element's volume-averaged F, :meth:`SoftBody.deformation_gradients`). Field data tags the
-length unit as every VTU softsim writes does (``length_unit:m``, ``softsim_metres_per_unit`` = 1),
-so the file overlays a ``softsim mesh`` output in ParaView and :func:`softsim.load_mesh` reads it.
+Points are the *reference (rest)* vertex positions in metres, and the point data
+``displacement_m`` (current − rest) deforms them: ParaView's *Warp By Vector* (vector
+``displacement_m``, scale 1) draws the deformed body, points + ``displacement_m`` are the current
+positions. Cells are the tetrahedra (``tetra``, or ``tetra10`` = VTK_QUADRATIC_TETRA for a
+quadratic body, which ParaView draws with curved edges and faces; its "Tessellate" filter refines
+them further). Point data: ``displacement_m`` (m) and, when given, ``velocity_m_per_s`` (m/s).
+Cell data: ``region`` (int; its names in field data ``region_name:<name>`` = [label], as
+:func:`softsim.mesh.save_mesh` writes them), ``von_mises_Pa`` (Pa, Cauchy stress; Kirchhoff
+stress for inverted elements) and ``piola_norm_Pa`` (Pa, Frobenius norm of the first
+Piola–Kirchhoff stress), from each element's F (a quadratic element's volume-averaged F,
+:meth:`SoftBody.deformation_gradients`). Components add fields of their own (a contact's point
+data ``contact_pressure_Pa``: :mod:`softsim.io.parts`). Field data tags the length unit as every
+VTU softsim writes does (``length_unit:m``, ``softsim_metres_per_unit`` = 1), so the file overlays
+a ``softsim mesh`` output in ParaView and :func:`softsim.load_mesh` reads it (the rest mesh).
 """
+import os
 from pathlib import Path
 
 import meshio
@@ -63,33 +69,17 @@ def element_stresses(body):
     return von_mises, np.linalg.norm(P, axis=(1, 2))
 
 
-def write_vtu(body, path, velocities=None, stress=True, extra_point_data=None) -> Path:
-    """Write the body's current state to ``path`` (.vtu).
+def body_mesh(body, velocities=None, stress=True, extra_point_data=None, components=()):
+    """The body's frame as ``(meshio.Mesh, field_data)`` (see the module): rest points,
+    ``displacement_m``, ``velocity_m_per_s`` (when ``velocities`` (n, 3) m/s are given), ``region``
+    with its names, ``von_mises_Pa`` / ``piola_norm_Pa`` (``stress``), ``extra_point_data``
+    (name -> (n, ...) array) and the fields ``components`` add (:meth:`output_body_fields`)."""
+    from .parts import component_body_fields
 
-    Parameters
-    ----------
-    body : SoftBody
-    path : str or Path
-        Output file; parent folders are created.
-    velocities : (n, 3) array, optional
-        Vertex velocities in m/s, written as point data ``velocity``.
-    stress : bool
-        Add the cell data ``von_mises`` and ``piola_norm`` (Pa).
-    extra_point_data : dict, optional
-        More point arrays (name -> (n, ...) array).
-
-    Returns
-    -------
-    Path
-    """
-    path = Path(path)
-    if path.suffix.lower() != ".vtu":
-        raise ValueError(f"write_vtu writes .vtu files, got {path.name!r}")
     x = body.positions
-    point_data = {"displacement": x - body.rest_positions}
+    point_data = {"displacement_m": x - body.rest_positions}
     if velocities is not None:
-        v = np.asarray(velocities, float).reshape(body.n_vertices, 3)
-        point_data["velocity"] = v
+        point_data["velocity_m_per_s"] = np.asarray(velocities, float).reshape(body.n_vertices, 3)
     for name, values in (extra_point_data or {}).items():
         values = np.asarray(values)
         if len(values) != body.n_vertices:
@@ -98,15 +88,69 @@ def write_vtu(body, path, velocities=None, stress=True, extra_point_data=None) -
     cell_data = {"region": [body.mesh.regions.astype(np.int32)]}
     if stress:
         vm, pn = element_stresses(body)
-        cell_data["von_mises"] = [vm]
-        cell_data["piola_norm"] = [pn]
-    for name, arrays in list(point_data.items()) + [(k, v[0]) for k, v in cell_data.items()]:
-        if np.issubdtype(np.asarray(arrays).dtype, np.floating) and not np.all(np.isfinite(arrays)):
-            raise ValueError(f"refusing to write non-finite values in {name!r}")
-    path.parent.mkdir(parents=True, exist_ok=True)
+        cell_data["von_mises_Pa"] = [vm]
+        cell_data["piola_norm_Pa"] = [pn]
+    for name, (kind, values) in component_body_fields(components, x).items():
+        n = body.n_vertices if kind == "point" else body.n_tets
+        if kind not in ("point", "cell") or len(values) != n:
+            raise ValueError(f"body field {name!r}: expected {n} {kind} values, got {len(values)}")
+        (point_data.__setitem__(name, values) if kind == "point" else cell_data.__setitem__(name, [values]))
     cell_type = "tetra" if body.mesh.tets.shape[1] == 4 else "tetra10"
-    mesh = meshio.Mesh(x, [(cell_type, body.mesh.tets.astype(np.int64))], point_data=point_data, cell_data=cell_data)
-    meshio.write(path, mesh, file_format="vtu")
+    mesh = meshio.Mesh(body.rest_positions, [(cell_type, body.mesh.tets.astype(np.int64))], point_data=point_data,
+                       cell_data=cell_data)
+    names = getattr(body.mesh, "region_names", None) or {}
+    labels = np.unique(body.mesh.regions)
+    field_data = {f"region_name:{names.get(int(k), f'region_{int(k)}')}": np.array([int(k)], np.int32) for k in labels}
+    return mesh, field_data
+
+
+def write_mesh(mesh, path, field_data=None) -> Path:
+    """Write a meshio mesh to ``path`` (.vtu) with ``field_data`` and the unit tag, atomically (a
+    temporary file moved into place); refuses non-finite values, naming the array."""
     from ..mesh.io import add_vtu_field_data, unit_field_data
-    add_vtu_field_data(path, unit_field_data("m"))
+
+    path = Path(path)
+    if path.suffix.lower() != ".vtu":
+        raise ValueError(f"softsim writes .vtu files, got {path.name!r}")
+    arrays = [("points", mesh.points)] + list(mesh.point_data.items()) + [(k, v[0]) for k, v in mesh.cell_data.items()]
+    for name, values in arrays:
+        if np.issubdtype(np.asarray(values).dtype, np.floating) and not np.all(np.isfinite(values)):
+            raise ValueError(f"refusing to write non-finite values in {name!r} ({path.name})")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        meshio.write(tmp, mesh, file_format="vtu")
+        add_vtu_field_data(tmp, {**unit_field_data("m"), **(field_data or {})})
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
+
+
+def write_vtu(body, path, velocities=None, stress=True, extra_point_data=None, components=()) -> Path:
+    """Write the body's current state to ``path`` (.vtu): rest points and ``displacement_m``.
+
+    Parameters
+    ----------
+    body : SoftBody
+    path : str or Path
+        Output file; parent folders are created.
+    velocities : (n, 3) array, optional
+        Vertex velocities in m/s, written as point data ``velocity_m_per_s``.
+    stress : bool
+        Add the cell data ``von_mises_Pa`` and ``piola_norm_Pa``.
+    extra_point_data : dict, optional
+        More point arrays (name -> (n, ...) array).
+    components : sequence, optional
+        Scene components whose body fields to add (a contact's ``contact_pressure_Pa``); their
+        own geometry (cables, obstacles) goes to other files: :class:`~softsim.io.VTUSeries`.
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".vtu":
+        raise ValueError(f"write_vtu writes .vtu files, got {path.name!r}")
+    mesh, field_data = body_mesh(body, velocities, stress, extra_point_data, components)
+    return write_mesh(mesh, path, field_data)

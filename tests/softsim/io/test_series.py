@@ -29,7 +29,7 @@ def test_index_lists_every_frame_written_so_far(tmp_path):
         assert [f[0] for f in frames] == [0.0, 0.01, 0.02][:k + 1]
     assert [f[1] for f in frames] == ["beam_000000.vtu", "beam_000001.vtu", "beam_000002.vtu"]
     last = meshio.read(tmp_path / "run" / frames[-1][1])
-    assert np.allclose(last.point_data["displacement"][:, 2], -0.002)
+    assert np.allclose(last.point_data["displacement_m"][:, 2], -0.002)
     assert not list((tmp_path / "run").glob("*.tmp"))
 
 

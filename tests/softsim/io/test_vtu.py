@@ -1,5 +1,6 @@
-"""write_vtu: a VTU of the current state that meshio (and so ParaView) reads back: current
-positions, tets, displacement, region, and stresses that vanish at rest."""
+"""write_vtu: a VTU of the current state that meshio (and so ParaView) reads back: rest
+positions plus ``displacement_m`` (ParaView's Warp By Vector gives the current ones), tets, named
+regions, and stresses in Pa that vanish at rest."""
 import meshio
 import numpy as np
 import pytest
@@ -25,12 +26,33 @@ def test_vtu_round_trip(tmp_path, stretched_body):
     velocities = np.ones((body.n_vertices, 3))
     path = write_vtu(body, tmp_path / "sub" / "state.vtu", velocities=velocities)
     m = meshio.read(path)
-    assert np.allclose(m.points, body.positions)
+    assert np.array_equal(m.points, body.rest_positions)
     assert np.array_equal(m.cells_dict["tetra"], body.mesh.tets)
-    assert np.allclose(m.point_data["displacement"], body.positions - body.rest_positions)
-    assert np.allclose(m.point_data["velocity"], velocities)
-    assert np.all(m.cell_data["region"][0] == 3)
-    assert np.all(m.cell_data["von_mises"][0] > 0)
+    assert np.allclose(m.point_data["displacement_m"], body.positions - body.rest_positions)
+    assert np.allclose(m.point_data["velocity_m_per_s"], velocities)
+    assert np.all(m.cell_data["region"][0] == 3) and "region_name:region_3" in m.field_data
+    assert np.all(m.cell_data["von_mises_Pa"][0] > 0) and np.all(m.cell_data["piola_norm_Pa"][0] > 0)
+
+
+def test_warp_by_vector_gives_the_deformed_body(tmp_path, stretched_body):
+    """ParaView's Warp By Vector (points + displacement_m, scale 1) draws the current positions."""
+    body = stretched_body
+    x = body.positions
+    x += 1e-3 * np.sin(np.arange(x.size).reshape(x.shape))      # an arbitrary deformation
+    body.positions = x
+    m = meshio.read(write_vtu(body, tmp_path / "state.vtu"))
+    assert np.abs(m.points + m.point_data["displacement_m"] - body.positions).max() <= 1e-12
+
+
+def test_region_names_are_written(tmp_path):
+    from softsim.mesh import TetMesh
+    cube = softsim.box_mesh(divisions=(2, 1, 1))
+    regions = (cube.vertices[cube.tets].mean(axis=1)[:, 0] > 0.5).astype(int)
+    mesh = TetMesh.from_arrays(cube.vertices, cube.tets, regions, {0: "soft", 1: "stiff"})
+    body = SoftBody(mesh, {0: Material(1e5, 0.3), 1: Material(1e6, 0.3)})
+    m = meshio.read(write_vtu(body, tmp_path / "state.vtu"))
+    assert m.field_data["region_name:soft"][0] == 0 and m.field_data["region_name:stiff"][0] == 1
+    assert softsim.load_mesh(tmp_path / "state.vtu").region_names == {0: "soft", 1: "stiff"}
 
 
 def test_vtu_is_tagged_as_metres_like_every_softsim_file(tmp_path, stretched_body):
@@ -40,8 +62,8 @@ def test_vtu_is_tagged_as_metres_like_every_softsim_file(tmp_path, stretched_bod
     path = write_vtu(body, tmp_path / "state.vtu")
     m = meshio.read(path)
     assert "length_unit:m" in m.field_data and m.field_data["softsim_metres_per_unit"][0] == 1.0
-    back = softsim.load_mesh(path)
-    np.testing.assert_allclose(back.vertices, body.positions, rtol=0, atol=1e-15)
+    back = softsim.load_mesh(path)                      # the rest mesh
+    np.testing.assert_allclose(back.vertices, body.rest_positions, rtol=0, atol=1e-15)
     assert np.all(back.regions == 3)
 
 
@@ -70,7 +92,7 @@ def test_rest_state_is_stress_free_and_non_vtu_is_rejected(tmp_path):
 
 def test_a_quadratic_body_is_written_as_tetra10_and_reads_back(tmp_path):
     """VTK quadratic tetra cells: every node (mid-edge ones included) carries its displacement,
-    and load_mesh reads the snapshot back as the quadratic mesh at the current positions."""
+    and load_mesh reads the snapshot back as the quadratic rest mesh."""
     from softsim.mesh import to_quadratic
     body = SoftBody(to_quadratic(softsim.box_mesh((0, 0, 0), (0.02, 0.01, 0.01), (2, 1, 1), region=3)),
                     Material(1e5, 0.3))
@@ -81,11 +103,11 @@ def test_a_quadratic_body_is_written_as_tetra10_and_reads_back(tmp_path):
     m = meshio.read(path)
     assert [b.type for b in m.cells] == ["tetra10"]
     assert np.array_equal(m.cells_dict["tetra10"], body.mesh.tets)
-    assert np.allclose(m.point_data["displacement"], body.positions - body.rest_positions)
+    assert np.abs(m.points + m.point_data["displacement_m"] - body.positions).max() <= 1e-12
     vm, _ = element_stresses(body)  # uniform stretch: every element, every quadrature point alike
-    assert np.allclose(m.cell_data["von_mises"][0], vm) and np.allclose(vm, vm[0], rtol=1e-9) and vm[0] > 0
+    assert np.allclose(m.cell_data["von_mises_Pa"][0], vm) and np.allclose(vm, vm[0], rtol=1e-9) and vm[0] > 0
     back = softsim.load_mesh(path)
-    assert back.order == 2 and np.allclose(back.vertices, body.positions, rtol=0, atol=1e-15)
+    assert back.order == 2 and np.allclose(back.vertices, body.rest_positions, rtol=0, atol=1e-15)
 
 
 def test_a_quadratic_series_indexes_tetra10_frames(tmp_path):
