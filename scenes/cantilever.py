@@ -14,8 +14,8 @@ VTKExporter                               write_vtu / VTUSeries (+ .pvd for Para
 
 Run it with ``softsim run scenes/cantilever.py [--steps 100] [--out DIR]`` or
 ``python scenes/cantilever.py [--steps 100] [--out DIR]``. It solves the static deflection, writes
-``cantilever_static.vtu`` and prints the tip deflection next to Euler–Bernoulli and Timoshenko
-theory. With ``--steps N`` it first simulates N implicit-Euler steps from rest (gravity switched on
+``cantilever_static.vtu`` and ``cantilever.png`` (the bent beam beside its rest outline) and prints
+the tip deflection next to Euler–Bernoulli and Timoshenko theory. With ``--steps N`` it first simulates N implicit-Euler steps from rest (gravity switched on
 at t = 0) and writes the series ``cantilever_dynamic_*.vtu`` + ``cantilever_dynamic.pvd``.
 
 The default is 10×1×1 cells of quadratic (10-node) tetrahedra (60 tets, 189 nodes, 567 dofs; a
@@ -102,13 +102,13 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     if steps:
         integrator = ImplicitEuler(scene, DT, rayleigh_mass=RAYLEIGH_MASS, rayleigh_stiffness=RAYLEIGH_STIFFNESS,
                                    newton_iterations=1)
-        series = VTUSeries(out_dir, "cantilever_dynamic")
-        series.write(scene.body, 0.0, velocities=integrator.velocities)
+        series = VTUSeries(out_dir, "cantilever_dynamic", kind="dynamic")
+        series.write(scene, 0.0, velocities=integrator.velocities)
         bar = progress(total=steps, desc="implicit Euler") if progress else None
         t0 = time.perf_counter()
         for _ in range(steps):
             integrator.step()
-            series.write(scene.body, integrator.time, velocities=integrator.velocities)
+            series.write(scene, integrator.time, velocities=integrator.velocities)
             if bar:
                 bar.update(1)
                 bar.set_postfix(tip_mm=f"{tip_deflection(scene) * 1e3:.4f}")
@@ -126,7 +126,16 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                    static_solve_s=result.time, tip_deflection_mm=tip * 1e3,
                    euler_bernoulli_mm=eb * 1e3, timoshenko_mm=timo * 1e3,
                    error_vs_timoshenko_percent=100.0 * (tip / timo - 1.0), static_vtu=str(vtu))
+    draw(scene, out_dir / "cantilever.png", tip, timo)
     return summary
+
+
+def draw(scene, path, tip, timoshenko) -> Path:
+    """Side view of the bent beam coloured by displacement, the rest beam's outline in grey."""
+    from softsim.viz import render_scene
+    render_scene(scene, path=path, show_rest=True, elev=12, azim=-75, figsize=(7.2, 3.8),
+                 title=f"cantilever under gravity: tip {tip * 1e3:.3f} mm down (Timoshenko {timoshenko * 1e3:.3f} mm)")
+    return Path(path)
 
 
 if __name__ == "__main__":

@@ -2,9 +2,10 @@
 off the floor without ever passing through it, and comes to rest carrying its weight.
 
 ``softsim run scenes/cube_drop.py [--steps N] [--out DIR]`` takes N steps of 2 ms (default 150,
-0.3 s), writes a VTU per 5 steps with a ParaView ``.pvd`` index, ``cube_drop.csv`` (time,
-centre height, lowest point, vertical velocity, contact force / weight, Newton iterations) and a
-picture of the cube at rest, and prints the lowest point ever reached (always > 0: the floor is
+0.3 s), writes a frame per 5 steps with a ParaView ``.pvd`` index (the body with its velocity and
+contact pressure, the floor; timestep = simulated time in s), ``cube_drop.csv`` (time, centre
+height, lowest point, vertical velocity, contact force / weight, Newton iterations) and a picture
+of the cube at rest on the floor, and prints the lowest point ever reached (always > 0: the floor is
 z = 0).
 """
 from pathlib import Path
@@ -45,8 +46,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     body = scene.body
     weight = float(body.masses.sum()) * 9.81
     n = steps or 150
-    series = VTUSeries(out_dir, "cube_drop")
-    series.write(body, 0.0)
+    series = VTUSeries(out_dir, "cube_drop", kind="dynamic")
+    series.write(scene, 0.0, velocities=integrator.velocities)
     bar = progress(total=n, desc="cube drop") if progress else None
     rows = []
     for k in range(1, n + 1):
@@ -55,7 +56,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
         rows.append((integrator.time, x[:, 2].mean() / MM, x[:, 2].min() / MM, integrator.velocities[:, 2].mean(),
                      contact.total_force(x)[2] / weight, result.iterations))
         if k % 5 == 0 or k == n:
-            series.write(body, integrator.time)
+            series.write(scene, integrator.time, velocities=integrator.velocities)
         if bar:
             bar.update(1)
             bar.set_postfix(lowest_mm=f"{rows[-1][2]:.3f}")
@@ -70,10 +71,10 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                "activation_distance_mm": contact.activation_distance / MM, "stiffness_N": contact.stiffness,
                "series": str(series.index_path), "table": str(out_dir / "cube_drop.csv")}
     try:
-        from softsim.viz import render_surface
+        from softsim.viz import render_scene
         png = out_dir / "cube_drop.png"
-        render_surface(body.mesh, body.positions, path=png,
-                       title=f"cube on the floor at t = {integrator.time:.3f} s (lowest point "
+        render_scene(scene, path=png, elev=25, azim=-60,
+                     title=f"cube on the floor at t = {integrator.time:.3f} s (lowest point "
                              f"{table[-1, 2]:.3f} mm)")
         summary["picture"] = str(png)
     except ImportError:

@@ -14,8 +14,9 @@ CableConstraint(indices=..., pullPoint=[0,12.5,2.5], valueType="displacement")
 StaticSolver                                   scene.solve_static()
 
 ``softsim run scenes/finger.py [--steps N] [--out DIR]`` pulls the cable in N equal increments
-(default 10) up to 20 mm, writes a VTU per increment with a ParaView ``.pvd`` index, a PNG of
-the bent finger coloured by displacement, and prints the tip position and the cable tension.
+(default 10) up to 20 mm, writes a frame per increment with a ParaView ``.pvd`` index (the body
+and the cable with its tension; timestep = fraction of the pull), a PNG of the bent finger
+coloured by displacement with its cable, and prints the tip position and the cable tension.
 """
 import json
 from pathlib import Path
@@ -67,13 +68,13 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     scene, cable, tip = build_scene()
     n = steps or 10
-    series = VTUSeries(out_dir, "finger")
-    series.write(scene.body, 0.0)
+    series = VTUSeries(out_dir, "finger", kind="static")     # timestep: the fraction of the pull
+    series.write(scene, 0.0)
     bar = progress(total=n, desc="finger pull") if progress else None
     rows = []
     for k in range(1, n + 1):
         rows += pull(scene, cable, tip, [MAX_PULL_MM * k / n])
-        series.write(scene.body, float(k))
+        series.write(scene, k / n)
         if bar:
             bar.update(1)
             bar.set_postfix(tension_N=f"{cable.tension:.3f}")
@@ -86,10 +87,10 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                "final_tip_mm": np.round(table[-1, 1:4], 3).tolist(), "final_tension_N": table[-1, 4],
                "series": str(series.index_path), "table": str(out_dir / "finger_pull.csv")}
     try:
-        from softsim.viz import render_surface
+        from softsim.viz import render_scene
         png = out_dir / "finger.png"
-        render_surface(scene.body.mesh, scene.body.positions, path=png,
-                       title=f"finger, cable pulled {MAX_PULL_MM:.0f} mm, tension {cable.tension:.2f} N")
+        render_scene(scene, path=png,
+                     title=f"finger, cable pulled {MAX_PULL_MM:.0f} mm, tension {cable.tension:.2f} N")
         summary["picture"] = str(png)
     except ImportError:
         pass

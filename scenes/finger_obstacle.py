@@ -4,9 +4,11 @@ cable is pulled further — a grasp-like contact SOFA would model with a contact
 penalty or LCP response; here the finger never enters the block.
 
 ``softsim run scenes/finger_obstacle.py [--steps N] [--out DIR]`` pulls the cable in N equal
-increments (default 8) up to 20 mm, writes a VTU per increment (``finger_obstacle.pvd``),
+increments (default 8) up to 20 mm, writes a frame per increment (``finger_obstacle.pvd``: the
+body with its contact pressure, the cable, the block; timestep = fraction of the pull),
 ``finger_obstacle.csv`` (shortening, tip position, cable tension, contact force on the block,
-smallest distance to the block, Newton iterations) and a picture of the pressed finger.
+smallest distance to the block, Newton iterations) and ``finger_obstacle.png``, a 3-D picture of the
+pressed finger, its cable (red) and the block.
 """
 from pathlib import Path
 
@@ -39,8 +41,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     scene, cable, tip, contact, block = build_scene()
     body = scene.body
     n = steps or 8
-    series = VTUSeries(out_dir, "finger_obstacle")
-    series.write(body, 0.0)
+    series = VTUSeries(out_dir, "finger_obstacle", kind="static")    # timestep: the fraction of the pull
+    series.write(scene, 0.0)
     bar = progress(total=n, desc="finger on a block") if progress else None
     rows = []
     for k in range(1, n + 1):
@@ -51,7 +53,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
         force = contact.total_force(x)
         rows.append((d, *(x[tip].mean(axis=0) / MM), cable.tension, *force, contact.minimum_distance(x) / MM,
                      result.iterations))
-        series.write(body, float(k))
+        series.write(scene, k / n)
         if bar:
             bar.update(1)
             bar.set_postfix(block_force_N=f"{np.linalg.norm(force):.3f}")
@@ -68,10 +70,10 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                if np.any(np.isfinite(table[:, 8])) else None,
                "series": str(series.index_path), "table": str(out_dir / "finger_obstacle.csv")}
     try:
-        from softsim.viz import render_surface
+        from softsim.viz import render_scene
         png = out_dir / "finger_obstacle.png"
-        render_surface(body.mesh, body.positions, path=png, elev=90, azim=-90,
-                       title=f"finger pressing on a block: cable {MAX_PULL_MM:.0f} mm, "
+        render_scene(scene, path=png, elev=35, azim=-125, figsize=(7.2, 5.4),
+                     title=f"finger pressing on a block: cable {MAX_PULL_MM:.0f} mm, "
                              f"block force {np.linalg.norm(table[-1, 5:8]):.3f} N")
         summary["picture"] = str(png)
     except ImportError:

@@ -9,7 +9,8 @@ gait (kinematic set-down of the rear foot).
   pull (mm above the floor; the floor is z = 0);
 - ``pull.png``: a side view of the body on the floor at the end of a (20, 20) mm pull (friction
   legs), coloured by height, the floor drawn, the lowest point in the title;
-- N further gait steps of (20, 20) mm with the friction legs (default 2): ``walk.pvd`` + VTUs.
+- N further gait steps of (20, 20) mm with the friction legs (default 2): ``walk.pvd`` + VTUs (the
+  body with its contact pressure, the cables, the floor; timestep = gait steps).
 """
 from pathlib import Path
 
@@ -103,12 +104,12 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
         pass
     if bar:
         bar.update(1)
-    series = VTUSeries(out_dir, "walk")
-    series.write(robot.body, 0.0)
+    series = VTUSeries(out_dir, "walk", kind="static")    # timestep: gait steps
+    series.write(robot.scene, 0.0)
     states = [robot.state()]
     for k in range(n_walk):
         states.append(robot.step(20 * MM, 20 * MM).state)
-        series.write(robot.body, float(k + 1))
+        series.write(robot.scene, float(k + 1))
         if bar:
             bar.update(1)
     if bar:

@@ -4,8 +4,9 @@ robot's switchable-friction legs, each drawn at the end of its pull phase, side 
 
 ``softsim run scenes/inchworm_floor_picture.py [--out DIR]`` writes ``inchworm_floor_pull.png``
 (two side views from −y, coloured by height, the floor drawn in grey, each panel titled with the
-lowest node's height above the floor), ``pull_fixed-box.vtu`` / ``pull_friction.vtu`` (the pulled
-shapes) and ``pull_heights.csv`` (mode, l1, l2, lowest node height in mm, per phase), and prints
+lowest node's height above the floor), ``pull_fixed-box.pvd`` / ``pull_friction.pvd`` (one frame
+each, timestep 1 = the end of the pull: the pulled body, its cables with their tension, the floor)
+and ``pull_heights.csv`` (mode, l1, l2, lowest node height in mm, per phase), and prints
 the lowest height: it is always > 0, nothing goes below the floor (0.075 mm fixed boxes, 0.100 mm
 friction legs on the shipped 3,344-tet mesh; d̂ = 0.13 mm).
 The picture in ``docs/images/inchworm_floor_pull.png`` is this script's output on the shipped
@@ -30,7 +31,7 @@ TARGET_TETS = 3000
 
 def pull_frames(pull_mm=PULL_MM, modes=MODES):
     """One gait step from rest per mode: ``[(label, robot, positions at the end of the pull (n, 3) m,
-    {phase: lowest node height m})]``."""
+    {phase: lowest node height m}, what the components draw at the end of the pull)]``."""
     out = []
     for mode, label in modes:
         robot = FloorInchworm(floor=FloorParams(contact_mode=mode), target_tets=TARGET_TETS)
@@ -38,7 +39,7 @@ def pull_frames(pull_mm=PULL_MM, modes=MODES):
         result = robot.step(pull_mm[0] * MM, pull_mm[1] * MM, record=True)
         frames = result.info["frames"]
         lowest = {phase: float(frames[phase][:, 2].min()) for phase in PHASES if phase in frames}
-        out.append((label, robot, frames["pull"], lowest))
+        out.append((label, robot, frames["pull"], lowest, result.info["parts"]["pull"]))
     return out
 
 
@@ -55,7 +56,7 @@ def draw(panels, path, pull_mm=PULL_MM):
     norm, cmap = Normalize(0.0, top), plt.get_cmap("viridis")
     fig, axes = plt.subplots(len(panels), 1, figsize=(8.0, 2.7 * len(panels)), dpi=100, squeeze=False,
                              layout="constrained")
-    for ax, (label, robot, x, lowest) in zip(axes[:, 0], panels):
+    for ax, (label, robot, x, lowest, _) in zip(axes[:, 0], panels):
         faces = robot.mesh.boundary_faces()[:, :3]
         tri = x[faces] / MM                                               # (f, 3, 3) mm
         order = np.argsort(-tri[:, :, 1].mean(axis=1))                     # farthest (largest y) first
@@ -95,16 +96,16 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
         bar.close()
     with open(out_dir / "pull_heights.csv", "w") as f:
         f.write("mode,l1_mm,l2_mm," + ",".join(f"lowest_{p}_mm" for p in PHASES) + "\n")
-        for label, _, _, lowest in panels:
+        for label, _, _, lowest, _ in panels:
             f.write(f"{label},{PULL_MM[0]:g},{PULL_MM[1]:g}," +
                     ",".join(f"{lowest.get(p, np.nan) / MM:.6g}" for p in PHASES) + "\n")
-    from softsim.io.vtu import write_vtu
-    for (mode, _), (_, robot, x, _) in zip(MODES, panels):
+    from softsim.io import VTUSeries
+    for (mode, _), (_, robot, x, _, parts) in zip(MODES, panels):
         robot.body.positions = x
-        write_vtu(robot.body, out_dir / f"pull_{mode}.vtu")
+        VTUSeries(out_dir, f"pull_{mode}", kind="static").write(robot.scene, 1.0, pieces=parts)
     summary = {"tets": panels[0][1].mesh.n_tets, "pull_mm": list(PULL_MM),
-               "lowest_node_in_pull_mm": {label: lowest["pull"] / MM for label, _, _, lowest in panels},
-               "lowest_node_any_phase_mm": min(min(lowest.values()) for *_, lowest in panels) / MM,
+               "lowest_node_in_pull_mm": {label: lowest["pull"] / MM for label, _, _, lowest, _ in panels},
+               "lowest_node_any_phase_mm": min(min(lowest.values()) for *_, lowest, _ in panels) / MM,
                "table": str(out_dir / "pull_heights.csv")}
     try:
         summary["picture"] = str(draw(panels, out_dir / "inchworm_floor_pull.png"))

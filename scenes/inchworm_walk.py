@@ -8,9 +8,10 @@ the start of each step.
 
 - ``states.csv`` (+ ``states.json``): the trajectory in the learning module's CSV format
   (``step,l1_mm,l2_mm,y1_mm,y2_mm,theta_deg``; the last row holds the final state);
-- ``walk.pvd`` + ``walk_*.vtu``: the body at the end of every phase of every step (ParaView);
+- ``walk.pvd`` + ``walk_*.vtu``: the body and its cables (with their tension) at the end of every
+  phase of every step (ParaView; timestep = gait step + phase / 4);
 - ``path.png`` (planar path with headings), ``states.png`` (states and inputs per step),
-  ``walk.gif`` (top view of the gait), ``pulled.png`` (the body with its cables pulled).
+  ``walk.gif`` (the gait in 3-D), ``pulled.png`` (the body with its cables pulled, in red).
 
 The default inputs walk straight, turn left, walk, turn right (a fixed schedule); call
 ``run(out_dir, steps, inputs="random", seed=S)`` or pass an (N, 2) array of inputs in mm.
@@ -44,11 +45,11 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
     steps = steps or 20
     u_mm = default_inputs(steps, inputs, seed)
     robot = Inchworm(params or InchwormParams())
-    series = VTUSeries(out_dir, "walk")
-    series.write(robot.body, 0.0)
+    series = VTUSeries(out_dir, "walk", kind="static")    # timestep: gait step + phase / 4 (quasi-static)
+    series.write(robot.scene, 0.0)
     states = [robot.state()]
     frames = []
-    pulled = None
+    pulled = pulled_parts = None
     bar = progress(total=len(u_mm), desc="inchworm gait") if progress else None
     times = []
     for k, (l1, l2) in enumerate(u_mm):
@@ -58,11 +59,11 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
             x = result.info["frames"][phase]
             robot_positions = robot.body.positions
             robot.body.positions = x
-            series.write(robot.body, k + (j + 1) / len(PHASES))
+            series.write(robot.scene, k + (j + 1) / len(PHASES), pieces=result.info["parts"][phase])
             robot.body.positions = robot_positions
             frames.append(x)
         if pulled is None and l1 + l2 > 0:
-            pulled = result.info["frames"]["pull"]
+            pulled, pulled_parts = result.info["frames"]["pull"], result.info["parts"]["pull"]
         states.append(result.state)
         if bar:
             bar.update(1)
@@ -81,7 +82,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
                                 "target_tets": robot.mesh.n_tets})
     write_trajectory(traj, out_dir / "states.csv")
 
-    from softsim.viz import plot_path, plot_states, render_gait_animation, render_surface
+    from softsim.viz import plot_path, plot_states, render_gait_animation, render_scene
     plot_path(states, path=out_dir / "path.png", title=f"inchworm path, {steps} steps")
     plot_states(states, u_mm * MM, path=out_dir / "states.png")
     # colour by deformation (distance from the best rigid placement of the rest shape), not by
@@ -92,10 +93,11 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
         R, t = rigid_fit(rest, x)
         deformation.append(np.linalg.norm(x - (rest @ R.T + t), axis=1) / MM)
     titles = [f"step {k // len(PHASES) + 1}: {PHASES[k % len(PHASES)].replace('_', ' ')}" for k in range(len(frames))]
-    render_gait_animation(robot.mesh, frames, out_dir / "walk.gif", view="top", fps=8, values=np.array(deformation),
+    render_gait_animation(robot.mesh, frames, out_dir / "walk.gif", view="3d", fps=8, values=np.array(deformation),
                           titles=titles, label="deformation [mm]")
     if pulled is not None:
-        render_surface(robot.mesh, pulled, path=out_dir / "pulled.png", title="inchworm, cables pulled")
+        render_scene(robot.scene, pulled, pieces=pulled_parts, path=out_dir / "pulled.png",
+                     title="inchworm, cables pulled (red)")
     final = states_mm_deg[-1]
     return {"steps": steps, "tets": robot.mesh.n_tets,
             "final_y1_mm": round(float(final[0]), 3), "final_y2_mm": round(float(final[1]), 3),

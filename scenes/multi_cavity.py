@@ -17,7 +17,11 @@ sealed 64 × 6 × 12 mm chambers side by side (left y > 0, right y < 0) and a ca
    (zero pressure) and the cable released, the right chamber still held at its volume.
 
 It writes ``multi_cavity.csv`` (phase, chamber pressures kPa and volumes mm³, cable tension N and
-shortening mm, tip position mm, time s), ``tip.png`` and a VTU series, and prints the
+shortening mm, tip position mm, time s), ``tip.png``, ``multi_cavity.png`` (the beam after
+phase 1 in 3-D, its chambers and cable seen through it), the series ``multi_cavity.pvd`` (the
+static phases; timestep = load case / 4) and ``multi_cavity_dynamic.pvd`` (timestep = s since
+the venting) with the body, the chamber walls (pressure, volume) and the cable (tension), and
+prints the
 SoftRobots-style table of the cavities and the cable after each static phase.
 """
 from pathlib import Path
@@ -95,8 +99,9 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     scene, cavities, cable, tip = build_scene()
     left, right = cavities["left"], cavities["right"]
     n = 40 if steps is None else steps
-    series = VTUSeries(out_dir, "multi_cavity")
-    series.write(scene.body, 0.0)
+    # the static phases: timestep = the load case's number / 4 (rest, left, +right, +cable, volume control)
+    series = VTUSeries(out_dir, "multi_cavity", kind="static")
+    series.write(scene, 0.0)
     rows = [_row(0, scene, cavities, cable, tip, 0.0)]
     bar = progress(total=5 + n, desc="multi-cavity") if progress else None
     # 1. force / pressure control
@@ -106,11 +111,12 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
         setting()
         scene.solve_static()
         rows.append(_row(1, scene, cavities, cable, tip, 0.0))
-        series.write(scene.body, float(len(rows) - 1))
+        series.write(scene, (len(rows) - 1) / 4)
         if bar:
             bar.update(1)
     print(actuation_table(cavities, cable))
     forced = scene.body.positions.copy()
+    draw_beam(scene, out_dir / "multi_cavity.png")
     # 2. displacement / volume control at the reached volumes and shortening, from rest
     targets = {k: c.volume_growth for k, c in cavities.items()}
     shortening = cable.shortening
@@ -120,7 +126,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     cable.set_shortening(shortening)
     scene.solve_static()
     rows.append(_row(2, scene, cavities, cable, tip, 0.0))
-    series.write(scene.body, float(len(rows) - 1))
+    series.write(scene, (len(rows) - 1) / 4)
     if bar:
         bar.update(1)
     print(actuation_table(cavities, cable))
@@ -130,11 +136,13 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     cable.release()
     integrator = ImplicitEuler(scene, DT, rayleigh_mass=2.0, rayleigh_stiffness=0.005, newton_iterations=5,
                                tolerance=1e-8)
+    dynamic = VTUSeries(out_dir, "multi_cavity_dynamic", kind="dynamic")   # timestep: s since the venting
+    dynamic.write(scene, 0.0, velocities=integrator.velocities)
     for k in range(n):
         integrator.step()
         rows.append(_row(3, scene, cavities, cable, tip, integrator.time))
         if (k + 1) % 5 == 0 or k + 1 == n:
-            series.write(scene.body, float(len(rows) - 1))
+            dynamic.write(scene, integrator.time, velocities=integrator.velocities)
         if bar:
             bar.update(1)
     if bar:
@@ -155,6 +163,14 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                "table": str(out_dir / "multi_cavity.csv"), "series": str(series.index_path)}
     summary["picture"] = str(plot_tip(table, out_dir / "tip.png"))
     return summary
+
+
+def draw_beam(scene, path) -> Path:
+    """3-D picture of the beam (see-through: its two chambers in blue, the cable in red)."""
+    from softsim.viz import render_scene
+    render_scene(scene, path=path, cavities=True, body_alpha=0.3, show_rest=True, elev=25, azim=-55,
+                 title="both chambers at 12 kPa and the cable at 0.4 N (rest outline in grey)")
+    return Path(path)
 
 
 def plot_tip(table, path) -> Path:

@@ -27,7 +27,10 @@ equal pressure steps (default 6) to 20 kPa (pressure control), then controls eac
 on its own: the three chambers nearest the clamp keep their volume, the three nearest the tip give
 back half their growth (volume control; the multipliers are the pressures this takes). It writes
 ``pneunet_tip.csv`` (phase, pressure kPa and volume mm³ of every chamber, tip position mm, Newton
-iterations), ``tip_trajectory.png``, a VTU per step with a ParaView ``.pvd`` index, and prints
+iterations), ``tip_trajectory.png``, ``pneunet.png`` (the inflated finger in 3-D, its chambers seen
+through it), a frame per step with a ParaView ``.pvd`` index (the body and the chamber walls with
+their pressure and volume; timestep = fraction of the pressure, 1 + 1/N for the volume-control
+frame), and prints
 the SoftRobots-style pressure / volume table after each phase.
 """
 from pathlib import Path
@@ -130,8 +133,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     scene, chambers, tip = build_scene()
     n = steps or 6
-    series = VTUSeries(out_dir, "pneunet")
-    series.write(scene.body, 0.0)
+    series = VTUSeries(out_dir, "pneunet", kind="static")   # timestep: the fraction of the pressure; 1 + 1/n: volume control
+    series.write(scene, 0.0)
     bar = progress(total=n + 1, desc="pneunet inflation") if progress else None
     rows = [_row(0, scene, chambers, tip, 0)]
     # phase 1, pressure control: every chamber at the same pressure, in n steps
@@ -141,19 +144,20 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
             c.set_pressure(p)
         result = scene.solve_static(f"pneunet {p / 1e3:.2f} kPa: ")
         rows.append(_row(1, scene, chambers, tip, result.iterations))
-        series.write(scene.body, float(k))
+        series.write(scene, k / n)
         if bar:
             bar.update(1)
             bar.set_postfix(pressure_kPa=f"{p / 1e3:.1f}")
     print(pressure_volume_table(chambers))
     inflated_tip = scene.body.positions[tip].mean(axis=0) / MM
+    inflated = scene.body.positions
     # phase 2, volume control per chamber: the three nearest the clamp keep their volume, the three
     # nearest the tip give back half their growth; the multipliers are the pressures this takes
     for k, c in enumerate(chambers):
         c.set_volume_growth(c.volume_growth * (1.0 if k < CHAMBERS // 2 else 0.5))
     held = scene.solve_static("pneunet volume control: ")
     rows.append(_row(2, scene, chambers, tip, held.iterations))
-    series.write(scene.body, float(n + 1))
+    series.write(scene, (n + 1) / n)
     if bar:
         bar.update(1)
         bar.close()
@@ -171,7 +175,17 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                "volume_control_tip_mm": np.round(table[-1, -4:-1], 3).tolist(),
                "table": str(out_dir / "pneunet_tip.csv"), "series": str(series.index_path)}
     summary["picture"] = str(plot_tip_trajectory(table, out_dir / "tip_trajectory.png"))
+    draw_finger(scene, inflated, out_dir / "pneunet.png")
     return summary
+
+
+def draw_finger(scene, positions, path) -> Path:
+    """3-D picture of the finger at ``positions`` (the end of the inflation), see-through so its
+    chambers (blue) show, with the rest shape's outline."""
+    from softsim.viz import render_scene
+    render_scene(scene, positions, path=path, cavities=True, body_alpha=0.35, show_rest=True, elev=20, azim=-70,
+                 figsize=(7.2, 4.8), title=f"PneuNet finger at {MAX_PRESSURE / 1e3:.0f} kPa (rest outline in grey)")
+    return Path(path)
 
 
 def plot_tip_trajectory(table, path) -> Path:

@@ -117,7 +117,7 @@ class VTUSeries:
             (self.out_dir / file).unlink(missing_ok=True)
 
     def write(self, source, time: float, velocities=None, stress=True, extra_point_data=None,
-              components=None) -> Path:
+              components=None, pieces=None) -> Path:
         """Write the next frame at ``time`` (s for a dynamic series, the load fraction for a static
         one): the body and every part the components draw.
 
@@ -131,6 +131,9 @@ class VTUSeries:
             As :func:`~softsim.io.vtu.write_vtu`.
         components : sequence, optional
             The components to draw (default: the scene's; none for a body).
+        pieces : list of :class:`~softsim.io.parts.OutputPiece`, optional
+            What the components drew when the body was at its present positions, recorded then
+            (a robot's ``info["parts"][phase]``); by default they are asked now.
 
         Returns
         -------
@@ -146,7 +149,9 @@ class VTUSeries:
         k = len(self.frames)
         x = body.positions
         mesh, field_data = body_mesh(body, velocities, stress, extra_point_data, components)
-        parts = {"body": (mesh, field_data), **merge_pieces(component_pieces(components, x))}
+        if pieces is None:
+            pieces = component_pieces(components, x)
+        parts = {"body": (mesh, field_data), **merge_pieces(pieces)}
         files = []
         for part, (mesh, field_data) in parts.items():
             file = self._frame_name(k, part)

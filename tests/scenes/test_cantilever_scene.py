@@ -24,6 +24,7 @@ def test_default_scene_is_quadratic_and_within_one_percent_of_timoshenko(cantile
     assert summary["tip_deflection_mm"] > summary["euler_bernoulli_mm"]  # shear deflection is in it
     assert 0 < summary["dynamic_tip_deflection_mm"] < 2.5 * summary["tip_deflection_mm"]
     assert Path(summary["static_vtu"]).is_file() and Path(summary["series"]).is_file()
+    assert (tmp_path / "cantilever.png").stat().st_size > 0
 
 
 def test_linear_tets_on_the_same_cells_lock(cantilever):

@@ -14,7 +14,13 @@ def test_cube_drop_lands_without_passing_through_the_floor(tmp_path):
     assert table.shape == (40, 6)
     assert summary["lowest_point_ever_mm"] > 0 and np.all(table[:, 2] > 0)
     assert table[0, 4] == 0.0 and summary["final_contact_force_over_weight"] == pytest.approx(1.0, abs=0.05)
-    assert (tmp_path / "cube_drop.pvd").is_file()
+    assert (tmp_path / "cube_drop.pvd").is_file() and (tmp_path / "cube_drop.png").is_file()
+    from softsim.io import read_run_folder
+    run = read_run_folder(tmp_path)
+    assert run.kind == "dynamic" and run.times["cube_drop"][:3] == [0.0, 0.01, 0.02]    # s, written clean
+    last = run.series["cube_drop"][-1]
+    assert set(last) == {"body", "floor"} and np.allclose(last["floor"].points[:, 2], 0.0)
+    assert last["body"].point_data["contact_pressure_Pa"].max() > 0
 
 
 def test_finger_presses_on_the_block_and_stays_out_of_it(tmp_path):
@@ -23,6 +29,12 @@ def test_finger_presses_on_the_block_and_stays_out_of_it(tmp_path):
     assert table.shape == (2, 10)
     assert table[-1, 6] < -0.1, "the block pushes the finger back (−y) at 20 mm"
     assert 0 < summary["smallest_distance_to_block_mm"] < 0.2
+    from softsim.io import read_run_folder
+    last = read_run_folder(tmp_path).series["finger_obstacle"][-1]
+    assert list(last) == ["body", "cables", "obstacles"] and (tmp_path / "finger_obstacle.png").is_file()
+    assert last["obstacles"].field_data["obstacle_names"].tolist() == ["block"]
+    pressed = last["body"].point_data["contact_pressure_Pa"]
+    assert pressed.max() > 0 and np.count_nonzero(pressed) < 0.2 * len(pressed)      # where it touches the block
 
 
 @pytest.mark.slow

@@ -27,4 +27,13 @@ def test_two_chambers_and_a_cable_in_static_and_dynamic_solves(tmp_path):
     assert np.allclose(dynamic[:, 10], scene.DT * np.arange(1, 5))
     assert np.allclose(dynamic[:, 4], held[4], rtol=1e-8)                       # right chamber's volume held
     assert dynamic[-1, 1] == 0.0 and np.all(np.abs(np.diff(dynamic[:, 9])) > 0)   # vented, moving
-    assert (tmp_path / "tip.png").stat().st_size > 0
+    assert (tmp_path / "tip.png").stat().st_size > 0 and (tmp_path / "multi_cavity.png").stat().st_size > 0
+    from softsim.io import read_run_folder
+    run = read_run_folder(tmp_path)
+    assert run.kinds == {"multi_cavity": "static", "multi_cavity_dynamic": "dynamic"}
+    assert run.times["multi_cavity"] == [0.0, 0.25, 0.5, 0.75, 1.0] and run.times["multi_cavity_dynamic"] == [0.0, 0.02]
+    pulled_frame = run.series["multi_cavity"][3]
+    assert set(pulled_frame) == {"body", "cables", "cavities"}
+    assert pulled_frame["cables"].cell_data["tension_N"][0] == pytest.approx(scene.TENSION)
+    assert pulled_frame["cavities"].field_data["cavity_names"].tolist() == ["left", "right"]
+    assert pulled_frame["cavities"].field_data["volume_m3"] * 1e9 == pytest.approx(pulled[3:5], rel=1e-5)

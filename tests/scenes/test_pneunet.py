@@ -24,7 +24,15 @@ def test_pneunet_bends_toward_its_strain_limiting_layer_and_reports_pressures(tm
     assert np.all(np.abs(held - 20.0) < 1.0) and np.all(released < 15.0)   # the multipliers: the pressures
     assert np.allclose(volumes[3, :n // 2], volumes[2, :n // 2], rtol=1e-9)
     assert summary["tip_deflection_mm"] > 5.0
-    for name in ("tip_trajectory.png", "pneunet.pvd"):
+    for name in ("tip_trajectory.png", "pneunet.png", "pneunet.pvd"):
         assert (tmp_path / name).stat().st_size > 0
+    from softsim.io import read_run_folder
+    run = read_run_folder(tmp_path)
+    assert run.kinds == {"pneunet": "static"} and run.times["pneunet"] == [0.0, 0.5, 1.0, 1.5]
+    walls = run.series["pneunet"][2]["cavities"]                     # every chamber's wall, its pressure and volume
+    assert walls.field_data["cavity_names"].tolist() == [f"chamber_{k}" for k in range(n)]
+    assert np.allclose(walls.cell_data["pressure_Pa"][0], 20e3)
+    assert np.allclose(walls.field_data["volume_m3"] * 1e9, volumes[2], rtol=1e-6)
+    assert run.series["pneunet"][0]["body"].field_data["region_names"].tolist() == ["elastomer", "strain_limiting"]
     printed = capsys.readouterr().out
     assert "chamber_5   volume" in printed and "pressure kPa" in printed

@@ -17,7 +17,14 @@ def test_inchworm_walk_writes_states_series_and_pictures(tmp_path):
     assert traj.n_steps == 3
     assert np.all(np.diff(traj.states[:, 0]) > 5.0), "equal 20 mm pulls walk forward several mm per step"
     assert summary["final_y1_mm"] == pytest.approx(traj.states[-1, 0], abs=1e-3)
-    assert len(list(tmp_path.glob("walk_*.vtu"))) == 1 + 3 * 4  # rest + four phases per step
+    assert len(list(tmp_path.glob("walk_??????.vtu"))) == 1 + 3 * 4  # rest + four phases per step
+    from softsim.io import read_run_folder
+    run = read_run_folder(tmp_path)
+    assert run.times["walk"] == [0.0] + [k / 4 for k in range(1, 13)] and run.kind == "static"
+    pull = run.series["walk"][2]                                      # step 1's pull: the cables under tension
+    assert pull["cables"].field_data["cable_names"].tolist() == ["left_cable", "right_cable"]
+    assert np.all(pull["cables"].cell_data["tension_N"][0] > 0)
+    assert np.all(run.series["walk"][4]["cables"].cell_data["tension_N"][0] == 0)   # released
 
 
 def test_finger_scene_bends_and_reports_tension(tmp_path):
@@ -28,6 +35,10 @@ def test_finger_scene_bends_and_reports_tension(tmp_path):
     assert all(count.isdigit() and int(count) > 0 for count in iterations), iterations  # not 9.000000000000000000e+00
     assert np.all(np.diff(table[:, 2]) > 0) and np.all(np.diff(table[:, 4]) > 0)
     assert summary["final_tension_N"] > 0 and (tmp_path / "finger.pvd").is_file()
+    from softsim.io import read_run_folder
+    run = read_run_folder(tmp_path)
+    assert run.times == {"finger": [0.0, 0.5, 1.0]} and list(run.series["finger"][-1]) == ["body", "cables"]
+    assert run.series["finger"][-1]["cables"].cell_data["tension_N"][0] == pytest.approx(table[-1, 4])
 
 
 FINGER_FROM_ELSEWHERE = """

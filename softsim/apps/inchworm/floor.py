@@ -204,8 +204,7 @@ class FloorInchworm(Inchworm):
                     record["lag_change"] = self.friction.lag_change(self.body.positions)
         finally:
             self.friction.release_reference()
-        if info["frames"] is not None:
-            info["frames"][phase] = self.body.positions
+        self._record(info, phase)
         return result
 
     def _solve_from_guess(self, phase, info, start, options=None):
@@ -368,8 +367,7 @@ class FloorInchworm(Inchworm):
         else:
             self.front.enable()
             info["phases"]["fix_front"] = {"iterations": 0, "time": 0.0}
-            if info["frames"] is not None:
-                info["frames"]["fix_front"] = self.body.positions
+            self._record(info, "fix_front")
         # 2. pull
         self.cables[0].set_shortening(l1)
         self.cables[1].set_shortening(l2)

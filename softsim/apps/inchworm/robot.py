@@ -323,7 +323,9 @@ class Inchworm:
         """One gait step with cable shortenings l1 (left) and l2 (right), in metres.
 
         With ``record=True``, ``info["frames"]`` holds the positions at the end of each phase
-        (dict phase -> (n, 3) array), for pictures and animations.
+        (dict phase -> (n, 3) array), for pictures and animations, and ``info["parts"]`` what
+        the components draw there (dict phase -> list of :class:`~softsim.io.parts.OutputPiece`:
+        the cables with that phase's tension, the floor), for the output files.
 
         Raises
         ------
@@ -361,17 +363,24 @@ class Inchworm:
             result = self.scene.solve_static(f"{phase} phase: ", options)
         info["phases"][phase] = {"iterations": result.iterations, "time": time.perf_counter() - t0,
                                  "load_steps": result.load_steps, "projected": result.projected_iterations}
-        if info["frames"] is not None:
-            info["frames"][phase] = self.body.positions
+        self._record(info, phase)
         return result
+
+    def _record(self, info, phase):
+        """With ``record=True``: the positions at the end of ``phase`` in ``info["frames"]``, and
+        what the scene's components draw there (the cables with their tension at that phase:
+        :mod:`softsim.io.parts`) in ``info["parts"]``."""
+        if info["frames"] is not None:
+            from ...io.parts import component_pieces
+            x = info["frames"][phase] = self.body.positions
+            info.setdefault("parts", {})[phase] = component_pieces(self.scene.components, x)
 
     def _gait(self, l1, l2, info):
         p = self.params
         # 1. fix the front (rear legs extended: free)
         self.front.enable()
         self.rear.disable()
-        if info["frames"] is not None:
-            info["frames"]["fix_front"] = self.body.positions
+        self._record(info, "fix_front")
         # 2. pull
         if p.warm_start and p.mode == "quasi-static" and (l1 > 0 or l2 > 0):
             # the body is in its rest shape at a rigid placement (R, t): move the guess there
@@ -394,8 +403,7 @@ class Inchworm:
             self._solve("switch", info)
         else:  # no external load: the body is in equilibrium, the foot moves with the release
             info["phases"]["switch"] = {"iterations": 0, "time": time.perf_counter() - t0}
-            if info["frames"] is not None:
-                info["frames"]["switch"] = self.body.positions
+            self._record(info, "switch")
         # 4. release the cables: back to the rest shape, held by the rear foot
         for cable in self.cables:
             cable.release()
