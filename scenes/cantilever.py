@@ -133,7 +133,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
 def draw(scene, path, tip, timoshenko) -> Path:
     """Side view of the bent beam coloured by displacement, the rest beam's outline in grey."""
     from softsim.viz import render_scene
-    render_scene(scene, path=path, show_rest=True, elev=12, azim=-75, figsize=(7.2, 3.8),
+    render_scene(scene, path=path, show_rest=True, elev=8, azim=-80, figsize=(8.0, 3.6),
                  title=f"cantilever under gravity: tip {tip * 1e3:.3f} mm down (Timoshenko {timoshenko * 1e3:.3f} mm)")
     return Path(path)
 

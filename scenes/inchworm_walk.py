@@ -11,7 +11,7 @@ the start of each step.
 - ``walk.pvd`` + ``walk_*.vtu``: the body and its cables (with their tension) at the end of every
   phase of every step (ParaView; timestep = gait step + phase / 4);
 - ``path.png`` (planar path with headings), ``states.png`` (states and inputs per step),
-  ``walk.gif`` (the gait in 3-D), ``pulled.png`` (the body with its cables pulled, in red).
+  ``walk.gif`` (the gait from above beside a 3-D close-up that follows the body), ``pulled.png`` (the body with its cables pulled, in red).
 
 The default inputs walk straight, turn left, walk, turn right (a fixed schedule); call
 ``run(out_dir, steps, inputs="random", seed=S)`` or pass an (N, 2) array of inputs in mm.
@@ -93,8 +93,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
         R, t = rigid_fit(rest, x)
         deformation.append(np.linalg.norm(x - (rest @ R.T + t), axis=1) / MM)
     titles = [f"step {k // len(PHASES) + 1}: {PHASES[k % len(PHASES)].replace('_', ' ')}" for k in range(len(frames))]
-    render_gait_animation(robot.mesh, frames, out_dir / "walk.gif", view="3d", fps=8, values=np.array(deformation),
-                          titles=titles, label="deformation [mm]")
+    render_gait_animation(robot.mesh, frames, out_dir / "walk.gif", view="top+3d", fps=8,
+                          values=np.array(deformation), titles=titles, label="deformation [mm]", figsize=(10.0, 4.4))
     if pulled is not None:
         render_scene(robot.scene, pulled, pieces=pulled_parts, path=out_dir / "pulled.png",
                      title="inchworm, cables pulled (red)")

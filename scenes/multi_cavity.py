@@ -169,7 +169,7 @@ def draw_beam(scene, path) -> Path:
     """3-D picture of the beam (see-through: its two chambers in blue, the cable in red)."""
     from softsim.viz import render_scene
     render_scene(scene, path=path, cavities=True, body_alpha=0.3, show_rest=True, elev=25, azim=-55,
-                 title="both chambers at 12 kPa and the cable at 0.4 N (rest outline in grey)")
+                 figsize=(7.2, 4.8), title="chambers at 12 kPa, cable at 0.4 N (grey: rest)")
     return Path(path)
 
 

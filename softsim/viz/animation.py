@@ -25,7 +25,7 @@ from ..units import m_to_mm
 from .surface import (COLORBAR_3D, color_norm, display_faces, face_normals, new_figure, set_equal_aspect_3d,
                       shade, view_direction)
 
-VIEWS = ("3d", "top")
+VIEWS = ("3d", "top", "top+3d")
 TOP_LIGHT = np.array([0.3, -0.4, 1.0])  #: light direction of the top view (mostly from above)
 EDGE_COLOR = (0, 0, 0, 0.15)
 
@@ -117,10 +117,10 @@ def movie_writer(path: Path, fps: float):
 class _SurfaceView3D:
     """A 3-D axes holding the boundary surface; ``update`` redraws it at new positions."""
 
-    def __init__(self, fig, faces, lo, hi, elev, azim, shading):
-        self.faces, self.shading = faces, shading
+    def __init__(self, fig, faces, lo, hi, elev, azim, shading, position=111, follow=None):
+        self.faces, self.shading, self.follow = faces, shading, follow
         self.light = view_direction(elev + 20.0, azim - 30.0)
-        self.ax = fig.add_subplot(projection="3d")
+        self.ax = fig.add_subplot(position, projection="3d")
         self.surface = Poly3DCollection(np.zeros((0, 3, 3)), edgecolors=EDGE_COLOR, linewidths=0.2)
         self.ax.add_collection3d(self.surface)
         set_equal_aspect_3d(self.ax, lo, hi)
@@ -134,14 +134,17 @@ class _SurfaceView3D:
             rgba = shade(rgba, face_normals(points_mm, self.faces), self.light)
         self.surface.set_verts(points_mm[self.faces])
         self.surface.set_facecolor(rgba)
+        if self.follow is not None:       # a close-up that follows the body: the same span, centred on it
+            centre = 0.5 * (points_mm.min(axis=0) + points_mm.max(axis=0))
+            set_equal_aspect_3d(self.ax, centre - 0.5 * self.follow, centre + 0.5 * self.follow, margin=0.0)
 
 
 class _SurfaceViewTop:
     """The x-y plane seen from above: upward-facing boundary triangles, lowest drawn first."""
 
-    def __init__(self, fig, faces, lo, hi, shading):
+    def __init__(self, fig, faces, lo, hi, shading, position=111):
         self.faces, self.shading = faces, shading
-        self.ax = fig.add_subplot()
+        self.ax = fig.add_subplot(position)
         self.surface = PolyCollection(np.zeros((0, 3, 2)), edgecolors=EDGE_COLOR, linewidths=0.2)
         self.ax.add_collection(self.surface)
         pad = 0.03 * float((hi[:2] - lo[:2]).max())
@@ -161,6 +164,20 @@ class _SurfaceViewTop:
             rgba = shade(rgba, normals, TOP_LIGHT)
         self.surface.set_verts(tri[visible, :, :2])
         self.surface.set_facecolor(rgba[visible])
+
+
+class _TopAnd3D:
+    """The top view of the whole motion beside a 3-D close-up that follows the body (``span``:
+    the close-up's size in mm)."""
+
+    def __init__(self, fig, faces, lo, hi, elev, azim, shading, span):
+        self.top = _SurfaceViewTop(fig, faces, lo, hi, shading, position=121)
+        self.close = _SurfaceView3D(fig, faces, lo, hi, elev, azim, shading, position=122, follow=span)
+        self.ax = self.close.ax
+
+    def update(self, points_mm, rgba):
+        self.top.update(points_mm, rgba)
+        self.close.update(points_mm, rgba)
 
 
 def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=None, view="3d", bounds=None,
@@ -185,8 +202,10 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
         Frames per second.
     titles : sequence of str, optional
         One title per frame (default ``"frame i / T"``).
-    view : {"3d", "top"}
-        Perspective 3-D view, or the x-y plane from above (walking and turning read best there).
+    view : {"3d", "top", "top+3d"}
+        Perspective 3-D view, the x-y plane from above (walking and turning read best there), or
+        both: the top view of the whole motion beside a 3-D close-up that follows the body (its
+        bending and lifting read there); give it a wide ``figsize``.
     bounds : (2, 3) or (2, 2) array, optional
         Fixed ``(lo, hi)`` axis corners in metres; by default the range over all frames.
 
@@ -215,10 +234,14 @@ def render_gait_animation(mesh, frames, path, *, values=None, fps=10, titles=Non
     lo, hi = display_bounds(frames_mm, bounds)
 
     fig = new_figure(figsize, dpi)
-    scene = (_SurfaceView3D(fig, faces, lo, hi, elev, azim, shading) if view == "3d"
-             else _SurfaceViewTop(fig, faces, lo, hi, shading))
+    if view == "top+3d":
+        span = 1.1 * (frames_mm.max(axis=1) - frames_mm.min(axis=1)).max(axis=0)
+        scene = _TopAnd3D(fig, faces, lo, hi, elev, azim, shading, span)
+    else:
+        scene = (_SurfaceView3D(fig, faces, lo, hi, elev, azim, shading) if view == "3d"
+                 else _SurfaceViewTop(fig, faces, lo, hi, shading))
     fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=scene.ax, label=label,
-                 **(COLORBAR_3D if view == "3d" else {"shrink": 0.8}))
+                 **(COLORBAR_3D if view != "top" else {"shrink": 0.8}))
 
     path.parent.mkdir(parents=True, exist_ok=True)
     with context, writer.saving(fig, str(path), dpi=fig.dpi):

@@ -109,3 +109,15 @@ def test_bounds_default_to_all_frames_and_override_x_y_only(slab):
     np.testing.assert_allclose(hi, [200.0, 50.0, 5.0])
     with pytest.raises(ValueError, match="hi > lo"):
         display_bounds(frames_mm, [(0.1, 0.0), (0.0, 0.1)])
+
+
+def test_top_and_3d_views_side_by_side_the_close_up_follows_the_body(slab, tmp_path, read_frames, saturated):
+    """view="top+3d": in the top view (left half) the body moves right across the frames; the 3-D
+    close-up (right half, left of its colour bar) stays centred on it."""
+    frames = read_frames(render_gait_animation(slab, sliding(slab, 4, step=0.03), tmp_path / "walk.gif",
+                                               view="top+3d", figsize=(9.0, 3.6), dpi=60))
+    width = frames[0].shape[1]
+    top = [body_centre_column(f[:, : width // 2], saturated) for f in frames]
+    close = [body_centre_column(f[:, width // 2: int(0.8 * width)], saturated) for f in frames]
+    assert np.all(np.diff(top) > 2.0), top
+    assert np.ptp(close) < 0.2 * np.ptp(top), (top, close)
