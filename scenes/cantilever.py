@@ -131,10 +131,40 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
 
 
 def draw(scene, path, tip, timoshenko) -> Path:
-    """Side view of the bent beam coloured by displacement, the rest beam's outline in grey."""
-    from softsim.viz import render_scene
-    render_scene(scene, path=path, show_rest=True, elev=8, azim=-80, figsize=(8.0, 3.6),
-                 title=f"cantilever under gravity: tip {tip * 1e3:.3f} mm down (Timoshenko {timoshenko * 1e3:.3f} mm)")
+    """Side view (from −y, true scale) of the bent beam coloured by displacement, with the rest
+    beam's outline and the clamped wall at x = 0."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.patches import Rectangle
+
+    mesh, x = scene.body.mesh, scene.body.positions
+    faces = mesh.boundary_faces()
+    tri = x[faces] * 1e3                                                       # mm
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    front = normal[:, 1] < -1e-12 * np.abs(normal).max()                       # the faces seen from −y
+    u = np.linalg.norm(x - mesh.vertices, axis=1)[faces].mean(axis=1) * 1e3
+    norm, cmap = Normalize(0.0, float(u.max())), colormaps["viridis"]
+    fig = Figure(figsize=(8.0, 2.6), dpi=100, layout="constrained")
+    ax = fig.add_subplot()
+    rest = mesh.vertices[faces[front]] * 1e3
+    ax.add_collection(PolyCollection(rest[:, :, [0, 2]], facecolors="none", edgecolors=(0.5, 0.5, 0.5, 0.6),
+                                     linewidths=0.5, linestyles="--"))
+    ax.add_collection(PolyCollection(tri[front][:, :, [0, 2]], facecolors=cmap(norm(u[front])),
+                                     edgecolors=(0, 0, 0, 0.25), linewidths=0.4))
+    ax.add_patch(Rectangle((-6.0, -HEIGHT * 1e3), 6.0, 2 * HEIGHT * 1e3, facecolor="0.75", hatch="///",
+                           edgecolor="0.4"))
+    ax.set_xlim(-8.0, LENGTH * 1e3 + 4.0)
+    ax.set_ylim(-HEIGHT * 1e3 - 1.0, HEIGHT * 1e3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("z [mm]")
+    ax.set_title(f"cantilever under gravity (true scale, rest outline dashed): tip {tip * 1e3:.3f} mm down, "
+                 f"Timoshenko {timoshenko * 1e3:.3f} mm", fontsize=9)
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="displacement [mm]", shrink=0.9)
+    fig.savefig(path)
     return Path(path)
 
 

@@ -94,7 +94,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None, inputs="schedule
         deformation.append(np.linalg.norm(x - (rest @ R.T + t), axis=1) / MM)
     titles = [f"step {k // len(PHASES) + 1}: {PHASES[k % len(PHASES)].replace('_', ' ')}" for k in range(len(frames))]
     render_gait_animation(robot.mesh, frames, out_dir / "walk.gif", view="top+3d", fps=8,
-                          values=np.array(deformation), titles=titles, label="deformation [mm]", figsize=(10.0, 4.4))
+                          values=np.array(deformation), titles=titles, label="deformation [mm]", figsize=(10.0, 4.4),
+                          dpi=80)
     if pulled is not None:
         render_scene(robot.scene, pulled, pieces=pulled_parts, path=out_dir / "pulled.png",
                      title="inchworm, cables pulled (red)")
