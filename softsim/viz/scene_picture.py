@@ -4,9 +4,10 @@ surfaces, cables as red polylines seen through the body, cavity walls when asked
 
     render_scene(scene, path="finger_obstacle.png", title="finger pressing on a block")
 
-The body, the obstacles and the floor are one polygon collection, so matplotlib's painter's
-algorithm orders their faces together (obstacle and floor triangles are split finely enough for
-it); the floor's square is cut to the body's footprint plus a margin. Positions in metres, axes
+The body and the obstacles are one polygon collection, so matplotlib's painter's algorithm orders
+their faces together (obstacle triangles are split finely enough for it); the floor, seen from its
+free side, is drawn first, under everything (the body never goes through it), its square cut to
+the body's footprint plus a margin. Positions in metres, axes
 in millimetres, as :func:`~softsim.viz.surface.render_surface`.
 """
 from __future__ import annotations
@@ -58,7 +59,7 @@ def _part_triangles(piece, body_mm, cell_mm):
         points = _floor_square(points, body_mm)
     tri = points[piece.cells]
     edge = float(np.linalg.norm(tri[:, 1] - tri[:, 0], axis=1).max()) if len(tri) else 0.0
-    return subdivide(tri, int(np.clip(np.ceil(edge / max(cell_mm, 1e-9)), 1, 24)))
+    return subdivide(tri, int(np.clip(np.ceil(edge / max(cell_mm, 1e-9)), 1, 48)))
 
 
 def render_scene(scene, positions=None, values=None, *, pieces=None, ax=None, path=None, title=None,
@@ -111,7 +112,8 @@ def render_scene(scene, positions=None, values=None, *, pieces=None, ax=None, pa
     edge_colors = [np.tile((0, 0, 0, 0.15), (len(faces), 1))]
     cell_mm = 3.0 * float(np.median(np.linalg.norm(polygons[0][:, 1] - polygons[0][:, 0], axis=1)))
     lo, hi = body_mm.min(axis=0), body_mm.max(axis=0)
-    cables = []
+    cables, under = [], []
+    view = view_direction(elev, azim)
     for piece in pieces:
         if piece.part == "cables":
             cables.append(m_to_mm(piece.points)[piece.cells])
@@ -121,13 +123,19 @@ def render_scene(scene, positions=None, values=None, *, pieces=None, ax=None, pa
         tri = _part_triangles(piece, body_mm, cell_mm)
         normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
-        polygons.append(tri)
-        colors.append(shade(np.tile(PART_COLORS[piece.part], (len(tri), 1)), normals, light))
-        edge_colors.append(np.zeros((len(tri), 4)))
+        rgba = shade(np.tile(PART_COLORS[piece.part], (len(tri), 1)), normals, light)
+        if piece.part == "floor" and np.all(normals @ view > 0):     # seen from its free side: under all
+            under.append((tri, rgba))
+        else:
+            polygons.append(tri)
+            colors.append(rgba)
+            edge_colors.append(np.zeros((len(tri), 4)))
         lo, hi = np.minimum(lo, tri.reshape(-1, 3).min(axis=0)), np.maximum(hi, tri.reshape(-1, 3).max(axis=0))
 
     fig, ax = _axes_3d(ax, figsize, dpi)
-    ax.computed_zorder = False           # the cables over the surfaces (seen through the body)
+    ax.computed_zorder = False           # drawn in the order added: floor, surfaces, cables (seen through the body)
+    for tri, rgba in under:
+        ax.add_collection3d(Poly3DCollection(tri, facecolors=rgba, edgecolors="none"))
     ax.add_collection3d(Poly3DCollection(np.concatenate(polygons), facecolors=np.concatenate(colors),
                                          edgecolors=np.concatenate(edge_colors), linewidths=0.2))
     if show_rest:
