@@ -14,7 +14,8 @@ VTKExporter                               write_vtu / VTUSeries (+ .pvd for Para
 
 Run it with ``softsim run scenes/cantilever.py [--steps 100] [--out DIR]`` or
 ``python scenes/cantilever.py [--steps 100] [--out DIR]``. It solves the static deflection, writes
-``cantilever_static.vtu`` and ``cantilever.png`` (the bent beam beside its rest outline) and prints
+``cantilever_static.vtu`` (also as the one-frame series ``cantilever_static.pvd``, load fraction 1)
+and ``cantilever.png`` (the bent beam beside its rest outline) and prints
 the tip deflection next to Euler–Bernoulli and Timoshenko theory. With ``--steps N`` it first simulates N implicit-Euler steps from rest (gravity switched on
 at t = 0) and writes the series ``cantilever_dynamic_*.vtu`` + ``cantilever_dynamic.pvd``.
 
@@ -119,6 +120,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                        dynamic_tip_deflection_mm=tip_deflection(scene) * 1e3, series=str(series.index_path))
     result = scene.solve_static()
     vtu = write_vtu(scene.body, out_dir / "cantilever_static.vtu")
+    VTUSeries(out_dir, "cantilever_static", kind="static").write(scene, 1.0)   # the same, as a run-folder series
     eb, timo = beam_theory_tip_deflection(LENGTH, WIDTH, HEIGHT, YOUNGS_MODULUS, POISSON_RATIO, DENSITY,
                                           -GRAVITY[2])
     tip = tip_deflection(scene)

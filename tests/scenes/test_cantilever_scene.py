@@ -25,6 +25,10 @@ def test_default_scene_is_quadratic_and_within_one_percent_of_timoshenko(cantile
     assert 0 < summary["dynamic_tip_deflection_mm"] < 2.5 * summary["tip_deflection_mm"]
     assert Path(summary["static_vtu"]).is_file() and Path(summary["series"]).is_file()
     assert (tmp_path / "cantilever.png").stat().st_size > 0
+    from softsim.io import read_run_folder
+    run = read_run_folder(tmp_path)
+    assert run.kinds == {"cantilever_static": "static", "cantilever_dynamic": "dynamic"}
+    assert run.times["cantilever_static"] == [1.0] and run.times["cantilever_dynamic"] == [0.0, 0.01, 0.02, 0.03]
 
 
 def test_linear_tets_on_the_same_cells_lock(cantilever):
