@@ -14,8 +14,9 @@ VTKExporter                               write_vtu / VTUSeries (+ .pvd for Para
 
 Run it with ``softsim run scenes/cantilever.py [--steps 100] [--out DIR]`` or
 ``python scenes/cantilever.py [--steps 100] [--out DIR]``. It solves the static deflection, writes
-``cantilever_static.vtu`` and prints the tip deflection next to Euler–Bernoulli and Timoshenko
-theory. With ``--steps N`` it first simulates N implicit-Euler steps from rest (gravity switched on
+``cantilever_static.vtu`` (also as the one-frame series ``cantilever_static.pvd``, load fraction 1)
+and ``cantilever.png`` (the bent beam beside its rest outline) and prints
+the tip deflection next to Euler–Bernoulli and Timoshenko theory. With ``--steps N`` it first simulates N implicit-Euler steps from rest (gravity switched on
 at t = 0) and writes the series ``cantilever_dynamic_*.vtu`` + ``cantilever_dynamic.pvd``.
 
 The default is 10×1×1 cells of quadratic (10-node) tetrahedra (60 tets, 189 nodes, 567 dofs; a
@@ -102,13 +103,13 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     if steps:
         integrator = ImplicitEuler(scene, DT, rayleigh_mass=RAYLEIGH_MASS, rayleigh_stiffness=RAYLEIGH_STIFFNESS,
                                    newton_iterations=1)
-        series = VTUSeries(out_dir, "cantilever_dynamic")
-        series.write(scene.body, 0.0, velocities=integrator.velocities)
+        series = VTUSeries(out_dir, "cantilever_dynamic", kind="dynamic")
+        series.write(scene, 0.0, velocities=integrator.velocities)
         bar = progress(total=steps, desc="implicit Euler") if progress else None
         t0 = time.perf_counter()
         for _ in range(steps):
             integrator.step()
-            series.write(scene.body, integrator.time, velocities=integrator.velocities)
+            series.write(scene, integrator.time, velocities=integrator.velocities)
             if bar:
                 bar.update(1)
                 bar.set_postfix(tip_mm=f"{tip_deflection(scene) * 1e3:.4f}")
@@ -119,6 +120,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                        dynamic_tip_deflection_mm=tip_deflection(scene) * 1e3, series=str(series.index_path))
     result = scene.solve_static()
     vtu = write_vtu(scene.body, out_dir / "cantilever_static.vtu")
+    VTUSeries(out_dir, "cantilever_static", kind="static").write(scene, 1.0)   # the same, as a run-folder series
     eb, timo = beam_theory_tip_deflection(LENGTH, WIDTH, HEIGHT, YOUNGS_MODULUS, POISSON_RATIO, DENSITY,
                                           -GRAVITY[2])
     tip = tip_deflection(scene)
@@ -126,7 +128,46 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
                    static_solve_s=result.time, tip_deflection_mm=tip * 1e3,
                    euler_bernoulli_mm=eb * 1e3, timoshenko_mm=timo * 1e3,
                    error_vs_timoshenko_percent=100.0 * (tip / timo - 1.0), static_vtu=str(vtu))
+    draw(scene, out_dir / "cantilever.png", tip, timo)
     return summary
+
+
+def draw(scene, path, tip, timoshenko) -> Path:
+    """Side view (from −y, true scale) of the bent beam coloured by displacement, with the rest
+    beam's outline and the clamped wall at x = 0."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.patches import Rectangle
+
+    mesh, x = scene.body.mesh, scene.body.positions
+    faces = mesh.boundary_faces()
+    tri = x[faces] * 1e3                                                       # mm
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    front = normal[:, 1] < -1e-12 * np.abs(normal).max()                       # the faces seen from −y
+    u = np.linalg.norm(x - mesh.vertices, axis=1)[faces].mean(axis=1) * 1e3
+    norm, cmap = Normalize(0.0, float(u.max())), colormaps["viridis"]
+    fig = Figure(figsize=(8.0, 2.6), dpi=100, layout="constrained")
+    ax = fig.add_subplot()
+    rest = mesh.vertices[faces[front]] * 1e3
+    ax.add_collection(PolyCollection(rest[:, :, [0, 2]], facecolors="none", edgecolors=(0.5, 0.5, 0.5, 0.6),
+                                     linewidths=0.5, linestyles="--"))
+    ax.add_collection(PolyCollection(tri[front][:, :, [0, 2]], facecolors=cmap(norm(u[front])),
+                                     edgecolors=(0, 0, 0, 0.25), linewidths=0.4))
+    ax.add_patch(Rectangle((-6.0, -HEIGHT * 1e3), 6.0, 2 * HEIGHT * 1e3, facecolor="0.75", hatch="///",
+                           edgecolor="0.4"))
+    ax.set_xlim(-8.0, LENGTH * 1e3 + 4.0)
+    ax.set_ylim(-HEIGHT * 1e3 - 1.0, HEIGHT * 1e3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("z [mm]")
+    ax.set_title(f"cantilever under gravity (true scale, rest outline dashed): tip {tip * 1e3:.3f} mm down, "
+                 f"Timoshenko {timoshenko * 1e3:.3f} mm", fontsize=9)
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="displacement [mm]", shrink=0.9)
+    fig.savefig(path)
+    return Path(path)
 
 
 if __name__ == "__main__":
