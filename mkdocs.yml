@@ -82,12 +82,13 @@ nav:
   - Physics and models: physics.md
   - Solvers: solvers.md
   - Contact and friction: contact.md
+  - Holding a body: constraints.md
   - The experiment: experiment.md
   - The turns explained: turns.md
   - Command line and file formats: cli.md
+  - Output files: outputs.md
   # Pages written by other helpers this session (issue 27), added here by the lead at merge:
   #   - Viewer: viewer.md
-  #   - Output files: outputs.md
   #   - Inverse problems: inverse.md
   #   - Calibration: calibration.md
   #   - Several bodies: multibody.md
