@@ -5,11 +5,20 @@ graph, flattened.
     scene.add(FixedBox(lo, hi))
     result = scene.solve_static()
     scene.save_vtu("out.vtu")
+
+Several bodies share one solve: ``Scene([finger, block])`` (a :class:`~softsim.multibody.BodySet`
+of concatenated vertices); ``scene.add(component, body=finger)`` attaches a component to one body
+(a cable, a fixed box), ``scene.add(component)`` to the whole set (gravity, contact between the
+bodies and with obstacles, friction). See ``docs/multibody.md``.
 """
 import numpy as np
 
 from .constraints.base import Component, Constraint, Dirichlet, PotentialForce
 from .forces import Gravity
+from .multibody.adapters import on_body
+from .multibody.bodyset import BodySet
+from .multibody.stacked import BodySetTerm
+from .terms.damping import RayleighDampingTerm
 from .terms.elastic import ElasticTerm
 from .state import Control, component_name, scene_control, scene_state, set_scene_control, set_scene_state
 
@@ -19,7 +28,9 @@ class Scene:
 
     Parameters
     ----------
-    body : SoftBody
+    body : SoftBody, BodySet or sequence of SoftBody
+        The body; several bodies (a list, or a :class:`~softsim.multibody.BodySet` to name them)
+        are solved together, their vertices concatenated in the order given.
     gravity : (3,) array or None
         Gravity acceleration in m/s² (None: no gravity).
     solver_options : dict
@@ -40,9 +51,14 @@ class Scene:
     """
 
     _elastic_term = None
+    _elastic_term_of = None
 
     def __init__(self, body, gravity=None, **solver_options):
+        if isinstance(body, (list, tuple)):
+            body = BodySet(body)
         self.body = body
+        self._placed = {}        # id(component) -> index of the one body of a set it is attached to
+        self._adapters = {}      # id(part) -> (part, its adapter into the set's dofs)
         self.components: list = []
         self.gravity = None
         self.solver_options = solver_options
@@ -56,11 +72,27 @@ class Scene:
         if gravity is not None:
             self.gravity = self.add(Gravity(gravity))
 
-    def add(self, component: Component) -> Component:
-        """Attach a component to the body and return it."""
+    @property
+    def bodies(self) -> list:
+        """The scene's bodies (one, or those of its :class:`~softsim.multibody.BodySet`)."""
+        return list(self.body.bodies) if isinstance(self.body, BodySet) else [self.body]
+
+    def add(self, component: Component, body=None) -> Component:
+        """Attach a component to the body and return it.
+
+        ``body``: in a scene of several bodies, the one body (a SoftBody of the scene, or its
+        name) the component belongs to (a cable, a fixed box, a moving region); None (default)
+        attaches it to every body at once (gravity, contact, friction)."""
         if not isinstance(component, Component):
             raise TypeError(f"expected a softsim component, got {type(component).__name__}")
-        component.attach(self.body)
+        if body is None or body is self.body:
+            component.attach(self.body)
+        else:
+            if not isinstance(self.body, BodySet):
+                raise ValueError("body= names one body of a scene of several bodies; this scene has one body")
+            k = self.body.index_of(body)
+            component.attach(self.body.bodies[k])
+            self._placed[id(component)] = k
         self.components.append(component)
         name = key = component_name(component)
         k = 1
@@ -75,6 +107,7 @@ class Scene:
         """Detach a component; the keys of the others stay as they were (see :meth:`key_of`)."""
         self.components.remove(component)
         self._keys.pop(id(component), None)
+        self._placed.pop(id(component), None)
 
     def key_of(self, component) -> str:
         """The key of ``component`` in this scene's states and controls: its ``name`` (or class
@@ -92,7 +125,21 @@ class Scene:
         :class:`Dirichlet`), compound components (a cable) expanded to the part of their current
         control mode, in the order they were added. This is the only walk over the scene's
         components; the solvers and integrators use it and the filters below."""
-        return [p for c in self.components for p in c.parts()]
+        if not self._placed:
+            return [p for c in self.components for p in c.parts()]
+        out = []
+        for c in self.components:
+            k = self._placed.get(id(c))
+            out += c.parts() if k is None else [self._adapter(p, k) for p in c.parts()]
+        return out
+
+    def _adapter(self, part, k):
+        """The one adapter of ``part`` (of body k) into the set's dofs (kept, so that the solver's
+        pattern cache, keyed by identity, sees the same part every time)."""
+        entry = self._adapters.get(id(part))
+        if entry is None or entry[0] is not part:
+            entry = self._adapters[id(part)] = (part, on_body(part, self.body, k))
+        return entry[1]
 
     def energy_terms(self):
         """Every component that adds to the potential energy: gravity, point loads, cables under
@@ -101,10 +148,23 @@ class Scene:
 
     @property
     def elastic_term(self):
-        """The body's elasticity as a :class:`~softsim.terms.ElasticTerm` (one per scene)."""
-        if self._elastic_term is None or self._elastic_term.body is not self.body:
-            self._elastic_term = ElasticTerm(self.body)
+        """The body's elasticity as a :class:`~softsim.terms.ElasticTerm` (one per scene; several
+        bodies: a :class:`~softsim.multibody.BodySetTerm` of their elastic terms)."""
+        if self._elastic_term is None or self._elastic_term_of is not self.body:
+            if isinstance(self.body, BodySet):
+                self._elastic_term = BodySetTerm([ElasticTerm(b) for b in self.body.bodies], self.body)
+            else:
+                self._elastic_term = ElasticTerm(self.body)
+            self._elastic_term_of = self.body
         return self._elastic_term
+
+    def stiffness_damping_term(self):
+        """A fresh stiffness-proportional Rayleigh damping term of the scene's body (an
+        integrator's: :class:`~softsim.terms.RayleighDampingTerm`; several bodies: one per body,
+        as a :class:`~softsim.multibody.BodySetTerm`)."""
+        if isinstance(self.body, BodySet):
+            return BodySetTerm([RayleighDampingTerm(b) for b in self.body.bodies], self.body)
+        return RayleighDampingTerm(self.body)
 
     def terms(self):
         """Every :class:`~softsim.terms.Term` of the potential the solvers minimise: the body's

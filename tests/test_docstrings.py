@@ -7,7 +7,8 @@ import time
 import pytest
 
 #: Modules whose docstrings carry examples: the facade, Scene, Cable, TetMesh, EmbeddedPoints.
-MODULES = ["softsim", "softsim.scene", "softsim.actuators.cable", "softsim.mesh.tetmesh", "softsim.embedding"]
+MODULES = ["softsim", "softsim.scene", "softsim.actuators.cable", "softsim.mesh.tetmesh", "softsim.embedding",
+           "softsim.constraints.motion"]
 
 
 @pytest.fixture(scope="module", autouse=True)

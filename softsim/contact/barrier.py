@@ -132,7 +132,9 @@ class Contact(PotentialForce):
     ----------
     obstacles : sequence of :class:`~softsim.contact.Plane` / :class:`~softsim.contact.MeshObstacle`
     self_contact : bool
-        Also keep the body's boundary off itself (default False).
+        Also keep the body's boundary off itself (default False). In a scene of several bodies
+        (a :class:`~softsim.multibody.BodySet`) the bodies always keep off each other; with
+        ``self_contact`` each body also keeps off itself.
     activation_distance : float, optional
         d̂ in m (default :func:`default_activation_distance`).
     stiffness : float, optional
@@ -171,8 +173,6 @@ class Contact(PotentialForce):
             raise ValueError(f"contact obstacles need distinct names, got {names}")
         if "self" in names:
             raise ValueError("'self' is reserved for self-contact; rename the obstacle")
-        if not obstacles and not self_contact:
-            raise ValueError("contact needs at least one obstacle or self_contact=True")
         for what, value in (("activation_distance", activation_distance), ("stiffness", stiffness),
                             ("pattern_margin", pattern_margin)):
             if value is not None and not (np.isfinite(value) and value > 0):
@@ -203,8 +203,18 @@ class Contact(PotentialForce):
         self._pattern = None
         self._cache_x = None
         self._n_surface = len(s.vertices)
+        # several bodies (a BodySet): every pair of bodies is in contact too (their pairs are found
+        # like self-contact pairs, in one IPC mesh over all the bodies' surfaces)
+        from ..multibody.bodyset import BodySet
+        self.surface_body = (body.vertex_body()[s.vertices] if isinstance(body, BodySet) and len(body) > 1
+                             else None)
+        self.between_bodies = self.surface_body is not None
+        if not self.obstacles and not self.self_contact and not self.between_bodies:
+            raise ValueError("contact needs at least one obstacle, self_contact=True or several bodies")
+        self.dynamic = self.self_contact or self.between_bodies
+        self.needs_projection = bool(self.meshes) or self.dynamic
         self.ipc = None
-        if self.meshes or self.self_contact:
+        if self.meshes or self.dynamic:
             self._build_ipc_mesh()
 
     def _build_ipc_mesh(self):
@@ -225,14 +235,19 @@ class Contact(PotentialForce):
             owner.append(np.full(len(o.vertices), k))
             offset += len(o.vertices)
         self._obstacle_vertices = np.vstack(verts[1:]) if len(verts) > 1 else np.zeros((0, 3))
+        counts = np.cumsum([0] + [len(o.vertices) for o in self.meshes])
+        self._obstacle_rows = {o.name: slice(int(a), int(b)) for o, a, b in zip(self.meshes, counts[:-1], counts[1:])}
+        self._obstacle_rest = {o.name: o.vertices.copy() for o in self.meshes}
+        self._obstacle_reference = None   # obstacle vertices before the last move (friction's slip)
         self.vertex_owner = np.concatenate(owner)      # −1: the body, k: self.meshes[k]
         F = np.ascontiguousarray(np.vstack(faces), dtype=np.int32)
         E = np.ascontiguousarray(ipctk.edges(F), dtype=np.int32)
         mesh = ipctk.CollisionMesh(np.vstack(verts), E, F)
         allowed = ipctk.make_static_obstacle_filter(self._n_surface)
-        if not self.self_contact:
-            patches = np.where(self.vertex_owner < 0, 0, 1).astype(np.int32)
-            allowed = allowed & ipctk.make_vertex_patches_filter(patches)
+        if not self.self_contact:   # no pair within one body: each body (and the obstacles) one patch
+            own = self.surface_body if self.between_bodies else np.zeros(self._n_surface, np.int64)
+            patches = np.concatenate([own, np.full(len(self.vertex_owner) - self._n_surface, -1)])
+            allowed = allowed & ipctk.make_vertex_patches_filter(patches.astype(np.int32))
         mesh.can_collide = allowed
         self.ipc = mesh
         self._ipc_edges, self._ipc_faces = E, F
@@ -242,6 +257,57 @@ class Contact(PotentialForce):
     # ------------------------------------------------------------------ geometry at x
     def _ipc_vertices(self, x):
         return np.ascontiguousarray(np.vstack([x[self.surface.vertices], self._obstacle_vertices]))
+
+    def _ipc_reference_vertices(self, x):
+        """As :meth:`_ipc_vertices`, with the mesh obstacles where they were before their last
+        :meth:`move_obstacle` since the last commit (the start of the step: friction's slip
+        reference, so that a moving obstacle drags what it touches)."""
+        ob = self._obstacle_vertices if self._obstacle_reference is None else self._obstacle_reference
+        return np.ascontiguousarray(np.vstack([x[self.surface.vertices], ob]))
+
+    # ------------------------------------------------------------------ kinematic obstacles
+    def move_obstacle(self, name, vertices=None, translation=None, rotation=None, x=None):
+        """Move the mesh obstacle ``name`` (a kinematic obstacle: a pusher, a moving jaw) for the
+        next solve or step: to ``vertices`` (k, 3) m, or rigidly from where it was given, its
+        vertices turned by ``rotation`` (3, 3) about their centroid and moved by ``translation``
+        (3,) m. The sweep from the old to the new place is checked by CCD against the bodies at
+        ``x`` (default their current positions): a move that would pass through a body raises
+        :class:`IntersectionError` (take smaller steps). Friction measures the slip of the step
+        from the obstacle's place before the move (until the next commit).
+        """
+        if self.ipc is None or name not in self._obstacle_rows:
+            raise ValueError(f"{self.name}: no mesh obstacle {name!r} to move "
+                             f"(mesh obstacles: {sorted(getattr(self, '_obstacle_rows', {}))})")
+        rest = self._obstacle_rest[name]
+        if vertices is None:
+            new = rest.copy()
+            if rotation is not None:
+                R = np.asarray(rotation, float).reshape(3, 3)
+                c = rest.mean(axis=0)
+                new = c + (rest - c) @ R.T
+            if translation is not None:
+                new = new + np.asarray(translation, float).reshape(3)
+        else:
+            new = np.asarray(vertices, float).reshape(rest.shape)
+        if not np.all(np.isfinite(new)):
+            raise ValueError(f"{self.name}: obstacle {name!r} moved to non-finite positions")
+        x = self.body.positions if x is None else np.asarray(x, float)
+        moved = self._obstacle_vertices.copy()
+        moved[self._obstacle_rows[name]] = new
+        V0 = self._ipc_vertices(x)
+        V1 = np.ascontiguousarray(np.vstack([x[self.surface.vertices], moved]))
+        alpha = float(self._ipctk.compute_collision_free_stepsize(self.ipc, V0, V1, 0.0, self._ipctk.LBVH()))
+        if alpha < 1.0 or self._ipctk.has_intersections(self.ipc, V1):
+            raise IntersectionError(f"{self.name}: moving obstacle {name!r} would pass through a body (at "
+                                    f"{alpha:.3g} of the move); move it in smaller steps")
+        if self._obstacle_reference is None:
+            self._obstacle_reference = self._obstacle_vertices
+        self._obstacle_vertices = moved
+        next(o for o in self.meshes if o.name == name).vertices = new.copy()
+        self._cache_x = None
+
+    def commit(self):
+        self._obstacle_reference = None
 
     def _state(self, x):
         """Plane distances and IPC collisions at x (cached until x changes)."""
@@ -332,9 +398,9 @@ class Contact(PotentialForce):
 
     # ------------------------------------------------------------------ Hessian
     def pattern(self):
-        if self._pattern is None or (self.self_contact and not self._covers(self.body.positions)):
+        if self._pattern is None or (self.dynamic and not self._covers(self.body.positions)):
             keys = self._static_keys
-            if self.self_contact:
+            if self.dynamic:
                 keys = np.union1d(keys, self._self_keys(self.body.positions, self.pattern_margin))
                 self.stats["pattern_builds"] += 1
             n = self.body.n_dofs
@@ -462,7 +528,8 @@ class Contact(PotentialForce):
         if self.ipc is not None:
             V = self._ipc_vertices(x)
             if self._ipctk.has_intersections(self.ipc, V):
-                what = "itself or an obstacle" if self.self_contact else "an obstacle"
+                what = ("itself or an obstacle" if self.self_contact else
+                    "another body or an obstacle" if self.between_bodies else "an obstacle")
                 raise IntersectionError(f"{where}{self.name}: the body's boundary intersects {what}; place it clear")
         if not np.isfinite(self.energy(x)):
             raise IntersectionError(f"{where}{self.name}: the body touches an obstacle (distance 0)")

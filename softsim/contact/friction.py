@@ -195,7 +195,7 @@ class Friction(PotentialForce):
         if c.ipc is not None:
             import ipctk
 
-            tangential = (c._ipc_vertices(x0), self._tangential_collisions(x),
+            tangential = (c._ipc_reference_vertices(x0), self._tangential_collisions(x),
                           ipctk.FrictionPotential(self.slip_displacement))
         self._lag = (x0, planes, tangential)
 

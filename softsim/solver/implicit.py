@@ -115,7 +115,7 @@ class ImplicitEuler:
         self.rayleigh_stiffness = float(rayleigh_stiffness)
         self.require_convergence = bool(require_convergence)
         self._inertia = InertiaTerm(self.body.masses)
-        self._damping = RayleighDampingTerm(self.body)
+        self._damping = scene.stiffness_damping_term()   # RayleighDampingTerm (one per body)
         self._auto = isinstance(linear_solver, str) and linear_solver == "auto"
         # Newton's own strategy: the exact direct one under "auto" (the steps the fast one does not
         # take, and a direct call of newton.minimize), else the one asked for

@@ -372,6 +372,78 @@ REGISTRY += [
     Entry("friction_box", lambda: _contact_scene("box", True), contact_setup, ("Friction",)),
     Entry("friction_self", lambda: _self_contact_scene(True), contact_setup, ("Friction",)),
 ]
+# ---- prescribed motion of a region and a kinematic (moving) obstacle (issue 29)
+from softsim.constraints import PrescribedMotion, RigidPath  # noqa: E402
+
+
+def scene_prescribed_motion():
+    scene = _bar(gravity=(0.0, 0.0, -9.81))
+    path = RigidPath([0.0, 1.0], translations=[[0, 0, 0], [0.0, 0.002, 0.001]], rotations=[[0, 0, 0], [0.2, 0, 0]])
+    scene.add(PrescribedMotion(path, box=((-1e-9, -1, -1), (1e-9, 1, 1)))).move_to(0.7)
+    return scene
+
+
+def _moving_box_scene():
+    scene = _contact_scene("box", friction=True)
+    contact = next(c for c in scene.components if isinstance(c, Contact))
+    contact.move_obstacle("box", translation=(0.002, 0.001, 0.0))   # slides under the bar, out of reach of it
+    return scene
+
+
+REGISTRY += [
+    Entry("prescribed_motion", scene_prescribed_motion, static_setup, ("PrescribedMotion",)),
+    Entry("friction_moving_box", _moving_box_scene, contact_setup, ()),
+]
+
+
+# ---- several bodies in one scene (issue 29): a linear and a quadratic bar side by side, each with its
+# own components (adapters into the set's dofs), elasticity and damping stacked per body, contact between them
+from softsim.multibody import BodySet  # noqa: E402
+
+
+def _two_bars(**scene_kw):
+    from softsim.mesh import to_quadratic
+    a = SoftBody(beam_mesh(LENGTH, 0.02, 0.02, 4, 1), Material(1e5, 0.4, 1070.0))
+    quad = to_quadratic(beam_mesh(LENGTH, 0.02, 0.02, 4, 1))
+    quad.vertices[:, 1] += 0.05
+    b = SoftBody(quad, Material(2e5, 0.45, 900.0))
+    return Scene(BodySet([a, b], names=["linear", "quadratic"]), **scene_kw), a, b
+
+
+def scene_two_bodies():
+    scene, a, b = _two_bars(gravity=(0.0, -3.0, -9.81))
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)), body=a)
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1), name="clamp_b"), body=b)
+    scene.add(PointLoad([5], (0.0, 0.0, -0.2)), body=b)
+    scene.add(Cable(_cable_points() + [0.0, 0.05, 0.0], name="force"), body=b).set_tension(1.0)
+    held = scene.add(Cable(_cable_points(), name="held"), body=a)
+    held.set_shortening(0.002)
+    held._constraint.multiplier = 0.5
+    return scene
+
+
+def _two_blocks_in_contact(friction=False):
+    from softsim.mesh import box_mesh
+    a = SoftBody(box_mesh((0, 0, 0), (0.02, 0.02, 0.01), (2, 2, 1)), Material(1e5, 0.4, 1070.0))
+    b = SoftBody(box_mesh((0.002, 0.003, 0.0112), (0.018, 0.017, 0.02), (2, 2, 1)), Material(5e4, 0.45, 1070.0))
+    scene = Scene([a, b], gravity=(0.0, 0.0, -9.81))
+    scene.add(FixedBox((-1e-9, -1, -1), (1e-9, 1, 1)), body=a)
+    scene.add(FixedBox((-1, -1, 0.02 - 1e-9), (1, 1, 1), name="top"), body=b)   # b's top held: one equilibrium
+    contact = scene.add(Contact(activation_distance=CONTACT_DHAT, stiffness=5.0))
+    if friction:
+        scene.add(Friction(contact, mu=0.4, pairs={("*", "self"): 0.6}, slip_displacement=1e-4))
+    return scene
+
+
+REGISTRY += [
+    Entry("two_bodies_static", scene_two_bodies, static_setup_p2_mild,
+          ("BodySetTerm", "OnBodyTerm", "OnBodyForce", "OnBodyConstraint", "OnBodyDirichlet"), True),
+    Entry("two_bodies_dynamic", scene_two_bodies, lambda s: dynamic_setup(s, 1.0, 0.01), (), True),
+    Entry("two_bodies_contact", _two_blocks_in_contact, contact_setup, ()),
+    Entry("two_bodies_friction", lambda: _two_blocks_in_contact(True), contact_setup, ()),
+]
+
+
 IDS = [e.name for e in REGISTRY]
 
 
@@ -542,7 +614,7 @@ def test_every_component_honours_the_load_fraction(entry):
                 assert comp.target_volume_growth == pytest.approx(s * full, rel=1e-14)
                 assert c.value(x) == pytest.approx(v1 - (1 - s) * full, rel=1e-12)
         elif isinstance(comp, Dirichlet):                     # fixed regions: the targets ramp
-            here = x[comp.vertices]
+            here = comp.body.positions[comp.vertices]    # its body's (one of a body set, or the scene's)
             comp.set_targets(here + [0.0, 0.0, 0.01])
             for s in (1.0 / 128, 0.3):
                 comp.set_load_fraction(s)
@@ -748,3 +820,4 @@ def test_a_dynamic_pattern_is_rebuilt_between_solves():
     assert assemblers[0] is not assemblers[1]
     dynamic_keys = [k for k in newton.problem._assemblers if any(isinstance(i, tuple) for i in k)]
     assert len(dynamic_keys) == 1, "stale patterns of a dynamic term are kept"
+

@@ -210,8 +210,13 @@ def test_defaults_follow_the_documented_rule():
     assert (set_by_hand.activation_distance, set_by_hand.stiffness) == (2e-4, 3.0)
 
 
+def test_contact_without_obstacles_is_refused_on_a_single_body():
+    # (a scene of several bodies needs none: the bodies keep off each other, test_multibody_contact.py)
+    with pytest.raises(ValueError, match="at least one obstacle"):
+        Scene(_cube((0, 0, 1e-3), 0.01)).add(Contact())
+
+
 @pytest.mark.parametrize("kwargs, message", [
-    ({}, "at least one obstacle"),
     ({"obstacles": [Plane(), Plane()]}, "distinct names"),
     ({"obstacles": [Plane()], "activation_distance": -1.0}, "activation_distance must be a positive"),
     ({"obstacles": ["floor"]}, "must be softsim.contact.Plane or MeshObstacle"),

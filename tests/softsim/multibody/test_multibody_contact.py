@@ -1,0 +1,111 @@
+"""Two soft bodies in one scene (each its own mesh, material and element order) pressed together:
+intersection-free (brute force), Newton's third law and the force balance across the contact."""
+import numpy as np
+import pytest
+
+from softsim import Material, Scene, SoftBody, box_mesh
+from softsim.constraints import FixedBox
+from softsim.contact import Contact, Friction, Plane
+from softsim.forces import PointLoad
+from softsim.mesh import to_quadratic
+from softsim.multibody import BodySet
+
+DHAT = 2e-4   # m
+
+
+def points_inside_tets(points, vertices, tets, tol=1e-12):
+    """Brute force: whether each point lies strictly inside any of the tets (barycentric > tol)."""
+    P = vertices[tets[:, :4]]                        # (m, 4, 3)
+    T = np.transpose(P[:, 1:] - P[:, :1], (0, 2, 1))  # (m, 3, 3)
+    Tinv = np.linalg.inv(T)
+    lam = np.einsum("mij,pmj->pmi", Tinv, points[:, None, :] - P[None, :, 0])   # (p, m, 3)
+    lam = np.concatenate([1 - lam.sum(axis=2, keepdims=True), lam], axis=2)
+    return np.any(np.all(lam > tol, axis=2), axis=1)
+
+
+def interpenetrating(scene) -> int:
+    """Vertices of any body strictly inside an element of another body, at the current positions."""
+    bodies, x = scene.bodies, scene.body.positions
+    count = 0
+    for i, a in enumerate(bodies):
+        for j, b in enumerate(bodies):
+            if i != j:
+                xa = x[scene.body.vertex_slice(i)]
+                xb = x[scene.body.vertex_slice(j)]
+                count += int(points_inside_tets(xa, xb, b.mesh.corner_tets).sum())
+    return count
+
+
+def two_blocks(load=0.2, friction=False, lateral=0.0):
+    """A quadratic 20 mm block (E = 200 kPa) clamped at its base, a linear 10 mm block (E = 50 kPa)
+    0.1 mm above it, pressed down by ``load`` N (and sideways by ``lateral`` N) on its top."""
+    lower = SoftBody(to_quadratic(box_mesh((0, 0, 0), (0.02, 0.02, 0.01), (2, 2, 1))), Material(2e5, 0.4, 1000.0))
+    upper = SoftBody(box_mesh((0.005, 0.005, 0.0101), (0.015, 0.015, 0.0201), (2, 2, 2)), Material(5e4, 0.45, 1000.0))
+    scene = Scene(BodySet([lower, upper], names=["lower", "upper"]))
+    scene.add(FixedBox((-1, -1, -1e-9), (1, 1, 1e-9)), body=lower)
+    top = upper.mesh.select_box((-1, -1, 0.0201 - 1e-9), (1, 1, 1))
+    scene.add(PointLoad(top, [lateral / len(top), 0.0, -load / len(top)]), body=upper)
+    contact = scene.add(Contact([Plane((0, 0, -1e-3))], activation_distance=DHAT))
+    fr = scene.add(Friction(contact, mu=0.5, slip_displacement=1e-5)) if friction else None
+    return scene, lower, upper, contact, fr
+
+
+def test_two_bodies_pressed_together_balance_forces_across_the_contact():
+    load = 0.2
+    scene, lower, upper, contact, _ = two_blocks(load)
+    assert scene.body.n_vertices == lower.n_vertices + upper.n_vertices
+    result = scene.solve_static()
+    assert result.converged
+    x = scene.body.positions
+    f = contact.contact_forces(x)
+    on_upper = f[scene.body.vertex_slice(1)].sum(axis=0)
+    on_lower = f[scene.body.vertex_slice(0)].sum(axis=0)
+    # the upper block is held by the contact alone: it balances the load to solver tolerance
+    assert abs(on_upper[2] - load) <= 1e-3 * load
+    np.testing.assert_allclose(on_upper[:2], 0.0, atol=1e-3 * load)
+    # Newton's third law across the contact (the floor is out of reach)
+    np.testing.assert_allclose(on_lower, -on_upper, atol=1e-9 * load)
+    assert contact.minimum_distance(x) > 0
+    assert interpenetrating(scene) == 0
+    # the upper block came down onto the lower one (it moved about its 0.1 mm gap)
+    assert upper.displacements[:, 2].mean() < -5e-5
+
+
+def test_bodies_without_self_contact_may_overlap_nothing_but_each_other():
+    scene, lower, upper, contact, _ = two_blocks()
+    # the pairs of the IPC mesh are between the bodies only: no pair inside one body
+    contact.stiffness  # attached
+    assert contact.between_bodies and not contact.self_contact
+    assert set(np.unique(contact.surface_body)) == {0, 1}
+
+
+def test_friction_between_bodies_holds_a_lateral_load_below_mu_n():
+    load, lateral = 0.2, 0.05          # μ N = 0.1 N > 0.05 N: the upper block sticks
+    scene, lower, upper, contact, friction = two_blocks(load, friction=True, lateral=lateral)
+    scene.solve_static()
+    friction.hold_reference(scene.body.positions)
+    for _ in range(4):                 # lagged iterations: λ and the tangents at the last solution
+        result = scene.solve_static()
+        assert result.converged
+    x = scene.body.positions
+    s = scene.body.vertex_slice(1)
+    f_contact = contact.contact_forces(x)[s].sum(axis=0)
+    dofs, g = friction.gradient(x)
+    f_friction = np.zeros(scene.body.n_dofs)
+    np.add.at(f_friction, dofs, -g)
+    f_friction = f_friction.reshape(-1, 3)[s].sum(axis=0)
+    # contact and friction together hold the upper block against the applied load
+    np.testing.assert_allclose(f_contact + f_friction, [-lateral, 0.0, load], atol=1e-3 * load)
+    assert abs(f_friction[0] + lateral) <= 0.02 * lateral       # friction carries the lateral load
+    assert interpenetrating(scene) == 0
+
+
+def test_body_argument_is_checked():
+    scene, lower, upper, contact, _ = two_blocks()
+    stranger = SoftBody(box_mesh((0, 0, 0), (0.01, 0.01, 0.01), (1, 1, 1)), Material(1e5, 0.4))
+    with pytest.raises(ValueError, match="not a body of this set"):
+        scene.add(FixedBox((-1, -1, -1), (1, 1, 1)), body=stranger)
+    single = Scene(stranger)
+    single.add(FixedBox((-1, -1, -1), (1, 1, 1)), body=stranger)     # its own body: fine
+    with pytest.raises(ValueError, match="one body"):
+        single.add(FixedBox((-1, -1, -1), (1, 1, 1)), body=upper)
