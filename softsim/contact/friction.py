@@ -259,6 +259,9 @@ class Friction(PotentialForce):
                     tables[obstacle] = self.vertex_mu(obstacle)
                 mu = float(max(tables[obstacle][body])) if body else self.mu
                 col.mu_s = col.mu_k = mu
+                # ipctk ≥ 1.6 applies the *effective lagged* μ, set from the μ given to build (1.0):
+                # setting only mu_s / mu_k left every mesh and self-contact pair at μ = 1
+                col.mu_s_effective_lagged = col.mu_k_effective_lagged = mu
 
     # ------------------------------------------------------------------ values
     def _plane_terms(self, x):

@@ -8,32 +8,14 @@ from softsim.constraints import FixedBox
 from softsim.contact import Contact, Friction, Plane
 from softsim.forces import PointLoad
 from softsim.mesh import to_quadratic
-from softsim.multibody import BodySet
+from softsim.multibody import BodySet, interpenetrations, points_in_tets
 
 DHAT = 2e-4   # m
 
 
-def points_inside_tets(points, vertices, tets, tol=1e-12):
-    """Brute force: whether each point lies strictly inside any of the tets (barycentric > tol)."""
-    P = vertices[tets[:, :4]]                        # (m, 4, 3)
-    T = np.transpose(P[:, 1:] - P[:, :1], (0, 2, 1))  # (m, 3, 3)
-    Tinv = np.linalg.inv(T)
-    lam = np.einsum("mij,pmj->pmi", Tinv, points[:, None, :] - P[None, :, 0])   # (p, m, 3)
-    lam = np.concatenate([1 - lam.sum(axis=2, keepdims=True), lam], axis=2)
-    return np.any(np.all(lam > tol, axis=2), axis=1)
-
-
 def interpenetrating(scene) -> int:
-    """Vertices of any body strictly inside an element of another body, at the current positions."""
-    bodies, x = scene.bodies, scene.body.positions
-    count = 0
-    for i, a in enumerate(bodies):
-        for j, b in enumerate(bodies):
-            if i != j:
-                xa = x[scene.body.vertex_slice(i)]
-                xb = x[scene.body.vertex_slice(j)]
-                count += int(points_inside_tets(xa, xb, b.mesh.corner_tets).sum())
-    return count
+    """Vertices of any body strictly inside an element of another body (brute force)."""
+    return sum(interpenetrations(scene.body).values())
 
 
 def two_blocks(load=0.2, friction=False, lateral=0.0):
@@ -109,3 +91,15 @@ def test_body_argument_is_checked():
     single.add(FixedBox((-1, -1, -1), (1, 1, 1)), body=stranger)     # its own body: fine
     with pytest.raises(ValueError, match="one body"):
         single.add(FixedBox((-1, -1, -1), (1, 1, 1)), body=upper)
+
+
+def test_the_brute_force_check_sees_an_overlap():
+    """The check itself: a block moved into the other is reported, the separated pair is not."""
+    scene, lower, upper, contact, _ = two_blocks()
+    assert interpenetrating(scene) == 0
+    x = scene.body.positions
+    x[scene.body.vertex_slice(1), 2] -= 0.003           # 2.9 mm into the lower block
+    assert interpenetrations(scene.body, x).get((1, 0), 0) > 0
+    inside = points_in_tets(np.array([[0.01, 0.01, 0.005], [0.01, 0.01, 0.02]]), lower.rest_positions,
+                            lower.mesh.corner_tets)
+    assert inside.tolist() == [True, False]
