@@ -103,3 +103,20 @@ def test_the_brute_force_check_sees_an_overlap():
     inside = points_in_tets(np.array([[0.01, 0.01, 0.005], [0.01, 0.01, 0.02]]), lower.rest_positions,
                             lower.mesh.corner_tets)
     assert inside.tolist() == [True, False]
+
+
+def test_a_multibody_run_restored_from_its_checkpoint_repeats_bit_for_bit():
+    from softsim.solver import ImplicitEuler
+    scene, lower, upper, contact, friction = two_blocks(friction=True, lateral=0.02)
+    integrator = ImplicitEuler(scene, 2e-3, rayleigh_mass=2.0, newton_iterations=6, tolerance=1e-8)
+    for _ in range(2):
+        integrator.step()
+    saved = integrator.checkpoint()
+    for _ in range(2):
+        integrator.step()
+    first = scene.state()
+    integrator.restore(saved)
+    for _ in range(2):
+        integrator.step()
+    assert scene.state() == first
+    assert np.abs(upper.displacements).max() > 1e-5         # it moved
