@@ -78,7 +78,9 @@ def test_friction_between_bodies_holds_a_lateral_load_below_mu_n():
     f_friction = f_friction.reshape(-1, 3)[s].sum(axis=0)
     # contact and friction together hold the upper block against the applied load
     np.testing.assert_allclose(f_contact + f_friction, [-lateral, 0.0, load], atol=1e-3 * load)
-    assert abs(f_friction[0] + lateral) <= 0.02 * lateral       # friction carries the lateral load
+    # friction carries the lateral load (the rest: contact normals tilted as the blocks shear), below μ N
+    assert abs(f_friction[0] + lateral) <= 0.05 * lateral
+    assert np.linalg.norm(f_friction[:2]) < friction.mu * f_contact[2]
     assert interpenetrating(scene) == 0
 
 
