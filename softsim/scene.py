@@ -30,7 +30,8 @@ class Scene:
     ----------
     body : SoftBody, BodySet or sequence of SoftBody
         The body; several bodies (a list, or a :class:`~softsim.multibody.BodySet` to name them)
-        are solved together, their vertices concatenated in the order given.
+        are solved together, their vertices concatenated in the order given; ``names=[...]``
+        names them (default ``"body"``, ``"body-2"``, ...).
     gravity : (3,) array or None
         Gravity acceleration in m/s² (None: no gravity).
     solver_options : dict
@@ -55,7 +56,9 @@ class Scene:
 
     def __init__(self, body, gravity=None, **solver_options):
         if isinstance(body, (list, tuple)):
-            body = BodySet(body)
+            body = BodySet(body, names=solver_options.pop("names", None))
+        elif "names" in solver_options:
+            raise TypeError("names= names the bodies of a list of bodies (Scene([a, b], names=[...]))")
         self.body = body
         self._placed = {}        # id(component) -> index of the one body of a set it is attached to
         self._adapters = {}      # id(part) -> (part, its adapter into the set's dofs)

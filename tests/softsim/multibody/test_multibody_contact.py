@@ -122,3 +122,13 @@ def test_a_multibody_run_restored_from_its_checkpoint_repeats_bit_for_bit():
         integrator.step()
     assert scene.state() == first
     assert np.abs(upper.displacements).max() > 1e-5         # it moved
+
+
+def test_a_list_of_bodies_makes_a_named_body_set():
+    a = SoftBody(box_mesh((0, 0, 0), (0.01, 0.01, 0.01), (1, 1, 1)), Material(1e5, 0.4))
+    b = SoftBody(box_mesh((0, 0, 0.02), (0.01, 0.01, 0.03), (1, 1, 1)), Material(1e5, 0.4))
+    scene = Scene([a, b], names=["a", "b"])
+    assert isinstance(scene.body, BodySet) and scene.body.names == ["a", "b"] and scene.bodies == [a, b]
+    assert Scene([a, b]).body.names == ["body", "body-2"]
+    with pytest.raises(TypeError, match="list of bodies"):
+        Scene(a, names=["a"])
