@@ -83,6 +83,7 @@ nav:
   - Solvers: solvers.md
   - Contact and friction: contact.md
   - Holding a body: constraints.md
+  - Several bodies: multibody.md
   - The experiment: experiment.md
   - The turns explained: turns.md
   - Command line and file formats: cli.md
@@ -91,7 +92,6 @@ nav:
   #   - Viewer: viewer.md
   #   - Inverse problems: inverse.md
   #   - Calibration: calibration.md
-  #   - Several bodies: multibody.md
   #   - Floor convergence: floor_convergence.md
   - Benchmarks: benchmarks.md
   - Recipes:
