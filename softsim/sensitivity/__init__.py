@@ -1,0 +1,16 @@
+"""Sensitivities of a solved static equilibrium (the implicit function theorem): derivatives of
+embedded points' positions and of actuator forces and strokes with respect to actuator forces and
+strokes and to material parameters, one solve with the Hessian the static solver factorised.
+
+    >>> S = equilibrium_sensitivity(scene, [(cable, "force")], [PointsOutput(tip), (cable, "stroke")])
+    >>> S.jacobian          # (3 + 1, 1): ∂tip/∂tension (m/N), ∂shortening/∂tension (m/N)
+
+See :mod:`.equilibrium` for the equations and what is exact, :mod:`.system` for the solve.
+"""
+from .equilibrium import Sensitivity, equilibrium_sensitivity
+from .material import lame_derivatives, material_gradient
+from .quantities import ActuatorInput, ActuatorOutput, MaterialInput, PointsOutput
+from .system import EquilibriumSystem, keep_last_factorization
+
+__all__ = ["equilibrium_sensitivity", "Sensitivity", "ActuatorInput", "ActuatorOutput", "MaterialInput",
+           "PointsOutput", "EquilibriumSystem", "keep_last_factorization", "material_gradient", "lame_derivatives"]
