@@ -171,7 +171,7 @@ def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, chec
                 C[r, j] = 1.0
     residual = 0.0
     if check:   # the solver's own KKT residual: every active constraint of the problem, its multiplier
-        g = system.gradient()
+        g, f_int, f_ext = system.gradient()
         rvec = g.copy()
         f_c = 0.0
         for c, T, act in zip(p.constraints, system.multipliers, system.active):
@@ -179,7 +179,7 @@ def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, chec
                 d, v = c.jacobian(x)
                 np.add.at(rvec, d, T * v)
                 f_c += abs(T) * float(np.linalg.norm(v))
-        scale = max(float(np.linalg.norm(g[free])), f_c, p.force_floor)
+        scale = max(f_int, f_ext, f_c, p.force_floor)   # the static solver's force scale
         residual = float(np.linalg.norm(rvec[free])) / scale
         if residual > EQUILIBRIUM_TOLERANCE:
             raise SolverDivergedError(f"equilibrium_sensitivity: the scene is not at a solved equilibrium "

@@ -102,10 +102,12 @@ class EquilibriumSystem:
         self.how, self.sweeps, self.solve_time = None, 0, 0.0
 
     def gradient(self):
-        """The objective's gradient g over all dofs at the current positions (N)."""
+        """The objective's gradient g over all dofs at the current positions (N), and the internal
+        and external force norms the solver's residual is relative to."""
         p = self.problem
         u = self.x - self.scene.body.rest_positions
-        return p.evaluate(u)[1]
+        _, g, f_int, f_ext, _ = p.evaluate(u)
+        return g, f_int, f_ext
 
     def _refine(self, R):
         M = self._stored
