@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InvertedElementError, SolverDivergedError
+from ..errors import ActuationError, InvertedElementError, SolverDivergedError
 from ..sensitivity import ActuatorInput, ActuatorOutput, PointsOutput, equilibrium_sensitivity, keep_last_factorization
 from .goals import ActuatorBounds, PositionGoal
 from .qp import DEFAULT_BACKEND, solve_qp
@@ -211,7 +211,7 @@ class InverseSolver:
                     self.apply(f_new)
                     r_new, errors_new = self.residuals()
                     obj_new = 0.5 * float(r_new @ r_new)
-                except (SolverDivergedError, InvertedElementError):
+                except (SolverDivergedError, InvertedElementError, ActuationError):   # a failed trial
                     obj_new = np.inf
                 t_fwd += time.perf_counter() - t1
                 if np.isfinite(obj_new) and (obj_new < objective or errors_new.max() <= self.tolerance):
