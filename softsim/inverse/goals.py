@@ -72,7 +72,8 @@ class ActuatorBounds:
     force : (lo, hi)
         Default: a cable's tension [0, ∞) (it cannot push), a cavity's pressure (−∞, ∞).
     stroke : (lo, hi)
-        Default: a cable's shortening [0, max_shortening], a cavity's volume growth (−∞, ∞).
+        Default: a cable's shortening (−∞, max_shortening] (a bent body may pull cable out of the
+        motor: a negative shortening under tension), a cavity's volume growth (−∞, ∞).
     """
 
     def __init__(self, actuator, force=None, stroke=None):
@@ -81,7 +82,7 @@ class ActuatorBounds:
         self.actuator = actuator
         inf = np.inf
         default_force = (0.0, inf) if actuator.unilateral else (-inf, inf)
-        default_stroke = (0.0, getattr(actuator, "max_shortening", inf)) if actuator.unilateral else (-inf, inf)
+        default_stroke = (-inf, getattr(actuator, "max_shortening", inf))
         self.force = self._range(default_force if force is None else force, actuator.force_name)
         self.stroke = self._range(default_stroke if stroke is None else stroke, actuator.stroke_name)
         if actuator.unilateral and self.force[0] < 0:
