@@ -15,7 +15,7 @@ import numpy as np
 
 DEFAULT_BACKEND = "daqp"
 #: tolerances that make the first-order backends as accurate as the active-set / interior-point ones
-BACKEND_OPTIONS = {"osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "polish": True, "max_iter": 20000},
+BACKEND_OPTIONS = {"osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 20000, "verbose": False},
                    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0}}
 
 
@@ -52,6 +52,7 @@ def solve_qp(P, q, G, h, lb, ub, backend=DEFAULT_BACKEND) -> QPSolution:
     """Solve the QP with ``backend`` (a :mod:`qpsolvers` solver name); raise ``RuntimeError``
     naming the backend when it finds no solution."""
     import time
+    import warnings
 
     import qpsolvers
 
@@ -62,7 +63,9 @@ def solve_qp(P, q, G, h, lb, ub, backend=DEFAULT_BACKEND) -> QPSolution:
     problem = qpsolvers.Problem(P, q, G if len(h) else None, h if len(h) else None, None, None, lb, ub)
     t0 = time.perf_counter()
     options = BACKEND_OPTIONS.get(backend, {})
-    sol = qpsolvers.solve_problem(problem, solver=backend, **options)
+    with warnings.catch_warnings():   # the sparse backends convert the small dense matrices: expected
+        warnings.filterwarnings("ignore", message="Converted matrix")
+        sol = qpsolvers.solve_problem(problem, solver=backend, **options)
     elapsed = time.perf_counter() - t0
     if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
         raise RuntimeError(f"the {backend} QP backend found no solution of the inverse step's QP")

@@ -54,6 +54,9 @@ class EquilibriumSystem:
         Try the last Newton factorisation first (default True).
     tolerance : float
         Relative residual of each refined column.
+    floor : float
+        A refinement that stops contracting below this relative residual has reached the
+        round-off floor of the products with K (1e-11 to 1e-10 on the trunk) and is accepted.
     max_sweeps : int
         Refinement sweeps before falling back to a fresh factorisation.
 
@@ -70,9 +73,9 @@ class EquilibriumSystem:
     active : (k,) bool ndarray
     """
 
-    def __init__(self, scene, reuse=True, tolerance=1e-11, max_sweeps=12):
+    def __init__(self, scene, reuse=True, tolerance=1e-11, max_sweeps=12, floor=1e-9):
         self.scene = scene
-        self.tolerance, self.max_sweeps = float(tolerance), int(max_sweeps)
+        self.tolerance, self.max_sweeps, self.floor = float(tolerance), int(max_sweeps), float(floor)
         t0 = time.perf_counter()
         newton = scene.static_solver.newton
         p = self.problem = newton.problem
@@ -121,8 +124,12 @@ class EquilibriumSystem:
             if rel <= self.tolerance:
                 self.sweeps = sweep - 1
                 return Z
-            if rel > 0.5 * previous:        # not contracting: the stored matrix is too far off
-                return None
+            if rel > 0.5 * previous:        # not contracting any more
+                if rel <= self.floor:          # at the round-off floor of K's products: done
+                    self.sweeps = sweep - 1
+                    return Z
+                return None                    # the stored matrix is too far off
+
             previous = rel
             Z = Z + M.solve(E)
         return None
