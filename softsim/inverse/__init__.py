@@ -2,8 +2,8 @@
 the nonlinear FEM model, by a QP in actuator space per iteration built from the equilibrium's
 sensitivities (:mod:`softsim.sensitivity`).
 
-    >>> solver = InverseSolver(scene, [PositionGoal(tip, target)], [ActuatorBounds(cable, force=(0, 5))])
-    >>> result = solver.solve()          # result.status: "reached" | "optimum" | "max_iterations"
+    solver = InverseSolver(scene, [PositionGoal(tip, target)], [ActuatorBounds(cable, force=(0, 5))])
+    result = solver.solve()          # result.status: "reached" | "optimum" | "max_iterations"
 
 See :mod:`.solver` for the algorithm, :mod:`.qp` for the QP and its KKT check, ``docs/inverse.md``
 for the SoftRobots.Inverse mapping.

@@ -2,8 +2,8 @@
 embedded points' positions and of actuator forces and strokes with respect to actuator forces and
 strokes and to material parameters, one solve with the Hessian the static solver factorised.
 
-    >>> S = equilibrium_sensitivity(scene, [(cable, "force")], [PointsOutput(tip), (cable, "stroke")])
-    >>> S.jacobian          # (3 + 1, 1): ∂tip/∂tension (m/N), ∂shortening/∂tension (m/N)
+    S = equilibrium_sensitivity(scene, [(cable, "force")], [PointsOutput(tip), (cable, "stroke")])
+    S.jacobian          # (3 + 1, 1): ∂tip/∂tension (m/N), ∂shortening/∂tension (m/N)
 
 See :mod:`.equilibrium` for the equations and what is exact, :mod:`.system` for the solve.
 """
