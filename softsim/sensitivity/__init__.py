@@ -5,12 +5,13 @@ strokes and to material parameters, one solve with the Hessian the static solver
     S = equilibrium_sensitivity(scene, [(cable, "force")], [PointsOutput(tip), (cable, "stroke")])
     S.jacobian          # (3 + 1, 1): ∂tip/∂tension (m/N), ∂shortening/∂tension (m/N)
 
-See :mod:`.equilibrium` for the equations and what is exact, :mod:`.system` for the solve.
+An implicit-Euler step's: :func:`step_sensitivity` (:mod:`.dynamics`). See :mod:`.equilibrium` for the equations and what is exact, :mod:`.system` for the solve.
 """
+from .dynamics import step_sensitivity
 from .equilibrium import Sensitivity, equilibrium_sensitivity
 from .material import lame_derivatives, material_gradient
 from .quantities import ActuatorInput, ActuatorOutput, MaterialInput, PointsOutput
 from .system import EquilibriumSystem, keep_last_factorization
 
-__all__ = ["equilibrium_sensitivity", "Sensitivity", "ActuatorInput", "ActuatorOutput", "MaterialInput",
+__all__ = ["equilibrium_sensitivity", "step_sensitivity", "Sensitivity", "ActuatorInput", "ActuatorOutput", "MaterialInput",
            "PointsOutput", "EquilibriumSystem", "keep_last_factorization", "material_gradient", "lame_derivatives"]

@@ -54,6 +54,9 @@ class EquilibriumSystem:
         Try the last Newton factorisation first (default True).
     tolerance : float
         Relative residual of each refined column.
+    newton : Newton, optional
+        Whose problem (terms, constraints) the equilibrium is of: the static solver's by default,
+        an integrator's for a time step (its inertia and damping terms included).
     floor : float
         A refinement that stops contracting below this relative residual has reached the
         round-off floor of the products with K (1e-11 to 1e-10 on the trunk) and is accepted.
@@ -73,11 +76,11 @@ class EquilibriumSystem:
     active : (k,) bool ndarray
     """
 
-    def __init__(self, scene, reuse=True, tolerance=1e-11, max_sweeps=12, floor=1e-9):
+    def __init__(self, scene, reuse=True, tolerance=1e-11, max_sweeps=12, floor=1e-9, newton=None):
         self.scene = scene
         self.tolerance, self.max_sweeps, self.floor = float(tolerance), int(max_sweeps), float(floor)
         t0 = time.perf_counter()
-        newton = scene.static_solver.newton
+        newton = scene.static_solver.newton if newton is None else newton
         p = self.problem = newton.problem
         p.setup()
         fixed = np.zeros(scene.body.n_dofs, dtype=bool)
