@@ -85,11 +85,18 @@ class InverseSolver:
         The initial trust radius of the scaled step (1 = one actuator scale).
     scales : sequence of float, optional
         The force scale of each actuator (default: the width of its finite force range, else 1 N
-        for a cable and 1 kPa for a cavity... or the current force if larger).
+        for a cable and 1 kPa for a cavity).
+    step_tolerance : float
+        A scaled QP step below this is the constrained optimum.
+    max_solver_failures : int
+        Rejected trials (no decrease, or a forward solve that failed) per iteration.
+    sensitivity_tolerance : float
+        Relative residual of the sensitivities' refined solves (the QP's model needs no more than
+        1e-8; the goal is checked on the FEM model).
     """
 
     def __init__(self, scene, goals, actuators, backend=DEFAULT_BACKEND, tolerance=1e-5, regularization=1e-9,
-                 radius=0.25, scales=None, step_tolerance=1e-9, max_solver_failures=6):
+                 radius=0.25, scales=None, step_tolerance=1e-9, max_solver_failures=6, sensitivity_tolerance=1e-8):
         self.scene = scene
         self.goals = list(goals)
         for g in self.goals:
@@ -104,6 +111,7 @@ class InverseSolver:
         self.backend, self.tolerance = backend, float(tolerance)
         self.regularization, self.radius0 = float(regularization), float(radius)
         self.step_tolerance, self.max_solver_failures = float(step_tolerance), int(max_solver_failures)
+        self.sensitivity_tolerance = float(sensitivity_tolerance)
         self.lo = np.array([b.force[0] for b in self.bounds])
         self.hi = np.array([b.force[1] for b in self.bounds])
         if scales is None:
@@ -136,10 +144,14 @@ class InverseSolver:
             a.set_force(float(f))
         return self.scene.solve_static(where)
 
+    def sensitivity(self, inputs, outputs):
+        """The equilibrium's sensitivity (:func:`~softsim.sensitivity.equilibrium_sensitivity`)."""
+        return equilibrium_sensitivity(self.scene, inputs, outputs, tolerance=self.sensitivity_tolerance)
+
     def linearization(self):
         """(S_goals (rows of the residuals) per unit z, D_strokes per unit z, the sensitivity)."""
         outputs = [PointsOutput(p) for p in self._points] + [ActuatorOutput(a, "stroke") for a in self.actuators]
-        S = equilibrium_sensitivity(self.scene, [ActuatorInput(a, "force") for a in self.actuators], outputs)
+        S = self.sensitivity([ActuatorInput(a, "force") for a in self.actuators], outputs)
         rows = []
         for g in self.goals:
             k = next(i for i, p in enumerate(self._points) if p is g.points)
@@ -241,3 +253,42 @@ class InverseSolver:
                 status = "reached"
         return InverseResult(status, self.forces(), self.strokes(), errors, objective, len(steps), steps,
                              time.perf_counter() - t_start)
+
+
+class DynamicInverseSolver(InverseSolver):
+    """Inverse actuation of one implicit-Euler step: the forces of the next step that bring the
+    effectors to their goals at its end (SoftRobots.Inverse's per-time-step QP, iterated here to
+    the converged step rather than taken once on its linearisation).
+
+    Each :meth:`solve` takes the integrator one step forward: every trial re-takes the step from
+    the checkpoint at the call's start with the trial forces, and the sensitivities are those of
+    the step (:func:`~softsim.sensitivity.step_sensitivity`, xₙ and vₙ fixed). The integrator must
+    converge its steps (``newton_iterations`` > 1 with a tolerance it meets).
+
+    Parameters
+    ----------
+    integrator : ImplicitEuler
+    goals, actuators, **options
+        As :class:`InverseSolver`.
+    """
+
+    def __init__(self, integrator, goals, actuators, **options):
+        super().__init__(integrator.scene, goals, actuators, **options)
+        self.integrator = integrator
+        self._start = None
+
+    def sensitivity(self, inputs, outputs):
+        from ..sensitivity import step_sensitivity
+        return step_sensitivity(self.integrator, inputs, outputs)
+
+    def apply(self, forces, where="inverse step: "):
+        """Re-take the step from the call's checkpoint with every actuator driven at ``forces``."""
+        self.integrator.restore(self._start)
+        for a, f in zip(self.actuators, forces):
+            a.set_force(float(f))
+        return self.integrator.step()
+
+    def solve(self, max_iterations=30, callback=None) -> InverseResult:
+        """One time step whose forces meet the goals at its end (or come closest within bounds)."""
+        self._start = self.integrator.checkpoint()
+        return super().solve(max_iterations, callback)

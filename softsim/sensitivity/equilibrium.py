@@ -92,7 +92,8 @@ def _actuators(scene):
     return [c for c in scene.components if isinstance(c, ScalarActuator)]
 
 
-def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, check=True, newton=None) -> Sensitivity:
+def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, check=True, newton=None,
+                            tolerance=1e-11) -> Sensitivity:
     """The derivatives of ``outputs`` with respect to ``inputs`` at the scene's current static
     equilibrium (see the module docstring).
 
@@ -113,6 +114,10 @@ def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, chec
         Also return ∂x/∂p over all dofs (``positions_jacobian``).
     check : bool
         Raise :class:`~softsim.errors.SolverDivergedError` if the state is not an equilibrium.
+    tolerance : float
+        Relative residual of the refined solves with a reused factorisation (default 1e-11: the
+        derivative to round-off; a linearisation that is only a step's model, as the inverse
+        solver's, needs far less).
     newton : Newton, optional
         The solver whose problem was solved (default the scene's static solver;
         :func:`~.dynamics.step_sensitivity` passes an integrator's).
@@ -133,7 +138,7 @@ def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, chec
             if id(item.actuator) in roles:
                 raise ValueError(f"actuator {item.actuator.name!r} appears twice among the inputs")
             roles[id(item.actuator)] = (item.kind, i)
-    system = EquilibriumSystem(scene, reuse=reuse, newton=newton)
+    system = EquilibriumSystem(scene, reuse=reuse, newton=newton, tolerance=tolerance)
     p, x, free = system.problem, system.x, system.free
     n_dofs = scene.body.n_dofs
 
