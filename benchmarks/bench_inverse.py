@@ -3,7 +3,7 @@ in actuator space, the forward solve at the forces it chose) against the forward
 the same mesh, and the QP backends side by side.
 
 Scenes: the SoftRobots finger (1 cable, ``scenes/finger_inverse.py``; ``--smoke``) and trunk
-(8 cables, ``scenes/trunk_inverse.py``; ``--quick`` and the full run), their tips tracking the
+(8 cables, ``scenes/trunk_inverse.py``; ``--quick``; the full run adds a ~11k-tet trunk), their tips tracking the
 scenes' targets with :class:`softsim.inverse.InverseSolver`. For every accepted step it records
 
 - ``sensitivity_s``: :func:`~softsim.sensitivity.equilibrium_sensitivity` reusing the last Newton
@@ -53,11 +53,11 @@ def finger_case(n_targets):
     return "finger", scene, solver, goal, targets
 
 
-def trunk_case(n_waypoints):
+def trunk_case(n_waypoints, target_tets=None):
     from softsim.inverse import ActuatorBounds, InverseSolver, PositionGoal
     from softsim.units import MM
     m = load_scene("trunk_inverse")
-    scene, cables, tip = m.build_scene()
+    scene, cables, tip = m.build_scene(target_tets or m.TARGET_TETS)
     for c in cables:
         c.set_tension(0.0)
     scene.solve_static()
@@ -128,7 +128,7 @@ def main(argv=None):
     import softsim
     softsim.init()
     cases = {"smoke": [lambda: finger_case(2)], "quick": [lambda: finger_case(3), lambda: trunk_case(3)],
-             "full": [lambda: finger_case(12), lambda: trunk_case(12)]}[mode]
+             "full": [lambda: finger_case(12), lambda: trunk_case(12), lambda: trunk_case(4, target_tets=12000)]}[mode]
     rows, problems, summary = [], [], []
     for make in cases:
         r, p, errors = track(make())
