@@ -37,8 +37,9 @@ def hollow_beam(contact=False, friction=False, divisions=(8, 4, 4), tolerance=1e
     return scene, cable, cavity, tip, floor
 
 
-def set_region_material(body, region, youngs_modulus=None, poisson_ratio=None):
-    """Change one region's E or ν in place (for finite differences of material derivatives)."""
+def set_region_material(body, region, youngs_modulus=None, poisson_ratio=None, scene=None):
+    """Change one region's E or ν in place (for finite differences of material derivatives), and
+    drop what is cached on the old values."""
     from softsim.material import Material
     old = body.materials[region]
     new = Material(old.youngs_modulus if youngs_modulus is None else youngs_modulus,
@@ -50,6 +51,12 @@ def set_region_material(body, region, youngs_modulus=None, poisson_ratio=None):
     element.lame_lambdas = np.where(mine, new.lame_lambda, element.lame_lambdas)
     element.mu.from_numpy(element.shear_moduli.astype(element.dtype))
     element.lam.from_numpy(element.lame_lambdas.astype(element.dtype))
+    # what the elastic quantities are cached on (main has no SoftBody.set_materials to do this)
+    element.version = getattr(element, "version", 0) + 1
+    element._rest_hess = None
+    body._positions = body._positions.copy()
+    if scene is not None:
+        scene.elastic_term._evaluated = None
 
 
 def output_values(scene, outputs):

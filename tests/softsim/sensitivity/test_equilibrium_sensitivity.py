@@ -76,7 +76,7 @@ def test_material_derivatives_match_central_differences(beam, region, parameter,
     S = _sensitivity(resolver, modes, [MaterialInput(region, parameter)], outputs)
     body = scene.body
     fd = central_difference(resolver, modes, outputs, value=getattr(body.materials[region], parameter), h=step,
-                            set_parameter=lambda v: set_region_material(body, region, **{parameter: v}))
+                            set_parameter=lambda v: set_region_material(body, region, **{parameter: v}, scene=scene))
     # atol: the held cable's shortening does not move (0 to round-off in both)
     _assert_column_matches(S, 0, fd, f"{case}: d/d {parameter} of region {region}", atol=1e-12)
 
