@@ -34,7 +34,10 @@ class QPSolution:
 
 def kkt_residual(P, q, G, h, lb, ub, z, lam, mu) -> float:
     """The largest of the scaled KKT violations of a solution (see the module docstring)."""
-    scale = max(1.0, float(np.abs(q).max(initial=0.0)), float(np.abs(P).max(initial=0.0)) * max(1.0, float(np.abs(z).max(initial=0.0))))
+    # relative to the objective's own scale (no absolute floor: an effector residual of 0.01 mm
+    # makes q ~ 1e-9 in SI units, and a floor of 1 would hide any error)
+    scale = max(float(np.abs(q).max(initial=0.0)), float(np.abs(P).max(initial=0.0)) * float(np.abs(z).max(initial=0.0)),
+                1e-300)
     stat = P @ z + q + (G.T @ lam if len(lam) else 0.0) + mu
     viol = [np.abs(stat).max(initial=0.0) / scale]
     if len(h):

@@ -165,10 +165,13 @@ class InverseSolver:
         """The QP of the module docstring at residual r; returns the QP solution (scaled step)."""
         n = len(self.actuators)
         P = A.T @ A
-        eps = self.regularization * max(float(np.max(np.diag(P))), 1e-300)
-        P = P + eps * np.eye(n)
-        q = A.T @ r
+        unit = max(float(np.max(np.diag(P))), 1e-300)
+        # the QP normalised to a unit Hessian (the backends' tolerances are absolute: an objective
+        # of (0.01 mm)² in SI units would be "solved" by any point)
+        P = P / unit + self.regularization * np.eye(n)
+        q = A.T @ r / unit
         f, s = self.forces(), self.strokes()
+        self._unit = unit
         lb = np.maximum((self.lo - f) / self.scales, -radius)
         ub = np.minimum((self.hi - f) / self.scales, radius)
         lb, ub = np.minimum(lb, 0.0), np.maximum(ub, 0.0)   # 0 stays feasible (f may sit on a bound)
@@ -214,7 +217,8 @@ class InverseSolver:
                 qp, (P, q, *_) = self.qp_step(r, A, D, radius)
                 t_qp += qp.time
                 dz = qp.z
-                predicted = -(q @ dz + 0.5 * dz @ P @ dz)   # the linearised objective's decrease
+                # the linearised objective's decrease (P, q are normalised by unit = max diag AᵀA)
+                predicted = -(q @ dz + 0.5 * dz @ P @ dz) * self._unit
                 if np.abs(dz).max() <= self.step_tolerance or predicted <= 1e-10 * objective:
                     break
                 f_new = np.clip(f + self.scales * dz, self.lo, self.hi)

@@ -43,3 +43,15 @@ def test_trunk_inverse_follows_its_circle(tmp_path):
     tensions = table[:, 5:13]
     assert np.all(tensions >= 0) and np.all(tensions <= module.MAX_TENSION + 1e-12)
     assert summary["max_error_mm"] <= 0.1
+
+
+@pytest.mark.slow
+def test_pneunet_inverse_reaches_its_targets_with_six_pressures(tmp_path):
+    module = load("pneunet_inverse")
+    summary = module.run(tmp_path, steps=2)
+    table = _table(tmp_path / "pneunet_inverse.csv")
+    assert table.shape[0] == 3 and np.all(table[:-1, 4] <= 0.1), table[:, 4]
+    pressures = table[:, 5:11]
+    assert np.all(pressures >= 0) and np.all(pressures <= module.MAX_PRESSURE + 1e-9)
+    assert np.allclose(pressures[-1], module.MAX_PRESSURE)          # beyond reach: every chamber at its bound
+    assert summary["error_unreachable_mm"] > 0.1
