@@ -93,11 +93,11 @@ def motion_side_by_side(main_robot: dict, other_robot: dict, path: Path, pulls=M
     return result
 
 
-def run_comparison(config, out_dir, progress: bool, log=print) -> dict:
-    """Run the comparison of ``config`` into ``OUT/comparison``; returns what the report shows:
-    ``robot`` (the comparison's ``[robot]`` table), ``table1`` (its clean Table I), ``plan``
-    (trajectory names and steps) and ``motion`` (:func:`motion_side_by_side`)."""
-    from .pipeline import run_experiment
+def run_comparison(config, out_dir, run_experiment, progress: bool, log=print) -> dict:
+    """Run the comparison of ``config`` into ``OUT/comparison`` with ``run_experiment`` (the
+    pipeline's, passed in: this module does not import the pipeline that imports it); returns what
+    the report shows: ``robot`` (the comparison's ``[robot]`` table), ``table1`` (its clean
+    Table I), ``trajectories`` (names and steps) and ``motion`` (:func:`motion_side_by_side`)."""
     from .plan import robot_settings
 
     sub = comparison_config(config)

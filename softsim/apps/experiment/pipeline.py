@@ -177,7 +177,7 @@ def run_experiment(config: ExperimentConfig | str | Path, out_dir, progress: boo
         from .comparison import run_comparison
 
         with stage("comparison"):
-            comparison = run_comparison(config, out, progress, log)
+            comparison = run_comparison(config, out, run_experiment, progress, log)
     checks = qualitative_checks(coverage, {k: r["evaluation"]["table1"] for k, r in regimes.items()},
                                 plan, config.evaluation.dl_factor, config.evaluation.dl_ridge_factor)
     if control is not None:
