@@ -95,6 +95,50 @@ class SoftBody:
         self._displacements = np.zeros((n, 3))
         self._uploaded = np.zeros((n, 3), dtype=self.dtype)   # what the kernels' u holds
         self.element.upload(self._uploaded)
+        #: Counts :meth:`set_materials` calls (what caches of elastic quantities are keyed on).
+        self.material_version = 0
+
+    def set_materials(self, materials: dict):
+        """Change the elastic parameters of some regions in place (calibration: a new Young's
+        modulus or Poisson ratio per region, without building a new body).
+
+        Parameters
+        ----------
+        materials : dict[int, Material]
+            New material of each given region label; the others keep theirs. Each must use the
+            body's model and keep its region's density (masses and body forces are made once).
+
+        Raises
+        ------
+        ValueError
+            For an unknown region label, another model or another density.
+        """
+        table = {int(k): v for k, v in dict(materials).items()}
+        for region, mat in table.items():
+            if region not in self.materials:
+                raise ValueError(f"no region {region} in this body; its regions are {sorted(self.materials)}")
+            if not isinstance(mat, Material):
+                raise TypeError(f"region {region}: expected a softsim Material, got {type(mat).__name__}")
+            if mat.model != self.model_name:
+                raise ValueError(f"region {region}: material model {mat.model!r} differs from the body's "
+                                 f"{self.model_name!r}")
+            if mat.density != self.materials[region].density:
+                raise ValueError(f"region {region}: set_materials cannot change the density "
+                                 f"({self.materials[region].density} -> {mat.density} kg/m^3): the masses "
+                                 "are made once; build a new SoftBody")
+        self.materials.update(table)
+        element = self.element
+        regions = self.mesh.regions
+        for region, mat in table.items():
+            mask = regions == region
+            element.shear_moduli[mask] = mat.shear_modulus
+            element.lame_lambdas[mask] = mat.lame_lambda
+        element.mu.from_numpy(element.shear_moduli.astype(self.dtype))
+        element.lam.from_numpy(element.lame_lambdas.astype(self.dtype))
+        element.version += 1           # per-element stiffnesses of the matrix-free products are stale
+        element._rest_hess = None      # the rest stiffness is made again with the new parameters
+        self.material_version += 1     # the elastic term's energy and gradient cache is stale
+        self._positions = self._positions.copy()   # a new buffer: element Hessians held for it are stale
 
     @property
     def order(self) -> int:

@@ -38,10 +38,11 @@ class ElasticTerm(Term):
         state: the solver asks for both at every point, and a time step starts where the last
         one's line search ended (the same displacements: nothing is recomputed)."""
         u = self.body._displacements
+        version = getattr(self.body, "material_version", 0)
         c = self._evaluated
-        if c is None or not (c[0] is u or np.array_equal(c[0], u)):
+        if c is None or c[3] != version or not (c[0] is u or np.array_equal(c[0], u)):
             energy, g = self.body.elastic_energy_and_gradient()
-            c = self._evaluated = (u, energy, g.ravel())
+            c = self._evaluated = (u, energy, g.ravel(), version)
         return c[1], c[2]
 
     def energy(self, x):

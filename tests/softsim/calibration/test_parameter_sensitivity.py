@@ -1,0 +1,135 @@
+"""Parameter sensitivities of a static equilibrium (softsim.calibration): the analytic ∂g/∂p
+against the kernels' forces, and d(markers)/dp by the implicit function theorem against central
+finite differences of the full nonlinear solve."""
+import numpy as np
+import pytest
+
+from softsim import FixedBox, Material, Scene, SoftBody, box_mesh
+from softsim.actuators import Cable
+from softsim.calibration import EquilibriumSensitivity, MaterialParameter, set_parameters
+from softsim.calibration.stress_sensitivity import lame_force_derivatives, scatter
+from softsim.embedding import EmbeddedPoints
+from softsim.forces import PointLoad
+from softsim.mesh.tetmesh import TetMesh
+
+L, W = 0.06, 0.012
+
+
+def two_region_beam(model="stable_neo_hookean"):
+    mesh = box_mesh(hi=(L, W, W), divisions=(6, 2, 2))
+    centres = mesh.vertices[mesh.tets].mean(axis=1)
+    mesh = TetMesh(mesh.vertices, mesh.tets, regions=(centres[:, 0] > L / 2).astype(np.int32))
+    body = SoftBody(mesh, {0: Material(300e3, 0.42, model=model), 1: Material(120e3, 0.45, model=model)})
+    scene = Scene(body, tolerance=1e-10)
+    scene.add(FixedBox((-1e-3, -1e-3, -1e-3), (1e-3, W + 1e-3, W + 1e-3), name="clamp"))
+    return scene
+
+
+PARAMETERS = [MaterialParameter("root.E", (0,), "youngs_modulus"), MaterialParameter("tip.E", (1,), "youngs_modulus"),
+              MaterialParameter("root.nu", (0,), "poisson_ratio"), MaterialParameter("tip.nu", (1,), "poisson_ratio")]
+
+
+def markers(scene):
+    pts = np.array([[L, W / 2, W / 2], [0.75 * L, W, W / 2], [0.5 * L, W / 2, W], [0.3 * L, 0.0, 0.0]])
+    return EmbeddedPoints(scene.body.mesh, pts, what="marker")
+
+
+def loaded(case, model="stable_neo_hookean"):
+    scene = two_region_beam(model)
+    if case == "point load":
+        tip = np.flatnonzero(np.isclose(scene.body.mesh.vertices[:, 0], L))
+        scene.add(PointLoad(tip, np.array([0.0, 0.0, -0.4]) / len(tip)))
+    else:
+        cable = scene.add(Cable(np.array([[L - 2e-3, W / 2, 2e-3], [2e-3, W / 2, 2e-3]]), name="cable"))
+        cable.set_shortening(2e-3) if case == "cable stroke" else cable.set_tension(0.5)
+    return scene
+
+
+def marker_positions(scene, params, values):
+    set_parameters(scene.body, params, values)
+    scene.solve_static()
+    return markers(scene).positions(scene.body.positions).ravel()
+
+
+@pytest.mark.parametrize("model", ["stable_neo_hookean", "corotational"])
+def test_force_derivatives_reassemble_the_elastic_force(model):
+    """Both models are linear in (μ, λ): μ ∂g/∂μ + λ ∂g/∂λ is the kernels' elastic gradient."""
+    scene = loaded("cable tension", model)
+    scene.solve_static()
+    body = scene.body
+    dmu, dlam = lame_force_derivatives(body)
+    e = body.element
+    g = scatter(body, e.shear_moduli[:, None, None] * dmu + e.lame_lambdas[:, None, None] * dlam)
+    ref = body.elastic_gradient().ravel()
+    assert np.abs(ref).max() > 0.1
+    assert np.allclose(g, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("model", ["stable_neo_hookean", "corotational"])
+def test_force_derivative_matches_finite_difference_of_the_kernels(model):
+    scene = loaded("cable tension", model)
+    scene.solve_static()
+    body = scene.body
+    for p in PARAMETERS:
+        v = p.value(body)
+        analytic = p.force_derivative(body)
+        h = 1e-6 * v
+        set_parameters(body, [p], [v + h])
+        plus = body.elastic_gradient().ravel()
+        set_parameters(body, [p], [v - h])
+        minus = body.elastic_gradient().ravel()
+        set_parameters(body, [p], [v])
+        fd = (plus - minus) / (2 * h)
+        assert np.abs(analytic - fd).max() <= 1e-6 * np.abs(fd).max(), p.name
+
+
+@pytest.mark.parametrize("case", ["point load", "cable tension", "cable stroke"])
+def test_marker_sensitivities_match_central_differences_of_the_solve(case):
+    """d(markers)/dp by the IFT (one factorisation) equals central differences of the full solve,
+    for every E and ν, with a fixed region and a cable as a force or as a stroke (a KKT row)."""
+    scene = loaded(case)
+    scene.solve_static()
+    values = np.array([p.value(scene.body) for p in PARAMETERS])
+    sens = EquilibriumSensitivity(scene)
+    assert len(sens.constraints) == (1 if case == "cable stroke" else 0)
+    dx, _ = sens.solve(np.column_stack([p.force_derivative(scene.body) for p in PARAMETERS]))
+    G = markers(scene).jacobian()
+    analytic = G @ dx
+    start = scene.state()
+    for k, p in enumerate(PARAMETERS):
+        h = 1e-4 * values[k]
+        up, down = values.copy(), values.copy()
+        up[k] += h
+        down[k] -= h
+        scene.set_state(start)
+        plus = marker_positions(scene, PARAMETERS, up)
+        scene.set_state(start)
+        minus = marker_positions(scene, PARAMETERS, down)
+        fd = (plus - minus) / (2 * h)
+        scale = np.abs(fd).max()
+        assert scale > 0
+        assert np.abs(analytic[:, k] - fd).max() <= 2e-5 * scale, (p.name, analytic[:, k], fd)
+    set_parameters(scene.body, PARAMETERS, values)
+
+
+def test_adjoint_equals_forward_sensitivity():
+    scene = loaded("cable stroke")
+    scene.solve_static()
+    sens = EquilibriumSensitivity(scene)
+    b = np.column_stack([p.force_derivative(scene.body) for p in PARAMETERS])
+    G = markers(scene).jacobian()
+    dx, _ = sens.solve(b)
+    lam_x, lam_T = sens.adjoint(G)
+    assert np.allclose(-(lam_x.T @ b), G @ dx, rtol=1e-9, atol=1e-12 * np.abs(G @ dx).max())
+
+
+def test_set_materials_changes_the_solution_and_refuses_density():
+    scene = loaded("cable tension")
+    scene.solve_static()
+    before = scene.body.positions
+    set_parameters(scene.body, PARAMETERS[:1], [600e3])
+    scene.solve_static()
+    assert np.abs(scene.body.positions - before).max() > 1e-5
+    from dataclasses import replace
+    with pytest.raises(ValueError, match="density"):
+        scene.body.set_materials({0: replace(scene.body.materials[0], density=2000.0)})
