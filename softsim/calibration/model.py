@@ -1,0 +1,94 @@
+"""Predicted marker positions of a setup over a set of actuations, and their Jacobian in the
+fitted parameters: one static solve and one sensitivity solve per actuation."""
+import time
+
+import numpy as np
+
+from ..embedding import EmbeddedPoints
+from .equilibrium_sensitivity import EquilibriumSensitivity
+from .parameters import set_parameters
+
+
+class MarkerModel:
+    """The forward model of a calibration.
+
+    Parameters
+    ----------
+    setup : CalibrationSetup
+    parameters : list of MaterialParameter
+    markers : list of str
+        Marker ids (keys of ``setup.markers``), in the order of the predictions.
+    settings : list of list of (actuator, method, value SI)
+        Each actuation's settings (:meth:`Measurements.actuation_settings`).
+
+    Each actuation's solve starts from its own last equilibrium (:attr:`states`), so a fit's
+    later evaluations cost a few Newton iterations each.
+    """
+
+    def __init__(self, setup, parameters, markers, settings):
+        self.setup, self.parameters = setup, list(parameters)
+        self.scene = setup.scene
+        for p in self.parameters:
+            p.check(self.scene.body)
+        unknown = [m for m in markers if m not in setup.markers]
+        if unknown:
+            raise ValueError(f"unknown marker(s) {unknown}; the setup has {', '.join(setup.markers)}")
+        for row in settings:
+            for actuator, _, _ in row:
+                if actuator not in setup.actuators:
+                    raise ValueError(f"unknown actuator {actuator!r}; the setup has {', '.join(setup.actuators)}")
+        self.markers = list(markers)
+        self.points = EmbeddedPoints(self.scene.body.mesh, np.array([setup.markers[m] for m in markers]),
+                                     what="marker")
+        self.G = self.points.jacobian()
+        self.settings = settings
+        self.states = [None] * len(settings)
+        #: counters: static solves, Newton iterations, sensitivity factorisations, seconds in each
+        self.stats = dict(solves=0, newton_iterations=0, sensitivity_solves=0, solve_time=0.0, sensitivity_time=0.0)
+
+    def values(self) -> np.ndarray:
+        return np.array([p.value(self.scene.body) for p in self.parameters])
+
+    def evaluate(self, values, jacobian=True, commit=True):
+        """Predicted marker positions (a, k, 3) m at parameter ``values`` and, with ``jacobian``,
+        their derivatives (a, k, 3, q) in m per unit of each parameter.
+
+        ``commit``: keep the equilibria as the next evaluation's starting points (a rejected
+        trial of the optimiser passes False)."""
+        scene, body = self.scene, self.scene.body
+        set_parameters(body, self.parameters, values)
+        k, q = len(self.markers), len(self.parameters)
+        pred = np.zeros((len(self.settings), k, 3))
+        jac = np.zeros((len(self.settings), k, 3, q)) if jacobian else None
+        states = list(self.states)
+        for i, row in enumerate(self.settings):
+            if states[i] is None:
+                self.setup.reset()
+            else:
+                scene.set_state(states[i])
+            for actuator, method, value in row:
+                getattr(self.setup.actuators[actuator], method)(value)
+            t0 = time.perf_counter()
+            result = scene.solve_static(f"calibration, actuation {i + 1}: ")
+            self.stats["solve_time"] += time.perf_counter() - t0
+            self.stats["solves"] += 1
+            self.stats["newton_iterations"] += result.iterations
+            states[i] = scene.state()
+            x = body.positions
+            pred[i] = self.points.positions(x)
+            if jacobian:
+                t0 = time.perf_counter()
+                sens = EquilibriumSensitivity(scene)
+                b = np.column_stack([p.force_derivative(body) for p in self.parameters])
+                dx, _ = sens.solve(b)
+                jac[i] = (self.G @ dx).reshape(k, 3, q)
+                self.stats["sensitivity_time"] += time.perf_counter() - t0
+                self.stats["sensitivity_solves"] += 1
+        self.pending_states = states
+        if commit:
+            self.states = states
+        return pred, jac
+
+    def accept(self):
+        """Keep the equilibria of the last evaluation (made with ``commit=False``) as starting points."""
+        self.states = self.pending_states
