@@ -30,6 +30,8 @@ from .parameters import set_parameters
 
 #: cond(JᵀJ) above which the fitted parameters are reported as not identifiable from the data
 IDENTIFIABILITY_CONDITION = 1e10
+#: √λ_min(JᵀJ) (mm per unit θ) below this fraction of the markers' motion (mm): not identifiable
+RELATIVE_SENSITIVITY_FLOOR = 1e-6
 #: stream of the synthetic sensor noise (as the experiment's sensing stream)
 SENSOR_STREAM = 2
 
@@ -183,7 +185,10 @@ def _result(model, measurements, parameters, initial, values, r, J, iterations, 
     A = J.T @ J
     eig = np.linalg.eigvalsh(A)
     condition = float(eig[-1] / max(eig[0], 1e-300))
-    identifiable = bool(eig[0] > 0 and condition < IDENTIFIABILITY_CONDITION)
+    # a direction is identifiable when the data constrain it (cond JᵀJ) and moving along it moves
+    # the markers more than the solves' round-off: √λ_min above 1e-6 of the markers' motion (mm)
+    motion = float(np.linalg.norm((model.last_prediction - model.rest)[measurements.observed])) / MM
+    identifiable = bool(eig[0] > (RELATIVE_SENSITIVITY_FLOOR * motion) ** 2 and condition < IDENTIFIABILITY_CONDITION)
     cov_theta = sigma ** 2 * np.linalg.pinv(A) if identifiable else np.full((q, q), np.inf)
     sd_theta = np.sqrt(np.diag(cov_theta))
     theta = np.array([p.to_theta(v) for p, v in zip(parameters, values)])
@@ -207,14 +212,19 @@ def _result(model, measurements, parameters, initial, values, r, J, iterations, 
                              None if truth is None else np.asarray(truth, float))
 
 
-def synthesize(setup, parameters, values, noise_mm=0.0, seed=0, actuations=None, markers=None) -> Measurements:
+def synthesize(setup, parameters, values, noise_mm=0.0, seed=0, actuations=None, markers=None,
+               actuation_columns=None) -> Measurements:
     """Synthetic measurements of ``setup`` at parameter ``values``: the simulator's marker
     positions plus Gaussian sensor noise of ``noise_mm`` per coordinate (the experiment's
     motion-capture model, :class:`softsim.apps.experiment.measurement.MeasurementModel`), drawn from
-    ``default_rng([seed, SENSOR_STREAM, actuation])``."""
+    ``default_rng([seed, SENSOR_STREAM, actuation])``. ``actuations`` (in ``actuation_columns``,
+    default the setup's) and ``markers`` (ids) default to the setup's bench experiment."""
     actuations = setup.default_actuations if actuations is None else np.asarray(actuations, float)
     markers = list(setup.markers) if markers is None else list(markers)
-    empty = Measurements(list(setup.actuation_columns), actuations, markers,
+    columns = list(setup.actuation_columns if actuation_columns is None else actuation_columns)
+    if actuations.ndim != 2 or actuations.shape[1] != len(columns):
+        raise ValueError(f"actuations must be (a, {len(columns)}) for the columns {columns}, got shape {actuations.shape}")
+    empty = Measurements(columns, actuations, markers,
                          np.zeros((len(actuations), len(markers), 3)), "synthetic")
     model = MarkerModel(setup, parameters, markers, [empty.actuation_settings(i) for i in range(len(actuations))])
     before = model.values()

@@ -41,6 +41,7 @@ class MarkerModel:
         self.points = EmbeddedPoints(self.scene.body.mesh, np.array([setup.markers[m] for m in markers]),
                                      what="marker")
         self.G = self.points.jacobian()
+        self.rest = self.points.positions(self.scene.body.rest_positions)
         self.settings = settings
         self.states = [None] * len(settings)
         #: counters: static solves, Newton iterations, sensitivity factorisations, seconds in each
@@ -85,6 +86,7 @@ class MarkerModel:
                 self.stats["sensitivity_time"] += time.perf_counter() - t0
                 self.stats["sensitivity_solves"] += 1
         self.pending_states = states
+        self.last_prediction = pred
         if commit:
             self.states = states
         return pred, jac
