@@ -13,8 +13,11 @@ than ``ftol`` (relative).
 
 Uncertainty (Gauss–Newton, at the optimum): σ̂² = ‖r‖² / (m − q) estimates the measurement
 noise, Cov θ = σ̂² (JᵀJ)⁻¹; a parameter's standard deviation is |dv/dθ| σ_θ and its 95 % interval
-v(θ ± t₀.₉₇₅,ₘ₋q σ_θ) (asymmetric in v, symmetric in θ). A direction with
-cond(JᵀJ) > :data:`IDENTIFIABILITY_CONDITION` is reported as not identifiable.
+v(θ ± t₀.₉₇₅,ₘ₋q σ_θ) (asymmetric in v, symmetric in θ). The fit is reported as not
+identifiable (standard deviations infinite) when cond(JᵀJ) > :data:`IDENTIFIABILITY_CONDITION`
+or √λ_min(JᵀJ) is below :data:`RELATIVE_SENSITIVITY_FLOOR` of the markers' motion: a direction
+of the parameters that moves no marker (a common scale of every modulus under stroke-controlled
+cables without gravity, for instance).
 """
 import time
 from dataclasses import dataclass, field

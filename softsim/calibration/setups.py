@@ -1,14 +1,14 @@
 """Calibration setups: a scene in the configuration the measurements were taken in, its
 actuators and markers by name, and the region groups whose parameters can be fitted.
 
-Two are shipped (:data:`SETUPS`), each with the markers and actuations a bench experiment
-would use:
+Two are shipped, each with the markers and actuations a bench experiment would use (the
+``softsim calibrate`` command knows both by name):
 
-``inchworm``
+``inchworm`` (:func:`softsim.apps.inchworm.calibration_setup.inchworm_setup`, an application)
     The inchworm held by its front legs (front box fixed, rear free, as in the pull phase),
-    both cables pulled by known tensions (a load cell on each motor); 8 markers on the top and
-    the sides. Groups ``grid`` (region 1) and ``ends`` (regions 0 and 2).
-``finger``
+    both cables pulled by known tensions (a load cell on each motor); 10 markers on the end
+    blocks' corners and the grid's top. Groups ``grid`` (region 1) and ``ends`` (regions 0 and 2).
+``finger`` (:func:`finger_setup`)
     The SoftRobots finger clamped at its base, its cable pulled by known tensions; 6 markers on
     the top and side faces. Group ``finger`` (region 0).
 
@@ -76,29 +76,6 @@ def surface_markers(mesh, targets_mm, prefix="m") -> dict:
 
 #: the corners of the free rear block see its modulus best (where the anchor load goes), the
 #: front block's far corners the clamped block's, the grid's top its own
-INCHWORM_MARKER_TARGETS_MM = [(-60, 18, 22), (-60, -18, 22), (-60, 18, 0), (-60, -18, 0), (-60, 0, 11),
-                              (60, 18, 22), (60, -18, 22), (60, 0, 0), (0, 18, 22), (-30, -18, 22)]
-#: (left, right) cable tensions, N: one side, the other, both, unequal pairs
-INCHWORM_TENSIONS_N = [(8.0, 0.0), (0.0, 8.0), (16.0, 0.0), (0.0, 16.0), (10.0, 10.0), (20.0, 6.0), (6.0, 20.0),
-                       (20.0, 20.0)]
-
-
-def inchworm_setup(target_tets=3000, **params) -> CalibrationSetup:
-    """The inchworm held by its front legs, cables pulled by tensions (module docstring)."""
-    from ..apps.inchworm.robot import Inchworm
-    robot = Inchworm(target_tets=target_tets, warm_start=False, **params)
-
-    def reset():
-        robot.reset()   # front legs fixed, rear free, cables released
-
-    reset()
-    return CalibrationSetup(
-        "inchworm", robot.scene, {"left_cable": robot.cables[0], "right_cable": robot.cables[1]},
-        surface_markers(robot.mesh, INCHWORM_MARKER_TARGETS_MM), {"grid": (1,), "ends": (0, 2)},
-        ["grid.E", "ends.E"], ["left_cable.tension_N", "right_cable.tension_N"], np.array(INCHWORM_TENSIONS_N),
-        reset, {"tets": robot.body.n_tets, "vertices": robot.body.n_vertices, "robot": robot})
-
-
 FINGER_MARKER_TARGETS_MM = [(-100, 7.5, 15), (-85, 15, 7.5), (-70, 7.5, 15), (-55, 15, 7.5), (-40, 7.5, 15),
                             (-25, 15, 7.5)]
 FINGER_TENSIONS_N = [(0.1,), (0.2,), (0.3,), (0.4,), (0.5,), (0.6,)]
@@ -131,11 +108,3 @@ def finger_setup(youngs_modulus=FINGER_YOUNGS_MODULUS, poisson_ratio=FINGER_POIS
                             reset, {"tets": scene.body.n_tets, "vertices": scene.body.n_vertices})
 
 
-#: setup name -> factory (keyword arguments: ``target_tets`` for the inchworm)
-SETUPS = {"inchworm": inchworm_setup, "finger": finger_setup}
-
-
-def make_setup(name, **options) -> CalibrationSetup:
-    if name not in SETUPS:
-        raise ValueError(f"unknown calibration setup {name!r}; expected one of {', '.join(SETUPS)}")
-    return SETUPS[name](**options)

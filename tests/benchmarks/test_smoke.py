@@ -25,6 +25,8 @@ TIMEOUT_S = 300  # per script; a smoke run takes seconds, so this only catches h
 EXPECTED = {
     "analysis_turns": ({"date", "machine", "tets"},
                        {"model", "l1_mm", "l2_mm", "stride_mm", "turn_deg", "bend_at_pull_deg", "phases"}),
+    "bench_calibration": ({"date", "machine", "load_average"},
+                          {"setup", "tets", "forward_s", "sensitivity_s", "fit_s", "iterations", "iteration_vs_forward"}),
     "bench_collection": ({"median_step_s", "mean_step_s", "extrapolated", "steps"}, {"median_step_s", "wall_s"}),
     "bench_dynamics": ({"threads"}, {"solver", "tets", "steps_per_s", "ms_per_step", "tip_mm"}),
     "bench_gait": ({"configurations", "accuracy", "steps"}, {"configuration", "tets", "median_step_ms", "phases"}),

@@ -7,7 +7,8 @@ import pytest
 from softsim.calibration.fit import _residuals, calibrate, synthesize
 from softsim.calibration.model import MarkerModel
 from softsim.calibration.parameters import parse_parameter
-from softsim.calibration.setups import finger_setup, inchworm_setup
+from softsim.apps.inchworm.calibration_setup import inchworm_setup
+from softsim.calibration.setups import finger_setup
 
 
 @pytest.fixture

@@ -20,8 +20,8 @@ import json
 import sys
 from pathlib import Path
 
-from ..arguments import check_output_file, int_in
-from ..errors import ConfigError
+from ...arguments import check_output_file, int_in
+from ...errors import ConfigError
 
 
 def _nonnegative(text):
@@ -76,16 +76,23 @@ def _assignments(text, option):
     return out
 
 
+def _setups():
+    """Shipped setup name -> factory."""
+    from ...calibration.setups import finger_setup
+    from ..inchworm.calibration_setup import inchworm_setup
+    return {"inchworm": inchworm_setup, "finger": finger_setup}
+
+
 def load_setup(spec, tets=None):
     """A :class:`CalibrationSetup` from a shipped name or a Python file."""
-    from ..calibration.setups import SETUPS, make_setup
-    if spec in SETUPS:
+    setups = _setups()
+    if spec in setups:
         if tets is not None and spec != "inchworm":
             raise ConfigError("--tets applies to the inchworm setup only")
-        return make_setup(spec, **({"target_tets": tets} if tets else {}))
+        return setups[spec](**({"target_tets": tets} if tets else {}))
     path = Path(spec)
     if path.suffix != ".py":
-        raise ConfigError(f"unknown setup {spec!r}; expected one of {', '.join(SETUPS)} or a .py file")
+        raise ConfigError(f"unknown setup {spec!r}; expected one of {', '.join(setups)} or a .py file")
     import importlib.util
     if not path.is_file():
         raise ConfigError(f"setup file {spec!r} not found")
@@ -98,9 +105,9 @@ def load_setup(spec, tets=None):
 
 
 def run(args) -> int:
-    from ..calibration.fit import calibrate, synthesize
-    from ..calibration.measurements import read_marker_file, read_measurements
-    from ..calibration.parameters import parse_parameter
+    from ...calibration.fit import calibrate, synthesize
+    from ...calibration.measurements import read_marker_file, read_measurements
+    from ...calibration.parameters import parse_parameter
 
     if (args.measurements is None) == (args.synthesize is None):
         raise ConfigError("give a measurement CSV to fit, or --synthesize OUT.csv to make one (not both)")

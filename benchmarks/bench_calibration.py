@@ -1,0 +1,85 @@
+"""Calibration cost: time, Levenberg–Marquardt iterations, and the cost of one iteration against
+a forward solve, for the shipped calibration setups (``softsim calibrate``).
+
+    python benchmarks/bench_calibration.py [--smoke | --quick] [--json PATH]
+
+Each row fits the setup's default parameters (finger: E; inchworm: the grid's and the ends'
+moduli) to synthetic measurements of its bench experiment (6 or 8 tension pulls, 6 or 10 markers,
+0.1 mm sensor noise, seed 0) from a start 33 % (finger) / 33 % and 100 % (inchworm) off. Columns:
+``forward_s``, the mean time of one static solve of one actuation from rest (what a simulation
+of the experiment costs per pull); ``sensitivity_s``, the mean time of the parameter
+sensitivities of one actuation (exact Hessian, one factorisation, one multi-RHS solve); the fit's
+wall time, its iterations and model evaluations; ``per_iteration_s`` and the same in units of a
+forward simulation of the whole experiment (``iteration_vs_forward``: every pull from rest).
+``--smoke``: the finger only; ``--quick``: the finger and the inchworm on its 600-tet mesh (2,076
+tets); full: the finger and the inchworm's default mesh (3,344 tets).
+"""
+import argparse
+import sys
+import time
+
+sys.path.insert(0, __import__("os").path.dirname(__file__))
+from _common import add_mode_arguments, machine, mode_of, write_json  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+
+def bench(name, setup, initial):
+    from softsim.calibration import EquilibriumSensitivity
+    from softsim.calibration.fit import calibrate, synthesize
+    from softsim.calibration.parameters import parse_parameter
+    params = [parse_parameter(s, setup.region_groups) for s in setup.default_parameters]
+    truth = np.array([p.value(setup.scene.body) for p in params])
+    data = synthesize(setup, params, truth, noise_mm=0.1, seed=0)
+    forward, sensitivity = [], []
+    for i in range(len(data.actuations)):
+        setup.reset()
+        for actuator, method, value in data.actuation_settings(i):
+            getattr(setup.actuators[actuator], method)(value)
+        t0 = time.perf_counter()
+        setup.scene.solve_static()
+        forward.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        sens = EquilibriumSensitivity(setup.scene)
+        sens.solve(np.column_stack([p.force_derivative(setup.scene.body) for p in params]))
+        sensitivity.append(time.perf_counter() - t0)
+    setup.reset()
+    result = calibrate(setup, data, params, initial=initial, truth=truth)
+    per_iteration = result.time / max(result.iterations, 1)
+    return {"setup": name, "tets": setup.scene.body.n_tets, "parameters": ",".join(p.name for p in params),
+            "actuations": len(data.actuations), "markers": len(data.markers),
+            "forward_s": float(np.mean(forward)), "sensitivity_s": float(np.mean(sensitivity)),
+            "fit_s": result.time, "iterations": result.iterations, "evaluations": result.evaluations,
+            "newton_iterations": result.stats["newton_iterations"], "per_iteration_s": per_iteration,
+            "iteration_vs_forward": per_iteration / float(np.sum(forward)),
+            "max_error_percent": float(np.max(np.abs(100 * (result.values / truth - 1)))),
+            "max_std_percent": float(np.max(100 * result.std / result.values))}
+
+
+def main(argv=None):
+    parser = add_mode_arguments(argparse.ArgumentParser(description=__doc__.split("\n\n")[0]))
+    args = parser.parse_args(argv)
+    mode = mode_of(args)
+    from softsim.apps.inchworm.calibration_setup import inchworm_setup
+    from softsim.calibration.setups import finger_setup
+    cases = [("finger", finger_setup, {}, [400e3])]
+    if mode != "smoke":
+        cases.append(("inchworm", inchworm_setup, {"target_tets": 600 if mode == "quick" else 3000}, [400e3, 300e3]))
+    rows = []
+    header = (f"{'setup':<9} {'tets':>5} {'pulls':>5} {'markers':>7} {'forward s':>9} {'sens s':>7} {'fit s':>7} "
+              f"{'iter':>4} {'evals':>5} {'s/iter':>7} {'iter/fwd':>8} {'err %':>6} {'std %':>6}")
+    print(header)
+    for name, factory, options, initial in cases:
+        row = bench(name, factory(**options), initial)
+        rows.append(row)
+        print(f"{row['setup']:<9} {row['tets']:>5} {row['actuations']:>5} {row['markers']:>7} {row['forward_s']:>9.3f} "
+              f"{row['sensitivity_s']:>7.3f} {row['fit_s']:>7.2f} {row['iterations']:>4} {row['evaluations']:>5} "
+              f"{row['per_iteration_s']:>7.2f} {row['iteration_vs_forward']:>8.2f} {row['max_error_percent']:>6.3f} "
+              f"{row['max_std_percent']:>6.3f}", flush=True)
+    info = machine()
+    print(f"load average {info['load_average']:.2f} ({info['machine']})")
+    write_json(args.json, "bench_calibration", mode, rows, **info)
+
+
+if __name__ == "__main__":
+    main()
