@@ -98,6 +98,9 @@ def material_force_derivatives(body, regions, quantity):
     ``"poisson_ratio"``) shared by the elements of ``regions`` (region labels), at the current
     positions: the elastic part of the equilibrium's parameter derivative (module docstring)."""
     regions = tuple(int(r) for r in regions)
+    missing = [r for r in regions if r not in body.materials]
+    if missing:
+        raise ValueError(f"the body has no region(s) {missing}; its regions are {sorted(body.materials)}")
     mats = [body.materials[r] for r in regions]
     dmu, dlam = lame_force_derivatives(body)
     mask = np.isin(body.mesh.regions, regions)
@@ -119,3 +122,30 @@ def material_force_derivatives(body, regions, quantity):
         raise ValueError(f"unknown material quantity {quantity!r}; expected 'youngs_modulus' or 'poisson_ratio'")
     per_element = a[:, None, None] * dmu + b[:, None, None] * dlam
     return scatter(body, per_element, mask)
+
+
+def density_force_derivative(scene, regions) -> np.ndarray:
+    """∂(residual)/∂ρ (3 n,) N per kg/m³ of the density shared by ``regions``: only gravity
+    depends on it in a static equilibrium. Gravity's energy is −Σ_v m_v g·x_v with body-force
+    weights m_v = ∫ ρ N_v dV, linear in each element's ρ, so its gradient −m_v g has the
+    derivative −(∫_{regions} N_v dV) g: the element's own weights at unit density there, zero
+    elsewhere (linear tets: V_e/4 per vertex; quadratic: their consistent weights)."""
+    from ..forces import Gravity
+    body = scene.body
+    regions = tuple(int(r) for r in regions)
+    missing = [r for r in regions if r not in body.materials]
+    if missing:
+        raise ValueError(f"the body has no region(s) {missing}; its regions are {sorted(body.materials)}")
+    mask = np.isin(body.mesh.regions, regions)
+    element = body.element
+    saved = element.density
+    try:
+        element.density = mask.astype(float)
+        unit_weights = element.body_force_masses()          # ∫_{regions} N_v dV, m³
+    finally:
+        element.density = saved
+    g = np.zeros(3)
+    for term in scene.energy_terms():
+        if isinstance(term, Gravity):
+            g += term.acceleration
+    return -(unit_weights[:, None] * g[None, :]).ravel()

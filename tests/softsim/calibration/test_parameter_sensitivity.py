@@ -133,3 +133,26 @@ def test_set_materials_changes_the_solution_and_refuses_density():
     from dataclasses import replace
     with pytest.raises(ValueError, match="density"):
         scene.body.set_materials({0: replace(scene.body.materials[0], density=2000.0)})
+
+
+def test_density_sensitivity_under_gravity_matches_central_differences():
+    """dx/dρ of one region under gravity (the only static load that depends on ρ), by the IFT,
+    against central differences of solves of scenes built with ρ ± h."""
+    from softsim.calibration.stress_sensitivity import density_force_derivative
+
+    def solved(rho_tip):
+        mesh = two_region_beam().body.mesh
+        body = SoftBody(mesh, {0: Material(300e3, 0.42), 1: Material(120e3, 0.45, density=rho_tip)})
+        scene = Scene(body, gravity=(0.0, -3.0, -9.81), tolerance=1e-11)
+        scene.add(FixedBox((-1e-3, -1e-3, -1e-3), (1e-3, W + 1e-3, W + 1e-3), name="clamp"))
+        scene.solve_static()
+        return scene
+
+    rho, h = 1070.0, 1.0
+    scene = solved(rho)
+    assert np.abs(scene.displacements).max() > 1e-4          # a real sag
+    dx, _ = EquilibriumSensitivity(scene).solve(density_force_derivative(scene, (1,)))
+    fd = (solved(rho + h).body.positions - solved(rho - h).body.positions).ravel() / (2 * h)
+    assert np.abs(dx - fd).max() <= 1e-5 * np.abs(fd).max()
+    with pytest.raises(ValueError, match="no region"):
+        density_force_derivative(scene, (5,))
