@@ -96,7 +96,7 @@ class CalibrationResult:
                 line += f" {fmt(self.truth[i])} {100 * (self.values[i] / self.truth[i] - 1):+7.3f}%"
             lines.append(line)
         lines.append(f"residuals: rms {self.rms_mm:.4f} mm, max {self.max_mm:.4f} mm, noise estimate "
-                     f"{self.sigma_mm:.4f} mm; per marker rms (mm): " +
+                     f"{self.sigma_mm:.4f} mm; per marker rms 3-D distance (mm): " +
                      ", ".join(f"{k} {v:.3f}" for k, v in self.per_marker_rms_mm.items()))
         lines.append(f"{self.iterations} iterations, {self.evaluations} evaluations, {self.time:.2f} s"
                      f"{'' if self.converged else ' (NOT converged)'}"
