@@ -190,3 +190,14 @@ def read_marker_file(path) -> dict:
     if not out:
         raise MeasurementFileError(f"{path}: no marker rows")
     return out
+
+
+def write_marker_file(path, markers: dict):
+    """Write marker rest positions ``{id: (3,) m}`` as the CSV :func:`read_marker_file` reads."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["marker", *POSITION_COLUMNS])
+        for name, x in markers.items():
+            w.writerow([name] + [repr(float(v) / MM) for v in x])

@@ -106,13 +106,15 @@ def load_setup(spec, tets=None):
 
 def run(args) -> int:
     from ...calibration.fit import calibrate, synthesize
-    from ...calibration.measurements import read_marker_file, read_measurements
+    from ...calibration.measurements import read_marker_file, read_measurements, write_marker_file
     from ...calibration.parameters import parse_parameter
 
     if (args.measurements is None) == (args.synthesize is None):
         raise ConfigError("give a measurement CSV to fit, or --synthesize OUT.csv to make one (not both)")
     out = check_output_file(args.out) if args.out else None
     synth = check_output_file(args.synthesize, "--synthesize") if args.synthesize else None
+    if synth is not None:
+        check_output_file(synth.with_name(synth.stem + "_markers.csv"), "--synthesize")
     setup = load_setup(args.setup, args.tets)
     if args.markers:
         setup.markers = read_marker_file(args.markers)
@@ -140,8 +142,11 @@ def run(args) -> int:
         truth = [truth_table.get(p.name, v) for p, v in zip(parameters, current)]
         data = synthesize(setup, parameters, truth, noise_mm=args.noise_mm, seed=args.seed)
         data.write(synth)
+        markers = synth.with_name(synth.stem + "_markers.csv")
+        write_marker_file(markers, {m: setup.markers[m] for m in data.markers})
         print(f"wrote {synth}: {len(data.actuations)} actuations x {len(data.markers)} markers of the {setup.name} "
-              f"setup at {', '.join(f'{n} = {v:.6g}' for n, v in zip(names, truth))}, noise {args.noise_mm} mm")
+              f"setup at {', '.join(f'{n} = {v:.6g}' for n, v in zip(names, truth))}, noise {args.noise_mm} mm; "
+              f"the markers' rest positions in {markers}")
         return 0
     data = read_measurements(args.measurements, known_markers=list(setup.markers), known_actuators=setup.actuators)
     initial = [initial_table.get(p.name, v) for p, v in zip(parameters, current)]

@@ -11,7 +11,10 @@ def test_synthesize_then_fit_the_finger(tmp_path, capsys):
     data, out = tmp_path / "finger.csv", tmp_path / "fit.json"
     assert main(["calibrate", "finger", "--synthesize", str(data), "--noise-mm", "0.1", "--seed", "2"]) == 0
     assert "6 actuations x 6 markers" in capsys.readouterr().out
-    assert main(["calibrate", "finger", str(data), "--fit", "finger.E", "--initial", "finger.E=450e3",
+    markers = tmp_path / "finger_markers.csv"
+    assert markers.read_text().startswith("marker,x_mm,y_mm,z_mm\n")
+    assert main(["calibrate", "finger", str(data), "--markers", str(markers), "--fit", "finger.E",
+                 "--initial", "finger.E=450e3",
                  "--truth", "finger.E=600e3", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "finger.E" in printed and "95% interval" in printed and "residuals: rms" in printed
