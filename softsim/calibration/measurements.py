@@ -141,6 +141,10 @@ def read_measurements(path, known_markers=None, known_actuators=None) -> Measure
         if known_actuators is not None and actuator not in known_actuators:
             raise MeasurementFileError(f"{path}: line {line}, column {c!r}: unknown actuator {actuator!r}; the "
                                        f"setup has {', '.join(sorted(known_actuators))}")
+        component = known_actuators.get(actuator) if isinstance(known_actuators, dict) else None
+        if component is not None and not callable(getattr(component, ACTUATION_KINDS[kind][0], None)):
+            raise MeasurementFileError(f"{path}: line {line}, column {c!r}: actuator {actuator!r} "
+                                       f"({type(component).__name__}) has no {kind.rsplit('_', 1)[0]} control")
     if not act_cols:
         raise MeasurementFileError(f"{path}: line {line}: no actuation column (ACTUATOR.QUANTITY_UNIT)")
     index = {c: i for i, c in enumerate(header)}

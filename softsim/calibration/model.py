@@ -5,6 +5,7 @@ import time
 import numpy as np
 
 from ..embedding import EmbeddedPoints
+from ..errors import ConfigError
 from .equilibrium_sensitivity import EquilibriumSensitivity
 from .parameters import set_parameters
 
@@ -32,11 +33,14 @@ class MarkerModel:
             p.check(self.scene.body)
         unknown = [m for m in markers if m not in setup.markers]
         if unknown:
-            raise ValueError(f"unknown marker(s) {unknown}; the setup has {', '.join(setup.markers)}")
+            raise ConfigError(f"unknown marker(s) {unknown}; the setup has {', '.join(setup.markers)}")
         for row in settings:
-            for actuator, _, _ in row:
+            for actuator, method, _ in row:
                 if actuator not in setup.actuators:
-                    raise ValueError(f"unknown actuator {actuator!r}; the setup has {', '.join(setup.actuators)}")
+                    raise ConfigError(f"unknown actuator {actuator!r}; the setup has {', '.join(setup.actuators)}")
+                if not callable(getattr(setup.actuators[actuator], method, None)):
+                    raise ConfigError(f"actuator {actuator!r} ({type(setup.actuators[actuator]).__name__}) has no "
+                                      f"{method}()")
         self.markers = list(markers)
         self.points = EmbeddedPoints(self.scene.body.mesh, np.array([setup.markers[m] for m in markers]),
                                      what="marker")

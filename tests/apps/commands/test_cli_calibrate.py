@@ -45,3 +45,10 @@ def test_malformed_csv_names_the_line(tmp_path, capsys):
     bad.write_text("cable.tension_N,marker,x_mm,y_mm,z_mm\n0.2,m1,1,2,3\n0.3,m1,1,oops,3\n")
     assert main(["calibrate", "finger", str(bad)]) == 2
     assert "line 3, column 'y_mm': 'oops' is not a number" in capsys.readouterr().err
+
+
+def test_an_actuation_the_actuator_cannot_take_is_named(tmp_path, capsys):
+    bad = tmp_path / "pressure.csv"
+    bad.write_text("cable.pressure_Pa,marker,x_mm,y_mm,z_mm\n100,m1,1,2,3\n")
+    assert main(["calibrate", "finger", str(bad)]) == 2
+    assert "line 1, column 'cable.pressure_Pa': actuator 'cable' (Cable) has no pressure control" in capsys.readouterr().err
