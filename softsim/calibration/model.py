@@ -5,7 +5,7 @@ import time
 import numpy as np
 
 from ..embedding import EmbeddedPoints
-from ..errors import ConfigError
+from ..errors import ConfigError, InvertedElementError, SolverDivergedError
 from .equilibrium_sensitivity import EquilibriumSensitivity
 from .parameters import set_parameters
 
@@ -48,6 +48,8 @@ class MarkerModel:
         self.rest = self.points.positions(self.scene.body.rest_positions)
         self.settings = settings
         self.states = [None] * len(settings)
+        #: start each solve from the first-order prediction of its equilibrium at the new parameters
+        self.predict = True
         #: counters: static solves, Newton iterations, sensitivity factorisations, seconds in each
         self.stats = dict(solves=0, newton_iterations=0, sensitivity_solves=0, solve_time=0.0, sensitivity_time=0.0)
 
@@ -65,35 +67,61 @@ class MarkerModel:
         k, q = len(self.markers), len(self.parameters)
         pred = np.zeros((len(self.settings), k, 3))
         jac = np.zeros((len(self.settings), k, 3, q)) if jacobian else None
+        theta = np.array([p.to_theta(v) for p, v in zip(self.parameters, values)])
+        dvalue = np.array([p.dvalue_dtheta(v) for p, v in zip(self.parameters, values)])
         states = list(self.states)
         for i, row in enumerate(self.settings):
-            if states[i] is None:
-                self.setup.reset()
-            else:
-                scene.set_state(states[i])
-            for actuator, method, value in row:
-                getattr(self.setup.actuators[actuator], method)(value)
-            t0 = time.perf_counter()
-            result = scene.solve_static(f"calibration, actuation {i + 1}: ")
-            self.stats["solve_time"] += time.perf_counter() - t0
-            self.stats["solves"] += 1
-            self.stats["newton_iterations"] += result.iterations
-            states[i] = scene.state()
+            result = self._solve(i, row, states[i], theta)
             x = body.positions
             pred[i] = self.points.positions(x)
+            tangent = None
             if jacobian:
                 t0 = time.perf_counter()
                 sens = EquilibriumSensitivity(scene)
                 b = np.column_stack([p.force_derivative(body) for p in self.parameters])
                 dx, _ = sens.solve(b)
                 jac[i] = (self.G @ dx).reshape(k, 3, q)
+                tangent = dx * dvalue          # dx/dθ: the next evaluation's first-order predictor
                 self.stats["sensitivity_time"] += time.perf_counter() - t0
                 self.stats["sensitivity_solves"] += 1
+            states[i] = {"state": scene.state(), "theta": theta, "tangent": tangent}
+            self.stats["newton_iterations"] += result.iterations
         self.pending_states = states
         self.last_prediction = pred
         if commit:
             self.states = states
         return pred, jac
+
+    def _actuate(self, row):
+        for actuator, method, value in row:
+            getattr(self.setup.actuators[actuator], method)(value)
+
+    def _solve(self, i, row, start, theta):
+        """Equilibrium of actuation ``i`` (settings ``row``) from ``start`` (None: the rest
+        configuration; else its last equilibrium, moved by the tangent predictor x + dx/dθ Δθ
+        where it has one, and from the equilibrium itself should that solve fail)."""
+        scene = self.scene
+        where = f"calibration, actuation {i + 1}: "
+        t0 = time.perf_counter()
+        try:
+            if start is None:
+                self.setup.reset()
+                self._actuate(row)
+                return scene.solve_static(where)
+            scene.set_state(start["state"])
+            self._actuate(row)
+            if start["tangent"] is not None and self.predict:
+                step = (start["tangent"] @ (theta - start["theta"])).reshape(-1, 3)
+                scene.body.displacements = scene.body.displacements + step
+                try:
+                    return scene.solve_static(where)
+                except (SolverDivergedError, InvertedElementError):
+                    scene.set_state(start["state"])
+                    self._actuate(row)
+            return scene.solve_static(where)
+        finally:
+            self.stats["solve_time"] += time.perf_counter() - t0
+            self.stats["solves"] += 1
 
     def accept(self):
         """Keep the equilibria of the last evaluation (made with ``commit=False``) as starting points."""
