@@ -141,12 +141,14 @@ def calibrate(setup, measurements: Measurements, parameters, initial=None, max_i
     for it in range(1, max_iterations + 1):
         A, g = J.T @ J, J.T @ r
         gauss_newton = np.linalg.lstsq(A, -g, rcond=None)[0]
-        if -(g @ gauss_newton + 0.5 * gauss_newton @ A @ gauss_newton) <= ftol * cost:
+        gain = -(g @ gauss_newton + 0.5 * gauss_newton @ A @ gauss_newton)   # the Gauss–Newton model's
+        damping = np.diag(np.maximum(np.diag(A), 1e-12 * max(float(np.max(np.diag(A))), 1e-300)))
+        if gain <= ftol * cost:
             converged, it = True, it - 1   # the Gauss–Newton step itself would gain nothing: at the minimum
             break
         accepted = False
         while lam < 1e8:
-            step = np.linalg.solve(A + lam * np.diag(np.maximum(np.diag(A), 1e-300)), -g)
+            step = np.linalg.lstsq(A + lam * damping, -g, rcond=None)[0]
             trial_theta = theta + step
             trial = np.array([p.from_theta(t) for p, t in zip(parameters, trial_theta)])
             evaluations += 1
@@ -159,8 +161,8 @@ def calibrate(setup, measurements: Measurements, parameters, initial=None, max_i
                 accepted = True
                 break
             lam *= 4.0
-        if not accepted:
-            converged, it = True, it - 1   # no damped step lowers the cost: a minimum to round-off
+        if not accepted:   # no damped step lowers the cost: a minimum to round-off, or a failure
+            converged, it = bool(gain <= 1e-6 * cost), it - 1
             break
         # the trial's equilibria are the starting points: its Jacobian costs no Newton iteration
         model.accept()
