@@ -12,7 +12,10 @@ sensitivities of one actuation (exact Hessian, one factorisation, one multi-RHS 
 wall time, its iterations and model evaluations; ``per_iteration_s`` and the same in units of a
 forward simulation of the whole experiment (``iteration_vs_forward``: every pull from rest).
 ``--smoke``: the finger only; ``--quick``: the finger and the inchworm on its 600-tet mesh (2,076
-tets); full: the finger and the inchworm's default mesh (3,344 tets).
+tets); full: the finger and the inchworm's default mesh (3,344 tets), then the recovery table of
+``docs/calibration.md`` (fits over 4 noise seeds at 0.1 mm and 10 at 0.5 mm: largest and RMS
+error, mean reported standard deviation, how many 95 % intervals cover the truth; JSON key
+``recovery``; about half an hour on a loaded 2-core machine).
 """
 import argparse
 import sys
@@ -56,6 +59,27 @@ def bench(name, setup, initial):
             "max_std_percent": float(np.max(100 * result.std / result.values))}
 
 
+def recovery(name, setup, initial, noise_mm, seeds):
+    """Rows of the recovery table: one per parameter, over ``seeds`` noise seeds."""
+    from softsim.calibration.fit import calibrate, synthesize
+    from softsim.calibration.parameters import parse_parameter
+    params = [parse_parameter(s, setup.region_groups) for s in setup.default_parameters]
+    truth = np.array([p.value(setup.scene.body) for p in params])
+    errs, stds, cover, times = [], [], [], []
+    for seed in seeds:
+        r = calibrate(setup, synthesize(setup, params, truth, noise_mm=noise_mm, seed=seed), params, initial=initial,
+                      truth=truth)
+        errs.append(100 * (r.values / truth - 1))
+        stds.append(100 * r.std / r.values)
+        cover.append((r.interval95[:, 0] <= truth) & (truth <= r.interval95[:, 1]))
+        times.append(r.time)
+    errs, stds, cover = np.array(errs), np.array(stds), np.array(cover)
+    return [{"setup": name, "tets": setup.scene.body.n_tets, "parameter": p.name, "truth": float(truth[k]),
+             "noise_mm": noise_mm, "seeds": len(seeds), "max_abs_error_percent": float(np.abs(errs[:, k]).max()),
+             "rms_error_percent": float(np.sqrt(np.mean(errs[:, k] ** 2))), "mean_std_percent": float(stds[:, k].mean()),
+             "covered": int(cover[:, k].sum()), "median_fit_s": float(np.median(times))} for k, p in enumerate(params)]
+
+
 def main(argv=None):
     parser = add_mode_arguments(argparse.ArgumentParser(description=__doc__.split("\n\n")[0]))
     args = parser.parse_args(argv)
@@ -76,9 +100,21 @@ def main(argv=None):
               f"{row['sensitivity_s']:>7.3f} {row['fit_s']:>7.2f} {row['iterations']:>4} {row['evaluations']:>5} "
               f"{row['per_iteration_s']:>7.2f} {row['iteration_vs_forward']:>8.2f} {row['max_error_percent']:>6.3f} "
               f"{row['max_std_percent']:>6.3f}", flush=True)
+    table = []
+    if mode == "full":
+        print(f"\n{'setup':<9} {'parameter':<9} {'noise mm':>8} {'seeds':>5} {'max err %':>9} {'rms err %':>9} "
+              f"{'mean std %':>10} {'covered':>7}")
+        for name, factory, options, initial in cases:
+            setup = factory(**options)
+            for noise_mm, seeds in ((0.1, range(4)), (0.5, range(10))):
+                for row in recovery(name, setup, initial, noise_mm, seeds):
+                    table.append(row)
+                    print(f"{row['setup']:<9} {row['parameter']:<9} {noise_mm:>8} {row['seeds']:>5} "
+                          f"{row['max_abs_error_percent']:>9.3f} {row['rms_error_percent']:>9.3f} "
+                          f"{row['mean_std_percent']:>10.3f} {row['covered']:>4}/{row['seeds']}", flush=True)
     info = machine()
     print(f"load average {info['load_average']:.2f} ({info['machine']})")
-    write_json(args.json, "bench_calibration", mode, rows, **info)
+    write_json(args.json, "bench_calibration", mode, rows, recovery=table, **info)
 
 
 if __name__ == "__main__":
