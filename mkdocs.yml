@@ -85,13 +85,13 @@ nav:
   - Holding a body: constraints.md
   - Several bodies: multibody.md
   - Inverse actuation: inverse.md
+  - Calibration: calibration.md
   - The experiment: experiment.md
   - The turns explained: turns.md
   - Command line and file formats: cli.md
   - Output files: outputs.md
   # Pages written by other helpers this session (issue 27), added here by the lead at merge:
   #   - Viewer: viewer.md
-  #   - Calibration: calibration.md
   #   - Floor convergence: floor_convergence.md
   - Benchmarks: benchmarks.md
   - Recipes:
