@@ -232,6 +232,39 @@ def rear_box_mm(params: InchwormBodyParams | None = None, margin_mm: float = 0.5
     return lo, hi
 
 
+def sole_vertices(mesh, params: InchwormBodyParams | None = None, foot: str = "front",
+                  tolerance_mm: float = 1e-6) -> np.ndarray:
+    """Indices of the vertices on a foot's sole: the bottom face z = 0 of the end block
+    (``foot`` "front" or "rear"), its edges included, every node of it (a quadratic mesh's
+    mid-edge nodes too): a fixed patch of the body's surface, resolved by every mesh's nodes
+    (unlike :func:`front_box_mm`'s bottom 2 mm, which holds a layer of nodes as deep as the mesh
+    puts them). The meshes do not follow the block's end with their edges, so the patch ends
+    there to within an element, as the material regions (labelled by tet centroid) do.
+
+    Parameters
+    ----------
+    mesh : TetMesh
+        In metres, the body as :func:`make_inchworm_mesh` places it (bottom face at z = 0).
+    tolerance_mm : float
+        How far from the face a node may lie and still be on it (mm).
+    """
+    p = params or InchwormBodyParams()
+    if foot not in ("front", "rear"):
+        raise ValueError(f"foot must be 'front' or 'rear', got {foot!r}")
+    x_mm = np.asarray(mesh.vertices, float) / MM
+    tol = tolerance_mm
+    on_bottom = np.abs(x_mm[:, 2]) <= tol
+    if foot == "front":
+        under = x_mm[:, 0] >= p.front_start_x_mm - tol
+    else:
+        under = x_mm[:, 0] <= p.rear_end_x_mm + tol
+    found = np.flatnonzero(on_bottom & under)
+    if len(found) < 3:
+        raise MeshError(f"the {foot} foot's sole (z = 0 under the {foot} block) holds {len(found)} mesh nodes; "
+                        "is the mesh the inchworm's, in metres, with its bottom face at z = 0?")
+    return found
+
+
 def make_inchworm_mesh(params: InchwormBodyParams | None = None, target_tets: int | None = 4000, *,
                        max_volume_mm3: float | None = None, min_dihedral: float | None = None,
                        radius_edge: float | None = None, cache: bool = True, symmetric: bool = True,

@@ -1,10 +1,19 @@
 """The inchworm on a floor: gravity, IPC contact with the floor z = 0 (and optionally self-contact
 in the lattice), smoothed Coulomb friction — in two modes of the four-phase gait.
 
-- ``"fixed-box"`` (the paper's legs): the front box holds the front foot during the pull, the
-  rear foot drags on the floor with the low ("up") friction; at the switch the rear box fixes the
-  rear foot *where it stands on the floor* (no kinematic set-down: the floor carries it), the
-  front is released and the cables are released.
+- ``"fixed-box"`` (the paper's legs): a box grips a foot's sole (the nodes of its bottom face,
+  :func:`~softsim.apps.inchworm.body.sole_vertices`: the same patch of surface on every mesh).
+  The front box sets the front sole down flat (:meth:`FloorInchworm._set_down`: in the shape it
+  has standing settled on the floor, at the yaw and planar position it has now) and holds it
+  during the pull, while the rear foot slides on the floor; at the switch the rear box sets the
+  rear sole down flat in the same way (however the pull pitched it), the front is released and
+  the cables are released. The foot that is not held slides without friction by default
+  (``mu_up = mu_grid = 0``, the paper's free foot): every step then ends in the settled shape,
+  up to a planar rigid motion, so the gait is a function of (l1, l2) alone. With friction on the
+  sliding foot (``mu_up > 0``) the release stops short of it, compressed by the friction, and the
+  next step remembers it (measured on the 2,076-tet robot, μ 0.05: 0.18 mm from the settled
+  shape after an (18, 27) mm step; that step turns 18.09-18.40° depending on the step before it,
+  (10, 10) turns 0.14° after it).
 - ``"friction"`` (the real robot's legs): no fixed boxes at all. A foot whose legs are "down"
   has the high friction ``mu_down`` with the floor, a foot whose legs are "up" the low
   ``mu_up``: front down / rear up during the pull (the rear slides forward), then rear down /
@@ -28,10 +37,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...constraints import FixedRegion
 from ...contact import Contact, Friction, Plane
 from ...errors import InvertedElementError, SolverDivergedError
 from ...units import MM
 from . import warm_start
+from .body import sole_vertices
 from .pose import rigid_fit, yaw_of, yaw_rotation
 from .robot import Inchworm, InchwormParams
 
@@ -41,7 +52,10 @@ FLOOR_LIBRARY_PHASES = ("pull", "switch", "release")
 #: The phases a warm-started step starts from the library, per contact mode (the others start
 #: where the last phase ended). The friction legs' switch changes only μ: the pull's end is closer
 #: than any interpolation.
-GUESSED_PHASES = {"fixed-box": ("pull", "switch", "release"), "friction": ("pull", "release")}
+GUESSED_PHASES = {"fixed-box": ("pull", "switch"), "friction": ("pull", "release")}
+#: The fixed boxes' release starts from the settled body placed on the rear box instead (its
+#: solution, when the sliding foot has no friction: 1 Newton iteration instead of 14 from the
+#: switch's end, 2,076 tets, (18, 27) mm).
 #: How the guesses are interpolated in the library, per contact mode. Cubic for the fixed boxes
 #: (13.5 → 11.7 Newton iterations a step, 2,076 tets, ``bench_contact.py --quick --steps 6``);
 #: bilinear for the friction legs, whose pulls took more iterations from the cubic guess
@@ -50,7 +64,7 @@ INTERPOLATION = {"fixed-box": "cubic", "friction": "bilinear"}
 FRONT, GRID, REAR = 0, 1, 2        # region labels of the inchworm mesh
 #: The recipe of the floor library, part of its key: bump it when the gait's solves change what
 #: a library built from scratch holds (an old cache or shipped file is then missed, not used).
-FLOOR_LIBRARY_RECIPE = "floor-library-2"
+FLOOR_LIBRARY_RECIPE = "floor-library-3"
 
 
 @dataclass
@@ -61,9 +75,11 @@ class FloorParams:
     ----------
     contact_mode : {"fixed-box", "friction"}
     mu_down, mu_up : float
-        Foot–floor friction with the legs down (gripping) and up (sliding).
+        Foot–floor friction with the legs down (gripping) and up (sliding). ``mu_up`` default:
+        0.05 with the friction legs, 0 with the fixed boxes (see the module docstring: with
+        friction on the sliding foot the fixed-box gait remembers the step before).
     mu_grid : float
-        Friction of the lattice's underside with the floor.
+        Friction of the lattice's underside with the floor (default as ``mu_up``).
     activation_distance_mm : float, optional
         Barrier d̂ in mm (default: the contact's rule, 1e-3 × the bounding-box diagonal).
     self_contact : bool
@@ -112,8 +128,8 @@ class FloorParams:
 
     contact_mode: str = "friction"
     mu_down: float = 1.0
-    mu_up: float = 0.05
-    mu_grid: float = 0.05
+    mu_up: float = None
+    mu_grid: float = None
     activation_distance_mm: float = None
     self_contact: bool = False
     slip_displacement_mm: float = None
@@ -131,6 +147,9 @@ class FloorParams:
         if self.warm_start_hessian not in (None, "auto", "exact", "projected", "shift"):
             raise ValueError(f"warm_start_hessian must be None, 'auto', 'exact', 'projected' or 'shift', "
                              f"got {self.warm_start_hessian!r}")
+        for name in ("mu_up", "mu_grid"):
+            if getattr(self, name) is None:
+                setattr(self, name, 0.05 if self.contact_mode == "friction" else 0.0)
         for name in ("mu_down", "mu_up", "mu_grid"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -164,6 +183,34 @@ class FloorInchworm(Inchworm):
         self._guesses = {}
         self.reset()
         self._settled = self.body.positions   # the library's start (rest, settled at the origin)
+        #: Each sole as it stands on the floor, settled under the robot's weight (m): what a fixed
+        #: box sets down (:meth:`_set_down`).
+        self._soles = {box.name: self._settled[box.vertices] for box in (self.front, self.rear)}
+
+    def _foot_region(self, foot):
+        """A foot's legs grip its sole: the nodes of the bottom face of its end block
+        (:func:`~softsim.apps.inchworm.body.sole_vertices`), a fixed patch of the surface on every
+        mesh, quadratic mid-edge nodes included."""
+        return FixedRegion(vertices=sole_vertices(self.mesh, self.params.body, foot),
+                           enabled=foot == "front", name=f"{foot}_box")
+
+    def _set_down(self, box):
+        """Fix ``box``'s sole flat on the floor, in the shape it has standing settled on the floor
+        (rest shape, pressed into the barrier's gap by the robot's weight), placed where the foot
+        is now: the yaw of the sole's best rigid fit and the planar position of its centroid (the
+        legs set the foot down without sliding). Whatever the foot's pitch or deformation now, the
+        clamp is the same up to a planar rigid motion, so every step starts from the same shape.
+        Returns that motion (Rz, t): the settled body placed by it, ``settled @ Rz.T + t``, holds
+        the sole where the box does."""
+        v, settled = box.vertices, self._soles[box.name]
+        x, w = self.body.positions[v], self._weights[v]
+        R, _ = rigid_fit(settled, x, w)
+        Rz = yaw_rotation(yaw_of(R))
+        t = w @ x / w.sum() - Rz @ (w @ settled / w.sum())
+        t[2] = 0.0
+        box.enable()
+        box.set_targets(settled @ Rz.T + t)
+        return Rz, t
 
     def _solve(self, phase, info, options=None):
         """A phase: the quasi-static solve, then up to ``lagged_iterations − 1`` more with the
@@ -333,26 +380,35 @@ class FloorInchworm(Inchworm):
         moved[:, :2] -= slip
         return moved
 
-    def _legs(self, front_down: bool):
+    def _legs(self, front_down: bool, grip: bool = None):
+        """The feet's friction: the foot whose legs are down ``mu_down``, the other ``mu_up``.
+        With the fixed boxes (``grip`` False by default) the foot that is down is held by its box
+        and gets ``mu_up`` as well: ``mu_down`` would act only on the nodes of its region's tets
+        outside the sole, a set that changes with the mesh."""
         f = self.floor_params
-        self.friction.set_mu(FRONT, "floor", f.mu_down if front_down else f.mu_up)
-        self.friction.set_mu(REAR, "floor", f.mu_up if front_down else f.mu_down)
+        down = f.mu_down if (self.floor_params.contact_mode == "friction" if grip is None else grip) else f.mu_up
+        self.friction.set_mu(FRONT, "floor", down if front_down else f.mu_up)
+        self.friction.set_mu(REAR, "floor", f.mu_up if front_down else down)
 
     def reset(self, y1: float = 0.0, y2: float = 0.0, theta: float = 0.0):
         """The rest shape at (y1, y2, θ), lifted 0.9 d̂ off the floor, then settled on it under its
-        weight (front foot down)."""
+        weight, free (front legs down). With the fixed boxes the rear box then holds the rear sole
+        where it stands (it carries nothing: the floor carries the weight) and the body settles
+        again with the front legs up, as at the end of every step."""
         super().reset(y1, y2, theta)
         if not self._ready:
             return
         x = self.body.positions
         x[:, 2] += 0.9 * self.contact.activation_distance - x[:, 2].min()
         self.body.positions = x
-        self._legs(front_down=True)
-        if self.floor_params.contact_mode == "friction":
-            self.front.disable()
-        else:
-            self.front.enable()       # held where it is now, clear of the floor
+        self._legs(front_down=True, grip=True)     # the front legs' friction holds the free body
+        self.front.disable()
+        self.rear.disable()
         self.scene.solve_static("settle on the floor: ")
+        if self.floor_params.contact_mode == "fixed-box":
+            self.rear.enable()
+            self._legs(front_down=False)
+            self.scene.solve_static("settle on the floor, rear box: ")
 
     def _gait(self, l1, l2, info, guesses=True):
         friction_mode = self.floor_params.contact_mode == "friction"
@@ -366,7 +422,7 @@ class FloorInchworm(Inchworm):
             self.front.disable()
             self._solve("fix_front", info)
         else:
-            self.front.enable()
+            self._set_down(self.front)
             info["phases"]["fix_front"] = {"iterations": 0, "time": 0.0}
             if info["frames"] is not None:
                 info["frames"]["fix_front"] = self.body.positions
@@ -377,15 +433,18 @@ class FloorInchworm(Inchworm):
         info["tensions"] = [c.tension for c in self.cables]
         info["shortenings"] = [c.shortening for c in self.cables]
         info["lowest_point_mm"] = float(self.body.positions[:, 2].min() / MM)
-        # 3. switch: rear down, front up (the rear box fixes the rear foot where it stands)
+        # 3. switch: rear down, front up (the rear box sets the rear sole down flat where it stands)
         self._legs(front_down=False)
         if not friction_mode:
-            self.rear.enable()
+            placement = self._set_down(self.rear)
             self.front.disable()
         self._solve("switch", info)
         # 4. release the cables
         for cable in self.cables:
             cable.release()
+        if not friction_mode and self.params.mode == "quasi-static":
+            Rz, t = placement
+            self._guesses["release"] = self._settled @ Rz.T + t
         self._solve("release", info)
         info["rest_shape_error"] = self._rest_shape_error()
         info["newton_iterations"] = sum(ph.get("iterations", 0) for ph in info["phases"].values())

@@ -183,10 +183,8 @@ class Inchworm:
         self.body = SoftBody(self.mesh, {0: end, 1: grid, 2: end})
         self.scene = Scene(self.body, gravity=(0.0, 0.0, -9.81) if p.gravity else None,
                            tolerance=p.tolerance, linear_solver=p.linear_solver, hessian=p.hessian)
-        lo, hi = front_box_mm(p.body)
-        self.front = self.scene.add(FixedBox(lo * MM, hi * MM, name="front_box"))
-        lo, hi = rear_box_mm(p.body)
-        self.rear = self.scene.add(FixedBox(lo * MM, hi * MM, enabled=False, name="rear_box"))
+        self.front = self.scene.add(self._foot_region("front"))
+        self.rear = self.scene.add(self._foot_region("rear"))
         max_short = p.max_shortening_mm * MM
         self.cables = []
         for side in ("left", "right"):
@@ -209,6 +207,12 @@ class Inchworm:
         #: Where the warm-start library came from: a file path, "built", or None (not yet needed).
         self.library_source = None
         self.reset()
+
+    def _foot_region(self, foot):
+        """The fixed region of a foot's legs ("front": enabled at the start, "rear": not): the
+        bottom ``foot_box_height_mm`` of its end block (:func:`front_box_mm`)."""
+        lo, hi = (front_box_mm if foot == "front" else rear_box_mm)(self.params.body)
+        return FixedBox(lo * MM, hi * MM, enabled=foot == "front", name=f"{foot}_box")
 
     @property
     def mesh_info(self) -> dict:

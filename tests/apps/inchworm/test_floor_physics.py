@@ -8,7 +8,9 @@
   solver's tolerance;
 - static equilibrium on the floor: at the end of every solved phase the floor's total normal
   force (the barrier's force, ``Contact.total_force``: −∂E/∂x of its floor term) carries the
-  robot's weight less the vertical pull of the cables and the fixed boxes' reactions, to 1e-3.
+  robot's weight less the vertical pull of the cables and the fixed boxes' reactions, to 1e-3;
+  a fixed box holds its sole at the height it stands at on the floor (the floor pushes on the
+  held sole as much as on the settled one), so at rest the floor carries the whole weight.
 
 The robots are the shipped 2,076-tet inchworm (``target_tets=600``, the smallest shipped mesh)
 without warm start. A step costs 0.3-4 s; the module 27 s on the shared 2-core machine.
@@ -47,9 +49,11 @@ def _balance(robot):
     for box in (robot.front, robot.rear):
         if box.enabled:
             fixed[box.vertices] = True
+    settled = robot.contact.contact_forces(robot._settled)[:, 2]
     # friction acts in the floor's plane: no vertical part
     return {"weight": weight, "floor": contact[:, 2].sum(), "cables": cables[:, 2].sum(),
-            "boxes": -force[fixed, 2].sum(), "free": force[~fixed, 2].sum()}
+            "boxes": -force[fixed, 2].sum(), "free": force[~fixed, 2].sum(),
+            "held_sole": contact[fixed, 2].sum(), "held_sole_settled": settled[fixed].sum()}
 
 
 @pytest.fixture(scope="module", params=MODES)
@@ -96,11 +100,14 @@ def test_no_vertex_goes_below_the_floor_in_any_phase_of_any_step(walked):
 def test_the_floor_carries_the_weight_at_the_end_of_every_phase(walked):
     """Σ floor normal force + net vertical cable pull + box reactions = weight, to 1e-3 of the
     weight, after the settle and every solved phase (measured: 2e-5 at worst). With the friction
-    legs there are no boxes: the floor alone carries the weight. A fixed box holds its foot where
-    it stood, inside the barrier's reach, and pulls the body *down* onto the floor: measured, the
-    floor carries 1.5-2.7 times the weight with the fixed boxes. (Their ``fix_front`` switches
-    the boxes without a solve, so the pull starts off equilibrium: 0.5-1.3 weights unbalanced on
-    the free vertices; nothing is checked there.)"""
+    legs there are no boxes: the floor alone carries the weight. A fixed box sets its sole down
+    flat at the height where it stands settled on the floor (``FloorInchworm._set_down``), so the
+    floor pushes on the held sole exactly as on the settled one (to 1e-9 of the weight), and at
+    rest — the settle and every release — the box carries nothing: the floor carries the weight
+    (measured: 1e-5 of it). In the pull and the switch the box holds its sole flat against the
+    cables' bending moment, pulling down on it by 0.6-1.7 weights (measured) while the sliding
+    foot's heel presses on the floor: the fixed boxes' grip, which a friction leg does not have.
+    (Their ``fix_front`` switches the boxes without a solve; nothing is checked there.)"""
     robot, _, balances = walked
     mode = robot.floor_params.contact_mode
     solved = {"settle", "pull", "switch", "release"} | ({"fix_front"} if mode == "friction" else set())
@@ -114,6 +121,9 @@ def test_the_floor_carries_the_weight_at_the_end_of_every_phase(walked):
             assert b["boxes"] == 0.0 and abs(b["floor"] - w) < 1e-3 * w, (phase, b)
         else:
             assert b["floor"] > 0.1 * w, f"{phase}: the floor carries {b['floor'] / w:.1%} of the weight"
+            assert abs(b["held_sole"] - b["held_sole_settled"]) < 1e-9 * w, (phase, b)
+            if phase in ("settle", "release"):
+                assert abs(b["boxes"]) < 1e-3 * w and abs(b["floor"] - w) < 1e-3 * w, (phase, b)
 
 
 def _mirror_index(mesh):
