@@ -24,8 +24,15 @@ The issue's targets: every gait output within 2 % (Δy relative to the step leng
 script ends with the cheapest configuration that meets them.
 
     python benchmarks/bench_convergence.py [--smoke | --quick] [--json PATH] [--part cantilever|gait|all]
-                                           [--steps N] [--reference TARGET] [--configs 1:600,2:2000,...]
+                                           [--robot inchworm|floor|floor-friction] [--steps N] [--reference TARGET] [--configs 1:600,2:2000,...]
                                            [--continuation N] [--reference-cache PATH]
+
+``--robot floor`` runs the gait study on the robot standing on the floor (fixed boxes; ``floor-friction``:
+the friction legs): every step cold from the settled body, its cost that of the accuracy steps, a
+mirrored input (5, 25) read off (25, 5) (the meshes are mirror symmetric). ``--quick`` there: linear
+600 and 3,000 against linear 4,000 on (25, 5) mm (under a minute); full: linear 600-6,000 and quadratic
+2,000-4,000 against quadratic 6,000 on the five inputs (hours on the loaded 2-core machine: pass
+``--configs`` / ``--reference`` / ``--inputs``; docs/floor_convergence.md has the study).
 
 ``--continuation 3`` reaches every accuracy pull from rest in three increments along the straight
 path (l1, l2) · t: at large asymmetric pulls the body has more than one equilibrium, and a single
@@ -83,6 +90,19 @@ GAIT = {"smoke": {"configs": [(1, 600)], "reference": (1, 3000), "inputs": [(3, 
         "full": {"configs": [(1, 600), (1, 2000), (1, 3000), (1, 4000), (1, 6000), (1, 20000),
                              (2, 600), (2, 2000), (2, 3000), (2, 4000)], "reference": (2, 6000), "inputs": INPUTS_MM,
                  "library": 7, "max_mm": 30.0}}
+#: The same study of the robot on the floor (``--robot floor``: fixed boxes, ``floor-friction``:
+#: friction legs; :class:`~softsim.apps.inchworm.floor.FloorInchworm`), every step cold from the
+#: settled body (no warm-start library: a quadratic mesh's would take 25 cold steps to build), its
+#: cost the median of the accuracy steps themselves.
+FLOOR_GAIT = {"smoke": {"configs": [(1, 600)], "reference": (1, 600), "inputs": [(5, 5)], "library": None,
+                        "max_mm": 5.0},
+              "quick": {"configs": [(1, 600), (1, 3000)], "reference": (1, 4000),  # (under a minute)
+                        "inputs": [(25, 5)], "library": None, "max_mm": 30.0},
+              "full": {"configs": [(1, 600), (1, 2000), (1, 3000), (1, 4000), (1, 6000), (2, 2000), (2, 3000),
+                                   (2, 4000)], "reference": (2, 6000), "inputs": INPUTS_MM, "library": None,
+                       "max_mm": 30.0}}
+#: ``--robot`` -> the floor robot's contact mode (None: the robot without a floor).
+ROBOTS = {"inchworm": None, "floor": "fixed-box", "floor-friction": "friction"}
 CANTILEVER = {"smoke": [(10, 1, 1), (20, 2, 2)], "quick": [(10, 1, 1), (20, 2, 2), (30, 3, 3)],
               "full": [(10, 1, 1), (20, 2, 2), (30, 3, 3), (40, 4, 4), (60, 6, 6), (80, 8, 8)]}
 
@@ -124,13 +144,19 @@ def cantilever_study(mode):
 
 
 # ------------------------------------------------------------------ gait
-def make_robot(order, target, rest_library=False, **overrides):
-    """The inchworm on the shipped mesh of ``target`` tets with elements of ``order``. With
+def make_robot(order, target, rest_library=False, contact_mode=None, **overrides):
+    """The inchworm on the shipped mesh of ``target`` tets with elements of ``order`` (with
+    ``contact_mode``: on the floor, :class:`~softsim.apps.inchworm.floor.FloorInchworm`, cold). With
     ``rest_library`` its warm-start library holds only rest shapes (nothing is solved to build it):
     every pull starts from the rest shape (as without warm start) and every release from the rest
     shape placed on the rear foot, which is its answer (a cold release takes 70-100 Newton iterations)."""
     from softsim.apps.inchworm import Inchworm, InchwormParams
     from softsim.units import MM
+    if contact_mode is not None:
+        from softsim.apps.inchworm.floor import FloorInchworm, FloorParams
+        overrides.pop("warm_start", None)
+        return FloorInchworm(InchwormParams(target_tets=target, element_order=order, **overrides),
+                             FloorParams(contact_mode=contact_mode))
     robot = Inchworm(InchwormParams(target_tets=target, element_order=order, **overrides))
     if rest_library:
         grid = np.array([0.0, robot.params.max_shortening_mm * MM])
@@ -146,6 +172,9 @@ def continued_pull(robot, l1, l2, increments):
     rest to (25, 5) mm lands on another branch on some meshes: Δy2 −17.7 mm against −8.8 mm along
     a path), so the study follows the path the motors take."""
     robot.reset()
+    if hasattr(robot, "floor_params") and robot.floor_params.contact_mode == "fixed-box":
+        robot.rear.disable()
+        robot._set_down(robot.front)       # as the gait's first phase holds it
     for t in np.arange(1, increments) / increments:
         robot.cables[0].set_shortening(t * l1)
         robot.cables[1].set_shortening(t * l2)
@@ -155,22 +184,34 @@ def continued_pull(robot, l1, l2, increments):
     return shape
 
 
-def gait_outputs(robot, inputs_mm, times=None, increments=1):
+def gait_outputs(robot, inputs_mm, times=None, increments=1, mirror=False):
     """(Δy1 mm, Δy2 mm, Δθ deg, T_left N, T_right N) of one step from rest for each input, (k, 5);
     a pull the mesh cannot reach gives a row of NaN (and says so). ``times``: a list that gets
     each step's wall time (s). ``increments`` > 1: the pull is reached by continuation
-    (:func:`continued_pull`; its time is counted in the step's)."""
+    (:func:`continued_pull`; its time is counted in the step's). ``mirror``: an input whose mirror
+    image (l2, l1) came earlier is not solved but read off it, (Δy1, −Δy2, −Δθ, T_right, T_left):
+    the shipped meshes are mirror symmetric, and the floor robot's mirrored steps agree to 1e-6 mm
+    (tests/apps/inchworm/test_floor_physics.py)."""
     from softsim.errors import ActuationError, SolverDivergedError
     from softsim.units import MM
     out = []
     for l1, l2 in inputs_mm:
+        done = [tuple(i) for i in inputs_mm[:len(out)]]
+        if mirror and l1 != l2 and (l2, l1) in done:
+            v = out[done.index((l2, l1))]
+            out.append([v[0], -v[1], -v[2], v[4], v[3]])
+            continue
         robot.reset()
         s0 = robot.state()
         try:
             t0 = time.perf_counter()
             if increments > 1:
                 shape = continued_pull(robot, l1 * MM, l2 * MM, increments)
-                robot._pull_guess = lambda a, b, shape=shape: shape  # the step's pull starts there
+                if hasattr(robot, "floor_params"):   # the floor robot's pull starts from its guess
+                    robot.floor_params.warm_start = True
+                    robot._prepare_guesses = lambda a, b, shape=shape: robot._guesses.update(pull=shape)
+                else:
+                    robot._pull_guess = lambda a, b, shape=shape: shape  # the step's pull starts there
             r = robot.step(l1 * MM, l2 * MM)
             wall = time.perf_counter() - t0
         except (ActuationError, SolverDivergedError) as exc:
@@ -179,6 +220,8 @@ def gait_outputs(robot, inputs_mm, times=None, increments=1):
             continue
         finally:
             robot.__dict__.pop("_pull_guess", None)
+            if robot.__dict__.pop("_prepare_guesses", None) is not None:
+                robot.floor_params.warm_start = False
         s1 = r.state
         if times is not None:
             times.append(wall)
@@ -242,28 +285,73 @@ def reference_outputs(spec, inputs, ref_key, cache=None):
     return reference, ref_info
 
 
-def gait_study(mode, steps, reference_target=None, configs=None, reference_cache=None, increments=1):
-    spec = GAIT[mode]
+def _cache_file(folder, key, inputs, contact_mode, increments):
+    import hashlib
+    tag = repr((label(*key), [list(map(float, i)) for i in inputs], contact_mode, increments)).encode()
+    return Path(folder) / f"{label(*key).replace(' ', '_')}-{hashlib.sha256(tag).hexdigest()[:12]}.json"
+
+
+def _cached(folder, key, inputs, contact_mode, increments):
+    """A configuration's outputs stored by :func:`_store` for the same inputs, robot and
+    continuation, or None."""
+    import json
+    path = _cache_file(folder, key, inputs, contact_mode, increments)
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _store(folder, key, inputs, contact_mode, increments, record):
+    import json
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    _cache_file(folder, key, inputs, contact_mode, increments).write_text(json.dumps(record, indent=1) + "\n")
+
+
+def gait_study(mode, steps, reference_target=None, configs=None, reference_cache=None, increments=1,
+               contact_mode=None, outputs_cache=None):
+    spec = GAIT[mode] if contact_mode is None else FLOOR_GAIT[mode]
     inputs = spec["inputs"]
     warm = ({"warm_start": False} if spec["library"] is None else {"rest_library": True} if spec["library"] == "rest"
             else {"warm_start": True, "warm_start_grid": spec["library"]})
+    if contact_mode is not None:
+        warm["contact_mode"] = contact_mode
+
+    def solve(key):
+        """(outputs, step times s, sizes, setup + accuracy s, robot or None) of a configuration."""
+        t0 = time.perf_counter()
+        found = None if outputs_cache is None else _cached(outputs_cache, key, inputs, contact_mode, increments)
+        if found is not None:   # solved by another run (--outputs-cache): its outputs and step times
+            print(f"{label(*key)} read from {outputs_cache}", flush=True)
+            return np.array(found["outputs"], float), found["step_times_s"], found, found["setup_and_accuracy_s"], None
+        robot = make_robot(*key, **warm)
+        times = []
+        values = gait_outputs(robot, inputs, times, increments, mirror=contact_mode is not None)  # (warm start: builds or loads the library first)
+        startup = time.perf_counter() - t0
+        stored = {"tets": robot.mesh.n_tets, "nodes": robot.mesh.n_vertices, "dofs": robot.body.n_dofs}
+        if outputs_cache is not None:
+            _store(outputs_cache, key, inputs, contact_mode, increments,
+                   {**stored, "outputs": values.tolist(), "step_times_s": times, "setup_and_accuracy_s": startup})
+        return values, times, stored, startup, robot
+
     ref_key = spec["reference"] if reference_target is None else (2, int(reference_target))
-    reference, ref_info = reference_outputs(spec, inputs, ref_key, reference_cache)
+    if contact_mode is None:
+        reference, ref_info = reference_outputs(spec, inputs, ref_key, reference_cache)
+    else:   # the floor robot's reference: solved as the others are, at the robot's tolerance
+        reference, _, sizes, wall, _ = solve(ref_key)
+        ref_info = {"configuration": label(*ref_key), "order": ref_key[0], "target_tets": ref_key[1],
+                    "tets": sizes["tets"], "dofs": sizes["dofs"], "wall_s": wall, "outputs": reference.tolist(),
+                    "inputs_mm": [list(map(float, i)) for i in inputs], "tolerance": 1e-6, "floor": contact_mode,
+                    "continuation": increments}
     print(f"reference {ref_info['configuration']}: {ref_info['tets']} tets, {ref_info['dofs']} dofs, "
           f"{ref_info['wall_s']:.0f} s; (dy1 mm, dy2 mm, dth deg, T_left N, T_right N) per input:", flush=True)
     for (l1, l2), v in zip(inputs, reference):
         print(f"  {l1:>4.0f},{l2:>3.0f} mm: " + " ".join(f"{x:10.5f}" for x in v), flush=True)
     robots, rows, accuracy_times = {}, [], {}
     for key in configs or spec["configs"]:
-        t0 = time.perf_counter()
-        robot = make_robot(*key, **warm)
-        accuracy_times[key] = []
-        values = gait_outputs(robot, inputs, accuracy_times[key], increments)  # (warm start: builds or loads the library first)
-        startup = time.perf_counter() - t0
+        values, accuracy_times[key], stored, startup, robot = solve(key)
         if steps:
-            robots[key] = robot
-        rows.append({"configuration": label(*key), "order": key[0], "target_tets": key[1], "tets": robot.mesh.n_tets,
-                     "nodes": robot.mesh.n_vertices, "dofs": robot.body.n_dofs, "library": spec["library"],
+            robots[key] = robot if robot is not None else make_robot(*key, **warm)
+        rows.append({"robot": "inchworm" if contact_mode is None else f"floor robot ({contact_mode})",
+                     "configuration": label(*key), "order": key[0], "target_tets": key[1], "tets": stored["tets"],
+                     "nodes": stored["nodes"], "dofs": stored["dofs"], "library": spec["library"],
                      "outputs": values.tolist(), "setup_and_accuracy_s": startup, **gait_errors(values, reference)})
         e = rows[-1]
         print(f"{e['configuration']}: {e['tets']} tets, {e['dofs']} dofs, setup + accuracy {startup:.0f} s "
@@ -292,7 +380,8 @@ def gait_study(mode, steps, reference_target=None, configs=None, reference_cache
 
 
 def print_gait(rows, ref_info, default_ms, steps, library):
-    print(f"\ninchworm gait, {len(rows[0]['outputs'])} regression input(s), reference {ref_info['configuration']} "
+    robot = rows[0].get("robot", "inchworm")
+    print(f"\n{robot} gait, {len(rows[0]['outputs'])} regression input(s), reference {ref_info['configuration']} "
           f"({ref_info['tets']} tets, {ref_info['dofs']} dofs, tolerance {REFERENCE_TOLERANCE:g}); {steps} timed steps per configuration "
           f"({'pulls from rest, releases warm' if library == 'rest' else f'warm start, {library}x{library} library' if library else 'cold: no warm start'}), "
           f"{platform.processor() or platform.machine()}, "
@@ -342,9 +431,18 @@ def main(argv=None):
                          "one cold pull; the body has several equilibria at large asymmetric pulls)")
     ap.add_argument("--reference-cache", type=Path, default=None, metavar="PATH",
                     help="JSON file for the reference's outputs: read if it matches, else written")
+    ap.add_argument("--outputs-cache", type=Path, default=None, metavar="DIR",
+                    help="folder of each configuration's outputs: read where they are there (same inputs, robot "
+                         "and continuation), else solved and written (several runs can then share the work)")
+    ap.add_argument("--robot", choices=tuple(ROBOTS), default="inchworm",
+                    help="the gait study's robot: without a floor (default), on the floor with fixed boxes "
+                         "('floor') or with friction legs ('floor-friction'); the floor robots step cold and "
+                         "their cost is that of the accuracy steps (--steps 0)")
     args = ap.parse_args(argv)
     mode = mode_of(args)
-    steps = {"smoke": 1, "quick": 3, "full": 20}[mode] if args.steps is None else args.steps
+    contact_mode = ROBOTS[args.robot]
+    steps = ({"smoke": 1, "quick": 3, "full": 20}[mode] if contact_mode is None else 0) if args.steps is None \
+        else args.steps
     if steps < 0:
         ap.error(f"--steps must be >= 0 (0: the cost is the median of the accuracy steps), got {steps}")
     configs = None
@@ -357,10 +455,11 @@ def main(argv=None):
             ap.error(f"--configs must look like '1:600,2:2000' (order 1 or 2 : shipped target tets), got {args.configs!r}")
     if args.inputs:
         try:
-            GAIT[mode]["inputs"] = [tuple(float(v) for v in pair.split(",")) for pair in args.inputs.split(";")]
+            (GAIT if contact_mode is None else FLOOR_GAIT)[mode]["inputs"] = [tuple(float(v) for v in pair.split(",")) for pair in args.inputs.split(";")]
         except ValueError:
             ap.error(f"--inputs must look like '10,10;25,5' (mm), got {args.inputs!r}")
-    payload = {"steps": steps, "targets": TARGETS, "inputs_mm": GAIT[mode]["inputs"]}
+    spec = GAIT[mode] if contact_mode is None else FLOOR_GAIT[mode]
+    payload = {"steps": steps, "targets": TARGETS, "inputs_mm": spec["inputs"], "robot": args.robot}
     rows = []
     if args.part in ("cantilever", "all"):
         cantilever_rows, summary = cantilever_study(mode)
@@ -370,8 +469,8 @@ def main(argv=None):
         if args.continuation < 1:
             ap.error(f"--continuation must be >= 1, got {args.continuation}")
         gait_rows, ref_info, default_ms = gait_study(mode, steps, args.reference, configs, args.reference_cache,
-                                                     args.continuation)
-        best = print_gait(gait_rows, ref_info, default_ms, steps, GAIT[mode]["library"])
+                                                     args.continuation, contact_mode, args.outputs_cache)
+        best = print_gait(gait_rows, ref_info, default_ms, steps, spec["library"])
         payload["gait"] = {"rows": gait_rows, "reference": ref_info, "default_step_ms": default_ms,
                            "recommended": best["configuration"], "load_average": os.getloadavg()[0]}
         rows += [{"study": "gait", **r} for r in gait_rows]
