@@ -3,8 +3,11 @@
 ``target_tets = 600``) reruns to files byte-identical to an uninterrupted run's.
 
 The floor robot's next step starts from the body's displacements, so this holds only because its
-checkpoint records them (``state__displacements``: a restore from the positions alone continued
-~1e-13 mm off, and the collector refuses a robot that does not restore bit for bit). The fast
+checkpoint records them where they are not the positions minus the rest positions to the last bit
+(``state__displacements``: a restore from the positions alone continued ~1e-13 mm off, and the
+collector refuses a robot that does not restore bit for bit). With the fixed boxes a step now
+ends on its release's guess, the settled body placed on the rear box, set as positions (the
+release takes no Newton iteration), so there is nothing to record and the key is absent. The fast
 test interrupts in-process (a subprocess, so that this process's Taichi state stays untouched);
 the ``kill -9`` of a ``softsim collect`` run is in the slow selection.
 """
@@ -64,7 +67,7 @@ def test_an_interrupted_floor_robot_collection_resumes_to_identical_files(tmp_pa
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert "robot__state__displacements" in result["checkpoint_keys"]
+    assert "robot__state__positions" in result["checkpoint_keys"]
     assert result["resumed_from"] == 4          # the last checkpoint before the 6th step
     assert result["names"] == ["floor.csv", "floor.json"]
     assert result["identical"]
