@@ -18,7 +18,7 @@ SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
 # Relative tolerance per case: the solvers stop at relative residuals of 1e-6 (inchworm) and
 # 1e-8 (others), so values are reproducible far below these; physics changes are far above.
-TOLERANCES = {"finger": 1e-6, "inchworm": 1e-5, "cantilever": 1e-6}
+TOLERANCES = {"finger": 1e-6, "inchworm": 1e-5, "inchworm_floor": 1e-5, "cantilever": 1e-6}
 
 
 def _scene(name):
@@ -60,6 +60,26 @@ def inchworm() -> dict:
     return out
 
 
+def inchworm_floor() -> dict:
+    """The same five inputs on the robot standing on the floor with fixed boxes (``"inchworm-floor"``:
+    gravity, IPC floor contact, each box setting its sole down flat), one step each from the settled
+    body, warm-started from the shipped floor library, and the cable tensions after the pull (N)."""
+    from softsim.apps.inchworm.floor import FloorInchworm, FloorParams
+    robot = FloorInchworm(floor=FloorParams(contact_mode="fixed-box", warm_start=True))
+    out = {"mesh_n_tets": float(robot.mesh.n_tets)}
+    for l1, l2 in INCHWORM_INPUTS_MM:
+        robot.reset()
+        s0 = robot.state()
+        r = robot.step(l1 * MM, l2 * MM)
+        s1 = r.state
+        key = f"l{l1:g}_{l2:g}"
+        out.update({f"{key}_dy1_mm": (s1[0] - s0[0]) / MM, f"{key}_dy2_mm": (s1[1] - s0[1]) / MM,
+                    f"{key}_dtheta_deg": float(np.degrees(s1[2] - s0[2])),
+                    f"{key}_tension_left_N": float(r.info["tensions"][0]),
+                    f"{key}_tension_right_N": float(r.info["tensions"][1])})
+    return out
+
+
 def cantilever() -> dict:
     """Static tip deflection (mm) of the cantilever scene on a coarse 40×4×4-cell mesh."""
     scene_module = _scene("cantilever")
@@ -68,7 +88,7 @@ def cantilever() -> dict:
     return {"tip_deflection_mm": scene_module.tip_deflection(scene) / MM}
 
 
-CASES = {"finger": finger, "inchworm": inchworm, "cantilever": cantilever}
+CASES = {"finger": finger, "inchworm": inchworm, "inchworm_floor": inchworm_floor, "cantilever": cantilever}
 
 
 def compare(reference: dict, values: dict, rtol: float):
