@@ -13,10 +13,10 @@ naming the valid keys.
                                  :func:`softsim.apps.experiment.plan.trajectory_plan`).
 ``[robot]``
     ``factory`` (str)         -- which robot (:mod:`softsim.apps.experiment.robots`):
-                                 ``"inchworm"`` (the FEM robot without floor or gravity; the
-                                 presets' default), ``"inchworm-floor"`` (the same robot on the
-                                 floor z = 0 with gravity, IPC contact and friction, its legs the
-                                 paper's fixed boxes), ``"inchworm-floor-friction"`` (on the floor
+                                 ``"inchworm-floor"`` (the default and the presets': the FEM
+                                 robot on the floor z = 0 with gravity, IPC contact and friction,
+                                 its legs the paper's fixed boxes), ``"inchworm"`` (the same robot
+                                 without floor or gravity), ``"inchworm-floor-friction"`` (on the floor
                                  with friction legs: mu_down / mu_up) or ``"fake"`` (an analytic
                                  stand-in for tests and demos, see
                                  :mod:`softsim.apps.experiment.fake_robot`). The report and
@@ -161,7 +161,7 @@ class ExperimentSection:
 
 @dataclass(frozen=True)
 class RobotSection:
-    factory: str = "inchworm"
+    factory: str = "inchworm-floor"
     target_tets: int = 3000
     mode: str = "quasi-static"
     params: dict = field(default_factory=dict)

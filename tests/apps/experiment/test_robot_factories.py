@@ -20,9 +20,12 @@ def test_the_floor_robots_are_registered_and_valid_in_a_config():
         assert config.robot.factory == name and name in robots.WORKER_MEMORY_BYTES
 
 
-def test_the_presets_still_run_the_robot_without_floor():
+def test_the_presets_run_the_robot_on_its_floor_and_the_quick_one_compares_it_with_the_robot_without():
     for preset in ("quick", "paper"):
-        assert load_config(preset).robot.factory == "inchworm"
+        assert load_config(preset).robot.factory == "inchworm-floor"
+    comparison = load_config("quick").comparison
+    assert comparison.enabled and comparison.factory == "inchworm"
+    assert not load_config("paper").comparison.enabled
 
 
 @pytest.mark.parametrize("params, message", [
