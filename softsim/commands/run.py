@@ -44,6 +44,13 @@ def register(subparsers):
     p.add_argument("--steps", type=int_in(0, MAX_SCENE_STEPS), default=None, metavar="N",
                    help="dynamic time steps (script default if omitted)")
     p.add_argument("--quiet", action="store_true", help="no progress bar; print only the summary")
+    p.add_argument("--view", action="store_true",
+                   help="show the run live in the browser viewer (pause/resume; actuator sliders for scenes "
+                        "that declare VIEW = LiveScene(...)); keeps serving after the run until Ctrl-C")
+    p.add_argument("--host", default="127.0.0.1", help="with --view: address to serve on (default 127.0.0.1)")
+    p.add_argument("--port", type=int_in(0, 65535), default=8080,
+                   help="with --view: port (default 8080; the next free one if taken; 0: any free port)")
+    p.add_argument("--no-browser", action="store_true", help="with --view: do not open a web browser")
     p.set_defaults(func=run)
 
 
@@ -110,6 +117,9 @@ def run(args) -> int:
     if not args.quiet:
         from ..progress import progress_factory
         progress = progress_factory()
+    if getattr(args, "view", False):
+        from ..viewer.run_view import run_viewed
+        return run_viewed(module, out_dir, args, progress)
     summary = module.run(out_dir, steps=args.steps, progress=progress)
     if not isinstance(summary, dict):
         raise ConfigError(f"{Path(args.script).name}: run() must return a dict, got {type(summary).__name__}")
