@@ -188,6 +188,13 @@ class Scene:
     def positions(self) -> np.ndarray:
         return self.body.positions
 
+    def show(self, height: int = 480, field: str = "displacement"):
+        """The scene now in the 3-D viewer, for Jupyter: an object that displays inline (the body
+        coloured by ``field``, its cables, cavity walls, obstacles and floor). See
+        :func:`softsim.viewer.show`, which also plays back frames and run folders."""
+        from .viewer import show
+        return show(self, height=height, field=field)
+
     @property
     def displacements(self) -> np.ndarray:
         """Current minus rest positions, (n, 3) m."""

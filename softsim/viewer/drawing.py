@@ -39,8 +39,8 @@ def unshared(positions, faces):
 class SceneDrawer:
     """Draws frames into ``scene`` (a viser ``SceneApi``); keeps each topology's surface."""
 
-    def __init__(self, scene):
-        self.scene = scene
+    def __init__(self, scene, prefix: str = ""):
+        self.scene, self.prefix = scene, prefix
         self._surfaces: dict = {}
         self._drawn: set = set()
 
@@ -59,7 +59,7 @@ class SceneDrawer:
             surface = self.surface(body)
             vertices, faces = unshared(body.positions, surface.faces)
             rgb = corner_colors(body, surface, field, lo, hi)
-            node = f"/body/{name}"
+            node = f"{self.prefix}/body/{name}"
             self.scene.add_glb(node, glb_bytes(vertices, faces, rgb))
             drawn.add(node)
         thickness = 0.004 * size
@@ -67,27 +67,27 @@ class SceneDrawer:
             ends, values = frame.cables.segments()
             t_lo, t_hi = ranges.get("tension", value_range(values))
             rgb = colorize(values, t_lo, t_hi, "plasma")
-            self.scene.add_line_segments("/cables", ends, np.repeat(rgb[:, None, :], 2, axis=1),
+            self.scene.add_line_segments(self.prefix + "/cables", ends, np.repeat(rgb[:, None, :], 2, axis=1),
                                          thickness=thickness)
-            drawn.add("/cables")
+            drawn.add(self.prefix + "/cables")
         if frame.cavities is not None and len(frame.cavities.faces):
             cav = frame.cavities
             vertices, faces = unshared(cav.vertices, cav.faces)
             values = cav.values if cav.values is not None else np.zeros(len(cav.faces))
             p_lo, p_hi = ranges.get("pressure", value_range(values))
             rgb = np.repeat(colorize(values, p_lo, p_hi, "coolwarm"), 3, axis=0)
-            self.scene.add_glb("/cavities", glb_bytes(vertices, faces, rgb))
-            drawn.add("/cavities")
+            self.scene.add_glb(self.prefix + "/cavities", glb_bytes(vertices, faces, rgb))
+            drawn.add(self.prefix + "/cavities")
         for node, part, rgb in (("/obstacles", frame.obstacles, OBSTACLE_RGB), ("/floor", frame.floor, FLOOR_RGB)):
             if part is not None and len(part.faces):
-                self.scene.add_mesh_simple(node, part.vertices.astype(np.float32), part.faces.astype(np.uint32),
+                self.scene.add_mesh_simple(self.prefix + node, part.vertices.astype(np.float32), part.faces.astype(np.uint32),
                                            color=rgb, side="double", opacity=0.8 if node == "/floor" else None)
-                drawn.add(node)
+                drawn.add(self.prefix + node)
         if frame.path is not None and len(frame.path) > 1:
             p = np.asarray(frame.path, float) + [0.0, 0.0, 1e-3 * size]
-            self.scene.add_line_segments("/path", np.stack([p[:-1], p[1:]], axis=1), PATH_RGB,
+            self.scene.add_line_segments(self.prefix + "/path", np.stack([p[:-1], p[1:]], axis=1), PATH_RGB,
                                          thickness=thickness)
-            drawn.add("/path")
+            drawn.add(self.prefix + "/path")
         for node in self._drawn - drawn:
             self.scene.remove_by_name(node)
         self._drawn = drawn

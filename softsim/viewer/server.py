@@ -91,6 +91,7 @@ class Viewer:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.gui.configure_theme(control_width="medium", show_share_button=False,
                                         titlebar_content=None)
+        self.server.gui.main_panel.dock_right()   # the 3-D view left of the controls, not under them
         self.server.scene.set_up_direction("+z")
         self.drawer = SceneDrawer(self.server.scene)
         self.ranges = Ranges()

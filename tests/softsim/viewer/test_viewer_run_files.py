@@ -1,0 +1,86 @@
+"""Reading run folders: the contract layout (rest points + displacement_m, every part) and the
+earlier one (deformed points, the body only) give the same deformed body; trajectories place the
+robot's rest mesh rigidly along the recorded path."""
+import numpy as np
+import pytest
+
+from conftest import bar_mesh, bend, write_run_folder
+from softsim.errors import ConfigError
+from softsim.viewer import open_run
+from softsim.viewer.run_files import read_pvd
+from softsim.viewer.trajectory import TrajectoryRun, read_states
+
+
+def test_both_layouts_give_the_same_rest_and_deformed_positions(tmp_path):
+    contract = open_run(write_run_folder(tmp_path / "new", frames=3))
+    legacy = open_run(write_run_folder(tmp_path / "old", frames=3, layout="legacy"))
+    rest = bar_mesh().vertices
+    for k in range(3):
+        a, b = contract.frame(k).bodies["body"], legacy.frame(k).bodies["body"]
+        np.testing.assert_allclose(a.rest, rest, atol=1e-12)
+        np.testing.assert_allclose(b.rest, rest, atol=1e-12)
+        np.testing.assert_allclose(a.positions, rest + bend(rest, k, 3), atol=1e-12)
+        np.testing.assert_allclose(b.positions, a.positions, atol=1e-12)
+
+
+def test_the_contract_parts_and_times_are_read(run_folder):
+    run = open_run(run_folder)
+    assert run.times == [0.0, 0.1, 0.2] and run.kind == "dynamic" and run.name == "bar"
+    frame = run.frame(2)
+    assert set(frame.bodies) == {"body"}
+    assert frame.cables is not None and frame.cables.values == pytest.approx(np.full(len(frame.cables.lines), 1.0))
+    assert frame.floor is not None and len(frame.floor.faces) == 2
+    assert "von_mises_Pa" in frame.bodies["body"].cell_fields
+
+
+def test_pvd_parts_are_grouped_by_time_and_named(run_folder):
+    frames, kind = read_pvd(run_folder / "bar.pvd")
+    assert [t for t, _ in frames] == [0.0, 0.1, 0.2]
+    assert set(frames[0][1]) == {"body", "cables", "floor"}
+
+
+def test_a_missing_frame_or_folder_is_a_clear_error(run_folder, tmp_path):
+    (run_folder / "bar_000001.vtu").unlink()
+    run = open_run(run_folder)
+    with pytest.raises(ConfigError, match="bar_000001.vtu.*missing"):
+        run.frame(1)
+    with pytest.raises(ConfigError, match="no such run folder"):
+        open_run(tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ConfigError, match="no .pvd series and no trajectory"):
+        open_run(tmp_path / "empty")
+    with pytest.raises(ConfigError, match="no series 'walk'.*bar"):
+        open_run(run_folder, series="walk")
+
+
+def write_trajectory(path, states_mm_deg):
+    lines = ["step,l1_mm,l2_mm,y1_mm,y2_mm,theta_deg"]
+    for k, (y1, y2, th) in enumerate(states_mm_deg):
+        last = k == len(states_mm_deg) - 1
+        lines.append(f"{k},{'' if last else 1.0},{'' if last else 2.0},{y1!r},{y2!r},{th!r}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_a_trajectory_places_the_rest_mesh_rigidly_at_each_pose(tmp_path):
+    csv = write_trajectory(tmp_path / "exp" / "walk_000.csv", [(0.0, 0.0, 0.0), (10.0, 0.0, 0.0), (10.0, 5.0, 90.0)])
+    np.testing.assert_allclose(read_states(csv)[2], [0.010, 0.005, np.pi / 2])
+    run = open_run(tmp_path / "exp")
+    assert isinstance(run, TrajectoryRun) and len(run) == 3
+    f0, f2 = run.frame(0).bodies["body"], run.frame(2).bodies["body"]
+    x0, x2 = f0.positions, f2.positions
+    # rigid: every distance kept; centred where the state says, turned by theta
+    i, j = 0, len(x0) - 1
+    assert np.linalg.norm(x2[i] - x2[j]) == pytest.approx(np.linalg.norm(x0[i] - x0[j]))
+    np.testing.assert_allclose(x2.mean(axis=0)[:2], [0.010, 0.005], atol=1e-12)
+    d0, d2 = x0[j] - x0[i], x2[j] - x2[i]
+    np.testing.assert_allclose(d2[:2], [-d0[1], d0[0]], atol=1e-12)     # a quarter turn about z
+    assert run.frame(2).path.shape == (3, 3) and run.frame(2).floor is not None
+
+
+def test_a_trajectory_with_a_missing_state_is_refused(tmp_path):
+    csv = tmp_path / "bad.csv"
+    csv.write_text("step,l1_mm,l2_mm,y1_mm,y2_mm,theta_deg\n0,1,2,0,0,0\n1,,,nan,0,0\n")
+    with pytest.raises(ConfigError, match="line 3"):
+        read_states(csv)
