@@ -31,6 +31,7 @@ from softsim.material import Material
 from softsim.mesh import load_mesh
 from softsim.scene import Scene
 from softsim.units import MM
+from softsim.viewer.sliders import ActuatorSlider, LiveScene
 
 YOUNGS_MODULUS, POISSON_RATIO, DENSITY = 600e3, 0.45, 1070.0     # Pa, -, kg/m^3
 FIXED_BOX_MM = ((-15.0, 0.0, 0.0), (5.0, 10.0, 15.0))             # SoftRobots' BoxROI
@@ -48,6 +49,11 @@ def build_scene():
     cable = scene.add(Cable(points, pull_point=np.array(PULL_POINT_MM) * MM, name="cable"))
     tip = mesh.select_box(np.array([TIP_X_MM - 0.01, -1, -1]) * MM, np.array([TIP_X_MM + 0.01, 16, 16]) * MM)
     return scene, cable, tip
+
+
+#: ``softsim run scenes/finger.py --view``: the finger live, its cable pulled with a slider.
+VIEW = LiveScene(build=lambda: build_scene()[0],
+                 sliders=[ActuatorSlider("cable", "shortening", 0.0, MAX_PULL_MM * MM)])
 
 
 def pull(scene, cable, tip, shortenings_mm):

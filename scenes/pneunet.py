@@ -42,6 +42,7 @@ from softsim.material import Material
 from softsim.mesh import TetMesh, tetrahedralize
 from softsim.scene import Scene
 from softsim.units import MM
+from softsim.viewer.sliders import ActuatorSlider, LiveScene
 
 ELASTOMER = Material(150e3, 0.45, 1070.0)          # Pa, -, kg/m^3
 STRAIN_LAYER = Material(3e6, 0.45, 1200.0)
@@ -109,6 +110,11 @@ def build_scene(target_tets=None, **solver_options):
     chambers = [scene.add(PressureCavity(f"chamber_{k}")) for k in range(CHAMBERS)]
     tip = mesh.select_box(np.array([LENGTH_MM - 0.01, -WIDTH_MM, -1.0]) * MM, np.array([LENGTH_MM + 0.01, WIDTH_MM, 10.0]) * MM)
     return scene, chambers, tip
+
+
+#: ``softsim run scenes/pneunet.py --view``: the finger live, a pressure slider per chamber.
+VIEW = LiveScene(build=lambda: build_scene()[0],
+                 sliders=[ActuatorSlider(f"chamber_{k}", "pressure", 0.0, MAX_PRESSURE) for k in range(CHAMBERS)])
 
 
 def pressure_volume_table(chambers) -> str:

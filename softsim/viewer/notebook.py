@@ -59,9 +59,7 @@ def show(source, height: int = 480, field: str = "displacement", fps: float = 10
     """An inline viewer of ``source`` (see :func:`frames_of`), bodies coloured by ``field``;
     several frames play back at ``fps`` frames per second (at most ``max_frames`` of them, evenly
     spaced, the last included: each is stored in the page)."""
-    import viser
-
-    from .server import Ranges
+    from .server import Ranges, start_server, stop_server
 
     frames = frames_of(source)
     if len(frames) > max_frames:
@@ -70,9 +68,8 @@ def show(source, height: int = 480, field: str = "displacement", fps: float = 10
     ranges = Ranges()
     for f in frames:
         ranges.add(f)
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = start_server("127.0.0.1", 0)
     try:
-        server.scene.set_up_direction("+z")
         lo, hi = frames[0].bounds()
         position, look_at, up = camera_pose("iso", lo, hi)
         server.initial_camera.up, server.initial_camera.look_at, server.initial_camera.position = up, look_at, position
@@ -87,5 +84,5 @@ def show(source, height: int = 480, field: str = "displacement", fps: float = 10
             groups[k - 1].visible, groups[k].visible = False, True
         page = serializer.as_html()
     finally:
-        server.stop()
+        stop_server(server)
     return Inline(page, height, len(frames))

@@ -10,6 +10,7 @@ A source of frames has ``len(source)``, ``source.frame(k)`` and ``source.times``
 """
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 
@@ -19,6 +20,35 @@ from .cameras import PRESETS, camera_pose
 from .colors import FIELDS, field_values, legend_html, value_range
 from .drawing import SceneDrawer
 from .playback import Player
+
+
+@contextlib.contextmanager
+def quiet_viser():
+    """Silence viser's banners (its address box, "Server stopped"): softsim prints the URL itself,
+    and a notebook shows no console noise."""
+    import rich
+
+    console = rich.get_console()
+    quiet, console.quiet = console.quiet, True
+    try:
+        yield
+    finally:
+        console.quiet = quiet
+
+
+def start_server(host: str, port: int):
+    """A quiet ``viser.ViserServer`` on ``host:port`` (z up)."""
+    import viser
+
+    with quiet_viser():
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    server.scene.set_up_direction("+z")
+    return server
+
+
+def stop_server(server):
+    with quiet_viser():
+        server.stop()
 
 
 class LiveFrames:
@@ -83,16 +113,13 @@ class Viewer:
 
     def __init__(self, source, host: str = "127.0.0.1", port: int = 8080, field: str = "displacement",
                  fps: float = 10.0, title: str = "softsim"):
-        import viser
-
         if field not in FIELDS:
             raise ValueError(f"unknown colour field {field!r}; expected one of {sorted(FIELDS)}")
         self.source, self.field = source, field
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.server = start_server(host, port)
         self.server.gui.configure_theme(control_width="medium", show_share_button=False,
                                         titlebar_content=None)
         self.server.gui.main_panel.dock_right()   # the 3-D view left of the controls, not under them
-        self.server.scene.set_up_direction("+z")
         self.drawer = SceneDrawer(self.server.scene)
         self.ranges = Ranges()
         self.bounds = None
@@ -254,4 +281,4 @@ class Viewer:
 
     def stop(self):
         self.player.stop()
-        self.server.stop()
+        stop_server(self.server)
