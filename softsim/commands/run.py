@@ -119,7 +119,7 @@ def run(args) -> int:
         progress = progress_factory()
     if getattr(args, "view", False):
         from ..viewer.run_view import run_viewed
-        return run_viewed(module, out_dir, args, progress)
+        return run_viewed(module, out_dir, args, progress, format_summary)
     summary = module.run(out_dir, steps=args.steps, progress=progress)
     if not isinstance(summary, dict):
         raise ConfigError(f"{Path(args.script).name}: run() must return a dict, got {type(summary).__name__}")

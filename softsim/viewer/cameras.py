@@ -12,7 +12,11 @@ PRESETS = {
 }
 
 
-def camera_pose(preset: str, lo, hi, fov: float = np.deg2rad(50.0)):
+#: The viewer's vertical field of view, rad.
+FOV = float(np.deg2rad(45.0))
+
+
+def camera_pose(preset: str, lo, hi, fov: float = FOV):
     """``(position, look_at, up)`` that frame the box [lo, hi] (m) from ``preset`` (see
     :data:`PRESETS`) with a vertical field of view ``fov`` (rad)."""
     if preset not in PRESETS:
@@ -21,5 +25,5 @@ def camera_pose(preset: str, lo, hi, fov: float = np.deg2rad(50.0)):
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     centre = (lo + hi) / 2
     radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
-    distance = 1.15 * radius / np.tan(fov / 2)
+    distance = 1.1 * radius / np.tan(fov / 2)   # the bounding sphere inside the view cone
     return centre + distance * direction / np.linalg.norm(direction), centre, up

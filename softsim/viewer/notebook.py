@@ -11,7 +11,7 @@ from __future__ import annotations
 import html as html_module
 from pathlib import Path
 
-from .cameras import camera_pose
+from .cameras import FOV, camera_pose
 from .drawing import SceneDrawer
 
 
@@ -72,7 +72,8 @@ def show(source, height: int = 480, field: str = "displacement", fps: float = 10
     try:
         lo, hi = frames[0].bounds()
         position, look_at, up = camera_pose("iso", lo, hi)
-        server.initial_camera.up, server.initial_camera.look_at, server.initial_camera.position = up, look_at, position
+        camera = server.initial_camera
+        camera.fov, camera.up, camera.look_at, camera.position = FOV, up, look_at, position
         size = max(float(((hi - lo) ** 2).sum() ** 0.5), 1e-3)
         groups = []
         for k, frame in enumerate(frames):    # every frame drawn once, shown in turn (no reloads)

@@ -17,10 +17,9 @@ def start_viewer(name, args, title):
     return viewer
 
 
-def run_viewed(module, out_dir, args, progress) -> int:
-    """Run ``module`` (a loaded scene script) with the viewer (see :mod:`.live`), then keep serving
-    until Ctrl-C. Returns the exit code."""
-    from ..commands.run import format_summary
+def run_viewed(module, out_dir, args, progress, format_summary) -> int:
+    """Run ``module`` (a loaded scene script) with the viewer (see :mod:`.live`), print its summary
+    with ``format_summary(summary)``, then keep serving until Ctrl-C. Returns the exit code."""
     from ..errors import ConfigError
 
     declaration = getattr(module, "VIEW", None)

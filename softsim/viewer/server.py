@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .cameras import PRESETS, camera_pose
+from .cameras import FOV, PRESETS, camera_pose
 from .colors import FIELDS, field_values, legend_html, value_range
 from .drawing import SceneDrawer
 from .playback import Player
@@ -187,7 +187,7 @@ class Viewer:
         self.bounds = frame.bounds()
         position, look_at, up = camera_pose("iso", *self.bounds)
         camera = self.server.initial_camera
-        camera.up, camera.look_at, camera.position = up, look_at, position
+        camera.fov, camera.up, camera.look_at, camera.position = FOV, up, look_at, position
         self._draw(0)
         self.first_frame_at = time.perf_counter()
 
@@ -248,6 +248,7 @@ class Viewer:
         position, look_at, up = camera_pose(preset, *self.bounds)
         for client in self.server.get_clients().values():
             with client.atomic():
+                client.camera.fov = FOV
                 client.camera.up_direction = up
                 client.camera.look_at = look_at
                 client.camera.position = position

@@ -34,6 +34,7 @@ EXPECTED = {
     "bench_startup": ({"date", "machine", "patterns", "pattern_target_s"},
                       {"scene", "caches", "to_first_step_s", "first_step_s", "kernels", "frontend_s"}),
     "bench_static": ({"threads", "pardiso_mtype", "peak_rss_mb"}, {"tets", "solver", "iterations", "warm_s"}),
+    "bench_viewer_open": ({"date", "machine", "medians"}, {"run", "frames", "to_first_frame_s"}),
     "roofline": ({"copy_bandwidth_gb_s"}, {"kernel", "tets", "ms", "gb_per_s", "fraction_of_bandwidth"}),
 }
 

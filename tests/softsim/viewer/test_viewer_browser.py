@@ -55,11 +55,13 @@ def canvas_pixels(driver):
     from selenium.webdriver.common.by import By
 
     top = 0
-    for close in driver.find_elements(By.XPATH, "//*[contains(text(),'Software WebGL')]/ancestor::div[2]//button"):
-        try:
-            close.click()
-        except Exception:
-            top = 160
+    if not getattr(driver, "notice_closed", False):
+        for close in driver.find_elements(By.XPATH, "//*[contains(text(),'Software WebGL')]/ancestor::div[2]//button"):
+            try:
+                close.click()
+                driver.notice_closed = True
+            except Exception:
+                top = 160
     canvas = max(driver.find_elements(By.TAG_NAME, "canvas"), key=lambda c: c.rect["width"] * c.rect["height"])
     r = canvas.rect
     image = np.asarray(Image.open(io.BytesIO(driver.get_screenshot_as_png())).convert("RGB"))

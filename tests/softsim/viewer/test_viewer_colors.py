@@ -75,3 +75,19 @@ def test_legends_name_the_range_with_units_and_the_regions():
     assert "von Mises stress" in html and "0 Pa" in html and "35 kPa" in html
     assert "tip" in legend_html("region", 0, 1, {0: "base", 1: "tip"})
     assert format_value(0.0123, "m") == "12.3 mm" and format_value(2.5e6, "Pa") == "2.5 MPa"
+
+
+def test_every_camera_preset_sees_the_whole_box_and_looks_at_its_centre():
+    from softsim.viewer.cameras import FOV, PRESETS, camera_pose
+
+    lo, hi = np.array([-0.1, 0.0, 0.0]), np.array([0.0, 0.02, 0.015])
+    radius = 0.5 * np.linalg.norm(hi - lo)
+    for preset in PRESETS:
+        position, look_at, up = camera_pose(preset, lo, hi)
+        np.testing.assert_allclose(look_at, (lo + hi) / 2)
+        distance = np.linalg.norm(position - look_at)
+        assert radius / distance <= np.sin(FOV / 2) + 1e-12          # the bounding sphere fits the view
+        assert abs(np.dot(up, (look_at - position) / distance)) < 1.0  # up is not the viewing direction
+    assert camera_pose("top", lo, hi)[0][2] > hi[2]
+    with pytest.raises(ValueError, match="unknown camera preset 'back'"):
+        camera_pose("back", lo, hi)
