@@ -23,9 +23,10 @@ def register(subparsers):
                    help="which series of the folder (a .pvd or trajectory file stem; default the longest)")
     p.add_argument("--mesh", default=None, metavar="PATH",
                    help="the robot's rest mesh for a trajectory (default the shipped inchworm mesh)")
-    p.add_argument("--field", default="displacement",
+    p.add_argument("--field", default=None,
                    choices=("displacement", "von Mises", "contact pressure", "region"),
-                   help="initial colour field of the bodies")
+                   help="initial colour field of the bodies (default displacement; region for a trajectory, "
+                        "whose body moves rigidly)")
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int_in(0, 65535), default=8080,
                    help="port (default 8080; the next free one if taken; 0: any free port)")
@@ -39,7 +40,8 @@ def run(args) -> int:
     from ..viewer import Viewer, open_run
 
     source = open_run(args.run_dir, series=args.series, mesh=args.mesh)
-    viewer = Viewer(source, host=args.host, port=args.port, field=args.field, fps=args.fps,
+    field = args.field or ("region" if source.kind == "trajectory" else "displacement")
+    viewer = Viewer(source, host=args.host, port=args.port, field=field, fps=args.fps,
                     title="softsim view")
     ready = time.perf_counter() - started
     print(f"softsim view: {source.name}, {len(source)} frames, serving {viewer.url} "

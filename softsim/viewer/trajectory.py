@@ -53,6 +53,17 @@ def read_states(path) -> np.ndarray:
     return np.column_stack([table[:, :2] * MM, deg_to_rad(table[:, 2])])
 
 
+def sidecar_region_names(mesh_path) -> dict:
+    """Region names from a shipped mesh's JSON sidecar (``{"region_names": {"0": "front", ...}}``)."""
+    import json
+
+    try:
+        names = json.loads(Path(mesh_path).with_suffix(".json").read_text()).get("region_names", {})
+        return {int(k): str(v) for k, v in names.items()}
+    except (OSError, ValueError, AttributeError):
+        return {}
+
+
 def floor_square(lo, hi, margin: float = 0.05) -> Triangles:
     """The floor z = 0 as a square (two triangles) covering [lo, hi] in x, y plus ``margin`` m."""
     (x0, y0), (x1, y1) = np.asarray(lo)[:2] - margin, np.asarray(hi)[:2] + margin
@@ -74,14 +85,14 @@ class TrajectoryRun:
         self.path = Path(csv_path)
         self.name = self.path.stem
         self.states = read_states(self.path)
-        mesh = load_mesh(mesh_path or DEFAULT_ROBOT_MESH)
+        mesh = load_mesh(mesh_path) if mesh_path else load_mesh(DEFAULT_ROBOT_MESH, units="m")
         rest = mesh.vertices
         centre = rest.mean(axis=0)
         self._local = rest - [centre[0], centre[1], 0.0]
         self._rest = rest
         self._tets = mesh.corner_tets
         self._regions = mesh.regions
-        self._region_names = dict(mesh.region_names)
+        self._region_names = dict(mesh.region_names) or sidecar_region_names(mesh_path or DEFAULT_ROBOT_MESH)
         self.times = [float(k) for k in range(len(self.states))]
         self.path_points = np.column_stack([self.states[:, :2], np.zeros(len(self.states))])
         lo = np.minimum(self.path_points.min(axis=0) + self._local.min(axis=0), 0)

@@ -69,6 +69,9 @@ def test_a_trajectory_places_the_rest_mesh_rigidly_at_each_pose(tmp_path):
     run = open_run(tmp_path / "exp")
     assert isinstance(run, TrajectoryRun) and len(run) == 3
     f0, f2 = run.frame(0).bodies["body"], run.frame(2).bodies["body"]
+    extent = f0.rest.max(axis=0) - f0.rest.min(axis=0)
+    assert extent[0] == pytest.approx(0.120, rel=0.05)                 # the shipped inchworm, in metres
+    assert "front" in f0.region_names.values()
     x0, x2 = f0.positions, f2.positions
     # rigid: every distance kept; centred where the state says, turned by theta
     i, j = 0, len(x0) - 1
