@@ -32,6 +32,7 @@ from softsim.material import Material
 from softsim.mesh import TetMesh, tetrahedralize
 from softsim.scene import Scene
 from softsim.solver import ImplicitEuler
+from softsim.viewer.sliders import ActuatorSlider, LiveScene
 from softsim.units import MM
 
 MATERIAL = Material(200e3, 0.45, 1070.0)
@@ -71,6 +72,16 @@ def build_scene(target_tets=None):
     cable = scene.add(Cable(points, pull_point=np.array([-5.0, 0.0, CABLE_Z_MM]) * MM, name="cable"))
     tip = mesh.select_box(np.array([LENGTH_MM - 0.01, -11, -11]) * MM, np.array([LENGTH_MM + 0.01, 11, 11]) * MM)
     return scene, cavities, cable, tip
+
+
+#: ``softsim run scenes/multi_cavity.py --view``: the arm live (implicit Euler), both chambers'
+#: pressures and the cable's tension on sliders.
+VIEW = LiveScene(build=lambda: build_scene()[0], dt=DT,
+                 sliders=[ActuatorSlider("left", "pressure", 0.0, 2 * PRESSURE),
+                          ActuatorSlider("right", "pressure", 0.0, 2 * PRESSURE),
+                          ActuatorSlider("cable", "tension", 0.0, 2 * TENSION)],
+                 integrator_options=dict(rayleigh_mass=2.0, rayleigh_stiffness=0.005, newton_iterations=5,
+                                         tolerance=1e-8))
 
 
 def actuation_table(cavities, cable) -> str:
