@@ -48,7 +48,8 @@ def open_command(run_dir: Path, extra=()):
     t0 = time.perf_counter()
     process = subprocess.Popen([sys.executable, "-m", "softsim.cli", "view", str(run_dir), "--port", "0",
                                 "--no-browser", *extra], env=env, text=True, stdout=subprocess.PIPE,
-                               stderr=subprocess.STDOUT)
+                               stderr=subprocess.STDOUT,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # Ctrl-C works
     for line in process.stdout:
         match = URL.search(line)
         if match:

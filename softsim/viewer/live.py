@@ -76,6 +76,7 @@ class FolderFollower:
         self.out_dir = Path(out_dir)
         self.series = None
         self.seen = 0
+        self.kind = None      # the series' kind once known ("dynamic", "static")
 
     def poll(self) -> list:
         if self.series is None:
@@ -87,6 +88,7 @@ class FolderFollower:
             run = PvdRun(self.series)
         except Exception:   # an index being rewritten, or an empty one: try again at the next step
             return []
+        self.kind = run.kind
         frames = [run.frame(k) for k in range(self.seen, len(run))]
         self.seen = len(run)
         return frames
@@ -130,6 +132,8 @@ def run_script_viewed(module, out_dir, steps, progress, viewer, control: RunCont
     def on_step():
         for frame in follower.poll():
             viewer.add_frame(frame)
+        if follower.kind is not None:
+            viewer.source.kind = follower.kind
         control.wait_while_paused()
 
     summary = module.run(out_dir, steps=steps, progress=ViewProgress(progress, on_step))

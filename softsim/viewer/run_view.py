@@ -6,10 +6,10 @@ from .server import LiveFrames, Viewer
 from .sliders import LiveScene, SliderValues
 
 
-def start_viewer(name, args, title):
+def start_viewer(name, args, title, kind=None):
     """A :class:`Viewer` of a growing frame list, its URL printed (and a browser opened unless
     ``--no-browser``)."""
-    viewer = Viewer(LiveFrames(name), host=args.host, port=args.port, title=title)
+    viewer = Viewer(LiveFrames(name, kind), host=args.host, port=args.port, title=title)
     print(f"softsim run --view: serving {viewer.url}; Ctrl-C stops", flush=True)
     if not args.no_browser:
         import webbrowser
@@ -26,7 +26,8 @@ def run_viewed(module, out_dir, args, progress, format_summary) -> int:
     if declaration is not None and not isinstance(declaration, LiveScene):
         raise ConfigError(f"{args.script}: VIEW must be a softsim.viewer.LiveScene, got {type(declaration).__name__}")
     name = getattr(module, "__name__", "scene").removeprefix("softsim_scene_")
-    viewer = start_viewer(name, args, "softsim run --view")
+    kind = None if declaration is None else ("static" if declaration.dt is None else "dynamic")
+    viewer = start_viewer(name, args, "softsim run --view", kind)
     control = RunControl()
     try:
         if declaration is not None:

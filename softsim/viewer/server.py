@@ -54,10 +54,10 @@ def stop_server(server):
 class LiveFrames:
     """A growing frame source (``softsim run --view``): :meth:`append` adds a frame."""
 
-    kind = "live"
-
-    def __init__(self, name: str = "live"):
+    def __init__(self, name: str = "live", kind: str | None = None):
         self.name = name
+        #: "dynamic" (times in s), "static" (load steps) or None (unknown)
+        self.kind = kind
         self._frames: list = []
         self._lock = threading.Lock()
 
@@ -184,7 +184,7 @@ class Viewer:
     def _first_draw(self):
         frame = self.source.frame(0)
         self.ranges.add(frame)
-        self.bounds = frame.bounds()
+        self.bounds = self.source.bounds() if hasattr(self.source, "bounds") else frame.bounds()
         position, look_at, up = camera_pose("iso", *self.bounds)
         camera = self.server.initial_camera
         camera.fov, camera.up, camera.look_at, camera.position = FOV, up, look_at, position
@@ -203,8 +203,8 @@ class Viewer:
             self.frames_drawn += 1
             if int(self.time_slider.value) != k:
                 self.time_slider.value = k
-            self.time_label.content = f"t = {frame.time:.6g}" + (" s" if getattr(self.source, "kind", "")
-                                                                   in ("dynamic", "live") else "")
+            dynamic = getattr(self.source, "kind", None) == "dynamic"
+            self.time_label.content = f"t = {frame.time:.6g} s" if dynamic else f"step {frame.time:.6g}"
             self._update_legend(frame)
 
     def _on_frame(self, k: int):

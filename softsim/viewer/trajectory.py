@@ -102,6 +102,12 @@ class TrajectoryRun:
     def __len__(self):
         return len(self.states)
 
+    def bounds(self):
+        """The box (lo, hi) of the robot over its whole path, m (what the cameras frame)."""
+        lo = self.path_points.min(axis=0) + self._local.min(axis=0) - [0.02, 0.02, 0.0]
+        hi = self.path_points.max(axis=0) + self._local.max(axis=0) + [0.02, 0.02, 0.0]
+        return lo, hi
+
     def placed(self, k: int) -> np.ndarray:
         """The rest mesh at pose ``k``: rotated by θ about z, its centre at (y1, y2), (n, 3) m."""
         y1, y2, theta = self.states[k]
