@@ -110,10 +110,22 @@ def triangles_from_mesh(mesh, value_names=()) -> Triangles:
     return Triangles(mesh.points, faces, _cell_values(mesh, value_names, ("triangle", "triangle6")))
 
 
+def part_kind(name: str, mesh) -> str:
+    """``name`` when it is a known part or a body; for an unnamed part (``part="3"``), what its
+    cells say: tets a body, lines the cables, triangles with ``pressure_Pa`` the cavities, other
+    triangles obstacles."""
+    if name in PART_VALUES or _cells(mesh, "tetra", "tetra10"):
+        return name
+    if _cells(mesh, "line", "polyline", "line3"):
+        return "cables"
+    return "cavities" if "pressure_Pa" in mesh.cell_data else "obstacles"
+
+
 def frame_from_parts(time: float, parts: dict) -> Frame:
     """A :class:`Frame` from ``{part name: meshio.Mesh}`` (``body``, ``body-2``, ``cables``, ...)."""
     frame = Frame(float(time))
     for name, mesh in parts.items():
+        name = part_kind(name, mesh)
         if name == "cables":
             frame.cables = cables_from_mesh(mesh)
         elif name in PART_VALUES:

@@ -87,3 +87,10 @@ def test_a_trajectory_with_a_missing_state_is_refused(tmp_path):
     csv.write_text("step,l1_mm,l2_mm,y1_mm,y2_mm,theta_deg\n0,1,2,0,0,0\n1,,,nan,0,0\n")
     with pytest.raises(ConfigError, match="line 3"):
         read_states(csv)
+
+
+def test_an_unnamed_part_is_recognised_by_its_cells(run_folder):
+    pvd = run_folder / "bar.pvd"
+    pvd.write_text(pvd.read_text().replace(' name="cables"', "").replace(' name="floor"', ""))
+    frame = open_run(run_folder).frame(1)
+    assert set(frame.bodies) == {"body"} and frame.cables is not None and frame.obstacles is not None
