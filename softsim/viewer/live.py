@@ -70,17 +70,19 @@ def add_run_controls(viewer, control: RunControl, sliders=(), values: SliderValu
 
 
 class FolderFollower:
-    """New frames of the longest ``.pvd`` series in ``out_dir`` since the last :meth:`poll`."""
+    """New frames of the longest ``.pvd`` series in ``out_dir`` since the last :meth:`poll` (of the
+    series written since ``since``, a ``time.time()``: an earlier run's leftovers are not followed)."""
 
-    def __init__(self, out_dir):
+    def __init__(self, out_dir, since: float | None = None):
         self.out_dir = Path(out_dir)
+        self.since = time.time() if since is None else since
         self.series = None
         self.seen = 0
         self.kind = None      # the series' kind once known ("dynamic", "static")
 
     def poll(self) -> list:
         if self.series is None:
-            found = series_in(self.out_dir)
+            found = [p for p in series_in(self.out_dir) if p.stat().st_mtime >= self.since - 1.0]
             if not found:
                 return []
             self.series = found[0]

@@ -117,6 +117,9 @@ def test_the_progress_hook_calls_the_step_function_after_each_update(tmp_path):
 def test_the_folder_follower_returns_each_new_frame_once(tmp_path):
     from conftest import write_run_folder
 
+    import os
+    write_run_folder(tmp_path, frames=4, name="old")           # an earlier run's series
+    os.utime(tmp_path / "old.pvd", (1e9, 1e9))
     follower = FolderFollower(tmp_path)
     assert follower.poll() == []
     write_run_folder(tmp_path, frames=2)
