@@ -29,7 +29,7 @@ def browser():
 
     options = webdriver.ChromeOptions()
     for arg in ("--headless=new", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader",
-                "--enable-unsafe-swiftshader", "--window-size=800,560", "--disable-dev-shm-usage"):
+                "--enable-unsafe-swiftshader", "--window-size=720,480", "--disable-dev-shm-usage"):
         options.add_argument(arg)
     options.binary_location = CHROMIUM
     driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
