@@ -63,8 +63,8 @@ class SceneDrawer:
             self.scene.add_glb(node, glb_bytes(vertices, faces, rgb))
             drawn.add(node)
         thickness = 0.004 * size
-        if frame.cables is not None and frame.cables.lines:
-            ends, values = frame.cables.segments()
+        if frame.cables is not None and len(frame.cables.ends):
+            ends, values = frame.cables.ends, frame.cables.values
             t_lo, t_hi = ranges.get("tension", value_range(values))
             rgb = colorize(values, t_lo, t_hi, "plasma")
             self.scene.add_line_segments(self.prefix + "/cables", ends, np.repeat(rgb[:, None, :], 2, axis=1),

@@ -61,23 +61,29 @@ class Body:
 
 @dataclass
 class Polylines:
-    """Cables: one polyline of deformed points (k, 3) m per cable, with a value each (tension, N)."""
+    """Cables as line segments: end points ``ends`` (s, 2, 3) m (deformed) and a value per segment
+    (its cable's tension, N); ``names`` the cables' names where known."""
 
-    lines: list
+    ends: np.ndarray
     values: np.ndarray
     names: list = field(default_factory=list)
 
     def __post_init__(self):
-        self.lines = [np.asarray(p, dtype=float).reshape(-1, 3) for p in self.lines]
-        self.values = np.asarray(self.values, dtype=float).reshape(len(self.lines))
+        self.ends = np.asarray(self.ends, dtype=float).reshape(-1, 2, 3)
+        self.values = np.asarray(self.values, dtype=float).reshape(len(self.ends))
 
-    def segments(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every segment as (s, 2, 3) end points and the value of its cable, (s,)."""
-        if not self.lines:
-            return np.zeros((0, 2, 3)), np.zeros(0)
-        ends = [np.stack([p[:-1], p[1:]], axis=1) for p in self.lines]
-        values = np.repeat(self.values, [len(e) for e in ends])
-        return np.concatenate(ends), values
+    @classmethod
+    def from_lines(cls, lines, values, names=()) -> "Polylines":
+        """One polyline of points (k, 3) per cable, with one value each."""
+        lines = [np.asarray(p, dtype=float).reshape(-1, 3) for p in lines]
+        ends = [np.stack([p[:-1], p[1:]], axis=1) for p in lines]
+        counts = [len(e) for e in ends]
+        return cls(np.concatenate(ends) if ends else np.zeros((0, 2, 3)),
+                   np.repeat(np.asarray(values, dtype=float), counts), list(names))
+
+    def points(self) -> np.ndarray:
+        """Every segment end, (2 s, 3) m."""
+        return self.ends.reshape(-1, 3)
 
 
 @dataclass
@@ -112,7 +118,7 @@ class Frame:
         """Axis-aligned box (lo, hi) of the bodies, cables and cavities (not the floor), m."""
         points = [b.positions for b in self.bodies.values()]
         if self.cables is not None:
-            points += self.cables.lines
+            points.append(self.cables.points())
         if self.cavities is not None:
             points.append(self.cavities.vertices)
         points = [p for p in points if len(p)]

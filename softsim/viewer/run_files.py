@@ -96,11 +96,13 @@ def body_from_mesh(mesh) -> Body:
 
 
 def cables_from_mesh(mesh) -> Polylines:
-    """Cables from a VTU part of line (or poly-line) cells with cell data ``tension_N``."""
+    """Cables from a VTU part of line cells (segments) with cell data ``tension_N``."""
     points = np.asarray(mesh.points, float)
-    lines = [points[c] for block in _cells(mesh, "line", "polyline", "line3") for c in block]
-    values = _cell_values(mesh, ("tension_N",), ("line", "polyline", "line3"))
-    return Polylines(lines, np.zeros(len(lines)) if values is None else values, _names(mesh, "cable_names"))
+    blocks = [b[:, :2] for b in _cells(mesh, "line", "line3")]
+    segments = np.concatenate(blocks) if blocks else np.zeros((0, 2), np.int64)
+    values = _cell_values(mesh, ("tension_N",), ("line", "line3"))
+    return Polylines(points[segments], np.zeros(len(segments)) if values is None else values,
+                     _names(mesh, "cable_names"))
 
 
 def triangles_from_mesh(mesh, value_names=()) -> Triangles:
@@ -116,7 +118,7 @@ def part_kind(name: str, mesh) -> str:
     triangles obstacles."""
     if name in PART_VALUES or _cells(mesh, "tetra", "tetra10"):
         return name
-    if _cells(mesh, "line", "polyline", "line3"):
+    if _cells(mesh, "line", "line3"):
         return "cables"
     return "cavities" if "pressure_Pa" in mesh.cell_data else "obstacles"
 

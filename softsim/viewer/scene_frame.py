@@ -53,8 +53,8 @@ def frame_from_scene(scene, time: float | None = None, stress: bool = True) -> F
     x = scene.body.positions
     cables = [c for c in scene.components if isinstance(c, Cable)]
     if cables:
-        frame.cables = Polylines([c.points() for c in cables], [c.tension for c in cables],
-                                 [scene.key_of(c) for c in cables])
+        frame.cables = Polylines.from_lines([c.points() for c in cables], [c.tension for c in cables],
+                                            [scene.key_of(c) for c in cables])
     walls = [Triangles(x, c.surface.triangles, np.full(len(c.surface.triangles), c.pressure))
              for c in scene.components if isinstance(c, PressureCavity)]
     frame.cavities = _merge(walls)

@@ -36,7 +36,7 @@ def test_a_scene_frame_has_the_body_the_cable_and_a_floor_square():
     body = frame.bodies["body"]
     np.testing.assert_allclose(body.rest, scene.body.rest_positions)
     assert set(body.cell_fields) == {"region", "von_mises_Pa"}
-    assert len(frame.cables.lines) == 1 and frame.cables.names == ["cable"]
+    assert frame.cables.names == ["cable"] and frame.cables.ends.shape == (1, 2, 3)   # two points: one segment
     np.testing.assert_allclose(frame.floor.vertices[:, 2], -0.05)
     assert frame.obstacles is None and frame.cavities is None
 

@@ -28,7 +28,8 @@ def test_the_contract_parts_and_times_are_read(run_folder):
     assert run.times == [0.0, 0.1, 0.2] and run.kind == "dynamic" and run.name == "bar"
     frame = run.frame(2)
     assert set(frame.bodies) == {"body"}
-    assert frame.cables is not None and frame.cables.values == pytest.approx(np.full(len(frame.cables.lines), 1.0))
+    assert frame.cables is not None and len(frame.cables.ends) > 0
+    assert frame.cables.values == pytest.approx(np.full(len(frame.cables.ends), 1.0))
     assert frame.floor is not None and len(frame.floor.faces) == 2
     assert "von_mises_Pa" in frame.bodies["body"].cell_fields
 
@@ -94,3 +95,12 @@ def test_an_unnamed_part_is_recognised_by_its_cells(run_folder):
     pvd.write_text(pvd.read_text().replace(' name="cables"', "").replace(' name="floor"', ""))
     frame = open_run(run_folder).frame(1)
     assert set(frame.bodies) == {"body"} and frame.cables is not None and frame.obstacles is not None
+
+
+def test_polylines_become_segments_carrying_their_cables_value():
+    from softsim.viewer.frames import Polylines
+
+    cables = Polylines.from_lines([np.zeros((3, 3)) + [[0, 0, 0], [1, 0, 0], [2, 0, 0]], np.ones((2, 3))],
+                                  [5.0, 7.0], ["a", "b"])
+    assert cables.ends.shape == (3, 2, 3) and cables.values.tolist() == [5.0, 5.0, 7.0]
+    np.testing.assert_allclose(cables.ends[1], [[1, 0, 0], [2, 0, 0]])
