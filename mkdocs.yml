@@ -63,6 +63,7 @@ plugins:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Viewer: viewer.md
   - Gallery:
       - Overview: gallery/index.md
       - Cantilever: gallery/cantilever.md
@@ -91,7 +92,6 @@ nav:
   - Command line and file formats: cli.md
   - Output files: outputs.md
   # Pages written by other helpers this session (issue 27), added here by the lead at merge:
-  #   - Viewer: viewer.md
   #   - Floor convergence: floor_convergence.md
   - Benchmarks: benchmarks.md
   - Recipes:
