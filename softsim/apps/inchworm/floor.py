@@ -321,7 +321,13 @@ class FloorInchworm(Inchworm):
         takes the load as the foot pitches); with λ lagged at x it sticks, and the body's
         equilibrium is then close to x moved back by that slip (every other contact still
         slides the same way, gravity and the floor are invariant under the slide). From x
-        itself Newton needs tens of iterations to undo the slide."""
+        itself Newton needs tens of iterations to undo the slide. Not while a box holds a foot:
+        the body is then not free to slide (the held foot stays, the rest is distorted: on the
+        walking 3,344-tet robot such a start took the re-lagged pull from a residual of 1e-8 to
+        1, and it failed in 12 iterations), and the largest bound is the dragged foot's,
+        which is meant to slide."""
+        if self.front.enabled or self.rear.enabled:
+            return x
         bound = self.friction._plane_weights(x)[0]
         if not np.any(bound > 0):
             return x

@@ -73,12 +73,26 @@ def walked(robot):
     robot._solve = probed
     try:
         frames = [("settle", robot.body.positions)]
+        robot.pulls = []            # each step's pull record (its lagged solves)
         for l1, l2 in PULLS_MM:
             result = robot.step(l1 * MM, l2 * MM, record=True)
             frames += [(f"({l1}, {l2}) {phase}", x) for phase, x in result.info["frames"].items()]
+            robot.pulls.append(((l1, l2), result.info["phases"]["pull"]))
     finally:
         del robot._solve
     return robot, frames, balances
+
+
+def test_a_walking_fixed_box_pull_keeps_its_relagged_solve(walked):
+    """With the boxes the re-lagged pull starts where the first lag ended (not slid back along
+    the floor: a held foot cannot slide) and converges; before, the second step's re-lag
+    started a residual of 1 off, failed in 12 iterations and was dropped (``lag_failed``)."""
+    robot = walked[0]
+    if robot.floor_params.contact_mode != "fixed-box":
+        pytest.skip("the friction legs' re-lags start slid back (no box holds the body)")
+    for pull, record in robot.pulls:
+        assert not record.get("lag_failed"), f"pull {pull} mm: the re-lagged solve was dropped"
+        assert record["lagged_iterations"] >= 2 or record.get("lag_change", 0.0) <= robot.floor_params.lag_tolerance
 
 
 def test_no_vertex_goes_below_the_floor_in_any_phase_of_any_step(walked):
