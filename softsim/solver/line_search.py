@@ -8,6 +8,14 @@ Armijo's condition φ(α) ≤ φ(0) + 1e-4 α Dφ — or, near the solution (rel
 1e-4, where Newton converges quadratically and energy differences drown in round-off) or where
 the predicted decrease is below the round-off of the energy itself, reduces the residual.
 
+A trial point that fails that test while constraints are active is first moved by the step's
+second-order correction (``second_order_correction``, on by default): a Newton step meets a
+curved constraint (a cable's length) to first order only, and along a long step its second-order
+drift, priced by ν|c|, can exceed the energy the step gains (the Maratos effect: on the walking
+friction-leg inchworm every step of a re-lagged pull was cut to 1/256 and the solve failed in 12
+iterations). The corrected point is taken if every term admits the whole corrected step, it is
+valid and it passes the same test.
+
 A *relaxed* search (``search(..., relaxed=True)``) accepts the first valid trial point with a
 finite energy along a descent direction without that test: the watchdog of
 :class:`~softsim.solver.newton.Newton` (``watchdog_steps``) takes such full steps and goes back
@@ -47,10 +55,36 @@ class BacktrackingLineSearch:
     ----------
     max_backtracks : int
         Trial points before the search fails (:class:`~softsim.errors.SolverDivergedError`).
+    second_order_correction : bool
+        Try a rejected trial point's second-order correction (see the module docstring).
     """
 
-    def __init__(self, max_backtracks=20):
+    def __init__(self, max_backtracks=20, second_order_correction=True):
         self.max_backtracks = int(max_backtracks)
+        self.second_order_correction = bool(second_order_correction)
+
+    @staticmethod
+    def _corrected(problem, x, u, ut, alpha, dx3, Tt, vt, active, w, wanted):
+        """The trial point ut moved by the step's second-order correction
+        (:meth:`Problem.second_order_correction <softsim.solver.problem.Problem.second_order_correction>`)
+        if that point is admissible (every term admits the whole corrected step from x, it is
+        valid) and its merit is at most ``wanted``; else None."""
+        d = problem.second_order_correction(vt, active)
+        if d is None:
+            return None
+        d3 = d.reshape(-1, 3)
+        if problem.max_step(x, alpha * dx3 + d3) < 1.0:
+            return None
+        uc = problem.trial(ut, 1.0, d3)
+        ec, gc, f_int, f_ext, xc = problem.evaluate(uc)
+        if not (np.isfinite(ec) and problem.is_valid(xc)):
+            return None
+        vc, jc = problem.constraint_state(xc)
+        merit = BacktrackingLineSearch.merit(ec, vc, w)
+        if not merit <= wanted:
+            return None
+        rc, relc, cvc = problem.residual(gc, vc, jc, Tt, active, f_int, f_ext)
+        return Trial(uc, xc, Tt, ec, gc, f_int, f_ext, vc, jc, rc, relc, cvc, merit, True)
 
     @staticmethod
     def weights(T_new, active) -> np.ndarray:
@@ -96,6 +130,11 @@ class BacktrackingLineSearch:
                     roundoff = -alpha * dmerit <= 1e-10 * max(abs(merit0), abs(merit))
                     sufficient = merit <= merit0 + 1e-4 * alpha * dmerit or (
                         (max(rel, cviol) < 1e-4 or roundoff) and max(relt, cvt) < max(rel, cviol))
+                    if not sufficient and self.second_order_correction and not relaxed:
+                        corrected = self._corrected(problem, x, u, ut, alpha, dx3, Tt, vt, active, w,
+                                                    merit0 + 1e-4 * alpha * dmerit)
+                        if corrected is not None:
+                            return corrected
                     if sufficient or (relaxed and dmerit < 0):
                         return Trial(ut, xt, Tt, et, gt, f_int, f_ext, vt, jt, rt, relt, cvt, merit, sufficient)
             alpha *= 0.5

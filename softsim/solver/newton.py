@@ -22,7 +22,10 @@ iteration solves the KKT system
 by the Schur complement with one factorisation of K: Y = K⁻¹Jᵀ, (J Y) T = J u + c,
 dx = u − Y T with u = −K⁻¹ g (the new multipliers directly). Unilateral constraints (cables:
 c ≤ 0, T ≥ 0) use an active set. Steps are globalised with a backtracking line search on the l1
-merit function E + Σ ν|c| (the energy when no constraint is active); with ``watchdog_steps``
+merit function E + Σ ν|c| (the energy when no constraint is active), a trial point that fails it
+moved back onto the constraints by the step's second-order correction first (the Maratos
+effect, :meth:`Problem.second_order_correction
+<softsim.solver.problem.Problem.second_order_correction>`); with ``watchdog_steps``
 a first full step that fails Armijo's condition is taken anyway and the merit must fall below
 where it began within that many steps, else Newton goes back there and backtracks (the
 watchdog technique, see :class:`Newton`).

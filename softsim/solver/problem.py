@@ -361,7 +361,27 @@ class Problem:
             active[negative] = False
         dx = np.zeros(len(g))
         dx[free] = u - Y @ T
+        self._correction = (Jf, Y) if k else None
         return dx, T, active
+
+    def second_order_correction(self, vals, active):
+        """The second-order correction of the last :meth:`kkt_step`'s step (all dofs, or None
+        without active constraints): d with K d + Jᵀ μ = 0, J d = −c for the constraint values
+        ``vals`` at a trial point, K and J those of the step (its solved Y = K⁻¹Jᵀ: no new
+        solve). The step meets the constraints to first order only; along a long step a cable's
+        length drifts at second order, and the l1 merit's penalty ν|c| then rejects a step that
+        lowers the energy (the Maratos effect): the trial point moved by d meets them to second
+        order (Nocedal & Wright, *Numerical Optimization*, §15.6)."""
+        if getattr(self, "_correction", None) is None:
+            return None
+        Jf, Y = self._correction
+        idx = np.flatnonzero(active)
+        if not len(idx):
+            return None
+        mu = np.linalg.solve(Jf[idx] @ Y[:, idx], vals[idx])
+        d = np.zeros(len(self.free))
+        d[self.free] = -Y[:, idx] @ mu
+        return d
 
 
 class HessianOperator:

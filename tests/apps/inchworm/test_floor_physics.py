@@ -83,16 +83,19 @@ def walked(robot):
     return robot, frames, balances
 
 
-def test_a_walking_fixed_box_pull_keeps_its_relagged_solve(walked):
-    """With the boxes the re-lagged pull starts where the first lag ended (not slid back along
-    the floor: a held foot cannot slide) and converges; before, the second step's re-lag
-    started a residual of 1 off, failed in 12 iterations and was dropped (``lag_failed``)."""
+def test_a_walking_pull_keeps_its_relagged_solves(walked):
+    """Every re-lagged pull solve of the walk converges (none is dropped, ``lag_failed``), and
+    the lagged iterations stop because the friction bounds settled (``lag_tolerance``) or their
+    count ran out. Before: with the boxes the re-lag started slid back along the floor (a held
+    foot cannot slide: a residual of 1 off); with the friction legs the line search cut every
+    step to 1/256 (the cables' second-order drift priced by the l1 merit: the Maratos effect,
+    now met by the line search's second-order correction); both failed in 12 iterations."""
     robot = walked[0]
-    if robot.floor_params.contact_mode != "fixed-box":
-        pytest.skip("the friction legs' re-lags start slid back (no box holds the body)")
+    f = robot.floor_params
     for pull, record in robot.pulls:
         assert not record.get("lag_failed"), f"pull {pull} mm: the re-lagged solve was dropped"
-        assert record["lagged_iterations"] >= 2 or record.get("lag_change", 0.0) <= robot.floor_params.lag_tolerance
+        assert record["lagged_iterations"] == f.lagged_iterations or record["lag_change"] <= f.lag_tolerance, \
+            f"pull {pull} mm: {record}"
 
 
 def test_no_vertex_goes_below_the_floor_in_any_phase_of_any_step(walked):
