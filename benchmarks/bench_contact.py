@@ -7,7 +7,8 @@ robots stepped in turn on the same random inputs (interleaved, so machine load h
 Per configuration: median and p90 wall time of a gait step, the ratio to the warm fixed-box step
 without a floor (issue 26's targets: the fixed boxes on the floor ≤ 1.5×, the friction legs
 ≤ 3×, with self-contact ≤ 5×, all warm-started), Newton iterations per phase (mean; a pull's
-lagged friction re-solves included, ``lag``: solves per pull), contact pairs within d̂ at the end
+lagged friction re-solves included, ``lag``: solves per pull; ``drop``: pulls whose re-lagged solve
+failed and was dropped, its iterations not counted), contact pairs within d̂ at the end
 of a step (``pairs``), self-contact broad-phase candidates, CCD calls and CCD time per step.
 Full run: the shipped 3,344-tet robot, 6 steps (about 15 min on the loaded 2-core machine);
 ``--quick``: the 600-tet robot, 2 steps; ``--smoke``: 600 tets, 1 step, the baseline (no warm-start
@@ -83,6 +84,7 @@ def main(argv=None):
             for phase, ph in r.info["phases"].items():
                 entry["phases"].setdefault(phase, []).append(ph["iterations"])
             entry.setdefault("lag", []).append(r.info["phases"]["pull"].get("lagged_iterations", 1))
+            entry.setdefault("drop", []).append(bool(r.info["phases"]["pull"].get("lag_failed", False)))
             if contact is not None:
                 s = contact.stats
                 entry["ccd_time"].append(s["ccd_time"] - before["ccd_time"])
@@ -101,6 +103,7 @@ def main(argv=None):
             row[f"iterations_{phase}"] = float(np.mean(its))
         if entry.get("lag"):
             row["pull_solves"] = float(np.mean(entry["lag"]))
+            row["dropped_relags"] = int(np.sum(entry["drop"]))
         if entry["ccd_calls"]:
             row.update({"ccd_calls_per_step": float(np.mean(entry["ccd_calls"])),
                         "ccd_ms_per_step": 1e3 * float(np.mean(entry["ccd_time"])),
@@ -109,15 +112,16 @@ def main(argv=None):
         rows.append(row)
     print(f"inchworm gait step with floor contact ({mode}, {steps} steps, interleaved; load average "
           f"{os.getloadavg()[0]:.1f}; total {time.perf_counter() - t0:.0f} s)")
-    print("Newton iterations per phase (mean; a phase's lagged friction iterations included); start-up: "
+    print("Newton iterations per phase (mean; a phase's lagged friction iterations included; 'drop': pulls whose "
+          "re-lagged solve failed and was dropped); start-up: "
           "robot, kernels, the warm-start library (loaded, or built once and cached)")
     head = f"{'configuration':42s} {'ms/step':>9s} {'ratio':>6s} {'fix':>4s} {'pull':>5s} {'lag':>4s} {'switch':>6s} " \
-           f"{'release':>7s} {'CCD ms':>7s} {'pairs':>6s} {'cand.':>6s} {'start s':>7s} {'fail':>4s}"
+           f"{'release':>7s} {'drop':>4s} {'CCD ms':>7s} {'pairs':>6s} {'cand.':>6s} {'start s':>7s} {'fail':>4s}"
     print(head)
     for r in rows:
         print(f"{r['configuration']:42s} {r['median_step_ms']:9.0f} {r['ratio_to_fixed_box']:6.2f} "
               f"{r.get('iterations_fix_front', 0):4.1f} {r.get('iterations_pull', 0):5.1f} {r.get('pull_solves', 1):4.1f} "
-              f"{r.get('iterations_switch', 0):6.1f} {r.get('iterations_release', 0):7.1f} "
+              f"{r.get('iterations_switch', 0):6.1f} {r.get('iterations_release', 0):7.1f} {r.get('dropped_relags', 0):4d} "
               f"{r.get('ccd_ms_per_step', 0):7.1f} {r.get('pairs_within_dhat', 0):6.0f} "
               f"{r.get('self_candidates', 0):6.0f} {r['startup_s']:7.1f} {r['failed']:4d}")
     write_json(args.json, "bench_contact", mode, rows, inputs_mm=(inputs / MM).tolist(),

@@ -6,7 +6,8 @@ random inputs (l1, l2 uniform in [0, 30] mm), its split by phase, the Newton ite
 phase (a floor phase's lagged friction re-solves included; ``lag``: solves per pull), and the
 start-up cost (mesh + warm-start library). The floor robot on the same mesh (fixed boxes, and
 friction legs; gravity, IPC contact, friction, warm-started from its shipped library) is measured
-beside the no-floor robot, with its ratio to it. Then the error of the default (quick) setting
+beside the no-floor robot, with its ratio to it (also on the same inputs: the floor robots may
+take only the first few of them, ``ratio_same_inputs``). Then the error of the default (quick) setting
 against a refined reference (finer mesh, tighter tolerance) on (Δy1, Δy2, Δθ) for a few inputs.
 
     python benchmarks/bench_gait.py [--smoke | --quick] [--json PATH] [--steps N]
@@ -48,7 +49,7 @@ def measure(makers, steps, seed=0, floor_steps=None):
         robots[name].step(15 * MM, 15 * MM)  # builds (or loads) the warm-start library, compiles kernels
         startup[name] = time.perf_counter() - t0
     inputs = np.random.default_rng(seed).uniform(0, 30 * MM, (steps, 2))
-    log = {name: {"times": [], "phases": {}, "failed": 0} for name in robots}
+    log = {name: {"times": [], "inputs": [], "phases": {}, "failed": 0} for name in robots}
     for k, (l1, l2) in enumerate(inputs):
         for name, robot in robots.items():     # interleaved
             if isinstance(robot, FloorInchworm) and floor_steps is not None and k >= floor_steps:
@@ -60,6 +61,7 @@ def measure(makers, steps, seed=0, floor_steps=None):
                 print(f"{name}: ({l1 / MM:.1f}, {l2 / MM:.1f}) mm failed: {str(exc)[:160]}")
                 continue
             log[name]["times"].append(r.info["time"])
+            log[name]["inputs"].append(k)
             for phase, ph in r.info["phases"].items():
                 rec = log[name]["phases"].setdefault(phase, {"time": [], "iterations": [], "lagged": [], "failed": []})
                 rec["time"].append(ph["time"])
@@ -70,6 +72,7 @@ def measure(makers, steps, seed=0, floor_steps=None):
     for name, robot in robots.items():
         times, phases = log[name]["times"], log[name]["phases"]
         out[name] = {"tets": robot.mesh.n_tets, "steps": len(times), "failed": log[name]["failed"],
+                     "inputs": list(log[name]["inputs"]), "step_ms": [1e3 * t for t in times],
                      "startup_s": startup[name],
                      "median_step_ms": 1e3 * float(np.median(times)),
                      "p90_step_ms": 1e3 * float(np.percentile(times, 90)),
@@ -127,6 +130,16 @@ def main():
           f"{'pull ms':>8s} {'pull it':>8s} {'lag':>4s} {'drop':>4s} {'switch it':>9s} {'release ms':>10s} {'release it':>10s} "
           f"{'startup s':>9s}")
     base = results[DEFAULT]["median_step_ms"]
+
+    def same_input_ratio(r):
+        """The median step of ``r`` over the median step of the default on the same inputs."""
+        default = dict(zip(results[DEFAULT]["inputs"], results[DEFAULT]["step_ms"]))
+        shared = [k for k in r["inputs"] if k in default]
+        return float(np.median(r["step_ms"])) / float(np.median([default[k] for k in shared])) if shared \
+            else float("nan")
+
+    for r in results.values():
+        r["ratio_same_inputs"] = same_input_ratio(r)
     for name, r in results.items():
         ph = r["phases"]
         print(f"{name:38s} {r['tets']:5d} {r['median_step_ms']:10.1f} {r['p90_step_ms']:8.1f} "
@@ -135,7 +148,8 @@ def main():
               f"{ph['switch']['mean_iterations']:9.2f} {ph['release']['median_ms']:10.1f} "
               f"{ph['release']['mean_iterations']:10.2f} {r['startup_s']:9.1f}")
     for name, r in results.items():
-        print(f"  ratio {name} / default: {r['median_step_ms'] / base:.2f}")
+        print(f"  ratio {name} / default: {r['median_step_ms'] / base:.2f}; on the same inputs "
+              f"({r['steps']} steps, medians): {r['ratio_same_inputs']:.2f}")
 
     if mode == "smoke":
         inputs = [(10, 10)]
