@@ -106,8 +106,13 @@ class FloorParams:
         The Hessian regularisation of a phase started from its guess (see
         :class:`softsim.solver.Newton`; its first iteration's Hessian is indefinite). Default:
         ``"shift"`` with the fixed boxes (cheaper than projecting every element: 2.4 → 0.9 s a
-        step on the 2,076-tet robot), ``"auto"`` with the friction legs (the shift stalls their
-        pulls: 94 Newton iterations).
+        step on the 2,076-tet robot), ``"exact"`` with the friction legs (the shift stalls their
+        pulls: 94 Newton iterations; the projection of ``"auto"`` crept: where λ lagged at the
+        guess leaves two contacts carrying friction, its exact Hessian is indefinite and the
+        projected elasticity stiffens the body's rigid drift, 18 of a pull's 25 iterations moving
+        it ~17 µm each; exact, 2,076 tets, 6 steps: 1595 → 795 ms a step, pull 13.3 → 10.2
+        iterations, the same states to 0.3 µm but for one input, (20.3, 22.8) mm, that ends at
+        another equilibrium 0.36 mm and 0.6° away).
     """
 
     contact_mode: str = "friction"
@@ -221,7 +226,7 @@ class FloorInchworm(Inchworm):
             if not all(t.is_valid(guess) for t in self.scene.energy_terms()):
                 raise InvertedElementError("the warm-start guess is not a valid state")
             wanted = self.floor_params.warm_start_hessian or \
-                ("shift" if self.floor_params.contact_mode == "fixed-box" else self.params.hessian)
+                ("shift" if self.floor_params.contact_mode == "fixed-box" else "exact")
             # the guess is off equilibrium: its Hessian is (almost always) indefinite
             result = super()._solve(phase, info, dict(options or {}, hessian=wanted, regularize_first_iteration=True))
             info["phases"][phase]["warm_start"] = True
