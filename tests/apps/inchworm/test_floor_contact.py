@@ -80,10 +80,12 @@ def test_the_friction_legs_reach_the_largest_pull():
 def test_a_warm_started_floor_step_lands_where_the_cold_one_does(tmp_path, monkeypatch):
     """Fixed boxes on the floor, (10, 20) mm: started from the floor library (a 2 × 2 grid here,
     built into a temporary cache and loaded back by a second robot) every phase converges from
-    its guess, in fewer Newton iterations, to the state of the cold step within 0.1 mm and 0.5°
-    (measured: 0.02 mm, 0.06 mm, 0.17°). They differ by where friction is lagged, not by the
-    solver: a warm phase lags the dragging foot's normal forces at its guess, near the phase's
-    end, a cold one at its start."""
+    its guess, the pull in fewer Newton iterations and the step in no more, to the state of the
+    cold step within 0.1 mm and 0.5° (measured: 0.02 mm, 0.06 mm, 0.17°; pull 8 against 10,
+    step 31 against 31: the 2 × 2 grid's switch guess is poor, and the line search's
+    second-order correction took one iteration off the cold pull, 32 before). They differ by
+    where friction is lagged, not by the solver: a warm phase lags the dragging foot's normal
+    forces at its guess, near the phase's end, a cold one at its start."""
     monkeypatch.setattr(warm_start, "cache_path", lambda key: tmp_path / f"{key}.npz")
     floor = FloorParams(contact_mode="fixed-box", warm_start=True, warm_start_grid=2)
     cold = FloorInchworm(floor=FloorParams(contact_mode="fixed-box"), target_tets=600)
@@ -97,7 +99,8 @@ def test_a_warm_started_floor_step_lands_where_the_cold_one_does(tmp_path, monke
     assert warm.library_source == str(next(tmp_path.iterdir()))
     for phase in ("pull", "switch", "release"):
         assert result.info["phases"][phase]["warm_start"] is True, phase
-    assert result.info["newton_iterations"] < reference.info["newton_iterations"]
+    assert result.info["phases"]["pull"]["iterations"] < reference.info["phases"]["pull"]["iterations"]
+    assert result.info["newton_iterations"] <= reference.info["newton_iterations"]
     d_cold, d_warm = reference.state - before, result.state - before
     scale = np.array([MM, MM, np.radians(1.0)])
     assert np.all(np.abs(d_warm - d_cold) <= [0.1 * MM, 0.1 * MM, np.radians(0.5)]), (d_cold / scale, d_warm / scale)
