@@ -77,12 +77,29 @@ def walked(robot):
     robot._solve = probed
     try:
         frames = [("settle", robot.body.positions)]
+        robot.pulls = []            # each step's pull record (its lagged solves)
         for l1, l2 in PULLS_MM:
             result = robot.step(l1 * MM, l2 * MM, record=True)
             frames += [(f"({l1}, {l2}) {phase}", x) for phase, x in result.info["frames"].items()]
+            robot.pulls.append(((l1, l2), result.info["phases"]["pull"]))
     finally:
         del robot._solve
     return robot, frames, balances
+
+
+def test_a_walking_pull_keeps_its_relagged_solves(walked):
+    """Every re-lagged pull solve of the walk converges (none is dropped, ``lag_failed``), and
+    the lagged iterations stop because the friction bounds settled (``lag_tolerance``) or their
+    count ran out. Before: with the boxes the re-lag started slid back along the floor (a held
+    foot cannot slide: a residual of 1 off); with the friction legs the line search cut every
+    step to 1/256 (the cables' second-order drift priced by the l1 merit: the Maratos effect,
+    now met by the line search's second-order correction); both failed in 12 iterations."""
+    robot = walked[0]
+    f = robot.floor_params
+    for pull, record in robot.pulls:
+        assert not record.get("lag_failed"), f"pull {pull} mm: the re-lagged solve was dropped"
+        assert record["lagged_iterations"] == f.lagged_iterations or record["lag_change"] <= f.lag_tolerance, \
+            f"pull {pull} mm: {record}"
 
 
 def test_no_vertex_goes_below_the_floor_in_any_phase_of_any_step(walked):
