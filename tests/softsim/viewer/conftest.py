@@ -1,64 +1,7 @@
-"""Tiny run folders for the viewer tests, written with meshio alone (no Taichi): a bar of tets
-bending over time, plus (contract layout) a cable, a cavity wall, an obstacle and the floor."""
-import meshio
-import numpy as np
+"""Fixtures of the viewer tests (the helpers are in _viewer_helpers.py)."""
 import pytest
 
-from softsim import box_mesh
-
-LENGTH = 0.1   # m
-
-
-def bar_mesh():
-    return box_mesh((0.0, -0.01, -0.01), (LENGTH, 0.01, 0.01), (6, 2, 2))
-
-
-def bend(rest, k, n):
-    """Displacement of frame k of n: the bar bends down, up to 20 mm at its tip."""
-    d = np.zeros_like(rest)
-    d[:, 2] = -0.02 * (k / max(n - 1, 1)) * (rest[:, 0] / LENGTH) ** 2
-    return d
-
-
-def write_run_folder(folder, frames=3, layout="contract", name="bar"):
-    """A ``.pvd`` series of ``frames`` frames in ``folder``; ``layout`` "contract" (rest points +
-    displacement_m, every part) or "legacy" (deformed points + displacement, the body only)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    mesh = bar_mesh()
-    rest = mesh.vertices
-    tets = mesh.tets.astype(np.int64)
-    regions = (rest[tets].mean(axis=1)[:, 0] > LENGTH / 2).astype(np.int32)
-    entries = []
-    for k in range(frames):
-        d = bend(rest, k, frames)
-        vm = np.full(len(tets), 1e3 * (k + 1)) + 1e4 * regions
-        cell_data = {"region": [regions], "von_mises_Pa": [vm]}
-        t = round(0.1 * k, 6)
-        if layout == "contract":
-            body = meshio.Mesh(rest, [("tetra", tets)], point_data={"displacement_m": d}, cell_data=cell_data)
-        else:
-            cell_data = {"region": [regions], "von_mises": [vm]}
-            body = meshio.Mesh(rest + d, [("tetra", tets)], point_data={"displacement": d}, cell_data=cell_data)
-        file = f"{name}_{k:06d}.vtu"
-        meshio.write(folder / file, body, file_format="vtu")
-        entries.append(f'<DataSet timestep="{t!r}" part="0" name="body" file="{file}"/>')
-        if layout == "contract":
-            x = rest + d
-            top = np.flatnonzero(np.isclose(rest[:, 2], 0.01) & np.isclose(rest[:, 1], 0.0))
-            top = top[np.argsort(rest[top, 0])]
-            cable = meshio.Mesh(x[top], [("line", np.column_stack([np.arange(len(top) - 1), np.arange(1, len(top))]))],
-                                cell_data={"tension_N": [np.full(len(top) - 1, 0.5 * k)]})
-            meshio.write(folder / f"{name}_cables_{k:06d}.vtu", cable, file_format="vtu")
-            entries.append(f'<DataSet timestep="{t!r}" part="1" name="cables" file="{name}_cables_{k:06d}.vtu"/>')
-            floor = meshio.Mesh(np.array([[-0.05, -0.1, -0.04], [0.15, -0.1, -0.04], [0.15, 0.1, -0.04],
-                                          [-0.05, 0.1, -0.04]]), [("triangle", np.array([[0, 1, 2], [0, 2, 3]]))])
-            meshio.write(folder / f"{name}_floor_{k:06d}.vtu", floor, file_format="vtu")
-            entries.append(f'<DataSet timestep="{t!r}" part="2" name="floor" file="{name}_floor_{k:06d}.vtu"/>')
-    kind = '<!-- softsim: kind="dynamic" -->\n' if layout == "contract" else ""
-    (folder / f"{name}.pvd").write_text(
-        '<?xml version="1.0"?>\n' + kind + '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
-        "  <Collection>\n" + "".join(f"    {e}\n" for e in entries) + "  </Collection>\n</VTKFile>\n")
-    return folder / f"{name}.pvd"
+from _viewer_helpers import write_run_folder
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import write_run_folder
+from _viewer_helpers import write_run_folder
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver") or ("/usr/bin/chromedriver" if shutil.os.path.exists(

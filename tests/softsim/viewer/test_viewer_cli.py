@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import write_run_folder
+from _viewer_helpers import write_run_folder
 
 URL = re.compile(r"serving (http://127\.0\.0\.1:\d+/)")
 
@@ -66,7 +66,7 @@ SCRIPT = '''
 import sys
 from pathlib import Path
 sys.path.insert(0, {tests!r})
-from conftest import write_run_folder
+from _viewer_helpers import write_run_folder
 
 def run(out_dir, steps=None, progress=None):
     n = steps or 3

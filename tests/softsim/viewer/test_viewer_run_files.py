@@ -4,7 +4,7 @@ robot's rest mesh rigidly along the recorded path."""
 import numpy as np
 import pytest
 
-from conftest import bar_mesh, bend, write_run_folder
+from _viewer_helpers import bar_mesh, bend, write_run_folder
 from softsim.errors import ConfigError
 from softsim.viewer import open_run
 from softsim.viewer.run_files import read_pvd

@@ -115,7 +115,7 @@ def test_the_progress_hook_calls_the_step_function_after_each_update(tmp_path):
 
 
 def test_the_folder_follower_returns_each_new_frame_once(tmp_path):
-    from conftest import write_run_folder
+    from _viewer_helpers import write_run_folder
 
     import os
     write_run_folder(tmp_path, frames=4, name="old")           # an earlier run's series
