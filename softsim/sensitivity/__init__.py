@@ -6,12 +6,17 @@ strokes and to material parameters, one solve with the Hessian the static solver
     S.jacobian          # (3 + 1, 1): ∂tip/∂tension (m/N), ∂shortening/∂tension (m/N)
 
 An implicit-Euler step's: :func:`step_sensitivity` (:mod:`.dynamics`). See :mod:`.equilibrium` for the equations and what is exact, :mod:`.system` for the solve.
+``mode="adjoint"`` gives the same Jacobian with one solve per output row. For any right-hand side
+(a calibration's ∂r/∂θ, the density's :func:`density_gradient`) and adjoint vectors of any linear
+outputs: :func:`equilibrium_kkt` (:class:`EquilibriumKKT`, :mod:`.kkt`).
 """
 from .dynamics import step_sensitivity
 from .equilibrium import Sensitivity, equilibrium_sensitivity
-from .material import lame_derivatives, material_gradient
+from .kkt import EquilibriumKKT, equilibrium_kkt
+from .material import density_gradient, lame_derivatives, material_gradient
 from .quantities import ActuatorInput, ActuatorOutput, MaterialInput, PointsOutput
 from .system import EquilibriumSystem, keep_last_factorization
 
 __all__ = ["equilibrium_sensitivity", "step_sensitivity", "Sensitivity", "ActuatorInput", "ActuatorOutput", "MaterialInput",
-           "PointsOutput", "EquilibriumSystem", "keep_last_factorization", "material_gradient", "lame_derivatives"]
+           "PointsOutput", "EquilibriumSystem", "keep_last_factorization", "material_gradient", "lame_derivatives",
+           "density_gradient", "EquilibriumKKT", "equilibrium_kkt"]

@@ -32,11 +32,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import sparse
 
 from ..actuators.base import ActuatorConstraint, ScalarActuator
 from ..errors import SolverDivergedError
 from .material import material_gradient
 from .quantities import ActuatorInput, ActuatorOutput, MaterialInput, PointsOutput, as_input, as_output
+from .kkt import EquilibriumKKT
 from .system import EquilibriumSystem
 
 EQUILIBRIUM_TOLERANCE = 1e-6   # the relative residual above which the state is not a solved equilibrium
@@ -92,8 +94,36 @@ def _actuators(scene):
     return [c for c in scene.components if isinstance(c, ScalarActuator)]
 
 
+def _output_maps(outputs, x, roles, held_row, n_dofs, k, m):
+    """The outputs' derivatives y = A ∂x/∂p + B ∂T/∂p + D: A (o, 3 n) sparse, B (o, k), D (o, m)."""
+    A, B, D = [], [], []
+    for out in outputs:
+        b, dd = np.zeros((out.size, k)), np.zeros((out.size, m))
+        if isinstance(out, PointsOutput):
+            a = sparse.csr_matrix(out.points.jacobian())
+        else:
+            act = out.actuator
+            row = np.zeros((1, n_dofs))
+            if out.kind == "stroke":
+                d, v = act.measure_gradient(x)
+                np.add.at(row[0], d, -act.sign * v)
+            else:
+                role = roles.get(id(act))
+                if role is not None and role[0] == "force":
+                    dd[0, role[1]] = 1.0
+                elif id(act) in held_row:
+                    b[0, held_row[id(act)]] = 1.0
+            a = sparse.csr_matrix(row)
+        A.append(a)
+        B.append(b)
+        D.append(dd)
+    if not outputs:
+        return sparse.csr_matrix((0, n_dofs)), np.zeros((0, k)), np.zeros((0, m))
+    return sparse.vstack(A).tocsr(), np.vstack(B), np.vstack(D)
+
+
 def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, check=True, newton=None,
-                            tolerance=1e-11) -> Sensitivity:
+                            tolerance=1e-11, mode="forward") -> Sensitivity:
     """The derivatives of ``outputs`` with respect to ``inputs`` at the scene's current static
     equilibrium (see the module docstring).
 
@@ -121,12 +151,20 @@ def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, chec
     newton : Newton, optional
         The solver whose problem was solved (default the scene's static solver;
         :func:`~.dynamics.step_sensitivity` passes an integrator's).
+    mode : {"forward", "adjoint"}
+        ``"forward"``: one solve per input column (and the held constraints'); ``"adjoint"``: one
+        per output row (:meth:`~.kkt.EquilibriumKKT.adjoint`), the cheaper one when the outputs
+        are fewer than the inputs. Same Jacobian; ``full`` needs ``"forward"``.
 
     Returns
     -------
     Sensitivity
     """
     t0 = time.perf_counter()
+    if mode not in ("forward", "adjoint"):
+        raise ValueError(f"equilibrium_sensitivity: mode must be 'forward' or 'adjoint', got {mode!r}")
+    if full and mode != "forward":
+        raise ValueError("equilibrium_sensitivity: full=True (∂x/∂p over all dofs) needs mode='forward'")
     inputs = [as_input(i) for i in inputs]
     outputs = [as_output(o) for o in outputs]
     actuators = _actuators(scene)
@@ -162,7 +200,6 @@ def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, chec
     for r, (_, c) in enumerate(held):
         d, v = c.jacobian(x)
         np.add.at(J[r], d, v)
-    Jf = J[:, free]
     G = np.zeros((n_dofs, m))      # ∂g/∂p
     C = np.zeros((k, m))           # ∂c/∂p
     held_row = {id(a): r for r, (a, _) in enumerate(held) if a is not None}
@@ -193,37 +230,24 @@ def equilibrium_sensitivity(scene, inputs, outputs, reuse=True, full=False, chec
             raise SolverDivergedError(f"equilibrium_sensitivity: the scene is not at a solved equilibrium "
                                       f"(relative residual {residual:.2e} > {EQUILIBRIUM_TOLERANCE:.0e}); "
                                       "call scene.solve_static() after changing its settings")
-    Z = system.solve(np.column_stack([Jf.T, -G[free]]))
-    Y, U = Z[:, :k], Z[:, k:]
-    dT = np.linalg.solve(Jf @ Y, Jf @ U + C) if k else np.zeros((0, m))
-    dx_free = U - Y @ dT
-    dx = np.zeros((n_dofs, m))
-    dx[free] = dx_free
-
-    blocks, values, labels, rows, start = [], [], [], {}, 0
+    kkt = EquilibriumKKT(system, J)
+    A, B, D = _output_maps(outputs, x, roles, held_row, n_dofs, k, m)
+    if mode == "forward":
+        dx, dT = kkt.solve(G, C)
+        jacobian = A @ dx + B @ dT + D
+    else:   # one solve per output row: ∂y/∂p = −(Λ_xᵀ G + Λ_Tᵀ C) + D
+        lam_x, lam_T = kkt.adjoint(A, B)
+        jacobian = -(lam_x.T @ G + lam_T.T @ C) + D
+        dx = None
+    values, labels, rows, start = [], [], {}, 0
     for i, out in enumerate(outputs):
-        if isinstance(out, PointsOutput):
-            block = out.points.jacobian() @ dx
-        else:
-            a = out.actuator
-            if out.kind == "stroke":
-                d, v = a.measure_gradient(x)
-                block = (-a.sign * (v @ dx[d]))[None, :]
-            else:
-                block = np.zeros((1, m))
-                role = roles.get(id(a))
-                if role is not None and role[0] == "force":
-                    block[0, role[1]] = 1.0
-                elif id(a) in held_row:
-                    block[0] = dT[held_row[id(a)]]
-        blocks.append(np.asarray(block))
         values.append(out.values(x))
         labels += out.labels
         rows[i] = slice(start, start + out.size)
         start += out.size
     total = time.perf_counter() - t0
     return Sensitivity(
-        jacobian=np.vstack(blocks) if blocks else np.zeros((0, m)),
+        jacobian=np.asarray(jacobian).reshape(start, m),
         values=np.concatenate(values) if values else np.zeros(0),
         inputs=inputs, outputs=outputs, row_labels=labels,
         column_labels=[i.label for i in inputs], rows=rows, how=system.how or "none", sweeps=system.sweeps,

@@ -64,3 +64,34 @@ def material_gradient(body, region, parameter):
     dE, dnu = lame_derivatives(body.materials[int(region)])
     d = dE if parameter == "youngs_modulus" else dnu
     return d[0] * g_mu + d[1] * g_lam
+
+
+def density_gradient(scene, regions) -> np.ndarray:
+    """∂g/∂ρ (3 n,), N per kg/m³, of the density shared by ``regions`` (a region label or a
+    sequence of them) in a static equilibrium, where only gravity depends on it.
+
+    Gravity's energy is −Σ_v m_v a·x_v with body-force weights m_v = ∫ ρ N_v dV, linear in each
+    element's ρ, so its gradient −m_v a has the derivative −(∫_regions N_v dV) a: the elements' own
+    weights at unit density there, zero elsewhere (linear tets: V_e/4 per vertex; quadratic: their
+    consistent weights). Zero without gravity. (Not an input of :func:`~.equilibrium.equilibrium_sensitivity`:
+    the body's masses are made once, so a density is not changed in place; pass this as the
+    right-hand side of :meth:`~.kkt.EquilibriumKKT.solve`.)"""
+    from ..forces import Gravity
+    body = scene.body
+    regions = (int(regions),) if np.isscalar(regions) else tuple(int(r) for r in regions)
+    missing = [r for r in regions if r not in body.materials]
+    if missing:
+        raise ValueError(f"the body has no region(s) {missing}; its regions are {sorted(body.materials)}")
+    mask = np.isin(body.mesh.regions, regions)
+    element = body.element
+    saved = element.density
+    try:
+        element.density = mask.astype(float)
+        unit_weights = element.body_force_masses()          # ∫_regions N_v dV, m³
+    finally:
+        element.density = saved
+    a = np.zeros(3)
+    for term in scene.energy_terms():
+        if isinstance(term, Gravity):
+            a += term.acceleration
+    return -(unit_weights[:, None] * a[None, :]).ravel()
