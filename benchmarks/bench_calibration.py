@@ -8,7 +8,8 @@ moduli) to synthetic measurements of its bench experiment (6 or 8 tension pulls,
 0.1 mm sensor noise, seed 0) from a start 33 % (finger) / 33 % and 100 % (inchworm) off. Columns:
 ``forward_s``, the mean time of one static solve of one actuation from rest (what a simulation
 of the experiment costs per pull); ``sensitivity_s``, the mean time of the parameter
-sensitivities of one actuation (exact Hessian, one factorisation, one multi-RHS solve); the fit's
+sensitivities of one actuation (:func:`softsim.sensitivity.equilibrium_kkt`: the last Newton
+factorisation refined to the exact Hessian, or a fresh one; one multi-RHS solve); the fit's
 wall time, its iterations and model evaluations; ``per_iteration_s`` and the same in units of a
 forward simulation of the whole experiment (``iteration_vs_forward``: every pull from rest).
 ``--smoke``: the finger only; ``--quick``: the finger and the inchworm on its 600-tet mesh (2,076
@@ -28,13 +29,14 @@ import numpy as np  # noqa: E402
 
 
 def bench(name, setup, initial):
-    from softsim.calibration import EquilibriumSensitivity
+    from softsim.sensitivity import equilibrium_kkt, keep_last_factorization
     from softsim.calibration.fit import calibrate, synthesize
     from softsim.calibration.parameters import parse_parameter
     params = [parse_parameter(s, setup.region_groups) for s in setup.default_parameters]
     truth = np.array([p.value(setup.scene.body) for p in params])
     data = synthesize(setup, params, truth, noise_mm=0.1, seed=0)
     forward, sensitivity = [], []
+    keep_last_factorization(setup.scene)     # as the fit's model does
     for i in range(len(data.actuations)):
         setup.reset()
         for actuator, method, value in data.actuation_settings(i):
@@ -43,7 +45,7 @@ def bench(name, setup, initial):
         setup.scene.solve_static()
         forward.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        sens = EquilibriumSensitivity(setup.scene)
+        sens = equilibrium_kkt(setup.scene)
         sens.solve(np.column_stack([p.force_derivative(setup.scene.body) for p in params]))
         sensitivity.append(time.perf_counter() - t0)
     setup.reset()

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..embedding import EmbeddedPoints
 from ..errors import ConfigError, InvertedElementError, SolverDivergedError
-from .equilibrium_sensitivity import EquilibriumSensitivity
+from ..sensitivity import equilibrium_kkt, keep_last_factorization
 from .parameters import set_parameters
 
 
@@ -50,6 +50,10 @@ class MarkerModel:
         self.states = [None] * len(settings)
         #: start each solve from the first-order prediction of its equilibrium at the new parameters
         self.predict = True
+        #: sensitivities with the last Newton factorisation, refined to the exact Hessian
+        #: (:func:`softsim.sensitivity.equilibrium_kkt`); False: a fresh factorisation each
+        self.reuse = True
+        keep_last_factorization(self.scene)
         #: counters: static solves, Newton iterations, sensitivity factorisations, seconds in each
         self.stats = dict(solves=0, newton_iterations=0, sensitivity_solves=0, solve_time=0.0, sensitivity_time=0.0)
 
@@ -77,7 +81,7 @@ class MarkerModel:
             tangent = None
             if jacobian:
                 t0 = time.perf_counter()
-                sens = EquilibriumSensitivity(scene)
+                sens = equilibrium_kkt(scene, reuse=self.reuse)
                 b = np.column_stack([p.force_derivative(body) for p in self.parameters])
                 dx, _ = sens.solve(b)
                 jac[i] = (self.G @ dx).reshape(k, 3, q)

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .stress_sensitivity import material_force_derivatives
+from ..sensitivity.material import material_gradient
 
 QUANTITIES = {"E": "youngs_modulus", "nu": "poisson_ratio"}
 UNITS = {"youngs_modulus": "Pa", "poisson_ratio": ""}
@@ -84,8 +84,10 @@ class MaterialParameter:
         return {r: replace(body.materials[r], **{self.quantity: float(value)}) for r in self.regions}
 
     def force_derivative(self, body) -> np.ndarray:
-        """∂(elastic force residual)/∂value at the body's positions, (3 n,) N per unit."""
-        return material_force_derivatives(body, self.regions, self.quantity)
+        """∂(elastic force residual)/∂value at the body's positions, (3 n,) N per unit: the sum of
+        the regions' :func:`softsim.sensitivity.material_gradient` (they share the value; each
+        region's own other constant enters its own term)."""
+        return sum(material_gradient(body, r, self.quantity) for r in self.regions)
 
 
 def parse_parameter(spec: str, region_groups: dict) -> MaterialParameter:

@@ -1,13 +1,15 @@
-"""Parameter sensitivities of a static equilibrium (softsim.calibration): the analytic ∂g/∂p
-against the kernels' forces, and d(markers)/dp by the implicit function theorem against central
-finite differences of the full nonlinear solve."""
+"""Parameter sensitivities of a static equilibrium as a calibration takes them (its
+MaterialParameter's ∂g/∂p from softsim.sensitivity.material_gradient, d(markers)/dp from
+softsim.sensitivity.equilibrium_kkt): ∂g/∂p against the kernels' forces, d(markers)/dp by the
+implicit function theorem against central finite differences of the full nonlinear solve."""
 import numpy as np
 import pytest
 
 from softsim import FixedBox, Material, Scene, SoftBody, box_mesh
 from softsim.actuators import Cable
-from softsim.calibration import EquilibriumSensitivity, MaterialParameter, set_parameters
-from softsim.calibration.stress_sensitivity import lame_force_derivatives, scatter
+from softsim.calibration import MaterialParameter, set_parameters
+from softsim.sensitivity import density_gradient, equilibrium_kkt, keep_last_factorization
+from softsim.sensitivity.material import lame_gradients
 from softsim.embedding import EmbeddedPoints
 from softsim.forces import PointLoad
 from softsim.mesh.tetmesh import TetMesh
@@ -22,6 +24,7 @@ def two_region_beam(model="stable_neo_hookean"):
     body = SoftBody(mesh, {0: Material(300e3, 0.42, model=model), 1: Material(120e3, 0.45, model=model)})
     scene = Scene(body, tolerance=1e-10)
     scene.add(FixedBox((-1e-3, -1e-3, -1e-3), (1e-3, W + 1e-3, W + 1e-3), name="clamp"))
+    keep_last_factorization(scene)     # as the calibration's model: sensitivities reuse it, refined
     return scene
 
 
@@ -53,13 +56,14 @@ def marker_positions(scene, params, values):
 
 @pytest.mark.parametrize("model", ["stable_neo_hookean", "corotational"])
 def test_force_derivatives_reassemble_the_elastic_force(model):
-    """Both models are linear in (μ, λ): μ ∂g/∂μ + λ ∂g/∂λ is the kernels' elastic gradient."""
+    """Both models are linear in (μ, λ): Σ_regions μ ∂g/∂μ + λ ∂g/∂λ is the kernels' elastic gradient."""
     scene = loaded("cable tension", model)
     scene.solve_static()
     body = scene.body
-    dmu, dlam = lame_force_derivatives(body)
-    e = body.element
-    g = scatter(body, e.shear_moduli[:, None, None] * dmu + e.lame_lambdas[:, None, None] * dlam)
+    g = 0.0
+    for region, material in body.materials.items():
+        g_mu, g_lam = lame_gradients(body, region)
+        g = g + material.shear_modulus * g_mu + material.lame_lambda * g_lam
     ref = body.elastic_gradient().ravel()
     assert np.abs(ref).max() > 0.1
     assert np.allclose(g, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
@@ -90,7 +94,7 @@ def test_marker_sensitivities_match_central_differences_of_the_solve(case):
     scene = loaded(case)
     scene.solve_static()
     values = np.array([p.value(scene.body) for p in PARAMETERS])
-    sens = EquilibriumSensitivity(scene)
+    sens = equilibrium_kkt(scene)
     assert len(sens.constraints) == (1 if case == "cable stroke" else 0)
     dx, _ = sens.solve(np.column_stack([p.force_derivative(scene.body) for p in PARAMETERS]))
     G = markers(scene).jacobian()
@@ -115,7 +119,7 @@ def test_marker_sensitivities_match_central_differences_of_the_solve(case):
 def test_adjoint_equals_forward_sensitivity():
     scene = loaded("cable stroke")
     scene.solve_static()
-    sens = EquilibriumSensitivity(scene)
+    sens = equilibrium_kkt(scene)
     b = np.column_stack([p.force_derivative(scene.body) for p in PARAMETERS])
     G = markers(scene).jacobian()
     dx, _ = sens.solve(b)
@@ -138,8 +142,6 @@ def test_set_materials_changes_the_solution_and_refuses_density():
 def test_density_sensitivity_under_gravity_matches_central_differences():
     """dx/dρ of one region under gravity (the only static load that depends on ρ), by the IFT,
     against central differences of solves of scenes built with ρ ± h."""
-    from softsim.calibration.stress_sensitivity import density_force_derivative
-
     def solved(rho_tip):
         mesh = two_region_beam().body.mesh
         body = SoftBody(mesh, {0: Material(300e3, 0.42), 1: Material(120e3, 0.45, density=rho_tip)})
@@ -151,8 +153,8 @@ def test_density_sensitivity_under_gravity_matches_central_differences():
     rho, h = 1070.0, 1.0
     scene = solved(rho)
     assert np.abs(scene.displacements).max() > 1e-4          # a real sag
-    dx, _ = EquilibriumSensitivity(scene).solve(density_force_derivative(scene, (1,)))
+    dx, _ = equilibrium_kkt(scene, reuse=False).solve(density_gradient(scene, (1,)))
     fd = (solved(rho + h).body.positions - solved(rho - h).body.positions).ravel() / (2 * h)
     assert np.abs(dx - fd).max() <= 1e-5 * np.abs(fd).max()
     with pytest.raises(ValueError, match="no region"):
-        density_force_derivative(scene, (5,))
+        density_gradient(scene, (5,))

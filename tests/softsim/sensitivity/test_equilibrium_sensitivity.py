@@ -92,6 +92,25 @@ def test_reused_factorisation_gives_the_fresh_answer(beam):
     assert np.all(np.abs(reused.jacobian - fresh.jacobian).max(axis=0) <= 1e-9 * scale)
 
 
+@pytest.mark.parametrize("modes", [{"cable": "stroke", "cavity": "force"}, {"cable": "force", "cavity": "stroke"}])
+def test_adjoint_mode_gives_the_forward_jacobian(beam, modes):
+    """mode="adjoint" (one solve per output row) gives the forward Jacobian for every input kind
+    (held and driven actuators, material) and every output kind (points, forces, strokes)."""
+    case, scene, cable, cavity, tip, resolver = beam
+    resolver.at({cable: modes["cable"], cavity: modes["cavity"]})
+    inputs = [(cable, modes["cable"]), (cavity, "stroke" if modes["cavity"] == "force" else "force"),
+              (0, "youngs_modulus"), (1, "poisson_ratio")]
+    outputs = _outputs(cable, cavity, tip)
+    forward = equilibrium_sensitivity(scene, inputs, outputs, reuse=False)
+    adjoint = equilibrium_sensitivity(scene, inputs, outputs, reuse=False, mode="adjoint")
+    assert forward.row_labels == adjoint.row_labels and adjoint.positions_jacobian is None
+    for sl in forward.rows.values():
+        scale = np.abs(forward.jacobian[sl]).max()
+        assert scale > 0 and np.abs(adjoint.jacobian[sl] - forward.jacobian[sl]).max() <= 1e-9 * scale
+    with pytest.raises(ValueError, match="needs mode='forward'"):
+        equilibrium_sensitivity(scene, inputs, outputs, full=True, mode="adjoint")
+
+
 def test_maxwell_reciprocity_of_the_stroke_force_cross_terms(beam):
     """The mixed block of one potential's KKT system is symmetric: ∂T_cable/∂p_cavity = −∂ΔV/∂δ
     (the pressure's sign σ = −1 against the tension's σ = +1)."""
