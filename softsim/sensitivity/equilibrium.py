@@ -14,7 +14,9 @@ respect to inputs p,
 
 solved by the Schur complement as Newton's KKT step is: Y = K⁻¹ Jᵀ, U = −K⁻¹ ∂g/∂p,
 (J Y) ∂T/∂p = J U + ∂c/∂p, ∂x/∂p = U − Y ∂T/∂p; one multi-right-hand-side solve with K
-(:class:`~.system.EquilibriumSystem`: the last Newton factorisation refined, or a fresh one).
+(:class:`~.kkt.EquilibriumKKT` on :class:`~.system.EquilibriumSystem`: the last Newton
+factorisation refined, or a fresh one). ``mode="adjoint"``: the same Jacobian from one solve per
+output row (:meth:`~.kkt.EquilibriumKKT.adjoint`).
 Right-hand sides: a force input f of an actuator adds ∂g/∂f = σ ∇m (the actuator is *driven*:
 no constraint row); a stroke input s holds it (c = σ (m − m₀) + s, ∂c/∂s = 1); a material input
 θ adds ∂g/∂θ (:mod:`.material`). An actuator not named in the inputs keeps its mode: held where
