@@ -25,6 +25,12 @@ def lame_derivatives(material):
     return dE, dnu
 
 
+def _elastic_gradient(element) -> np.ndarray:
+    # the fused energy-and-gradient kernel the static solver has compiled already (the gradient-only
+    # one would be compiled on first use, about 0.15 s); the same arithmetic and summation order
+    return np.asarray(element.energy_and_gradient()[1], float).ravel()
+
+
 def lame_gradients(body, region):
     """(g_μ, g_λ): the elastic gradient of ``region``'s elements per unit μ and per unit λ at the
     body's current positions, each (3 n,) (N/Pa)."""
@@ -44,11 +50,11 @@ def lame_gradients(body, region):
     try:
         element.mu.from_numpy(mu0.astype(element.dtype))
         element.lam.from_numpy(lam0.astype(element.dtype))
-        base = np.asarray(element.gradient(), float).ravel().copy()
+        base = _elastic_gradient(element).copy()
         for mu, lam, step in ((mu0 + d_mu * mine, lam0, d_mu), (mu0, lam0 + d_lam * mine, d_lam)):
             element.mu.from_numpy(mu.astype(element.dtype))
             element.lam.from_numpy(lam.astype(element.dtype))
-            out.append((np.asarray(element.gradient(), float).ravel() - base) / step if step > 0
+            out.append((_elastic_gradient(element) - base) / step if step > 0
                        else np.zeros_like(base))
     finally:
         element.mu.from_numpy(mu0.astype(element.dtype))
