@@ -156,6 +156,9 @@ class EquilibriumSystem:
                 fact = solver.factorize(self.K_upper, ("sensitivity", self.problem.pattern.id))
                 if fact.solve is None:   # not positive definite: pivot (a KKT point on an unstable branch)
                     fact = solver.factorize(self.K_upper, ("sensitivity", self.problem.pattern.id), indefinite=True)
+                if fact.solve is None:
+                    raise np.linalg.LinAlgError("the equilibrium's stiffness matrix is singular: the sensitivities "
+                                                "are undefined (is the body held by a fixed region or a constraint?)")
                 self._fresh = fact
             Z = self._fresh.solve(R2).reshape(R2.shape)
             self.how, self.sweeps = "fresh", 0
