@@ -25,6 +25,12 @@ def lame_derivatives(material):
     return dE, dnu
 
 
+def _elastic_gradient(element) -> np.ndarray:
+    # the fused energy-and-gradient kernel the static solver has compiled already (the gradient-only
+    # one would be compiled on first use, about 0.15 s); the same arithmetic and summation order
+    return np.asarray(element.energy_and_gradient()[1], float).ravel()
+
+
 def lame_gradients(body, region):
     """(g_μ, g_λ): the elastic gradient of ``region``'s elements per unit μ and per unit λ at the
     body's current positions, each (3 n,) (N/Pa)."""
@@ -44,11 +50,11 @@ def lame_gradients(body, region):
     try:
         element.mu.from_numpy(mu0.astype(element.dtype))
         element.lam.from_numpy(lam0.astype(element.dtype))
-        base = np.asarray(element.gradient(), float).ravel().copy()
+        base = _elastic_gradient(element).copy()
         for mu, lam, step in ((mu0 + d_mu * mine, lam0, d_mu), (mu0, lam0 + d_lam * mine, d_lam)):
             element.mu.from_numpy(mu.astype(element.dtype))
             element.lam.from_numpy(lam.astype(element.dtype))
-            out.append((np.asarray(element.gradient(), float).ravel() - base) / step if step > 0
+            out.append((_elastic_gradient(element) - base) / step if step > 0
                        else np.zeros_like(base))
     finally:
         element.mu.from_numpy(mu0.astype(element.dtype))
@@ -64,3 +70,34 @@ def material_gradient(body, region, parameter):
     dE, dnu = lame_derivatives(body.materials[int(region)])
     d = dE if parameter == "youngs_modulus" else dnu
     return d[0] * g_mu + d[1] * g_lam
+
+
+def density_gradient(scene, regions) -> np.ndarray:
+    """∂g/∂ρ (3 n,), N per kg/m³, of the density shared by ``regions`` (a region label or a
+    sequence of them) in a static equilibrium, where only gravity depends on it.
+
+    Gravity's energy is −Σ_v m_v a·x_v with body-force weights m_v = ∫ ρ N_v dV, linear in each
+    element's ρ, so its gradient −m_v a has the derivative −(∫_regions N_v dV) a: the elements' own
+    weights at unit density there, zero elsewhere (linear tets: V_e/4 per vertex; quadratic: their
+    consistent weights). Zero without gravity. (Not an input of :func:`~.equilibrium.equilibrium_sensitivity`:
+    the body's masses are made once, so a density is not changed in place; pass this as the
+    right-hand side of :meth:`~.kkt.EquilibriumKKT.solve`.)"""
+    from ..forces import Gravity
+    body = scene.body
+    regions = (int(regions),) if np.isscalar(regions) else tuple(int(r) for r in regions)
+    missing = [r for r in regions if r not in body.materials]
+    if missing:
+        raise ValueError(f"the body has no region(s) {missing}; its regions are {sorted(body.materials)}")
+    mask = np.isin(body.mesh.regions, regions)
+    element = body.element
+    saved = element.density
+    try:
+        element.density = mask.astype(float)
+        unit_weights = element.body_force_masses()          # ∫_regions N_v dV, m³
+    finally:
+        element.density = saved
+    a = np.zeros(3)
+    for term in scene.energy_terms():
+        if isinstance(term, Gravity):
+            a += term.acceleration
+    return -(unit_weights[:, None] * a[None, :]).ravel()
