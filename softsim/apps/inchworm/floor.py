@@ -64,7 +64,7 @@ INTERPOLATION = {"fixed-box": "cubic", "friction": "bilinear"}
 FRONT, GRID, REAR = 0, 1, 2        # region labels of the inchworm mesh
 #: The recipe of the floor library, part of its key: bump it when the gait's solves change what
 #: a library built from scratch holds (an old cache or shipped file is then missed, not used).
-FLOOR_LIBRARY_RECIPE = "floor-library-3"
+FLOOR_LIBRARY_RECIPE = "floor-library-4"
 
 
 @dataclass
