@@ -75,6 +75,11 @@ nav:
       - Inchworm walk: gallery/inchworm_walk.md
       - Multi-cavity beam: gallery/multi_cavity.md
       - PneuNet: gallery/pneunet.md
+      - Gripper: gallery/gripper.md
+      - Finger, inverse actuation: gallery/finger_inverse.md
+      - Trunk, inverse actuation: gallery/trunk_inverse.md
+      - Multi-cavity, inverse actuation: gallery/multi_cavity_inverse.md
+      - PneuNet, inverse actuation: gallery/pneunet_inverse.md
   - Tutorials:
       - Your STL as a pneumatic finger: tutorials/stl-pneumatic-finger.md
       - A cable robot with your own gait: tutorials/cable-robot-gait.md
