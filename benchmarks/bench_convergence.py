@@ -382,7 +382,7 @@ def gait_study(mode, steps, reference_target=None, configs=None, reference_cache
 def print_gait(rows, ref_info, default_ms, steps, library):
     robot = rows[0].get("robot", "inchworm")
     print(f"\n{robot} gait, {len(rows[0]['outputs'])} regression input(s), reference {ref_info['configuration']} "
-          f"({ref_info['tets']} tets, {ref_info['dofs']} dofs, tolerance {REFERENCE_TOLERANCE:g}); {steps} timed steps per configuration "
+          f"({ref_info['tets']} tets, {ref_info['dofs']} dofs, tolerance {ref_info.get('tolerance', REFERENCE_TOLERANCE):g}); {steps} timed steps per configuration "
           f"({'pulls from rest, releases warm' if library == 'rest' else f'warm start, {library}x{library} library' if library else 'cold: no warm start'}), "
           f"{platform.processor() or platform.machine()}, "
           f"load average {os.getloadavg()[0]:.1f}")
