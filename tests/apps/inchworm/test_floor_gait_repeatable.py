@@ -20,9 +20,10 @@ from softsim.units import MM
 
 #: How far (m, rad) two solutions of the same step may differ: the solver's tolerance (relative
 #: residual 1e-6) lets two solves stop at different iterates; identical steps take identical
-#: Newton paths, so they agree far closer (measured: 0 — bit for bit — on the 2,076-tet robot).
+#: Newton paths in a rotated frame, so they agree far closer (measured on the 2,076-tet robot:
+#: 2e-16 m and 2e-15 rad, round-off).
 SAME_STEP = np.array([1e-6 * MM, 1e-6 * MM, np.radians(1e-6)])
-#: How far the body may be from the settled shape after a step (measured: 6e-17 m).
+#: How far the body may be from the settled shape after a step (measured: 3e-17 to 2e-16 m).
 SETTLED_SHAPE_M = 1e-6 * MM
 
 
