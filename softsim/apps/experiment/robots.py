@@ -126,10 +126,12 @@ ROBOT_FACTORIES = {"inchworm": make_inchworm, "inchworm-floor": make_floor_inchw
 #: robots' adds ipctk and the contact's candidate sets.
 WORKER_MEMORY_BYTES = {"inchworm": 400e6, "inchworm-floor": 500e6, "inchworm-floor-friction": 500e6, "fake": 150e6}
 #: Wall time of a gait step relative to the ``"inchworm"`` one on the same mesh, for the reference
-#: estimate of :func:`softsim.apps.experiment.plan.step_time_s` (issue 26's measurement,
-#: ``benchmarks/bench_contact.py --quick`` on 2,076 tets, load ~4: fixed boxes on the floor 186 ms,
-#: friction legs 871 ms, no floor 47 ms; a long collection measures its own step first).
-RELATIVE_STEP_TIME = {"inchworm-floor": 3.98, "inchworm-floor-friction": 18.6}
+#: estimate of :func:`softsim.apps.experiment.plan.step_time_s` (issue 26's measurements: the
+#: fixed boxes on the default mesh warm-started from the shipped floor library, where each box
+#: sets its sole down flat, ``benchmarks/bench_gait.py --quick``, load ~12: 1,160 ms against
+#: 534 ms without a floor; the friction legs ``bench_contact.py --quick`` on 2,076 tets, load ~4:
+#: 871 ms against 47 ms; a long collection measures its own step first).
+RELATIVE_STEP_TIME = {"inchworm-floor": 2.17, "inchworm-floor-friction": 18.6}
 
 
 def describe_robot(settings: dict) -> dict:

@@ -65,5 +65,6 @@ def test_the_report_names_the_robot_that_ran_and_its_mesh():
 
 def test_the_collection_estimate_knows_the_floor_step_is_slower():
     bare = step_time_s({"factory": "inchworm", "target_tets": 3000})
-    assert step_time_s({"factory": "inchworm-floor", "target_tets": 3000}) == pytest.approx(3.98 * bare)
+    floor = step_time_s({"factory": "inchworm-floor", "target_tets": 3000})
+    assert floor == pytest.approx(robots.RELATIVE_STEP_TIME["inchworm-floor"] * bare) and floor > 1.5 * bare
     assert step_time_s({"factory": "inchworm-floor-friction", "target_tets": 3000}) == pytest.approx(18.6 * bare)
