@@ -106,7 +106,9 @@ class FloorParams:
         phase record).
     warm_start : bool
         Start the pull, switch (fixed boxes only: with the friction legs only μ changes) and
-        release phases from the interpolation (:data:`INTERPOLATION`) of a library
+        release (friction legs only: the fixed boxes' release always starts from the settled body
+        on the rear box, :data:`GUESSED_PHASES`) phases from the interpolation
+        (:data:`INTERPOLATION`) of a library
         of those phases' solutions, from rest, on a ``warm_start_grid``² grid of (l1, l2) over
         [0, max_shortening]² (placed at the step's start by the yaw and planar position of the
         settled body). A step from rest on the floor is a function of (l1, l2) alone up to that
