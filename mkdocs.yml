@@ -94,10 +94,9 @@ nav:
   - Calibration: calibration.md
   - The experiment: experiment.md
   - The turns explained: turns.md
+  - Floor robot convergence: floor_convergence.md
   - Command line and file formats: cli.md
   - Output files: outputs.md
-  # Pages written by other helpers this session (issue 27), added here by the lead at merge:
-  #   - Floor convergence: floor_convergence.md
   - Benchmarks: benchmarks.md
   - Recipes:
       - A term: recipes/term.md
