@@ -24,6 +24,10 @@ name), ``cable_names``, ``cavity_names``, ``obstacle_names`` (indexed by ``<item
 A ``.pvd`` that is not a softsim series still reads (its ``part`` numbers name the parts ``body``
 for 0, ``part<P>`` otherwise; its kind is ``"dynamic"``). A folder without any ``.pvd`` (a robot
 experiment's run folder: trajectories as CSV) gives a :class:`RunFolder` with no series.
+
+:func:`read_run_folder` reads every frame. To read one frame at a time (a viewer opening a long run
+at its first frame, or following a series while it is written), :func:`read_index` parses an index
+into a :class:`SeriesIndex` and its :meth:`~SeriesIndex.read_frame` reads frame ``k``.
 """
 from __future__ import annotations
 
@@ -83,7 +87,7 @@ def read_run_folder(path) -> RunFolder:
     if not folder.is_dir():
         raise FileNotFoundError(f"run folder {str(folder)!r} not found")
     run = RunFolder(folder)
-    for index in sorted(folder.glob("*.pvd")):
+    for index in indexes_in(folder):
         times, frames, kind = read_series(index)
         run.series[index.stem], run.times[index.stem], run.kinds[index.stem] = frames, times, kind
     return run
@@ -91,8 +95,66 @@ def read_run_folder(path) -> RunFolder:
 
 def read_series(index) -> tuple[list, list, str]:
     """One ``.pvd`` index: ``(times, frames, kind)`` as :class:`RunFolder` holds them."""
-    from meshio import vtu  # the reader itself: meshio.read() exits the process on a bad file
+    series = read_index(index)
+    return series.times, [series.read_frame(k) for k in range(len(series))], series.kind
 
+
+@dataclass
+class SeriesIndex:
+    """What one ``.pvd`` index lists, no frame read yet (:meth:`read_frame` reads one): for a
+    viewer that opens a long run at its first frame, or follows a series while it is written.
+
+    Attributes
+    ----------
+    path : Path
+        The ``.pvd`` file.
+    times : list of float
+        One timestep per frame, increasing.
+    files : list of dict
+        ``{part name: Path}`` per frame (``"body"`` first when the index lists it first).
+    kind : str
+        ``"dynamic"`` or ``"static"`` (``"dynamic"`` when the index does not say).
+    declared : bool
+        Whether the index says its kind (a softsim series does; files of other writers may not).
+    """
+
+    path: Path
+    times: list
+    files: list
+    kind: str = "dynamic"
+    declared: bool = False
+
+    @property
+    def name(self) -> str:
+        """The series name (the index's stem)."""
+        return self.path.stem
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def read_frame(self, k: int) -> dict:
+        """Frame ``k`` (0-based): ``{part name: meshio.Mesh}`` with the names decoded (see the module).
+
+        Raises
+        ------
+        FileNotFoundError
+            A file the index lists is not there.
+        ValueError
+            A listed file is not a readable VTU.
+        """
+        return {part: read_part(file, self.path.name) for part, file in self.files[k].items()}
+
+
+def read_index(index) -> SeriesIndex:
+    """Parse the ``.pvd`` ``index`` (no frame read; see :class:`SeriesIndex`).
+
+    Raises
+    ------
+    FileNotFoundError
+        ``index`` is not there.
+    ValueError
+        It is not a ParaView collection, or an entry lacks its file or a numeric timestep.
+    """
     index = Path(index)
     text = index.read_text()
     try:
@@ -102,23 +164,47 @@ def read_series(index) -> tuple[list, list, str]:
     if root.tag != "VTKFile" or root.get("type") != "Collection":
         raise ValueError(f"{index.name} is not a ParaView .pvd collection")
     match = _KIND.search(text)
-    kind = match.group(1) if match else "dynamic"
     by_time: dict = {}
     for entry in root.iter("DataSet"):
         file = entry.get("file")
         if not file or entry.get("timestep") is None:
             raise ValueError(f"{index.name}: a DataSet without file or timestep")
-        part = entry.get("name") or ("body" if entry.get("part", "0") == "0" else f"part{entry.get('part')}")
-        target = index.parent / file
-        if not target.is_file():
-            raise FileNotFoundError(f"{index.name} lists {file}, which is not there")
         try:
-            mesh = vtu.read(str(target))
-        except Exception as exc:  # meshio's own errors name no file
-            raise ValueError(f"{index.name}: cannot read {file}: {exc}") from exc
-        by_time.setdefault(float(entry.get("timestep")), {})[part] = _with_names(mesh)
+            time = float(entry.get("timestep"))
+        except ValueError:
+            raise ValueError(f"{index.name}: timestep {entry.get('timestep')!r} is not a number") from None
+        part = entry.get("name") or ("body" if entry.get("part", "0") == "0" else f"part{entry.get('part')}")
+        by_time.setdefault(time, {})[part] = index.parent / file
     times = sorted(by_time)
-    return times, [by_time[t] for t in times], kind
+    return SeriesIndex(index, times, [by_time[t] for t in times], match.group(1) if match else "dynamic",
+                       match is not None)
+
+
+def read_part(path, index_name: str = "the index"):
+    """One part's VTU file as a ``meshio.Mesh`` with the names decoded (see the module).
+
+    Raises
+    ------
+    FileNotFoundError
+        ``path`` is not there (``index_name`` lists it).
+    ValueError
+        It is not a readable VTU.
+    """
+    from meshio import vtu  # the reader itself: meshio.read() exits the process on a bad file
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{index_name} lists {path.name}, which is not there")
+    try:
+        mesh = vtu.read(str(path))
+    except Exception as exc:  # meshio's own errors name no file
+        raise ValueError(f"{index_name}: cannot read {path.name}: {exc}") from exc
+    return _with_names(mesh)
+
+
+def indexes_in(folder) -> list[Path]:
+    """The ``.pvd`` indexes of ``folder`` (not its subfolders), sorted by name."""
+    return sorted(Path(folder).glob("*.pvd"))
 
 
 def _with_names(mesh):

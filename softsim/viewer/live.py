@@ -15,7 +15,7 @@ import threading
 import time
 from pathlib import Path
 
-from .run_files import PvdRun, series_in
+from .run_frames import PvdRun, series_in
 from .sliders import SliderValues
 
 
@@ -82,7 +82,7 @@ class FolderFollower:
 
     def poll(self) -> list:
         if self.series is None:
-            found = [p for p in series_in(self.out_dir) if p.stat().st_mtime >= self.since - 1.0]
+            found = [p for p in series_in(self.out_dir, skip_unreadable=True) if p.stat().st_mtime >= self.since - 1.0]
             if not found:
                 return []
             self.series = found[0]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import ConfigError
-from .run_files import PvdRun, series_in
+from .run_frames import PvdRun, series_in
 from .trajectory import TrajectoryRun, is_trajectory, trajectories_in
 
 

@@ -1,10 +1,11 @@
-"""Tiny run folders for the viewer tests, written with meshio alone (no Taichi): a bar of tets
+"""Tiny run folders for the viewer tests, written with meshio (no simulation): a bar of tets
 bending over time, plus (contract layout) a cable, a cavity wall, an obstacle and the floor."""
 import meshio
 import numpy as np
 import pytest
 
 from softsim import box_mesh
+from softsim.io.vtu import write_mesh
 
 LENGTH = 0.1   # m
 
@@ -40,7 +41,11 @@ def write_run_folder(folder, frames=3, layout="contract", name="bar"):
             cell_data = {"region": [regions], "von_mises": [vm]}
             body = meshio.Mesh(rest + d, [("tetra", tets)], point_data={"displacement": d}, cell_data=cell_data)
         file = f"{name}_{k:06d}.vtu"
-        meshio.write(folder / file, body, file_format="vtu")
+        if layout == "contract":   # names as softsim writes them: field data region_name:<name> = [label]
+            write_mesh(body, folder / file, {"region_name:root": np.array([0], np.int32),
+                                             "region_name:tip": np.array([1], np.int32)})
+        else:
+            meshio.write(folder / file, body, file_format="vtu")
         entries.append(f'<DataSet timestep="{t!r}" part="0" name="body" file="{file}"/>')
         if layout == "contract":
             x = rest + d
@@ -48,7 +53,7 @@ def write_run_folder(folder, frames=3, layout="contract", name="bar"):
             top = top[np.argsort(rest[top, 0])]
             cable = meshio.Mesh(x[top], [("line", np.column_stack([np.arange(len(top) - 1), np.arange(1, len(top))]))],
                                 cell_data={"tension_N": [np.full(len(top) - 1, 0.5 * k)]})
-            meshio.write(folder / f"{name}_cables_{k:06d}.vtu", cable, file_format="vtu")
+            write_mesh(cable, folder / f"{name}_cables_{k:06d}.vtu", {"cable_name:tendon": np.array([0], np.int32)})
             entries.append(f'<DataSet timestep="{t!r}" part="1" name="cables" file="{name}_cables_{k:06d}.vtu"/>')
             floor = meshio.Mesh(np.array([[-0.05, -0.1, -0.04], [0.15, -0.1, -0.04], [0.15, 0.1, -0.04],
                                           [-0.05, 0.1, -0.04]]), [("triangle", np.array([[0, 1, 2], [0, 2, 3]]))])

@@ -7,7 +7,7 @@ import pytest
 from conftest import bar_mesh, bend, write_run_folder
 from softsim.errors import ConfigError
 from softsim.viewer import open_run
-from softsim.viewer.run_files import read_pvd
+from softsim.io.run_folder import read_index
 from softsim.viewer.trajectory import TrajectoryRun, read_states
 
 
@@ -32,18 +32,30 @@ def test_the_contract_parts_and_times_are_read(run_folder):
     assert frame.cables.values == pytest.approx(np.full(len(frame.cables.ends), 1.0))
     assert frame.floor is not None and len(frame.floor.faces) == 2
     assert "von_mises_Pa" in frame.bodies["body"].cell_fields
+    assert frame.bodies["body"].region_names == {0: "root", 1: "tip"} and frame.cables.names == ["tendon"]
+
+
+def test_an_index_that_does_not_say_its_kind_reads_as_unknown(tmp_path):
+    legacy = open_run(write_run_folder(tmp_path / "old", frames=2, layout="legacy"))
+    assert legacy.kind is None and legacy.times == [0.0, 0.1]
+
+
+def test_a_bad_index_is_a_clear_error(tmp_path):
+    (tmp_path / "bad.pvd").write_text("<notes/>")
+    with pytest.raises(ConfigError, match="bad.pvd.*not a readable .pvd series"):
+        open_run(tmp_path)
 
 
 def test_pvd_parts_are_grouped_by_time_and_named(run_folder):
-    frames, kind = read_pvd(run_folder / "bar.pvd")
-    assert [t for t, _ in frames] == [0.0, 0.1, 0.2]
-    assert set(frames[0][1]) == {"body", "cables", "floor"}
+    index = read_index(run_folder / "bar.pvd")
+    assert index.times == [0.0, 0.1, 0.2] and index.kind == "dynamic" and index.declared
+    assert [set(files) for files in index.files] == [{"body", "cables", "floor"}] * 3
 
 
 def test_a_missing_frame_or_folder_is_a_clear_error(run_folder, tmp_path):
     (run_folder / "bar_000001.vtu").unlink()
     run = open_run(run_folder)
-    with pytest.raises(ConfigError, match="bar_000001.vtu.*missing"):
+    with pytest.raises(ConfigError, match="missing.*bar_000001.vtu"):
         run.frame(1)
     with pytest.raises(ConfigError, match="no such run folder"):
         open_run(tmp_path / "nowhere")
