@@ -72,8 +72,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None, full: bool = Fal
     goal = PositionGoal(tip, goals[0])
     solver = InverseSolver(scene, [goal], [ActuatorBounds(cable, force=(0.0, MAX_TENSION),
                                                           stroke=(0.0, cable.max_shortening))], tolerance=1e-5)
-    series = VTUSeries(out_dir, "finger_inverse")
-    series.write(scene.body, 0.0)
+    series = VTUSeries(out_dir, "finger_inverse", kind="static")   # timestep: the target number
+    series.write(scene, 0.0)
     bar = progress(total=len(goals), desc="finger inverse") if progress else None
     rows = []
     for k, target in enumerate(goals):
@@ -82,7 +82,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None, full: bool = Fal
         err_mm = goal.distance(scene.body.positions) / MM
         rows.append((k, *(target / MM), err_mm, cable.tension, cable.shortening / MM, result.iterations,
                      result.status == "reached", result.time))
-        series.write(scene.body, float(k + 1))
+        series.write(scene, float(k + 1))
         print(f"target {k}: ({', '.join(f'{c:.2f}' for c in target / MM)}) mm  error {err_mm:.4f} mm  "
               f"tension {cable.tension:.3f} N  shortening {cable.shortening / MM:.2f} mm  "
               f"{result.iterations} iterations  {result.status}  {result.time:.2f} s")

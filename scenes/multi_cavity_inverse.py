@@ -74,8 +74,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None, full: bool = Fal
               ActuatorBounds(cavities["right"], force=PRESSURE_RANGE),
               ActuatorBounds(cable, force=(0.0, MAX_TENSION))]
     solver = InverseSolver(scene, [goal], bounds, tolerance=1e-5)
-    series = VTUSeries(out_dir, "multi_cavity_inverse")
-    series.write(scene.body, 0.0)
+    series = VTUSeries(out_dir, "multi_cavity_inverse", kind="static")   # timestep: the target number
+    series.write(scene, 0.0)
     rows = []
     bar = progress(total=len(targets), desc="multi-cavity inverse") if progress else None
     for k, (target, actuation) in enumerate(zip(targets, made)):
@@ -84,7 +84,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None, full: bool = Fal
         err_mm = goal.distance(scene.body.positions) / MM
         found = [a.force for a in actuators]
         rows.append((k, *(target / MM), err_mm, *found, *actuation, result.iterations, result.time))
-        series.write(scene.body, float(k + 1))
+        series.write(scene, float(k + 1))
         print(f"target {k}: error {err_mm:.4f} mm  pressures {found[0] / 1e3:.2f}, {found[1] / 1e3:.2f} kPa, "
               f"tension {found[2]:.3f} N (made by {actuation[0] / 1e3:.1f}, {actuation[1] / 1e3:.1f} kPa, "
               f"{actuation[2]:.2f} N)  {result.iterations} iterations  {result.status}  {result.time:.1f} s")

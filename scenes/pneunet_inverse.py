@@ -69,8 +69,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
     goal = PositionGoal(tip, targets[0], directions=BENDING_PLANE)
     solver = InverseSolver(scene, [goal], [ActuatorBounds(c, force=(0.0, MAX_PRESSURE)) for c in chambers],
                            tolerance=1e-5)
-    series = VTUSeries(out_dir, "pneunet_inverse")
-    series.write(scene.body, 0.0)
+    series = VTUSeries(out_dir, "pneunet_inverse", kind="static")   # timestep: the target number
+    series.write(scene, 0.0)
     bar = progress(total=len(targets), desc="pneunet inverse") if progress else None
     rows = []
     for k, target in enumerate(targets):
@@ -78,7 +78,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:
         result = solver.solve()
         err_mm = goal.distance(scene.body.positions) / MM
         rows.append((k, *(target / MM), err_mm, *(c.pressure for c in chambers), result.iterations, result.time))
-        series.write(scene.body, float(k + 1))
+        series.write(scene, float(k + 1))
         print(f"target {k}: error {err_mm:.4f} mm  pressures [{', '.join(f'{c.pressure / 1e3:.1f}' for c in chambers)}] "
               f"kPa  {result.iterations} iterations  {result.status}  {result.time:.1f} s")
         if bar:

@@ -118,8 +118,8 @@ def run(out_dir: Path, steps: int | None = None, progress=None, full: bool = Fal
     goal = PositionGoal(tip, path[0])
     bounds = [ActuatorBounds(c, force=(0.0, MAX_TENSION), stroke=(0.0, MAX_STROKE_MM * MM)) for c in cables]
     solver = InverseSolver(scene, [goal], bounds, tolerance=1e-5)
-    series = VTUSeries(out_dir, "trunk_inverse")
-    series.write(scene.body, 0.0)
+    series = VTUSeries(out_dir, "trunk_inverse", kind="static")   # timestep: the target number
+    series.write(scene, 0.0)
     bar = progress(total=len(path), desc="trunk inverse") if progress else None
     rows = []
     for k, target in enumerate(path):
@@ -127,7 +127,7 @@ def run(out_dir: Path, steps: int | None = None, progress=None, full: bool = Fal
         result = solver.solve()
         err_mm = goal.distance(scene.body.positions) / MM
         rows.append((k, *(target / MM), err_mm, *(c.tension for c in cables), result.iterations, result.time))
-        series.write(scene.body, float(k + 1))
+        series.write(scene, float(k + 1))
         print(f"waypoint {k}: ({', '.join(f'{v:.1f}' for v in target / MM)}) mm  error {err_mm:.4f} mm  "
               f"tensions [{', '.join(f'{c.tension:.2f}' for c in cables)}] N  {result.iterations} iterations  "
               f"{result.status}  {result.time:.1f} s")

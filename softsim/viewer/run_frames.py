@@ -162,3 +162,52 @@ def series_in(run_dir, skip_unreadable: bool = False) -> list[Path]:
             if not skip_unreadable:
                 raise ConfigError(f"{path}: not a readable .pvd series ({exc})") from None
     return sorted(sizes, key=lambda p: (-sizes[p], p.name))
+
+
+class SeriesGroup:
+    """Several series of one run drawn together (a multibody scene written one series per body,
+    as ``scenes/gripper.py`` does): frame ``k`` holds every series' bodies, named by their series
+    (``finger-1``, or ``finger-1/body-2`` for a series' second body), and each other part from the
+    first series that has it. The series must share their times."""
+
+    def __init__(self, runs):
+        self.runs = list(runs)
+        if len({tuple(r.times) for r in self.runs}) != 1:
+            raise ConfigError("series drawn together must share their times: "
+                              + ", ".join(f"{r.name} ({len(r)} frames)" for r in self.runs))
+        first = self.runs[0]
+        self.name = " + ".join(r.name for r in self.runs)
+        self.kind, self.times, self.path = first.kind, first.times, first.path.parent
+
+    def __len__(self):
+        return len(self.times)
+
+    def frame(self, k: int) -> Frame:
+        frames = [r.frame(k) for r in self.runs]
+        merged = Frame(frames[0].time)
+        for run, frame in zip(self.runs, frames):
+            for name, body in frame.bodies.items():
+                merged.bodies[run.name if name == "body" else f"{run.name}/{name}"] = body
+            for part in PART_VALUES:
+                if getattr(merged, part) is None:
+                    setattr(merged, part, getattr(frame, part))
+        return merged
+
+
+def companions(runs) -> list:
+    """Of ``runs`` (the longest first), the first and every other series drawn with it: those
+    with the same times and kind whose first body is not the first's at the same rest positions
+    (a second condition of the same robot, ``pull_friction`` beside ``pull_fixed-box``, is an
+    alternative to show on its own, not a part of the same scene)."""
+    first, together = runs[0], [runs[0]]
+    rests = [first.frame(0).bodies.get("body")]
+    for run in runs[1:]:
+        if run.times != first.times or run.kind != first.kind:
+            continue
+        body = run.frame(0).bodies.get("body")
+        if body is None or any(r is not None and r.rest.shape == body.rest.shape and np.allclose(r.rest, body.rest)
+                               for r in rests):
+            continue
+        together.append(run)
+        rests.append(body)
+    return together

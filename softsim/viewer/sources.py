@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import ConfigError
-from .run_frames import PvdRun, series_in
+from .run_frames import PvdRun, SeriesGroup, companions, series_in
 from .trajectory import TrajectoryRun, is_trajectory, trajectories_in
 
 
@@ -17,7 +17,9 @@ def open_run(path, series: str | None = None, mesh=None):
     path : folder, ``.pvd`` file or trajectory ``.csv``
     series : str, optional
         Which series of a folder (a ``.pvd`` stem, or a trajectory's stem); default the longest
-        ``.pvd`` series, else the first trajectory.
+        ``.pvd`` series together with the series of the same run's other bodies
+        (:func:`~.run_frames.companions`: same times, other rest positions), else the first
+        trajectory.
     mesh : path, optional
         The robot's rest mesh for a trajectory (default: the shipped inchworm mesh).
     """
@@ -42,7 +44,8 @@ def open_run(path, series: str | None = None, mesh=None):
         names = sorted({p.stem for p in pvds} | {p.stem for p in csvs})
         raise ConfigError(f"{path}: no series {series!r}; it has {', '.join(names) or 'none'}")
     if pvds:
-        return PvdRun(pvds[0])
+        runs = companions([PvdRun(p) for p in pvds])
+        return runs[0] if len(runs) == 1 else SeriesGroup(runs)
     if csvs:
         return TrajectoryRun(csvs[0], mesh)
     raise ConfigError(f"{path}: no .pvd series and no trajectory CSV (step,y1_mm,y2_mm,theta_deg) in this folder")

@@ -21,17 +21,20 @@ def bend(rest, k, n):
     return d
 
 
-def write_run_folder(folder, frames=3, layout="contract", name="bar"):
+def write_run_folder(folder, frames=3, layout="contract", name="bar", offset=(0.0, 0.0, 0.0)):
     """A ``.pvd`` series of ``frames`` frames in ``folder``; ``layout`` "contract" (rest points +
-    displacement_m, every part) or "legacy" (deformed points + displacement, the body only)."""
+    displacement_m, every part) or "legacy" (deformed points + displacement, the body only); the bar
+    moved by ``offset`` (m)."""
     folder.mkdir(parents=True, exist_ok=True)
     mesh = bar_mesh()
     rest = mesh.vertices
     tets = mesh.tets.astype(np.int64)
     regions = (rest[tets].mean(axis=1)[:, 0] > LENGTH / 2).astype(np.int32)
+    d_of = [bend(rest, k, frames) for k in range(frames)]
+    rest = rest + np.asarray(offset, float)
     entries = []
     for k in range(frames):
-        d = bend(rest, k, frames)
+        d = d_of[k]
         vm = np.full(len(tets), 1e3 * (k + 1)) + 1e4 * regions
         cell_data = {"region": [regions], "von_mises_Pa": [vm]}
         t = round(0.1 * k, 6)
@@ -49,7 +52,7 @@ def write_run_folder(folder, frames=3, layout="contract", name="bar"):
         entries.append(f'<DataSet timestep="{t!r}" part="0" name="body" file="{file}"/>')
         if layout == "contract":
             x = rest + d
-            top = np.flatnonzero(np.isclose(rest[:, 2], 0.01) & np.isclose(rest[:, 1], 0.0))
+            top = np.flatnonzero(np.isclose(rest[:, 2] - offset[2], 0.01) & np.isclose(rest[:, 1] - offset[1], 0.0))
             top = top[np.argsort(rest[top, 0])]
             cable = meshio.Mesh(x[top], [("line", np.column_stack([np.arange(len(top) - 1), np.arange(1, len(top))]))],
                                 cell_data={"tension_N": [np.full(len(top) - 1, 0.5 * k)]})

@@ -116,3 +116,21 @@ def test_polylines_become_segments_carrying_their_cables_value():
                                   [5.0, 7.0], ["a", "b"])
     assert cables.ends.shape == (3, 2, 3) and cables.values.tolist() == [5.0, 5.0, 7.0]
     np.testing.assert_allclose(cables.ends[1], [[1, 0, 0], [2, 0, 0]])
+
+
+def test_series_of_one_run_s_bodies_are_drawn_together_but_alternatives_are_not(tmp_path):
+    from softsim.viewer.run_frames import SeriesGroup
+
+    write_run_folder(tmp_path / "grip", name="finger-1")
+    write_run_folder(tmp_path / "grip", name="finger-2", offset=(0.0, 0.05, 0.0))
+    run = open_run(tmp_path / "grip")
+    assert isinstance(run, SeriesGroup) and run.times == [0.0, 0.1, 0.2]
+    frame = run.frame(2)
+    assert set(frame.bodies) == {"finger-1", "finger-2"} and frame.cables is not None
+    np.testing.assert_allclose(frame.bodies["finger-2"].rest - frame.bodies["finger-1"].rest, 0.0 * frame.bodies["finger-1"].rest + [0, 0.05, 0])
+    assert open_run(tmp_path / "grip", series="finger-2").name == "finger-2"
+    # the same body under another condition (same rest positions), or other times: shown alone
+    write_run_folder(tmp_path / "pull", name="pull_a")
+    write_run_folder(tmp_path / "pull", name="pull_b")
+    write_run_folder(tmp_path / "pull", name="pull_c", frames=2, offset=(0.0, 0.05, 0.0))
+    assert open_run(tmp_path / "pull").name == "pull_a"
