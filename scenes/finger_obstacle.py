@@ -17,6 +17,7 @@ import numpy as np
 from softsim.contact import Contact, Friction, MeshObstacle
 from softsim.io import VTUSeries, write_csv_table
 from softsim.units import MM
+from softsim.viewer import ActuatorSlider, LiveScene
 
 BLOCK_MM = ((-112.0, 30.0, -10.0), (-70.0, 45.0, 25.0))     # a block beside the fingertip, +y side
 MAX_PULL_MM, MU = 20.0, 0.5
@@ -33,6 +34,12 @@ def build_scene():
     contact = scene.add(Contact([block]))
     scene.add(Friction(contact, mu=MU))
     return scene, cable, tip, contact, block
+
+
+#: ``softsim run scenes/finger_obstacle.py --view``: the finger live beside its block, its cable
+#: pulled with a slider (each move solved again, in contact).
+VIEW = LiveScene(build=lambda: build_scene()[0],
+                 sliders=[ActuatorSlider("cable", "shortening", 0.0, MAX_PULL_MM * MM)])
 
 
 def run(out_dir: Path, steps: int | None = None, progress=None) -> dict:

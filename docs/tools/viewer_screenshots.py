@@ -5,8 +5,8 @@ photographing the viewer in headless Chromium (SwiftShader WebGL):
 
 - ``viewer_finger.png``: ``softsim view`` of ``scenes/finger_obstacle.py``'s run (the finger
   pulled onto the block; cable coloured by tension), bodies coloured by von Mises stress;
-- ``viewer_live.png``: ``softsim run scenes/multi_cavity.py --view``'s live loop (cable and cavity
-  walls, the actuator sliders), one chamber inflated by its slider;
+- ``viewer_live.png``: ``softsim run scenes/finger_obstacle.py --view``'s live loop, the cable
+  pulled 15 mm with its slider, the finger pressed on the block, coloured by contact pressure;
 - ``viewer_trajectory.png``: ``softsim view`` of a robot trajectory (``softsim collect`` with the
   fake robot): the inchworm on its floor with its path.
 """
@@ -83,19 +83,20 @@ def main(argv=None):
         photograph(driver, viewer.url, args.out / "viewer_finger.png")
         viewer.stop()
 
-        view = load_scene_script(REPO / "scenes" / "multi_cavity.py").VIEW
-        sliders = [replace(s, initial=s.high) if k == 0 else s for k, s in enumerate(view.sliders)]  # left chamber up
+        view = load_scene_script(REPO / "scenes" / "finger_obstacle.py").VIEW
+        sliders = [replace(view.sliders[0], initial=0.75 * view.sliders[0].high)]     # the cable pulled 15 mm
         view = replace(view, sliders=sliders)
-        viewer = Viewer(LiveFrames("multi_cavity", "dynamic"), port=0, title="softsim run --view")
+        viewer = Viewer(LiveFrames("finger_obstacle", "static"), port=0, title="softsim run --view",
+                        field="contact pressure")
         values = SliderValues(sliders)
         add_run_controls(viewer, RunControl(), sliders, values)
-        run_live_scene(view, viewer, RunControl(), steps=12, values=values)
+        run_live_scene(view, viewer, RunControl(), steps=0, values=values)
         photograph(driver, viewer.url, args.out / "viewer_live.png")
         viewer.stop()
 
         walk = args.work / "experiment"
         assert cli(["collect", "--policy", "random", "--steps", "40", "--out", str(walk), "--robot", "fake",
-                    "--workers", "1", "--no-progress", "--yes", "--clean"]) == 0
+                    "--workers", "1", "--no-progress"]) == 0
         viewer = Viewer(open_run(walk), port=0, field="region")
         viewer.show_frame(len(viewer.source) - 1)
         photograph(driver, viewer.url, args.out / "viewer_trajectory.png")

@@ -7,7 +7,7 @@ Fields of a body (:data:`FIELDS`)::
 
     displacement     |u| per vertex, m          (point data displacement_m / displacement)
     von Mises        per tet, Pa                (cell data von_mises_Pa / von_mises)
-    contact pressure per tet, Pa                (cell data contact_pressure_Pa; 0 where absent)
+    contact pressure per vertex, Pa             (point data contact_pressure_Pa; per tet in earlier files)
     region           per tet, categorical       (cell data region, named by region_names)
 """
 from __future__ import annotations
@@ -36,7 +36,7 @@ class Field:
 FIELDS = {
     "displacement": Field("displacement magnitude", "m", "point", ("displacement_m", "displacement")),
     "von Mises": Field("von Mises stress", "Pa", "cell", ("von_mises_Pa", "von_mises")),
-    "contact pressure": Field("contact pressure", "Pa", "cell", ("contact_pressure_Pa",)),
+    "contact pressure": Field("contact pressure", "Pa", "point", ("contact_pressure_Pa",)),
     "region": Field("region", "", "cell", ("region",), categorical=True),
 }
 
@@ -82,11 +82,13 @@ def field_values(body, name: str):
     field = FIELDS[name]
     if name == "displacement":
         return np.linalg.norm(body.displacement, axis=1), "point"
-    source = body.point_fields if field.where == "point" else body.cell_fields
-    for key in field.names:
-        if key in source:
-            values = np.asarray(source[key], dtype=float)
-            return (values if values.ndim == 1 else np.linalg.norm(values, axis=1)), field.where
+    other = "cell" if field.where == "point" else "point"
+    for where in (field.where, other):      # contact pressure: point data now, cell data in earlier files
+        source = body.point_fields if where == "point" else body.cell_fields
+        for key in field.names:
+            if key in source:
+                values = np.asarray(source[key], dtype=float)
+                return (values if values.ndim == 1 else np.linalg.norm(values, axis=1)), where
     return None, field.where
 
 

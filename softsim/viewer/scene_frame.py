@@ -33,13 +33,20 @@ def _merge(surfaces):
 
 
 def body_of(scene, stress: bool = True) -> Body:
-    """The scene's body now (von Mises stress per tet when ``stress``)."""
+    """The scene's body now (von Mises stress per tet when ``stress``; the fields its components add,
+    such as a contact's ``contact_pressure_Pa`` per vertex)."""
+    from ..io.parts import component_body_fields
+
     body = scene.body
-    cells = {"region": body.mesh.regions}
+    cells, points = {"region": body.mesh.regions}, {}
     if stress:
         from ..io.vtu import element_stresses
         cells["von_mises_Pa"] = element_stresses(body)[0]
-    return Body(body.rest_positions, body.positions - body.rest_positions, body.mesh.corner_tets, cells,
+    x = body.positions
+    for name, (where, values) in component_body_fields(scene.components, x).items():   # contact_pressure_Pa
+        if where == "cell" or len(values) == len(x):
+            (cells if where == "cell" else points)[name] = values
+    return Body(body.rest_positions, x - body.rest_positions, body.mesh.corner_tets, cells, points,
                 region_names=dict(body.mesh.region_names))
 
 

@@ -44,7 +44,15 @@ def test_displacement_is_the_vertex_magnitude():
 def test_cell_fields_take_the_contract_name_then_the_earlier_one_and_none_when_absent():
     assert field_values(body(von_mises_Pa=np.array([7.0])), "von Mises")[0] == pytest.approx([7.0])
     assert field_values(body(von_mises=np.array([5.0])), "von Mises")[0] == pytest.approx([5.0])
-    assert field_values(body(), "contact pressure") == (None, "cell")
+    assert field_values(body(), "contact pressure") == (None, "point")
+
+
+def test_contact_pressure_is_per_vertex_as_written_and_per_tet_in_earlier_files():
+    written = Body(REST, np.zeros((4, 3)), TETS, point_fields={"contact_pressure_Pa": np.array([0.0, 0, 0, 9.0])})
+    values, where = field_values(written, "contact pressure")
+    assert where == "point" and values == pytest.approx([0, 0, 0, 9.0])
+    values, where = field_values(body(contact_pressure_Pa=np.array([4.0])), "contact pressure")
+    assert where == "cell" and values == pytest.approx([4.0])
 
 
 def test_corner_colours_follow_the_vertices_for_point_fields_and_whole_triangles_for_cell_fields():

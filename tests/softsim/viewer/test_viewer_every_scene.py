@@ -54,6 +54,13 @@ def drawn_at_last_frame(viewer):
     return set(viewer.drawer._drawn)
 
 
+def contact_pressure_at_last_frame(viewer):
+    from softsim.viewer.colors import field_values
+
+    values, _ = field_values(viewer.source.frame(len(viewer.source) - 1).bodies["body"], "contact pressure")
+    return 0.0 if values is None else float(values.max())
+
+
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n in FAST else pytest.mark.slow) for n in SCENES])
 def test_the_scene_is_viewed_live_and_replayed_with_its_parts(name, tmp_path):
     steps, parts = SCENES[name]
@@ -63,6 +70,7 @@ def test_the_scene_is_viewed_live_and_replayed_with_its_parts(name, tmp_path):
         summary = run_script_viewed(module, tmp_path, steps, None, live, RunControl())
         assert isinstance(summary, dict) and len(live.source) >= 1
         live_parts = drawn_at_last_frame(live)
+        live_pressure = contact_pressure_at_last_frame(live) if name == "finger_obstacle" else None
     finally:
         live.stop()
     bodies = {p for p in parts if p.startswith("/body/")}
@@ -72,12 +80,14 @@ def test_the_scene_is_viewed_live_and_replayed_with_its_parts(name, tmp_path):
     viewer, _ = serve(open_run(tmp_path))
     try:
         drawn = drawn_at_last_frame(viewer)
+        if name == "finger_obstacle":   # the finger presses on the block: its contact pressure is coloured
+            assert contact_pressure_at_last_frame(viewer) > 0 and live_pressure > 0
     finally:
         viewer.stop()
     assert parts | ({"/body/body"} if not bodies else bodies) <= drawn, drawn
 
 
-@pytest.mark.parametrize("name", ["finger", "multi_cavity", "pneunet"])
+@pytest.mark.parametrize("name", ["finger", "finger_obstacle", "multi_cavity", "pneunet"])
 def test_a_declared_live_scene_draws_its_parts_at_each_step(name):
     """A static scene solves again when a slider moves (moved here once the first frame is drawn),
     a dynamic one steps; either way the next frame has every part."""
@@ -103,6 +113,8 @@ def test_a_declared_live_scene_draws_its_parts_at_each_step(name):
         stop.set()
         assert taken == 1 and len(viewer.source) == 2
         drawn = drawn_at_last_frame(viewer)
+        if name == "finger_obstacle":   # the live frame carries the contact's pressure, as a run folder does
+            assert contact_pressure_at_last_frame(viewer) > 0
     finally:
         viewer.stop()
     assert {"/body/body"} | (SCENES[name][1] - {"/floor"}) <= drawn
