@@ -6,7 +6,7 @@ photographing the viewer in headless Chromium (SwiftShader WebGL):
 - ``viewer_finger.png``: ``softsim view`` of ``scenes/finger_obstacle.py``'s run (the finger
   pulled onto the block; cable coloured by tension), bodies coloured by von Mises stress;
 - ``viewer_live.png``: ``softsim run scenes/finger_obstacle.py --view``'s live loop, the cable
-  pulled 15 mm with its slider, the finger pressed on the block, coloured by contact pressure;
+  pulled 15 mm with its slider, the finger pressed on the block, coloured by von Mises stress;
 - ``viewer_trajectory.png``: ``softsim view`` of a robot trajectory (``softsim collect`` with the
   fake robot): the inchworm on its floor with its path.
 """
@@ -87,7 +87,7 @@ def main(argv=None):
         sliders = [replace(view.sliders[0], initial=0.75 * view.sliders[0].high)]     # the cable pulled 15 mm
         view = replace(view, sliders=sliders)
         viewer = Viewer(LiveFrames("finger_obstacle", "static"), port=0, title="softsim run --view",
-                        field="contact pressure")
+                        field="von Mises")
         values = SliderValues(sliders)
         add_run_controls(viewer, RunControl(), sliders, values)
         run_live_scene(view, viewer, RunControl(), steps=0, values=values)

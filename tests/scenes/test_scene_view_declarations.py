@@ -9,7 +9,7 @@ from softsim.commands.run import load_scene_script
 from softsim.viewer.sliders import LiveScene
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"
-DECLARED = {"finger": {("cable", "shortening")},
+DECLARED = {"finger": {("cable", "shortening")}, "finger_obstacle": {("cable", "shortening")},
             "pneunet": {(f"chamber_{k}", "pressure") for k in range(6)},
             "multi_cavity": {("left", "pressure"), ("right", "pressure"), ("cable", "tension")}}
 
