@@ -77,3 +77,28 @@ def test_an_interrupted_series_reads_as_the_frames_it_lists(tmp_path):
     (tmp_path / "s_000002.vtu").write_bytes((tmp_path / "s_000001.vtu").read_bytes()[:100])  # cut short, unlisted
     run = read_run_folder(tmp_path)
     assert run.times["s"] == [0.0, 0.1] and run.kind == "dynamic"
+
+
+def test_an_index_is_read_without_its_frames_and_a_frame_on_demand(tmp_path):
+    from softsim.io.run_folder import read_index
+
+    scene, cable = _scene()
+    pull = VTUSeries(tmp_path, "pull", kind="static")
+    for k in range(2):
+        cable.set_shortening(1e-4 * k)
+        scene.solve_static()
+        pull.write(scene, float(k))
+    index = read_index(tmp_path / "pull.pvd")
+    assert index.name == "pull" and len(index) == 2 and index.times == [0.0, 1.0]
+    assert index.kind == "static" and index.declared and list(index.files[1]) == ["body", "cables", "floor"]
+    (tmp_path / "pull_000000.vtu").unlink()     # frame 0 is not read until asked for
+    frame = index.read_frame(1)
+    body = frame["body"]
+    assert np.abs(body.points + body.point_data["displacement_m"] - scene.body.positions).max() <= 1e-12
+    assert frame["cables"].field_data["cable_names"].tolist() == ["tendon"]
+    with pytest.raises(FileNotFoundError, match="pull_000000.vtu"):
+        index.read_frame(0)
+    (tmp_path / "b.pvd").write_text('<VTKFile type="Collection"><Collection>'
+                                    '<DataSet timestep="soon" part="0" file="x.vtu"/></Collection></VTKFile>')
+    with pytest.raises(ValueError, match="timestep 'soon' is not a number"):
+        read_index(tmp_path / "b.pvd")
