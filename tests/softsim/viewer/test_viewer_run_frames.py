@@ -7,7 +7,7 @@ import pytest
 from _viewer_helpers import bar_mesh, bend, write_run_folder
 from softsim.errors import ConfigError
 from softsim.viewer import open_run
-from softsim.viewer.run_files import read_pvd
+from softsim.io.run_folder import read_index
 from softsim.viewer.trajectory import TrajectoryRun, read_states
 
 
@@ -32,18 +32,30 @@ def test_the_contract_parts_and_times_are_read(run_folder):
     assert frame.cables.values == pytest.approx(np.full(len(frame.cables.ends), 1.0))
     assert frame.floor is not None and len(frame.floor.faces) == 2
     assert "von_mises_Pa" in frame.bodies["body"].cell_fields
+    assert frame.bodies["body"].region_names == {0: "root", 1: "tip"} and frame.cables.names == ["tendon"]
+
+
+def test_an_index_that_does_not_say_its_kind_reads_as_unknown(tmp_path):
+    legacy = open_run(write_run_folder(tmp_path / "old", frames=2, layout="legacy"))
+    assert legacy.kind is None and legacy.times == [0.0, 0.1]
+
+
+def test_a_bad_index_is_a_clear_error(tmp_path):
+    (tmp_path / "bad.pvd").write_text("<notes/>")
+    with pytest.raises(ConfigError, match="bad.pvd.*not a readable .pvd series"):
+        open_run(tmp_path)
 
 
 def test_pvd_parts_are_grouped_by_time_and_named(run_folder):
-    frames, kind = read_pvd(run_folder / "bar.pvd")
-    assert [t for t, _ in frames] == [0.0, 0.1, 0.2]
-    assert set(frames[0][1]) == {"body", "cables", "floor"}
+    index = read_index(run_folder / "bar.pvd")
+    assert index.times == [0.0, 0.1, 0.2] and index.kind == "dynamic" and index.declared
+    assert [set(files) for files in index.files] == [{"body", "cables", "floor"}] * 3
 
 
 def test_a_missing_frame_or_folder_is_a_clear_error(run_folder, tmp_path):
     (run_folder / "bar_000001.vtu").unlink()
     run = open_run(run_folder)
-    with pytest.raises(ConfigError, match="bar_000001.vtu.*missing"):
+    with pytest.raises(ConfigError, match="missing.*bar_000001.vtu"):
         run.frame(1)
     with pytest.raises(ConfigError, match="no such run folder"):
         open_run(tmp_path / "nowhere")
@@ -104,3 +116,21 @@ def test_polylines_become_segments_carrying_their_cables_value():
                                   [5.0, 7.0], ["a", "b"])
     assert cables.ends.shape == (3, 2, 3) and cables.values.tolist() == [5.0, 5.0, 7.0]
     np.testing.assert_allclose(cables.ends[1], [[1, 0, 0], [2, 0, 0]])
+
+
+def test_series_of_one_run_s_bodies_are_drawn_together_but_alternatives_are_not(tmp_path):
+    from softsim.viewer.run_frames import SeriesGroup
+
+    write_run_folder(tmp_path / "grip", name="finger-1")
+    write_run_folder(tmp_path / "grip", name="finger-2", offset=(0.0, 0.05, 0.0))
+    run = open_run(tmp_path / "grip")
+    assert isinstance(run, SeriesGroup) and run.times == [0.0, 0.1, 0.2]
+    frame = run.frame(2)
+    assert set(frame.bodies) == {"finger-1", "finger-2"} and frame.cables is not None
+    np.testing.assert_allclose(frame.bodies["finger-2"].rest - frame.bodies["finger-1"].rest, 0.0 * frame.bodies["finger-1"].rest + [0, 0.05, 0])
+    assert open_run(tmp_path / "grip", series="finger-2").name == "finger-2"
+    # the same body under another condition (same rest positions), or other times: shown alone
+    write_run_folder(tmp_path / "pull", name="pull_a")
+    write_run_folder(tmp_path / "pull", name="pull_b")
+    write_run_folder(tmp_path / "pull", name="pull_c", frames=2, offset=(0.0, 0.05, 0.0))
+    assert open_run(tmp_path / "pull").name == "pull_a"
