@@ -64,7 +64,7 @@ def run(args) -> int:
     out = check_output_dir(args.out)
     config = load_config(args.config)
     if args.robot:
-        config = config.replace(robot={"factory": args.robot})
+        config = config.with_robot(args.robot)
     c = config.collection
     if args.seed + args.trajectories - 1 > MAX_SEED:
         raise ConfigError(f"--seed {args.seed} + --trajectories {args.trajectories} exceeds the largest seed {MAX_SEED}")

@@ -119,7 +119,7 @@ def run(args) -> int:
 
     config = load_config(args.config)
     if args.robot:
-        config = config.replace(robot={"factory": args.robot})
+        config = config.with_robot(args.robot)
     view = args.view or trained_view(model) or "measured"
     train = read_named(args.train, view) if args.train else {}
     low, high = _input_box(model, config)

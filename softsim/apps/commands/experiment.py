@@ -53,7 +53,7 @@ def run(args) -> int:
     if collection:
         config = config.replace(collection=collection)
     if args.robot:
-        config = config.replace(robot={"factory": args.robot})
+        config = config.with_robot(args.robot)
     check_run_folder(config, out)
     plan = trajectory_plan(config)
     c = config.collection

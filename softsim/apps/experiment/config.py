@@ -310,6 +310,17 @@ class ExperimentConfig:
         """The settings as nested plain dicts (TOML-serialisable, see :func:`dump_toml`)."""
         return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
 
+    def with_robot(self, factory: str) -> "ExperimentConfig":
+        """A copy whose ``[robot] factory`` is ``factory`` (the commands' ``--robot``): another
+        factory's ``params`` are dropped (they belong to the robot they were written for, e.g. the
+        presets' floor settings), and a ``[comparison]`` with that same robot is switched off."""
+        if factory == self.robot.factory:
+            return self
+        sections = {"robot": {"factory": factory, "params": {}}}
+        if self.comparison.enabled and self.comparison.factory == factory and not self.comparison.params:
+            sections["comparison"] = {"enabled": False}
+        return self.replace(**sections)
+
     def replace(self, **sections: Mapping[str, Any]) -> "ExperimentConfig":
         """A copy with some keys changed, e.g. ``cfg.replace(robot={"factory": "fake"})``."""
         merged = self.to_dict()

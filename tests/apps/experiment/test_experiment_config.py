@@ -140,3 +140,13 @@ def test_both_presets_run_the_control_stage_the_paper_one_at_softsim_controls_si
     assert (paper.grid, paper.samples, paper.radius_mm, paper.spacing_mm) == (11, 80, 100.0, 10.0)
     assert quick.grid ** 2 + quick.samples < paper.grid ** 2 + paper.samples
     assert load_config("quick").replace(control={"baseline": "gpr"}).control.baseline == "gpr"
+
+
+def test_a_robot_named_on_the_command_line_drops_the_presets_params_for_another_robot():
+    quick = load_config("quick")
+    assert quick.robot.params == {"floor": {"warm_start": True}}
+    fake = quick.with_robot("fake")
+    assert fake.robot.factory == "fake" and fake.robot.params == {} and fake.comparison.enabled
+    no_floor = quick.with_robot("inchworm")     # the comparison would compare the robot with itself
+    assert no_floor.robot.params == {} and not no_floor.comparison.enabled
+    assert quick.with_robot("inchworm-floor") is quick
