@@ -43,15 +43,7 @@ class FixedRegion(Dirichlet):
 
     def attach(self, body):
         super().attach(body)
-        if self._given is not None:
-            if len(self._given) and (self._given.min() < 0 or self._given.max() >= body.n_vertices):
-                raise ValueError(f"{self.name}: vertex index out of range [0, {body.n_vertices})")
-            self.vertices = self._given
-        else:
-            self.vertices = body.mesh.select_box(*self.box)
-        if len(self.vertices) == 0:
-            raise ValueError(f"{self.name}: the fixed region selects no vertex"
-                             + (f" (box {self.box[0].tolist()}..{self.box[1].tolist()} m)" if self.box else ""))
+        self.vertices = selected_vertices(body, self._given, self.box, f"{self.name}: the fixed region")
         self.targets = body.positions[self.vertices]
         self._committed = self._requested = self.targets.copy()
 
@@ -125,3 +117,18 @@ def parse_axes(axes, name="fixed") -> tuple:
     if not out or any(a not in (0, 1, 2) for a in out):
         raise ValueError(f"{name}: axes must be a non-empty choice of x, y, z (0-2), got {axes!r}")
     return out
+
+
+def selected_vertices(body, given, box, what: str) -> np.ndarray:
+    """The vertices ``given`` (checked against the body) or those whose rest position lies in
+    ``box`` = (lo, hi) m; ValueError naming ``what`` when out of range or empty."""
+    if given is not None:
+        if len(given) and (given.min() < 0 or given.max() >= body.n_vertices):
+            raise ValueError(f"{what}: vertex index out of range [0, {body.n_vertices})")
+        vertices = given
+    else:
+        vertices = body.mesh.select_box(*box)
+    if len(vertices) == 0:
+        where = f" (box {np.asarray(box[0]).tolist()}..{np.asarray(box[1]).tolist()} m)" if box is not None else ""
+        raise ValueError(f"{what} selects no vertex{where}")
+    return vertices

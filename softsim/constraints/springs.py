@@ -11,6 +11,7 @@ a measured marker pulls a model (calibration).
 import numpy as np
 
 from .base import PotentialForce
+from .fixed import selected_vertices
 
 
 class RestShapeSprings(PotentialForce):
@@ -40,14 +41,7 @@ class RestShapeSprings(PotentialForce):
 
     def attach(self, body):
         super().attach(body)
-        if self._given is not None:
-            if len(self._given) and (self._given.min() < 0 or self._given.max() >= body.n_vertices):
-                raise ValueError(f"{self.name}: vertex index out of range [0, {body.n_vertices})")
-            self.vertices = self._given
-        else:
-            self.vertices = body.mesh.select_box(*self.box)
-        if len(self.vertices) == 0:
-            raise ValueError(f"{self.name}: the springs select no vertex")
+        self.vertices = selected_vertices(body, self._given, self.box, f"{self.name}: the set of springs")
         k = np.broadcast_to(self._stiffness, (len(self.vertices),)).astype(float)
         if not np.all(np.isfinite(k)) or np.any(k <= 0):
             raise ValueError(f"{self.name}: stiffness must be positive and finite (N/m), got {self._stiffness}")

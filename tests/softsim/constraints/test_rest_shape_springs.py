@@ -36,7 +36,7 @@ def test_moving_the_targets_moves_the_body_with_them():
 @pytest.mark.parametrize("kwargs, message", [
     ({"vertices": [0], "stiffness": -1.0}, "stiffness must be positive"),
     ({"vertices": [10_000]}, "out of range"),
-    ({"box": ((5, 5, 5), (6, 6, 6))}, "select no vertex"),
+    ({"box": ((5, 5, 5), (6, 6, 6))}, "selects no vertex"),
     ({"vertices": [0, 1], "targets": np.zeros((3, 3))}, "targets must be"),
 ])
 def test_bad_springs_are_refused_with_the_reason(kwargs, message):
