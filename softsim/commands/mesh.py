@@ -117,6 +117,26 @@ def _to_quadratic(mesh, args, file_units):
     return mesh, note
 
 
+def _size_rule(args, max_volume, file_units):
+    """The line saying which rule chose the element size of a surface input."""
+    from ..mesh.io import detect_format, load_surface
+    from ..units import length_scale
+
+    if detect_format(args.input)[0] != "surface":
+        return None
+    if args.target_tets is not None:
+        return f"element size: from --target-tets {args.target_tets}"
+    if max_volume is not None:
+        return f"element size: from --max-volume {args.max_volume:g} mm^3"
+    if args.engine != "tetgen":
+        return "element size: fTetWild's own default (no --max-volume or --target-tets)"
+    from ..mesh.sizing import default_element_size
+
+    size = default_element_size(load_surface(args.input))
+    return "element size: " + size.describe("mm", length_scale(file_units) * 1e3) + \
+        " (no --max-volume or --target-tets)"
+
+
 def run(args) -> int:
     """``softsim mesh``: the warnings of meshing are printed as they come, one readable line each
     (``softsim mesh: warning: ...``, no source file and line of the library)."""
@@ -160,6 +180,7 @@ def _mesh(args) -> int:
     if args.order == 2 and mesh.order == 1:
         mesh, snap_note = _to_quadratic(mesh, args, file_units)
     elapsed = time.perf_counter() - start
+    size_note = _size_rule(args, max_volume, file_units)
     out = save_mesh(mesh, output, units=args.out_units)
     lo, hi = mesh.bounding_box()
     kind = "" if mesh.order == 1 else " quadratic (10-node)"
@@ -170,6 +191,8 @@ def _mesh(args) -> int:
         print(f"nodes: {corners} corners + {mesh.n_vertices - corners} mid-edge; quality below is of the corner tets")
     if snap_note:
         print(snap_note)
+    if size_note:
+        print(size_note)
     print(f"bounding box: {(lo * 1e3).round(3).tolist()} .. {(hi * 1e3).round(3).tolist()} mm, "
           f"volume {mesh.total_volume() * 1e9:.6g} mm^3")
     cavities = sorted(n for n in mesh.surfaces if n.startswith("cavity_"))

@@ -155,7 +155,9 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
     max_volume : float, optional
         Surfaces only: largest tet volume in ``units``³ (e.g. mm³).
     target_tets : int, optional
-        Surfaces only: approximate number of tets (exclusive with ``max_volume``).
+        Surfaces only: approximate number of tets (exclusive with ``max_volume``). Neither given:
+        the default density (:func:`~softsim.mesh.sizing.default_element_size`: at least 3
+        elements through the thinnest wall, 20 along the bounding-box diagonal).
     min_dihedral, radius_edge : float
         Surfaces only: quality bounds (degrees; circumradius / shortest edge).
     fix_orientation : bool
@@ -267,7 +269,10 @@ def apply_region_map(mesh: TetMesh, region_map) -> TetMesh:
 
 def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral, radius_edge, use_cache, engine):
     settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge), engine)
-    key = mesh_cache.cache_key(path.read_bytes(), {"kind": "surface", "units": units, **settings.as_dict()})
+    params = {"kind": "surface", "units": units, **settings.as_dict()}
+    if max_volume is None and target_tets is None and engine == "tetgen":
+        params["default_size"] = "sizing-v1"  # the default density (softsim.mesh.sizing) made it
+    key = mesh_cache.cache_key(path.read_bytes(), params)
     if use_cache:
         hit = mesh_cache.load(key)
         if hit is not None:

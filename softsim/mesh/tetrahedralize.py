@@ -57,6 +57,7 @@ class _ImportedOnUse:
 
 trimesh = _ImportedOnUse()
 from ..units import length_scale
+from .sizing import coarse_mesh_warning, default_element_size, oriented_wall_thickness
 from .tetmesh import TetMesh, signed_volumes
 
 #: Quality used by default: TetGen's ``-q1.5/10`` (radius-edge <= 1.5, dihedral >= 10 deg).
@@ -437,6 +438,9 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
         Largest tet volume in ``units``³.
     target_tets : int, optional
         Approximate tet count wanted; the maximum volume is adjusted over a few TetGen runs.
+        Neither given (TetGen engine): the default density of
+        :func:`~softsim.mesh.sizing.default_element_size`, at least 3 elements through the
+        thinnest wall and 20 along the bounding-box diagonal.
     min_dihedral : float
         Minimum dihedral angle TetGen aims at, degrees (a target, not a guarantee: see
         :func:`dihedral_shortfall`).
@@ -456,6 +460,12 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
         Positively oriented tets, vertices in metres. One shell: all in region 0, no
         ``surfaces``. Several shells: region ``k`` named ``body_k`` per body, and ``surfaces``
         holding every shell (``outer_<k>``, ``cavity_<j>``) oriented out of the solid.
+
+    Warns
+    -----
+    UserWarning
+        The mesh has fewer than 2 (mean) elements through the body's thinnest wall (see
+        :func:`~softsim.mesh.sizing.coarse_mesh_warning`), or ``target_tets`` was not reached.
 
     Raises
     ------
@@ -481,10 +491,17 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
     multi = shells is not None and len(shells) > 1
     seeds = _seed_points(mesh, shells) if multi else None
     expected_volume = sum(s.volume for s in shells) if shells is not None else abs(float(mesh.volume))
+    thickness = oriented_wall_thickness(mesh)
     if settings.target_tets is not None:
         nodes, tets, attributes = _mesh_to_target(vertices, faces, expected_volume, settings, seeds)
     else:
-        nodes, tets, attributes = _run_with_retry(vertices, faces, settings.max_volume, settings, seeds)
+        max_volume = settings.max_volume
+        if max_volume is None:  # the default density (softsim.mesh.sizing)
+            max_volume = default_element_size(mesh, thickness=thickness).max_volume
+        nodes, tets, attributes = _run_with_retry(vertices, faces, max_volume, settings, seeds)
+    coarse = coarse_mesh_warning(len(tets), expected_volume, thickness, units)
+    if coarse:
+        warnings.warn(coarse, UserWarning, stacklevel=2)
     got = float(np.abs(signed_volumes(nodes, tets)).sum())
     if abs(got - expected_volume) > VOLUME_TOLERANCE * abs(expected_volume):
         n_cav = sum(s.is_cavity for s in shells or [])
