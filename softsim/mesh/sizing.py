@@ -9,19 +9,23 @@ When neither ``max_volume`` nor ``target_tets`` is given, the target edge length
 
 with ``t`` the thinnest wall of the body (:func:`wall_thickness`) and ``d`` its bounding-box
 diagonal, i.e. at least 3 elements through the thinnest wall and 20 along the diagonal. TetGen
-gets the volume of a regular tet of edge ``h`` as its maximum tet volume.
+gets the volume of a regular tet of edge ``h`` as its maximum tet volume. A body so thin that
+this would give more than :data:`DEFAULT_MAX_TETS` tets gets the size of that many instead (and
+the coarse-mesh warning).
 
 The wall thickness is found by casting rays from points of the surface (area-weighted sample of
 face centroids, fixed seed) into the solid along the inward normal: each ray's first hit is the
-local thickness; the :data:`THIN_PERCENTILE` th percentile of these (so that a thin flange
-counts, but a single grazing ray does not), capped by the smallest extent of the oriented
+local thickness; the :data:`THIN_PERCENTILE` th percentile of these (so that a thin wall making
+up a quarter of the surface counts, a sharp edge does not), capped by the smallest extent of the oriented
 bounding box, is ``t``. Cavity walls count as walls (rays from a cavity go into the solid too).
 
 The coarse-mesh check
 ---------------------
-A mesh whose mean edge (that of a regular tet of its mean volume) is longer than ``t /``
-:data:`MIN_ELEMENTS_THROUGH_THICKNESS` cannot resolve bending or a pressure gradient through the
-wall: :func:`coarse_mesh_warning` returns a sentence saying so (``tetrahedralize`` warns with it).
+A mesh with fewer than :data:`MIN_ELEMENTS_THROUGH_THICKNESS` elements across its thin walls
+(:func:`elements_across_thin_walls`: the thin rays' lengths over the local tet edge, measured
+where the rays run, so a mesh graded into its thin walls passes) cannot resolve bending or a
+pressure gradient through the wall: :func:`coarse_mesh_warning` returns a sentence saying so
+(``tetrahedralize`` warns with it).
 """
 from __future__ import annotations
 
@@ -35,8 +39,14 @@ ELEMENTS_THROUGH_THICKNESS = 3.0
 ELEMENTS_ALONG_DIAGONAL = 20.0
 #: Fewer (mean) elements than this through the thinnest wall: the mesh is called too coarse.
 MIN_ELEMENTS_THROUGH_THICKNESS = 2.0
-#: Percentile of the ray-cast thicknesses taken as the thinnest wall.
-THIN_PERCENTILE = 5.0
+#: Percentile of the (area-weighted) ray-cast thicknesses taken as the thinnest wall: a wall that
+#: makes up a quarter of the surface counts, a sharp edge (a wedge's apex) does not.
+THIN_PERCENTILE = 25.0
+#: The default density never asks for more tets than this (estimated from the volume); a body
+#: thinner than that allows gets the coarse-mesh warning and should be given a size explicitly.
+DEFAULT_MAX_TETS = 50_000
+#: Mean tet volume / TetGen's maximum volume (as in softsim.mesh.tetrahedralize).
+_MEAN_TO_MAX_VOLUME = 0.45
 #: Rays cast to estimate the wall thickness (each vectorised over all triangles).
 N_RAYS = 128
 #: Volume of a regular tetrahedron of unit edge, 1 / (6 sqrt 2).
@@ -68,7 +78,8 @@ class ElementSize:
     diagonal : float
         Bounding-box diagonal.
     rule : str
-        Which bound chose ``h``: ``"thickness"`` (``t / 3``) or ``"diagonal"`` (``d / 20``).
+        Which bound chose ``h``: ``"thickness"`` (``t / 3``), ``"diagonal"`` (``d / 20``) or
+        ``"tet cap"`` (the body is too thin for :data:`DEFAULT_MAX_TETS` tets at ``t / 3``).
     """
 
     edge: float
@@ -79,12 +90,34 @@ class ElementSize:
 
     def describe(self, unit: str = "mm", scale: float = 1.0) -> str:
         """One line for a report; ``scale`` converts the surface unit to ``unit``."""
-        chosen = (f"thinnest wall {self.thickness * scale:.4g} {unit} / {ELEMENTS_THROUGH_THICKNESS:g}"
-                  if self.rule == "thickness" else
-                  f"bounding-box diagonal {self.diagonal * scale:.4g} {unit} / {ELEMENTS_ALONG_DIAGONAL:g}")
+        chosen = {"thickness": f"thinnest wall {self.thickness * scale:.4g} {unit} / {ELEMENTS_THROUGH_THICKNESS:g}",
+                  "diagonal": f"bounding-box diagonal {self.diagonal * scale:.4g} {unit} / {ELEMENTS_ALONG_DIAGONAL:g}",
+                  "tet cap": f"the size of {DEFAULT_MAX_TETS:,} tets (thinnest wall {self.thickness * scale:.4g} "
+                             f"{unit} would need more)"}[self.rule]
         return (f"default element size {self.edge * scale:.4g} {unit} = {chosen} (the smaller of thinnest "
                 f"wall / {ELEMENTS_THROUGH_THICKNESS:g} and diagonal / {ELEMENTS_ALONG_DIAGONAL:g}; "
                 f"max tet volume {self.max_volume * scale ** 3:.4g} {unit}^3)")
+
+
+@dataclass(frozen=True)
+class WallRays:
+    """Rays cast through the solid from its surface (in the surface's unit).
+
+    Attributes
+    ----------
+    origins, directions : (k, 3) float arrays
+        Start (a face centroid) and unit direction (the inward normal) of each ray that hit.
+    lengths : (k,) float array
+        Distance to the first surface hit: the local wall thickness.
+    thickness : float
+        The thinnest wall: :data:`THIN_PERCENTILE` th percentile of ``lengths``, capped by the
+        smallest extent of the oriented bounding box.
+    """
+
+    origins: np.ndarray
+    directions: np.ndarray
+    lengths: np.ndarray
+    thickness: float
 
 
 def wall_thickness(surface) -> float:
@@ -97,11 +130,11 @@ def wall_thickness(surface) -> float:
     """
     from .tetrahedralize import _check_and_split
 
-    return oriented_wall_thickness(_check_and_split(surface)[0])
+    return wall_rays(_check_and_split(surface)[0]).thickness
 
 
-def oriented_wall_thickness(mesh) -> float:
-    """:func:`wall_thickness` of a ``trimesh.Trimesh`` already checked and oriented out of the solid."""
+def wall_rays(mesh) -> WallRays:
+    """:class:`WallRays` of a ``trimesh.Trimesh`` already checked and oriented out of the solid."""
     from .tetrahedralize import _first_hit
 
     vertices = np.asarray(mesh.vertices, dtype=float)
@@ -112,12 +145,12 @@ def oriented_wall_thickness(mesh) -> float:
     n = min(N_RAYS, len(triangles))
     sample = rng.choice(len(triangles), size=n, replace=False, p=areas / areas.sum())
     eps = 1e-9 * float(mesh.scale)
-    hits = np.array([_first_hit(triangles[f].mean(axis=0), -normals[f], triangles, eps) for f in sample])
-    hits = hits[np.isfinite(hits)]
+    origins, directions = triangles[sample].mean(axis=1), -normals[sample]
+    lengths = np.array([_first_hit(o, d, triangles, eps) for o, d in zip(origins, directions)])
+    hit = np.isfinite(lengths)
     obb = float(np.min(mesh.bounding_box_oriented.primitive.extents))
-    if len(hits) == 0:
-        return obb
-    return min(obb, float(np.percentile(hits, THIN_PERCENTILE)))
+    thickness = min(obb, float(np.percentile(lengths[hit], THIN_PERCENTILE))) if hit.any() else obb
+    return WallRays(origins[hit], directions[hit], lengths[hit], thickness)
 
 
 def default_element_size(surface, *, thickness: float | None = None) -> ElementSize:
@@ -132,23 +165,44 @@ def default_element_size(surface, *, thickness: float | None = None) -> ElementS
     by_thickness = thickness / ELEMENTS_THROUGH_THICKNESS
     by_diagonal = diagonal / ELEMENTS_ALONG_DIAGONAL
     edge, rule = (by_thickness, "thickness") if by_thickness <= by_diagonal else (by_diagonal, "diagonal")
+    volume = abs(float(mesh.volume)) if mesh.is_watertight else float(mesh.convex_hull.volume)
+    capped = volume / (_MEAN_TO_MAX_VOLUME * DEFAULT_MAX_TETS)
+    if regular_tet_volume(edge) < capped:
+        edge, rule = regular_tet_edge(capped), "tet cap"
     return ElementSize(edge, regular_tet_volume(edge), thickness, diagonal, rule)
 
 
-def elements_through_thickness(n_tets: int, volume: float, thickness: float) -> float:
-    """Mean number of elements across a wall of ``thickness``: ``thickness`` over the edge of the
-    regular tet of the mesh's mean tet volume (``volume / n_tets``), all in one unit."""
-    return float(thickness) / regular_tet_edge(float(volume) / max(int(n_tets), 1))
+def elements_across_thin_walls(nodes, tets, rays: WallRays) -> float:
+    """Elements across the body's thin walls: for each ray no longer than 1.5 times the thinnest
+    wall, its length over the mean edge of the tets nearest (by centroid) to 5 points along it;
+    the median over those rays (the mean tet size instead if no ray hit). All in one unit."""
+    from scipy.spatial import cKDTree
+
+    nodes, tets = np.asarray(nodes, dtype=float), np.asarray(tets)[:, :4]
+    corners = nodes[tets]
+    pairs = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
+    edge = np.mean([np.linalg.norm(corners[:, a] - corners[:, b], axis=1) for a, b in pairs], axis=0)
+    thin = rays.lengths <= 1.5 * rays.thickness
+    if not thin.any():
+        volume = float(np.abs(np.einsum("ij,ij->i", corners[:, 1] - corners[:, 0], np.cross(
+            corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 0]))).sum() / 6.0)
+        return rays.thickness / regular_tet_edge(volume / len(tets))
+    fractions = np.linspace(0.1, 0.9, 5)
+    points = (rays.origins[thin, None, :] + fractions[None, :, None] * rays.lengths[thin, None, None]
+              * rays.directions[thin, None, :])
+    _, nearest = cKDTree(corners.mean(axis=1)).query(points.reshape(-1, 3))
+    local = edge[nearest].reshape(points.shape[:2]).mean(axis=1)
+    return float(np.median(rays.lengths[thin] / local))
 
 
-def coarse_mesh_warning(n_tets: int, volume: float, thickness: float, unit: str = "") -> str | None:
-    """A sentence saying that a mesh is too coarse for its thinnest wall, or ``None`` if it has at
-    least :data:`MIN_ELEMENTS_THROUGH_THICKNESS` (mean) elements through it."""
-    across = elements_through_thickness(n_tets, volume, thickness)
+def coarse_mesh_warning(nodes, tets, rays: WallRays, unit: str = "") -> str | None:
+    """A sentence saying that a mesh is too coarse for its thin walls
+    (:func:`elements_across_thin_walls` below :data:`MIN_ELEMENTS_THROUGH_THICKNESS`), or ``None``."""
+    across = elements_across_thin_walls(nodes, tets, rays)
     if across >= MIN_ELEMENTS_THROUGH_THICKNESS:
         return None
     suffix = f" {unit}" if unit else ""
-    return (f"mesh is too coarse to be trusted: {n_tets} tets give about {across:.2g} elements through the "
-            f"thinnest wall ({thickness:.4g}{suffix}); results of such a mesh are far from converged. Ask "
+    return (f"mesh is too coarse to be trusted: {len(tets)} tets give about {across:.2g} elements through the "
+            f"thinnest wall ({rays.thickness:.4g}{suffix}); results of such a mesh are far from converged. Ask "
             f"for at least {MIN_ELEMENTS_THROUGH_THICKNESS:g} (better {ELEMENTS_THROUGH_THICKNESS:g}; leave "
             f"max_volume/target_tets out for the default density)")

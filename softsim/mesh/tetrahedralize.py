@@ -57,7 +57,7 @@ class _ImportedOnUse:
 
 trimesh = _ImportedOnUse()
 from ..units import length_scale
-from .sizing import coarse_mesh_warning, default_element_size, oriented_wall_thickness
+from .sizing import coarse_mesh_warning, default_element_size, wall_rays
 from .tetmesh import TetMesh, signed_volumes
 
 #: Quality used by default: TetGen's ``-q1.5/10`` (radius-edge <= 1.5, dihedral >= 10 deg).
@@ -491,15 +491,15 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
     multi = shells is not None and len(shells) > 1
     seeds = _seed_points(mesh, shells) if multi else None
     expected_volume = sum(s.volume for s in shells) if shells is not None else abs(float(mesh.volume))
-    thickness = oriented_wall_thickness(mesh)
+    rays = wall_rays(mesh)
     if settings.target_tets is not None:
         nodes, tets, attributes = _mesh_to_target(vertices, faces, expected_volume, settings, seeds)
     else:
         max_volume = settings.max_volume
         if max_volume is None:  # the default density (softsim.mesh.sizing)
-            max_volume = default_element_size(mesh, thickness=thickness).max_volume
+            max_volume = default_element_size(mesh, thickness=rays.thickness).max_volume
         nodes, tets, attributes = _run_with_retry(vertices, faces, max_volume, settings, seeds)
-    coarse = coarse_mesh_warning(len(tets), expected_volume, thickness, units)
+    coarse = coarse_mesh_warning(nodes, tets, rays, units)
     if coarse:
         warnings.warn(coarse, UserWarning, stacklevel=2)
     got = float(np.abs(signed_volumes(nodes, tets)).sum())

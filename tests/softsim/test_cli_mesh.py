@@ -176,7 +176,10 @@ def thin_wedge_stl(path, apex_deg=5.0):
 
 
 def test_missed_dihedral_target_is_a_warning_with_the_real_value(tmp_path, capsys):
-    assert main(["mesh", str(thin_wedge_stl(tmp_path / "wedge.stl")), "-o", str(tmp_path / "w.vtu")]) == 0
+    # --max-volume above the wedge's volume: TetGen's quality refinement alone, as the mesh was before
+    # the default density (which refines the wedge to 50k tets, with slivers below the apex angle)
+    assert main(["mesh", str(thin_wedge_stl(tmp_path / "wedge.stl")), "-o", str(tmp_path / "w.vtu"),
+                 "--max-volume", "1000"]) == 0
     captured = capsys.readouterr()
     assert re.search(r"softsim mesh: warning: minimum dihedral angle 5\.00 deg is below the requested 10 deg "
                      r"in \d+ of \d+ tets", captured.err)
@@ -186,7 +189,8 @@ def test_missed_dihedral_target_is_a_warning_with_the_real_value(tmp_path, capsy
 def test_met_dihedral_target_gives_no_warning(tmp_path, capsys):
     cube = tmp_path / "cube.stl"
     trimesh.creation.box((20, 20, 20)).export(cube)
-    assert main(["mesh", str(cube), "-o", str(tmp_path / "c.vtu")]) == 0
+    # coarse on purpose (the default density's 25k tets have slivers below 10 deg, and say so)
+    assert main(["mesh", str(cube), "-o", str(tmp_path / "c.vtu"), "--max-volume", "30"]) == 0
     assert "warning" not in capsys.readouterr().err
 
 
@@ -252,11 +256,33 @@ def test_library_warnings_are_one_readable_line_each(tmp_path, capsys):
     """Issue 30: they were raw ``UserWarning``s with the library's source path and line."""
     cube = tmp_path / "cube.stl"
     trimesh.creation.box((0.02, 0.02, 0.02)).export(cube)  # metres, read as the default mm: 0.035 mm across
-    assert main(["mesh", str(cube), "-o", str(tmp_path / "c.vtu")]) == 0
+    # a size above the cube's volume: the 24 tets of its surface, as before the default density
+    assert main(["mesh", str(cube), "-o", str(tmp_path / "c.vtu"), "--max-volume", "1"]) == 0
     assert main(["mesh", str(tmp_path / "c.vtu"), "-o", str(tmp_path / "d.vtu"), "--target-tets", "100"]) == 0
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
-    assert err == [f"softsim mesh: warning: cube.stl is 3.46e-05 m across when read as 'mm'; is the unit right? "
+    assert err == ["softsim mesh: warning: mesh is too coarse to be trusted: 6 tets give about 0.79 elements through "
+                   "the thinnest wall (0.02 mm); results of such a mesh are far from converged. Ask for at least 2 "
+                   "(better 3; leave max_volume/target_tets out for the default density)",
+                   f"softsim mesh: warning: cube.stl is 3.46e-05 m across when read as 'mm'; is the unit right? "
                    f"(pass units='mm' or units='m')",
                    "softsim mesh: warning: c.vtu is already a volume mesh; max_volume/target_tets are ignored",
                    f"softsim mesh: warning: c.vtu is 3.46e-05 m across when read as 'm'; is the unit right? "
                    f"(pass units='mm' or units='m')"], err
+
+
+def test_cli_default_density_names_its_rule_and_coarse_meshes_warn_in_one_line(tmp_path, capsys):
+    import trimesh
+
+    from softsim.cli import main
+
+    stl = tmp_path / "bar.stl"
+    trimesh.creation.box((80.0, 15.0, 15.0)).export(stl)
+    assert main(["mesh", str(stl), "-o", str(tmp_path / "bar.vtu"), "--no-cache"]) == 0
+    out = capsys.readouterr()
+    assert "element size: default element size 4.138 mm = bounding-box diagonal 82.76 mm / 20" in out.out
+    assert "too coarse" not in out.err
+    assert main(["mesh", str(stl), "-o", str(tmp_path / "bar.vtu"), "--no-cache", "--target-tets", "3"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert any(line.startswith("softsim mesh: warning: target_tets=3 not reached: got 24 tets") for line in err)
+    assert any(line.startswith("softsim mesh: warning: mesh is too coarse to be trusted") for line in err)
+    assert not any(".py" in line for line in err)             # no source path of the library
