@@ -32,6 +32,10 @@ def register(subparsers):
     size = p.add_mutually_exclusive_group()
     size.add_argument("--max-volume", type=positive_float, metavar="MM3", help="largest tet volume in mm^3")
     size.add_argument("--target-tets", type=int_in(1), metavar="N", help="approximate number of tets")
+    p.add_argument("--region-size", action="append", default=[], metavar="BODY=MM",
+                   help="element size (edge, mm) of one body of a surface of several bodies, e.g. body_1=0.5 "
+                        "(repeatable; the others keep the global size; bodies are named body_0, body_1, ... by "
+                        "decreasing volume)")
     p.add_argument("--min-dihedral", type=float, default=None, metavar="DEG",
                    help="minimum dihedral angle TetGen aims at, degrees (default 10; a target of its "
                         "optimisation, not a guarantee: the reached minimum is printed, with a warning "
@@ -117,6 +121,24 @@ def _to_quadratic(mesh, args, file_units):
     return mesh, note
 
 
+def _region_sizes(items, file_units):
+    """``--region-size BODY=MM`` items as ``{BODY: edge in the input unit}``."""
+    from ..errors import MeshError
+    from ..units import length_scale
+
+    sizes = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            size = float(value)
+        except ValueError:
+            size = None
+        if not sep or not name.strip() or size is None:
+            raise MeshError(f"--region-size {item!r}: expected BODY=MM, e.g. body_1=0.5")
+        sizes[name.strip()] = size * 1e-3 / length_scale(file_units)
+    return sizes
+
+
 def _size_rule(args, max_volume, file_units):
     """The line saying which rule chose the element size of a surface input."""
     from ..mesh.io import detect_format, load_surface
@@ -124,17 +146,18 @@ def _size_rule(args, max_volume, file_units):
 
     if detect_format(args.input)[0] != "surface":
         return None
+    regional = "".join(f"; {item} mm" for item in args.region_size)
     if args.target_tets is not None:
-        return f"element size: from --target-tets {args.target_tets}"
+        return f"element size: from --target-tets {args.target_tets}{regional}"
     if max_volume is not None:
-        return f"element size: from --max-volume {args.max_volume:g} mm^3"
+        return f"element size: from --max-volume {args.max_volume:g} mm^3{regional}"
     if args.engine != "tetgen":
         return "element size: fTetWild's own default (no --max-volume or --target-tets)"
     from ..mesh.sizing import default_element_size
 
     size = default_element_size(load_surface(args.input))
     return "element size: " + size.describe("mm", length_scale(file_units) * 1e3) + \
-        " (no --max-volume or --target-tets)"
+        " (no --max-volume or --target-tets)" + regional
 
 
 def run(args) -> int:
@@ -169,12 +192,14 @@ def _mesh(args) -> int:
     if args.max_volume is not None:  # mm^3 -> (input unit)^3
         max_volume = args.max_volume * (1e-3 / length_scale(file_units)) ** 3
     _estimate(args, max_volume, file_units)
+    region_sizes = _region_sizes(args.region_size, file_units)
     min_dihedral = DEFAULT_MIN_DIHEDRAL_DEG if args.min_dihedral is None else args.min_dihedral
     start = time.perf_counter()
     mesh = load_mesh(args.input, units=args.units, max_volume=max_volume, target_tets=args.target_tets,
                      min_dihedral=min_dihedral,
                      radius_edge=DEFAULT_RADIUS_EDGE if args.radius_edge is None else args.radius_edge,
                      fix_orientation=args.fix_orientation, cache=not args.no_cache, engine=args.engine,
+                     **({"region_sizes": region_sizes} if region_sizes else {}),
                      **({"order": 1} if args.order == 1 and detect_format(args.input)[0] == "volume" else {}))
     snap_note = None
     if args.order == 2 and mesh.order == 1:

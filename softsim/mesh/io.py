@@ -142,7 +142,8 @@ def _check_stl(path: Path):
 def load_mesh(path, *, units: str | None = None, max_volume: float | None = None,
               target_tets: int | None = None, min_dihedral: float = DEFAULT_MIN_DIHEDRAL_DEG,
               radius_edge: float = DEFAULT_RADIUS_EDGE, fix_orientation: bool = False,
-              cache: bool = True, region_map=None, engine: str = "tetgen", order: int | None = None) -> TetMesh:
+              cache: bool = True, region_map=None, engine: str = "tetgen", order: int | None = None,
+              region_sizes: dict | None = None) -> TetMesh:
     """Load a surface (tetrahedralised) or volume mesh as a :class:`TetMesh` in metres.
 
     Parameters
@@ -171,6 +172,9 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         Surfaces only: region boxes labelling the tets (see :func:`apply_region_map`). Default: the
         sidecar ``<stem>.json`` next to the surface if it has a ``"region_map"`` entry (as
         ``meshes/inchworm_body.json`` does); ``False`` disables it.
+    region_sizes : dict, optional
+        Surfaces of several bodies only: element size per body, ``{"body_1": 0.5}`` in ``units``
+        (see :func:`~softsim.mesh.tetrahedralize.tetrahedralize`).
     order : {None, 1}, optional
         Volume meshes only: ``None`` keeps the file's elements (quadratic ``tetra10`` cells make a
         quadratic mesh), ``1`` keeps only the corners of quadratic cells. (A quadratic mesh from a
@@ -201,7 +205,7 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         length_scale(units)  # validate early
     if kind == "surface":
         mesh = _load_and_tetrahedralize(path, units or DEFAULT_UNITS, max_volume, target_tets,
-                                        min_dihedral, radius_edge, cache, engine)
+                                        min_dihedral, radius_edge, cache, engine, region_sizes)
         _warn_if_implausible(mesh, path, units or DEFAULT_UNITS)
         region_map = find_region_map(path) if region_map is None else region_map
         if region_map:
@@ -209,6 +213,8 @@ def load_mesh(path, *, units: str | None = None, max_volume: float | None = None
         return mesh
     if max_volume is not None or target_tets is not None:
         warnings.warn(f"{path.name} is already a volume mesh; max_volume/target_tets are ignored", stacklevel=2)
+    if region_sizes:
+        raise MeshError(f"{path.name} is already a volume mesh: region_sizes apply to surfaces only")
     mesh, file_units = _read_volume(path, fmt, units, fix_orientation, order)
     _warn_if_implausible(mesh, path, file_units)
     return mesh
@@ -267,11 +273,14 @@ def apply_region_map(mesh: TetMesh, region_map) -> TetMesh:
     return mesh
 
 
-def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral, radius_edge, use_cache, engine):
+def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral, radius_edge, use_cache, engine,
+                             region_sizes=None):
     settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge), engine)
     params = {"kind": "surface", "units": units, **settings.as_dict()}
     if max_volume is None and target_tets is None and engine == "tetgen":
         params["default_size"] = "sizing-v1"  # the default density (softsim.mesh.sizing) made it
+    if region_sizes:
+        params["region_sizes"] = sorted((str(k), float(v)) for k, v in region_sizes.items())
     key = mesh_cache.cache_key(path.read_bytes(), params)
     if use_cache:
         hit = mesh_cache.load(key)
@@ -280,7 +289,8 @@ def _load_and_tetrahedralize(path, units, max_volume, target_tets, min_dihedral,
     surface = load_surface(path)
     try:
         mesh = tetrahedralize(surface, max_volume=max_volume, target_tets=target_tets, min_dihedral=min_dihedral,
-                              radius_edge=radius_edge, units=units, engine=engine)
+                              radius_edge=radius_edge, units=units, engine=engine,
+                              **({"region_sizes": region_sizes} if region_sizes else {}))
     except MeshError as exc:
         raise MeshError(f"{path.name}: {exc}") from exc
     if use_cache and not mesh.surfaces:  # the cache keeps no named surfaces: multi-shell meshes are redone

@@ -382,6 +382,27 @@ def _seed_points(mesh: trimesh.Trimesh, shells: list[Shell]) -> list[tuple[str, 
     return seeds
 
 
+def _with_region_sizes(seeds, shells, region_sizes):
+    """The seeds with the regional volume bound of each body named in ``region_sizes``."""
+    from .sizing import regular_tet_volume
+
+    n_bodies = sum(not s.is_cavity for s in shells or [])
+    names = [f"body_{k}" for k in range(n_bodies)]
+    if seeds is None or n_bodies < 2:
+        raise MeshError("region_sizes needs a surface of several bodies (disjoint or nested shells); "
+                        "size a single body with max_volume or target_tets")
+    unknown = sorted(set(region_sizes) - set(names))
+    if unknown:
+        raise MeshError(f"region_sizes names {unknown}, not bodies of this surface: {names}")
+    bounds = {}
+    for name, size in region_sizes.items():
+        if not (isinstance(size, (int, float)) and math.isfinite(size) and size > 0):
+            raise MeshError(f"region size of {name} must be a positive finite length, got {size!r}")
+        bounds[int(name.split("_")[1])] = regular_tet_volume(float(size))
+    return [(kind, index, point, bounds.get(index, 0.0)) if kind == "region" else (kind, index, point)
+            for kind, index, point in seeds]
+
+
 def estimate_cost(volume: float, *, max_volume=None, target_tets=None, n_faces: int = 0) -> dict:
     """Rough size of a tetrahedralisation before running it.
 
@@ -425,7 +446,8 @@ def dihedral_shortfall(mesh: TetMesh, min_dihedral: float) -> str | None:
 
 def tetrahedralize(surface, *, max_volume=None, target_tets=None,
                    min_dihedral=DEFAULT_MIN_DIHEDRAL_DEG, radius_edge=DEFAULT_RADIUS_EDGE,
-                   units: str = "m", check: bool = True, engine: str = "tetgen") -> TetMesh:
+                   units: str = "m", check: bool = True, engine: str = "tetgen",
+                   region_sizes: dict | None = None) -> TetMesh:
     """Tetrahedralise a closed triangle surface (one or several shells).
 
     Parameters
@@ -453,6 +475,10 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
     engine : {"tetgen", "tetwild"}
         Mesher (see :class:`TetSettings`); with ``"tetwild"`` only emptiness and NaN/inf are
         checked, since open or self-intersecting surfaces are what it is for.
+    region_sizes : dict, optional
+        Per-body element size: ``{"body_1": 0.5}`` meshes body 1 with tets no larger than the
+        regular tet of that edge (in ``units``; TetGen's regional volume bound), the other bodies
+        with the global size. Needs a surface of several bodies (TetGen engine).
 
     Returns
     -------
@@ -476,6 +502,8 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
     """
     settings = TetSettings(max_volume, target_tets, float(min_dihedral), float(radius_edge), engine)
     if settings.engine == "tetwild":
+        if region_sizes:
+            raise MeshError("region_sizes needs engine='tetgen'")
         return _tetrahedralize_tetwild(as_trimesh(surface), settings, units)
     try:
         if check:
@@ -490,6 +518,8 @@ def tetrahedralize(surface, *, max_volume=None, target_tets=None,
     faces = np.asarray(mesh.faces, dtype=np.int32)
     multi = shells is not None and len(shells) > 1
     seeds = _seed_points(mesh, shells) if multi else None
+    if region_sizes:
+        seeds = _with_region_sizes(seeds, shells, region_sizes)
     expected_volume = sum(s.volume for s in shells) if shells is not None else abs(float(mesh.volume))
     rays = wall_rays(mesh)
     if settings.target_tets is not None:
@@ -625,6 +655,8 @@ def _run_tetgen(vertices, faces, max_volume, radius_edge, min_dihedral, seeds=No
     import tetgen
 
     switches = f"pq{radius_edge:g}/{min_dihedral:g}"
+    if any(len(seed) > 3 for seed in seeds or ()):
+        switches += "a"  # the regional volume bounds of the seeds (a bound of 0: none)
     if max_volume is not None:
         switches += f"a{max_volume:.9g}"
     switches += _OPTIMISE + "zQ"  # mesh optimisation, zero-based indices, quiet
@@ -634,11 +666,11 @@ def _run_tetgen(vertices, faces, max_volume, radius_edge, min_dihedral, seeds=No
     try:
         with _silenced_stdout():
             generator = tetgen.TetGen(vertices, faces)
-            for kind, index, point in seeds or ():
+            for kind, index, point, *bound in seeds or ():
                 if kind == "hole":
                     generator.add_hole(point)
                 else:
-                    generator.add_region(index + 1, point)
+                    generator.add_region(index + 1, point, *bound)
             nodes, tets, attributes, *_ = generator.tetrahedralize(switches=switches)
     except RuntimeError as exc:
         if "self-intersect" in str(exc).lower():

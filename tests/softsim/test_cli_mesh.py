@@ -286,3 +286,22 @@ def test_cli_default_density_names_its_rule_and_coarse_meshes_warn_in_one_line(t
     assert any(line.startswith("softsim mesh: warning: target_tets=3 not reached: got 24 tets") for line in err)
     assert any(line.startswith("softsim mesh: warning: mesh is too coarse to be trusted") for line in err)
     assert not any(".py" in line for line in err)             # no source path of the library
+
+
+def test_cli_region_size_refines_one_body(tmp_path, capsys):
+    import trimesh
+
+    from softsim.cli import main
+
+    a, b = trimesh.creation.box((10.0, 10.0, 10.0)), trimesh.creation.box((10.0, 10.0, 10.0))
+    b.apply_translation((20.0, 0.0, 0.0))
+    stl = tmp_path / "two.stl"
+    trimesh.util.concatenate([a, b]).export(stl)
+    out = tmp_path / "two.vtu"
+    assert main(["mesh", str(stl), "-o", str(out), "--max-volume", "5", "--region-size", "body_1=1"]) == 0
+    printed = capsys.readouterr().out
+    assert "element size: from --max-volume 5 mm^3; body_1=1 mm" in printed
+    counts = [int(n) for n in re.findall(r"body_\d: (\d+) tets", printed)]
+    assert len(counts) == 2 and counts[1] > 10 * counts[0]
+    assert main(["mesh", str(stl), "-o", str(out), "--region-size", "body_1"]) == 2
+    assert "--region-size 'body_1': expected BODY=MM" in capsys.readouterr().err

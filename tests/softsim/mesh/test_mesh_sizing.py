@@ -93,3 +93,36 @@ def test_explicit_sizes_are_meshed_as_before():
     nodes, tets = _run_tetgen(np.asarray(surface.vertices, float), np.asarray(surface.faces, np.int32), 20.0, 1.5, 10.0)
     mesh = tetrahedralize(bar(), units="mm", max_volume=20.0)
     assert mesh.n_tets == len(tets)
+
+
+def two_cubes():
+    """Two disjoint 10 mm cubes: body_0 at the origin, body_1 (equal volume: the second) at x = 20."""
+    a = trimesh.creation.box((10.0, 10.0, 10.0))
+    b = trimesh.creation.box((10.0, 10.0, 10.0))
+    b.apply_translation((20.0, 0.0, 0.0))
+    return trimesh.util.concatenate([a, b])
+
+
+def _mean_edge_of(mesh, region):
+    c = mesh.vertices[mesh.tets[mesh.regions == region]] * 1e3
+    return float(np.mean([np.linalg.norm(c[:, a] - c[:, b], axis=1) for a, b in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]]))
+
+
+def test_region_sizes_refine_the_named_body_only():
+    plain = tetrahedralize(two_cubes(), units="mm", max_volume=5.0)
+    sized = tetrahedralize(two_cubes(), units="mm", max_volume=5.0, region_sizes={"body_1": 1.0})
+    counts = [np.bincount(m.regions, minlength=2) for m in (plain, sized)]
+    assert counts[1][0] == pytest.approx(counts[0][0], rel=0.1)   # the other body keeps its size
+    assert counts[1][1] > 10 * counts[0][1]
+    assert _mean_edge_of(sized, 1) < 1.0 < _mean_edge_of(sized, 0)   # TetGen's bound: tets no larger than 1 mm's
+    assert sized.total_volume() == pytest.approx(2000e-9, rel=1e-9)
+
+
+def test_region_sizes_name_real_bodies_of_a_multi_body_surface():
+    from softsim.errors import MeshError
+    with pytest.raises(MeshError, match=r"names \['body_7'\], not bodies of this surface: \['body_0', 'body_1'\]"):
+        tetrahedralize(two_cubes(), units="mm", region_sizes={"body_7": 1.0})
+    with pytest.raises(MeshError, match="needs a surface of several bodies"):
+        tetrahedralize(bar(), units="mm", region_sizes={"body_0": 1.0})
+    with pytest.raises(MeshError, match="positive finite length"):
+        tetrahedralize(two_cubes(), units="mm", region_sizes={"body_1": -1.0})
