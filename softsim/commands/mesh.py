@@ -154,8 +154,9 @@ def _size_rule(args, max_volume, file_units):
     if args.engine != "tetgen":
         return "element size: fTetWild's own default (no --max-volume or --target-tets)"
     from ..mesh.sizing import default_element_size
+    from ..mesh.tetrahedralize import check_surface
 
-    size = default_element_size(load_surface(args.input))
+    size = default_element_size(check_surface(load_surface(args.input)))
     return "element size: " + size.describe("mm", length_scale(file_units) * 1e3) + \
         " (no --max-volume or --target-tets)" + regional
 

@@ -53,6 +53,24 @@ N_RAYS = 128
 REGULAR_TET_VOLUME = 1.0 / (6.0 * math.sqrt(2.0))
 
 
+def _first_hit(origin, direction, triangles, eps):
+    """Smallest ray parameter t > eps at which ``origin + t * direction`` meets a triangle
+    (Möller–Trumbore, inclusive of edges, vectorised over triangles); inf if none."""
+    e1, e2 = triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
+    pvec = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, pvec)
+    ok = np.abs(det) > 1e-300
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    tvec = origin - triangles[:, 0]
+    u = np.einsum("ij,ij->i", tvec, pvec) * inv
+    qvec = np.cross(tvec, e1)
+    v = (qvec @ direction) * inv
+    t = np.einsum("ij,ij->i", e2, qvec) * inv
+    tol = 1e-9
+    hit = ok & (u >= -tol) & (v >= -tol) & (u + v <= 1 + tol) & (t > eps)
+    return float(t[hit].min()) if hit.any() else math.inf
+
+
 def regular_tet_volume(edge: float) -> float:
     """Volume of a regular tetrahedron of edge ``edge`` (any unit; the result in its cube)."""
     return REGULAR_TET_VOLUME * float(edge) ** 3
@@ -125,18 +143,15 @@ def wall_thickness(surface) -> float:
 
     Parameters
     ----------
-    surface : trimesh.Trimesh or (vertices, faces)
-        Closed surface (it is checked and oriented out of the solid first).
+    surface : trimesh.Trimesh
+        Closed surface oriented out of the solid (as
+        :func:`~softsim.mesh.tetrahedralize.check_surface` returns it, or as trimesh's primitives are).
     """
-    from .tetrahedralize import _check_and_split
-
-    return wall_rays(_check_and_split(surface)[0]).thickness
+    return wall_rays(surface).thickness
 
 
 def wall_rays(mesh) -> WallRays:
-    """:class:`WallRays` of a ``trimesh.Trimesh`` already checked and oriented out of the solid."""
-    from .tetrahedralize import _first_hit
-
+    """:class:`WallRays` of a closed ``trimesh.Trimesh`` oriented out of the solid."""
     vertices = np.asarray(mesh.vertices, dtype=float)
     triangles = vertices[np.asarray(mesh.faces)]
     normals = np.asarray(mesh.face_normals, dtype=float)
@@ -153,12 +168,9 @@ def wall_rays(mesh) -> WallRays:
     return WallRays(origins[hit], directions[hit], lengths[hit], thickness)
 
 
-def default_element_size(surface, *, thickness: float | None = None) -> ElementSize:
-    """The default element size of a closed surface (the rule in the module notes); ``thickness``
-    skips the wall-thickness estimate when it is known."""
-    from .tetrahedralize import as_trimesh
-
-    mesh = as_trimesh(surface)
+def default_element_size(mesh, *, thickness: float | None = None) -> ElementSize:
+    """The default element size of a closed ``trimesh.Trimesh`` oriented out of the solid (the rule
+    in the module notes); ``thickness`` skips the wall-thickness estimate when it is known."""
     thickness = wall_thickness(mesh) if thickness is None else float(thickness)
     lo, hi = np.asarray(mesh.bounds, dtype=float)
     diagonal = float(np.linalg.norm(hi - lo))

@@ -57,7 +57,7 @@ class _ImportedOnUse:
 
 trimesh = _ImportedOnUse()
 from ..units import length_scale
-from .sizing import coarse_mesh_warning, default_element_size, wall_rays
+from .sizing import _first_hit, coarse_mesh_warning, default_element_size, wall_rays
 from .tetmesh import TetMesh, signed_volumes
 
 #: Quality used by default: TetGen's ``-q1.5/10`` (radius-edge <= 1.5, dihedral >= 10 deg).
@@ -325,24 +325,6 @@ def _orient_shells(mesh: trimesh.Trimesh, labels, n_shells):
                               vertices[faces[members[k]]].reshape(-1, 3).max(axis=0)]))
               for k in order]
     return oriented, shells
-
-
-def _first_hit(origin, direction, triangles, eps):
-    """Smallest ray parameter t > eps at which ``origin + t * direction`` meets a triangle
-    (Möller–Trumbore, inclusive of edges, vectorised over triangles); inf if none."""
-    e1, e2 = triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
-    pvec = np.cross(direction, e2)
-    det = np.einsum("ij,ij->i", e1, pvec)
-    ok = np.abs(det) > 1e-300
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tvec = origin - triangles[:, 0]
-    u = np.einsum("ij,ij->i", tvec, pvec) * inv
-    qvec = np.cross(tvec, e1)
-    v = (qvec @ direction) * inv
-    t = np.einsum("ij,ij->i", e2, qvec) * inv
-    tol = 1e-9
-    hit = ok & (u >= -tol) & (v >= -tol) & (u + v <= 1 + tol) & (t > eps)
-    return float(t[hit].min()) if hit.any() else math.inf
 
 
 def _seed_points(mesh: trimesh.Trimesh, shells: list[Shell]) -> list[tuple[str, int, np.ndarray]]:

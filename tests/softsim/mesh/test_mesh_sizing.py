@@ -29,7 +29,8 @@ def test_wall_thickness_of_a_hollow_sphere_is_its_wall():
     outer = trimesh.creation.icosphere(4, radius=20.0)
     inner = trimesh.creation.icosphere(4, radius=10.0)
     shell = trimesh.util.concatenate([outer, inner])
-    assert wall_thickness(shell) == pytest.approx(10.0, rel=0.03)
+    from softsim.mesh.tetrahedralize import check_surface
+    assert wall_thickness(check_surface(shell)) == pytest.approx(10.0, rel=0.03)   # the cavity flipped first
 
 
 def test_the_default_rule_takes_the_smaller_bound():
