@@ -1,5 +1,5 @@
-"""Analysis of the inchworm's turns: why the friction legs turn ~1° per step where the fixed boxes
-turn ~18° (pull (18, 27) mm; no floor: 23°), measured phase by phase and foot by foot.
+"""Analysis of the inchworm's turns: why the friction legs turn far less per step than the fixed
+boxes (~18° at pull (18, 27) mm; no floor: 24.5°), measured phase by phase and foot by foot.
 
     python benchmarks/analysis_turns.py [--smoke | --quick] [--json PATH] [--figure PNG] [--tets N]
 
@@ -10,8 +10,9 @@ For every model of the robot (no floor; fixed boxes + floor; friction legs + flo
   its rest shape (``rest_shape_error_mm`` ≈ 0) has the turn equal to the rear sole's yaw = the
   front sole's yaw change while the front grips (fix_front, pull) + the bend (rear minus front
   sole yaw at the end of the pull) + the rear sole's yaw change while the rear grips (switch,
-  release); a sole is a foot's bottom 2 mm (the
-  vertices of its fixed box), its attitude the best rigid fit to its rest shape;
+  release); a sole is the nodes of a foot's bottom face
+  (:func:`~softsim.apps.inchworm.body.sole_vertices`, the vertices of its fixed box), its
+  attitude the best rigid fit to its rest shape;
 * per phase (fix_front, pull, switch, release): the body's Δθ; per foot its yaw, pitch and roll
   at the phase's end and its yaw change; the slip of its *standing* vertices (boundary vertices
   of the foot within the barrier's d̂ of the floor at the phase's start and end): the largest
@@ -31,15 +32,23 @@ steps of (18, 27) mm: the body's outline after each step, the front foot red, th
 the JSON's ``walks`` holds the turn, distance and rest-shape error of every step.
 
 Measuring does not change the gait: a friction-leg robot stepped twice with and without the
-force readings lands on bit-identical states (checked on the 2,076-tet mesh at μ_down 5, where
+force readings lands on bit-identical states (checked on the 2,076-tet mesh at (18, 27) mm, where
 the pull drops a re-lagged solve).
 
+The two models with each other's sliding friction separate the sliding foot's friction from the
+grip: the friction legs with a frictionless sliding foot and lattice (``mu_up = mu_grid = 0``, the
+fixed boxes' default) and the fixed boxes with the friction legs' ``mu_up = mu_grid = 0.05``.
+A step the robot cannot take (:class:`~softsim.errors.ActuationError`) is reported in the
+JSON's ``failures`` and left out of the tables.
+
 Sizes: full run: the shipped 2,000-tet mesh (2,228 tets), 4 inputs × 4 models (the three and
-:class:`HingedGripInchworm`), μ_down 0.5/2/5 and μ_up 0.01/0.2 on (18, 27) mm, and the two floor
-models at (18, 27) mm on the other shipped meshes (2,076, 3,344, 4,300, 5,718 tets): about
-2 min with the figure on the loaded 2-core machine; ``--quick``: the shipped 600-tet mesh (2,076
-tets), (18, 27) mm, the four models and μ_down 5 (about 25 s); ``--smoke``: the same mesh,
-(18, 27) mm, the two floor models. Results and their reading: ``docs/turns.md``.
+:class:`HingedGripInchworm`), μ_down 0.5/2/5, μ_up 0.01/0.2 and the two swapped-sliding-friction
+models on (18, 27) mm, and the fixed boxes, the friction legs and the friction legs with a
+frictionless sliding foot at (18, 27) mm on the other shipped meshes (2,076, 3,344, 4,300,
+5,718 tets): about 3 min with the figure on the loaded 2-core machine; ``--quick``: the shipped
+600-tet mesh (2,076 tets), (18, 27) mm, the four models, μ_down 5 and the swapped sliding
+friction (under a minute); ``--smoke``: the same mesh, (18, 27) mm, the two floor models.
+Results and their reading: ``docs/turns.md``.
 """
 import argparse
 import time
@@ -51,6 +60,7 @@ from softsim.apps.inchworm import Inchworm, InchwormParams
 from softsim.apps.inchworm.floor import FRONT, REAR, FloorInchworm, FloorParams
 from softsim.apps.inchworm.pose import rigid_fit
 from softsim.constraints import FixedRegion
+from softsim.errors import ActuationError
 from softsim.units import MM
 
 INPUTS_MM = ((18.0, 27.0), (27.0, 18.0), (10.0, 10.0), (25.0, 5.0))
@@ -111,8 +121,8 @@ class HingedGripInchworm(MeasuredFloorInchworm):
         self._hinges = hinges
         self.reset()
 
-    def _legs(self, front_down: bool):
-        super()._legs(front_down)
+    def _legs(self, front_down: bool, grip: bool = None):
+        super()._legs(front_down, grip)
         if self._hinges is None:
             return
         down, up = ("front", "rear") if front_down else ("rear", "front")
@@ -120,8 +130,15 @@ class HingedGripInchworm(MeasuredFloorInchworm):
         self._hinges[down].enable()       # pinned where its corners stand now
 
 
-def models(tets, mu_down=(), mu_up=(), hinged=False):
-    """``{name: factory}``: the robots compared (the friction-leg variants on their own μ)."""
+FRICTIONLESS_SLIDE = "friction legs, sliding foot frictionless"
+SLIDING_FRICTION_BOXES = "fixed boxes, sliding foot mu 0.05"
+
+
+def models(tets, mu_down=(), mu_up=(), hinged=False, sliding=False):
+    """``{name: factory}``: the robots compared (the friction-leg variants on their own μ).
+    ``sliding``: the two models with each other's sliding friction: the friction legs with a
+    frictionless sliding foot and lattice (``mu_up = mu_grid = 0``, the fixed boxes' default), and
+    the fixed boxes with the friction legs' ``mu_up = mu_grid = 0.05``."""
     params = InchwormParams(target_tets=tets)
     out = {"no floor": lambda: Inchworm(params.replace(warm_start=False)),
            "fixed boxes + floor": lambda: MeasuredFloorInchworm(params, FloorParams(contact_mode="fixed-box")),
@@ -134,6 +151,11 @@ def models(tets, mu_down=(), mu_up=(), hinged=False):
     for mu in mu_up:
         out[f"friction legs, mu_up {mu:g}"] = (
             lambda mu=mu: MeasuredFloorInchworm(params, FloorParams(contact_mode="friction", mu_up=mu)))
+    if sliding:
+        out[FRICTIONLESS_SLIDE] = lambda: MeasuredFloorInchworm(
+            params, FloorParams(contact_mode="friction", mu_up=0.0, mu_grid=0.0))
+        out[SLIDING_FRICTION_BOXES] = lambda: MeasuredFloorInchworm(
+            params, FloorParams(contact_mode="fixed-box", mu_up=0.05, mu_grid=0.05))
     return out
 
 
@@ -385,31 +407,45 @@ def main(argv=None):
     where = machine()
     print(f"{where['machine']}, {where['date']}, load average {where['load_average']:.2f}")
     if mode == "full":
-        configs, inputs = models(tets, mu_down=(0.5, 2.0, 5.0), mu_up=(0.01, 0.2), hinged=True), INPUTS_MM
+        configs = models(tets, mu_down=(0.5, 2.0, 5.0), mu_up=(0.01, 0.2), hinged=True, sliding=True)
+        inputs = INPUTS_MM
         variant_inputs = ((18.0, 27.0),)
     elif mode == "quick":
-        configs = models(tets, mu_down=(5.0,), hinged=True)
+        configs = models(tets, mu_down=(5.0,), hinged=True, sliding=True)
         inputs, variant_inputs = ((18.0, 27.0),), ((18.0, 27.0),)
     else:
         configs = {k: v for k, v in models(tets).items() if k != "no floor"}
         inputs, variant_inputs = ((18.0, 27.0),), ()
     mesh_sweep = (600, 3000, 4000, 6000) if mode == "full" else ()
     rows, robots = [], {}
+    failures = []                    # steps the robot could not take (ActuationError), named
     t0 = time.perf_counter()
     for name, make in configs.items():
         robot = robots[name] = make()
         base = name in BASE_MODELS
         for l1, l2 in inputs if base else variant_inputs:
-            r = measure_step(robot, l1, l2)
+            try:
+                r = measure_step(robot, l1, l2)
+            except ActuationError as error:
+                failures.append({"model": name, "tets": int(robot.mesh.n_tets), "l1_mm": l1, "l2_mm": l2,
+                                 "error": str(error)})
+                print(f"  {name}, ({l1:g}, {l2:g}) mm: FAILED: {error}", flush=True)
+                continue
             r["model"] = name
             r["tets"] = int(robot.mesh.n_tets)
             rows.append(r)
             print(f"  {name}, ({l1:g}, {l2:g}) mm: turn {r['turn_deg']:.2f}°, stride {r['stride_mm']:.2f} mm "
                   f"({r['step_s']:.1f} s)", flush=True)
     for size in mesh_sweep:          # is the turn a property of the model or of the mesh?
-        for name in ("fixed boxes + floor", "friction legs + floor"):
-            robot = models(size)[name]()
-            r = measure_step(robot, *FIGURE_INPUT_MM)
+        for name in ("fixed boxes + floor", "friction legs + floor", FRICTIONLESS_SLIDE):
+            robot = models(size, sliding=True)[name]()
+            try:
+                r = measure_step(robot, *FIGURE_INPUT_MM)
+            except ActuationError as error:
+                failures.append({"model": name, "tets": int(robot.mesh.n_tets), "l1_mm": FIGURE_INPUT_MM[0],
+                                 "l2_mm": FIGURE_INPUT_MM[1], "error": str(error)})
+                print(f"  {name} ({robot.mesh.n_tets} tets), {FIGURE_INPUT_MM} mm: FAILED: {error}", flush=True)
+                continue
             r["model"], r["tets"] = f"{name} ({robot.mesh.n_tets} tets)", int(robot.mesh.n_tets)
             rows.append(r)
             print(f"  {r['model']}, {FIGURE_INPUT_MM} mm: turn {r['turn_deg']:.2f}°, stride {r['stride_mm']:.2f} mm "
@@ -419,9 +455,17 @@ def main(argv=None):
     figure, walked = None, []
     if args.figure:
         walks = {}
-        for name in ("fixed boxes + floor", "friction legs + floor", HINGED):
+        for name in ("fixed boxes + floor", "friction legs + floor", FRICTIONLESS_SLIDE, HINGED):
+            if name not in configs or any(f["model"] == name for f in failures):
+                continue
             robot = robots.get(name) or configs[name]()
-            frames, states, rest_errors = walk(robot, *FIGURE_INPUT_MM, FIGURE_STEPS)
+            try:
+                frames, states, rest_errors = walk(robot, *FIGURE_INPUT_MM, FIGURE_STEPS)
+            except ActuationError as error:
+                failures.append({"model": name, "tets": int(robot.mesh.n_tets), "walk_steps": FIGURE_STEPS,
+                                 "l1_mm": FIGURE_INPUT_MM[0], "l2_mm": FIGURE_INPUT_MM[1], "error": str(error)})
+                print(f"  {name}, {FIGURE_STEPS} steps: FAILED: {error}", flush=True)
+                continue
             walks[name] = (robot.mesh, frames, states)
             turns = np.degrees(np.diff(np.unwrap(states[:, 2])))
             strides = np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1) / MM
@@ -435,7 +479,7 @@ def main(argv=None):
     wall = time.perf_counter() - t0
     print(f"wall time {wall:.0f} s")
     write_json(args.json, "analysis_turns", mode, rows, tets=int(next(iter(robots.values())).mesh.n_tets),
-               figure=figure, walks=walked, wall_s=wall, **where)
+               figure=figure, walks=walked, failures=failures, wall_s=wall, **where)
 
 
 if __name__ == "__main__":
