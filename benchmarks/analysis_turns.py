@@ -436,6 +436,7 @@ def main(argv=None):
             rows.append(r)
             print(f"  {name}, ({l1:g}, {l2:g}) mm: turn {r['turn_deg']:.2f}°, stride {r['stride_mm']:.2f} mm "
                   f"({r['step_s']:.1f} s)", flush=True)
+    failed_models = {f["model"] for f in failures}     # the main runs' (not the mesh sweep's)
     for size in mesh_sweep:          # is the turn a property of the model or of the mesh?
         for name in ("fixed boxes + floor", "friction legs + floor", FRICTIONLESS_SLIDE):
             robot = models(size, sliding=True)[name]()
@@ -456,7 +457,7 @@ def main(argv=None):
     if args.figure:
         walks = {}
         for name in ("fixed boxes + floor", "friction legs + floor", FRICTIONLESS_SLIDE, HINGED):
-            if name not in configs or any(f["model"] == name for f in failures):
+            if name not in configs or name in failed_models:
                 continue
             robot = robots.get(name) or configs[name]()
             try:
