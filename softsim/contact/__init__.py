@@ -5,6 +5,7 @@ lagged Coulomb friction per pair of regions. See :mod:`softsim.contact.barrier` 
 from .barrier import (CCD_FRACTION, BoundarySurface, Contact, IntersectionError, default_activation_distance,
                       default_stiffness)
 from .friction import Friction
+from .settle import NoStaticEquilibriumError
 from .obstacles import MeshObstacle, Obstacle, Plane
 
 __all__ = ["Contact", "Friction", "Plane", "MeshObstacle", "Obstacle", "BoundarySurface", "IntersectionError",

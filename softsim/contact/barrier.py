@@ -537,6 +537,14 @@ class Contact(PotentialForce):
         self.stats["ccd_time"] += time.perf_counter() - t0
         return alpha
 
+    def settle_static_solve(self, scene, solve, where=""):
+        """A static solve of ``scene`` (``solve()``: Newton with load stepping, no commit) that
+        reports a start on or behind an obstacle at once and settles a free body that starts out
+        of contact (:func:`softsim.contact.settle.settled_solve`; called by the static solver for
+        the scene's first contact term, which handles them all)."""
+        from .settle import settled_solve
+        return settled_solve(scene, solve, where)
+
     def begin_solve(self, x):
         self.check_valid(x)   # a start on or behind an obstacle: say so (the energy would be inf)
 

@@ -116,6 +116,10 @@ class Friction(PotentialForce):
         self.name = str(name)
         self._lag = None
         self.slip_reference = None
+        #: When set (N), every pair within d̂ is lagged with this bound instead of μλ: friction
+        #: then holds the tangential motion (a stiff smoothed spring), as a settling static
+        #: solve's first stage does (:mod:`softsim.contact.settle`).
+        self.holding_bound = None
 
     @staticmethod
     def _key(region, obstacle):
@@ -189,6 +193,8 @@ class Friction(PotentialForce):
         planes = []
         for p, (close, lam) in zip(c.planes, c.plane_normal_forces(x)):
             weight = self.vertex_mu(p.name)[close] * lam
+            if self.holding_bound is not None:
+                weight = np.where(lam > 0, float(self.holding_bound), 0.0)
             keep = weight > 0
             planes.append((close[keep], weight[keep]))
         tangential = None
@@ -210,7 +216,23 @@ class Friction(PotentialForce):
         if len(collisions):
             tc.build(c.ipc, V, collisions, c._potential, 1.0)
             self._set_collision_mu(tc)
+            if self.holding_bound is not None:
+                for group in (tc.vv_collisions, tc.ev_collisions, tc.ee_collisions, tc.fv_collisions):
+                    for col in group:
+                        mu = float(self.holding_bound) / max(float(col.normal_force_magnitude), 1e-300)
+                        col.mu_s = col.mu_k = col.mu_s_effective_lagged = col.mu_k_effective_lagged = mu
         return tc
+
+    def bound_total(self, x) -> float:
+        """Σ μλ (N) over every contact pair at x: the most tangential force friction can carry."""
+        total = float(self._plane_weights(x).sum())
+        if self.contact.ipc is not None:
+            holding, self.holding_bound = self.holding_bound, None
+            try:
+                total += sum(col.mu_k * col.normal_force_magnitude for col in self._tangential_collisions(x))
+            finally:
+                self.holding_bound = holding
+        return total
 
     def _plane_weights(self, x):
         """μλ (N) of every contact-surface vertex against every plane at x, (planes, k)."""

@@ -56,16 +56,26 @@ class StaticSolver:
         ``regularize_first_iteration``, ``strategy``, ``watchdog_steps``) and ``load_stepping`` (False: a failed
         Newton solve raises instead of retrying in load increments)."""
         t0 = time.perf_counter()
-        start = self.scene.snapshot()
-        try:
-            result = self._minimize(where, options)
-        except (SolverDivergedError, InvertedElementError) as first_failure:
-            if SolveOptions.of(options).load_stepping is False:
-                raise
-            result = self._load_stepping(start, where, first_failure, options)
+        # a term may take over the start (the contact barrier: a start on or behind an obstacle
+        # is said at once; a free body out of contact settles first, softsim.contact.settle)
+        settler = next((t for t in self.scene.energy_terms() if hasattr(t, "settle_static_solve")), None)
+        if settler is None:
+            result = self._solve(where, options)
+        else:
+            result = settler.settle_static_solve(self.scene, lambda: self._solve(where, options), where)
         self.scene.commit()
         result.time = time.perf_counter() - t0
         return result
+
+    def _solve(self, where, options):
+        """One Newton solve, retried in load increments where it fails (no commit)."""
+        start = self.scene.snapshot()
+        try:
+            return self._minimize(where, options)
+        except (SolverDivergedError, InvertedElementError) as first_failure:
+            if SolveOptions.of(options).load_stepping is False:
+                raise
+            return self._load_stepping(start, where, first_failure, options)
 
     def _minimize(self, where, options):
         """One Newton solve (with ``options`` where given)."""
