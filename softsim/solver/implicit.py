@@ -23,6 +23,8 @@ Velocities are vₙ₊₁ = (xₙ₊₁ − xₙ)/h, kept in :attr:`ImplicitEule
 so a moved fixed region jumps to its new targets before the step and its vertices have zero
 velocity within that step.
 """
+import warnings
+
 import numpy as np
 
 from ..errors import SolverDivergedError
@@ -38,6 +40,21 @@ from .strategy import make_step_strategy
 #: contact (measured: ``benchmarks/bench_dynamics.py``)
 FAST_LINEAR_SOLVER = "warp_pcg_fast"
 ROUNDOFF_RESIDUAL = 1e-9  #: relative residual below which a failed line search still accepts the step
+#: The accuracy (relative residual after the step) a one-iteration step must reach to count as
+#: converged unless ``accuracy=`` says otherwise. Measured on a clamped beam (E = 0.1 and 1 MPa,
+#: dt = 1 to 16 ms, 90 steps): the step's relative error against a converged implicit-Euler step
+#: from the same state was 0.05 × this estimate (median; 0.03–0.66× from 5 % to 95 %,
+#: log-log correlation 0.90), so 0.5 flags steps whose velocity may be several % off.
+ONE_ITERATION_ACCURACY = 0.5
+
+
+class InaccurateStepWarning(UserWarning):
+    """Implicit steps missed the accuracy their integrator asks for (see ``accuracy``)."""
+
+
+SCHEMES = ("euler", "bdf2")   #: the integration formulas of ImplicitEuler(scheme=...)
+_BDF2_X, _BDF2_V = "bdf2.previous_positions", "bdf2.previous_velocities"   # its memory's names
+_ADVICE = "Take a smaller dt or more newton_iterations, or set ImplicitEuler(accuracy=...)"
 
 
 # The integrator's terms before the Term protocol (private names, kept for one release).
@@ -60,10 +77,20 @@ class ImplicitEuler:
         Stiffness-proportional damping β in s (SOFA ``rayleighStiffness``).
     newton_iterations : int
         Most Newton iterations per step (1 = SOFA's linearised step). The step is accepted after
-        them even if ``tolerance`` is not reached (``result.converged`` tells), unless
+        them even if it misses ``accuracy`` (``result.converged`` tells), unless
         ``require_convergence``.
     tolerance : float
         Relative residual at which a step's Newton loop stops early.
+    accuracy : float or None
+        The relative residual a step must end at to count as converged: every step reports
+        ``result.accuracy``, the relative residual of the implicit-Euler equations after its
+        iterations (the norm of the unbalanced force over the step's force scale, the largest of
+        the elastic, external and inertial force norms), and ``result.converged`` is
+        ``accuracy <= this``. Default (None): ``tolerance`` for a step of several Newton
+        iterations, :data:`ONE_ITERATION_ACCURACY` (0.5) for a one-iteration step (its measured
+        error is about 0.05 × its accuracy estimate, see there). Steps that miss it are counted
+        (:attr:`missed_steps`) and warned about once (:class:`InaccurateStepWarning`): at the
+        end of :meth:`run`, with their count; at the first miss of steps taken one by one.
     linear_solver : str
         ``"auto"`` (default): for a one-iteration step (``newton_iterations=1``, SOFA's
         linearised step) of a scene without constraints (cables, cavity volumes) or contact,
@@ -84,9 +111,16 @@ class ImplicitEuler:
         stale-Hessian Newton, :mod:`softsim.solver.strategy.stale`); use it with several
         ``newton_iterations`` and a ``tolerance`` (e.g. 6 and 1e-3), since one iteration with
         a stale matrix is a cruder step than one exact iteration.
+    scheme : {"euler", "bdf2"}
+        ``"euler"`` (default): backward Euler, first order in dt. ``"bdf2"``: the second-order
+        backward differentiation formula, xₙ₊₁ − 4/3 xₙ + 1/3 xₙ₋₁ = 2/3 h vₙ₊₁ (and alike for
+        v), the same incremental potential with the step 2h/3 and the prediction
+        x̃ = 4/3 xₙ − 1/3 xₙ₋₁ + 2h/3 (4/3 vₙ − 1/3 vₙ₋₁) (its first step is backward Euler; the
+        last step's start is part of :meth:`memory`, so a restored run repeats the original).
+        Less numerical damping than backward Euler: a released beam keeps its energy far longer.
     require_convergence : bool
-        Raise :class:`~softsim.errors.SolverDivergedError` when a step does not reach
-        ``tolerance`` within ``newton_iterations``.
+        Raise :class:`~softsim.errors.SolverDivergedError` when a step misses ``accuracy``
+        within ``newton_iterations``.
 
     Attributes
     ----------
@@ -97,10 +131,14 @@ class ImplicitEuler:
         save and restore both).
     steps : int
         Steps taken.
+    missed_steps : int
+        Steps that missed ``accuracy`` (accepted unconverged); ``worst_accuracy`` the largest
+        ``result.accuracy`` among all steps.
     """
 
     def __init__(self, scene, dt, rayleigh_mass=0.0, rayleigh_stiffness=0.0, newton_iterations=1,
-                 tolerance=1e-6, linear_solver="auto", hessian="auto", require_convergence=False):
+                 tolerance=1e-6, linear_solver="auto", hessian="auto", require_convergence=False,
+                 accuracy=None, scheme="euler"):
         if not dt > 0:
             raise ValueError(f"dt must be > 0 s, got {dt}")
         if rayleigh_mass < 0 or rayleigh_stiffness < 0:
@@ -108,9 +146,20 @@ class ImplicitEuler:
                              f"stiffness {rayleigh_stiffness}")
         if int(newton_iterations) < 1:
             raise ValueError(f"newton_iterations must be >= 1, got {newton_iterations}")
+        if scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {', '.join(map(repr, SCHEMES))}, got {scheme!r}")
+        if accuracy is not None and not (np.isfinite(accuracy) and accuracy >= 0):
+            raise ValueError(f"accuracy must be a relative residual >= 0, got {accuracy!r}")
         self.scene = scene
         self.body = scene.body
         self.dt = float(dt)
+        self.accuracy = None if accuracy is None else float(accuracy)
+        self.scheme = scheme
+        self._previous = None    # BDF2: (x, v) at the start of the last step
+        self.missed_steps = 0
+        self.worst_accuracy = 0.0
+        self._warned = False     # the first miss of steps taken one by one was warned about
+        self._in_run = False     # run() warns once at its end instead
         self.rayleigh_mass = float(rayleigh_mass)
         self.rayleigh_stiffness = float(rayleigh_stiffness)
         self.require_convergence = bool(require_convergence)
@@ -194,8 +243,16 @@ class ImplicitEuler:
             part.apply_to(x_n)
         self.body.positions = x_n
         where = f"implicit Euler step {self.steps + 1} (t = {self.time + self.dt:.6g} s): "
-        self._inertia.set_step(x_n, self.velocities, self.dt, self.rayleigh_mass)
-        self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
+        v_n = self.velocities
+        if self.scheme == "bdf2" and self._previous is not None:
+            x_prev, v_prev = self._previous
+            h, x_start = 2.0 * self.dt / 3.0, (4.0 * x_n - x_prev) / 3.0
+            self._inertia.set_step(x_start, (4.0 * v_n - v_prev) / 3.0, h, self.rayleigh_mass)
+            self._damping.set_step(x_start, self.rayleigh_stiffness / h)
+        else:
+            h, x_start = self.dt, x_n
+            self._inertia.set_step(x_n, v_n, self.dt, self.rayleigh_mass)
+            self._damping.set_step(x_n, self.rayleigh_stiffness / self.dt)
         try:
             result = self.newton.minimize(where, options)
         except SolverDivergedError as exc:
@@ -204,7 +261,9 @@ class ImplicitEuler:
             # A residual at round-off level cannot be reduced further, so the line search may fail
             # there (e.g. a body at rest with tolerance 0): the step is as converged as it gets.
             at_roundoff = bool(history) and history[-1] <= ROUNDOFF_RESIDUAL
-            if not at_roundoff and (self.require_convergence or not out_of_iterations):
+            required = self.required_accuracy(options)
+            missed = not (bool(history) and history[-1] <= required)
+            if not at_roundoff and ((self.require_convergence and missed) or not out_of_iterations):
                 raise
             done = getattr(exc, "result", None)
             result = SolveResult(converged=bool(history) and history[-1] <= options.tolerance,
@@ -220,12 +279,43 @@ class ImplicitEuler:
         x = self.body.positions
         if not np.all(np.isfinite(x)):
             raise SolverDivergedError(f"{where}non-finite positions", result.residual_history)
-        self.velocities = (x - x_n) / self.dt
+        self._judge(result, options, where)
+        if self.scheme == "bdf2":
+            self._previous = (x_n.copy(), np.array(v_n, float, copy=True))
+        self.velocities = (x - x_start) / h
         self.scene.velocities = self.velocities
         self.scene.commit()
         self.time += self.dt
         self.steps += 1
         return result
+
+    def required_accuracy(self, options=None) -> float:
+        """The relative residual a step (with ``options``, a :class:`SolveOptions`) must end at
+        to count as converged: ``accuracy``, else ``tolerance`` for a step of several Newton
+        iterations and :data:`ONE_ITERATION_ACCURACY` for a one-iteration one."""
+        if self.accuracy is not None:
+            return self.accuracy
+        options = SolveOptions.of(options)
+        iterations = self.newton.max_iterations if options.max_iterations is None else int(options.max_iterations)
+        tolerance = self.newton.tolerance if options.tolerance is None else float(options.tolerance)
+        return tolerance if iterations > 1 else ONE_ITERATION_ACCURACY
+
+    def _judge(self, result, options, where):
+        """Set the step's ``accuracy`` and ``converged`` (met the required accuracy); count a
+        miss and warn about the first of steps taken one by one."""
+        required = self.required_accuracy(options)
+        result.accuracy = float(result.residual)
+        newton_met = result.converged and required >= options.tolerance   # Newton stopped at it (or round-off)
+        result.converged = bool(newton_met or result.accuracy <= required or result.accuracy <= ROUNDOFF_RESIDUAL)
+        self.worst_accuracy = max(self.worst_accuracy, result.accuracy)
+        if result.converged:
+            return
+        self.missed_steps += 1
+        if not self._in_run and not self._warned:
+            self._warned = True
+            warnings.warn(f"{where}the step missed the accuracy {required:.3g} (relative residual "
+                          f"{result.accuracy:.3g}); further misses are counted in missed_steps. "
+                          f"{_ADVICE}", InaccurateStepWarning, stacklevel=3)
 
     def step_strategy(self, max_iterations=None):
         """The step strategy of the next step (with at most ``max_iterations`` Newton iterations,
@@ -255,10 +345,16 @@ class ImplicitEuler:
         the last solutions its CG starts from), read-only arrays by name; {} for the direct
         strategies."""
         from ..state import frozen_memory
-        return frozen_memory(self._remembering.memory())
+        memory = dict(self._remembering.memory())
+        if self._previous is not None:
+            memory[_BDF2_X], memory[_BDF2_V] = self._previous
+        return frozen_memory(memory)
 
     def set_memory(self, memory):
         """Continue from a :meth:`memory` (an empty one, or another strategy's: start afresh)."""
+        memory = dict(memory)
+        x, v = memory.pop(_BDF2_X, None), memory.pop(_BDF2_V, None)
+        self._previous = None if x is None or self.scheme != "bdf2" else (np.array(x, float), np.array(v, float))
         self._remembering.set_memory(memory)
 
     def checkpoint(self):
@@ -280,11 +376,21 @@ class ImplicitEuler:
     def run(self, n_steps, callback=None):
         """Take ``n_steps`` steps; ``callback(integrator, result)`` after each. Returns the results."""
         results = []
-        for _ in range(int(n_steps)):
-            r = self.step()
-            results.append(r)
-            if callback is not None:
-                callback(self, r)
+        self._in_run = True
+        try:
+            for _ in range(int(n_steps)):
+                r = self.step()
+                results.append(r)
+                if callback is not None:
+                    callback(self, r)
+        finally:
+            self._in_run = False
+            missed = [r for r in results if not r.converged]
+            if missed:
+                warnings.warn(f"{len(missed)} of {len(results)} implicit Euler steps missed the accuracy "
+                              f"{self.required_accuracy():.3g} (worst relative residual "
+                              f"{max(r.accuracy for r in missed):.3g}). {_ADVICE}", InaccurateStepWarning,
+                              stacklevel=2)
         return results
 
     def _incremental_potential(self):

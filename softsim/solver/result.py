@@ -33,6 +33,10 @@ class SolveResult:
         Times the watchdog went back to where its relaxed steps began (they did not pay off).
     multipliers : dict
         Lagrange multiplier of each constraint by name (e.g. cable tension in N).
+    accuracy : float
+        An implicit step's accuracy estimate: the relative residual of its equations after its
+        iterations (unbalanced force over the step's force scale, inertial force included);
+        ``converged`` says whether it met the integrator's ``accuracy``. NaN for static solves.
     """
 
     converged: bool = False
@@ -47,6 +51,7 @@ class SolveResult:
     relaxed_steps: int = 0
     watchdog_returns: int = 0
     multipliers: dict = field(default_factory=dict)
+    accuracy: float = float("nan")
 
     @property
     def residual(self) -> float:

@@ -26,7 +26,8 @@ def test_diverged_error_carries_residual_history():
 
 def test_implicit_step_can_require_convergence():
     scene = cantilever((10, 1, 1), youngs_modulus=1e5, poisson_ratio=0.3)
-    integrator = ImplicitEuler(scene, 0.05, newton_iterations=1, tolerance=1e-12, require_convergence=True)
+    integrator = ImplicitEuler(scene, 0.05, newton_iterations=1, tolerance=1e-12, accuracy=1e-12,
+                               require_convergence=True)
     with pytest.raises(SolverDivergedError, match="implicit Euler step 1") as info:
         integrator.step()
     assert len(info.value.residual_history) == 2

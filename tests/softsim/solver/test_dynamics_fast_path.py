@@ -183,7 +183,7 @@ def test_a_one_iteration_step_reports_the_incremental_potential_without_evaluati
     scene, integrator = _damped_step(newton_iterations=1)
     integrator.step()
     result = integrator.step()
-    assert not result.converged and result.iterations == 1     # tolerance not met: accepted after 1
+    assert result.accuracy > integrator.newton.tolerance and result.iterations == 1   # accepted after 1
     assert result.energy == pytest.approx(integrator._incremental_potential(), rel=1e-12)
 
 

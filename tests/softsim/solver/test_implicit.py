@@ -64,9 +64,10 @@ def test_damped_dynamics_settles_to_the_static_solution():
 
 def test_one_newton_iteration_per_step_is_accepted_unconverged():
     scene = cantilever((10, 1, 1), youngs_modulus=E_BEAM, poisson_ratio=0.3)
-    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=1.0, newton_iterations=1, tolerance=1e-12)
-    result = integrator.step()
-    assert result.iterations == 1 and not result.converged
+    integrator = ImplicitEuler(scene, 0.01, rayleigh_mass=1.0, newton_iterations=1, tolerance=1e-12, accuracy=1e-12)
+    with pytest.warns(UserWarning, match="missed the accuracy 1e-12"):
+        result = integrator.step()
+    assert result.iterations == 1 and not result.converged and result.accuracy > 1e-12
     assert tip_deflection(scene) > 0
     assert np.allclose(integrator.velocities, scene.displacements / 0.01)
 

@@ -229,8 +229,9 @@ def test_pardiso_pcg_rejects_an_indefinite_matrix_it_cannot_precondition():
 
 def test_an_unconverged_time_step_reports_what_it_factorised():
     scene = cantilever((6, 1, 1), youngs_modulus=1e6, poisson_ratio=0.3)
-    exact = ImplicitEuler(scene, 0.01, newton_iterations=1, tolerance=0.0)
-    result = exact.step()                                     # one iteration, accepted unconverged
+    exact = ImplicitEuler(scene, 0.01, newton_iterations=1, tolerance=0.0, accuracy=0.0)
+    with pytest.warns(UserWarning, match="missed the accuracy"):
+        result = exact.step()                                 # one iteration, accepted unconverged
     assert not result.converged and result.iterations == 1
     assert result.factorizations == 1 and result.reused_factorizations == 0
 
