@@ -145,7 +145,14 @@ def settled_solve(scene, solve, where=""):
     out of contact settled first (:func:`settle_and_solve`), any other start solved as it is."""
     check_start(scene, where)
     net = needs_settling(scene)
-    return solve() if net is None else settle_and_solve(scene, solve, net, where)
+    if net is None:
+        return solve()
+    start = scene.snapshot()
+    try:
+        return settle_and_solve(scene, solve, net, where)
+    except NoStaticEquilibriumError:
+        scene.restore(start)     # the body back where it was: nothing settled
+        raise
 
 
 def settle_and_solve(scene, solve, net, where=""):

@@ -42,7 +42,7 @@ def test_block_above_a_15_degree_plane_slides_with_mu_0_2():
     start = scene.positions.copy()
     with pytest.raises(NoStaticEquilibriumError, match="slides"):
         scene.solve_static("incline: ")
-    assert np.all(np.isfinite(scene.positions)) and start.shape == scene.positions.shape
+    assert np.array_equal(scene.positions, start)                # put back where it started
 
 
 def test_block_touching_the_plane_is_named_at_once():
