@@ -27,6 +27,8 @@ naming the valid keys.
                                  (``InchwormParams`` field overrides; the floor robots also take
                                  ``floor = {...}``, ``FloorParams`` fields other than
                                  ``contact_mode``, e.g. ``params = {floor = {warm_start = true}}``).
+                                 A file (or ``replace``) that names another ``factory`` than its
+                                 base and no ``params`` does not inherit the base's ``params``.
 ``[collection]``
     ``train_random`` (int)        -- number of random-input training trajectories.
     ``train_map_tracking`` (int)  -- number of map-tracking-input training trajectories.
@@ -316,7 +318,7 @@ class ExperimentConfig:
         presets' floor settings), and a ``[comparison]`` with that same robot is switched off."""
         if factory == self.robot.factory:
             return self
-        sections = {"robot": {"factory": factory, "params": {}}}
+        sections = {"robot": {"factory": factory}}
         if self.comparison.enabled and self.comparison.factory == factory and not self.comparison.params:
             sections["comparison"] = {"enabled": False}
         return self.replace(**sections)
@@ -324,6 +326,9 @@ class ExperimentConfig:
     def replace(self, **sections: Mapping[str, Any]) -> "ExperimentConfig":
         """A copy with some keys changed, e.g. ``cfg.replace(robot={"factory": "fake"})``."""
         merged = self.to_dict()
+        robot = dict(sections.get("robot", {}))
+        if "factory" in robot and robot["factory"] != self.robot.factory and "params" not in robot:
+            merged["robot"]["params"] = {}   # another robot: the params were this robot's
         for name, values in sections.items():
             if name not in SECTIONS:
                 raise ConfigError(f"unknown config table [{name}]; valid tables: {', '.join(SECTIONS)}")
@@ -363,6 +368,9 @@ def parse_config(text: str, source: str = "<string>") -> ExperimentConfig:
         merged = load_config(base).to_dict()
     else:
         merged = ExperimentConfig().to_dict()
+    robot = raw.get("robot", {})
+    if "factory" in robot and robot["factory"] != merged["robot"]["factory"] and "params" not in robot:
+        merged["robot"]["params"] = {}   # the base's params belong to its robot (the presets' floor settings)
     for name, values in raw.items():
         merged[name] = {**merged[name], **values}
     return _build(merged, source, raw)

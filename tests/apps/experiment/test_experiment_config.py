@@ -150,3 +150,11 @@ def test_a_robot_named_on_the_command_line_drops_the_presets_params_for_another_
     no_floor = quick.with_robot("inchworm")     # the comparison would compare the robot with itself
     assert no_floor.robot.params == {} and not no_floor.comparison.enabled
     assert quick.with_robot("inchworm-floor") is quick
+
+
+def test_a_file_naming_another_robot_than_its_base_does_not_inherit_the_bases_params():
+    mine = parse_config("[experiment]\nbase = 'quick'\n[robot]\nfactory = 'fake'\n")
+    assert mine.robot.params == {}
+    kept = parse_config("[experiment]\nbase = 'quick'\n[robot]\ntarget_tets = 600\n")
+    assert kept.robot.params == {"floor": {"warm_start": True}}
+    assert load_config("quick").replace(robot={"factory": "fake"}).robot.params == {}

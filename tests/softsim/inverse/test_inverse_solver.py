@@ -101,7 +101,11 @@ def test_the_qp_kkt_residual_detects_a_non_optimal_point():
     P, q = np.array([[2.0, 0.0], [0.0, 1.0]]), np.array([-2.0, -4.0])
     G, h = np.array([[1.0, 1.0]]), np.array([1.0])
     lb, ub = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
-    for backend in ("daqp", "clarabel", "proxqp", "osqp"):
+    import qpsolvers
+
+    backends = [b for b in ("daqp", "clarabel", "proxqp", "osqp") if b in qpsolvers.available_solvers]
+    assert "daqp" in backends   # the dependency softsim installs; the others when present
+    for backend in backends:
         sol = solve_qp(P, q, G, h, lb, ub, backend)
         assert sol.kkt <= 1e-6, backend
         assert G @ sol.z <= h + 1e-8 and np.all(sol.z <= ub + 1e-8) and np.all(sol.z >= lb - 1e-8)

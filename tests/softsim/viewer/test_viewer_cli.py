@@ -19,8 +19,11 @@ URL = re.compile(r"serving (http://127\.0\.0\.1:\d+/)")
 
 def start(args, cwd):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # A child of a background job in a non-interactive shell starts with SIGINT ignored, and Python
+    # then installs no KeyboardInterrupt handler: restore the default, as a terminal's Ctrl-C has it.
     return subprocess.Popen([sys.executable, "-m", "softsim.cli", *args], cwd=cwd, env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def wait_for_url(process, timeout=60.0):
