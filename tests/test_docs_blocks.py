@@ -10,17 +10,14 @@ an empty folder, as for the README.
 """
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from softsim.assets import softrobots_asset
-from softsim.errors import SoftsimError
-from test_readme import (OPTION, fenced_blocks, help_options, named_files, script_lines, softsim_command_lines,
-                         subcommands)
+from test_readme import (OPTION, fenced_blocks, help_options, run_python_block, script_lines,
+                         softsim_command_lines, subcommands)
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -97,24 +94,7 @@ def test_the_recipe_exemptions_name_blocks_that_exist():
 
 @pytest.mark.parametrize("page, line, code", PYTHON_BLOCKS)
 def test_docs_python_block_runs(page, line, code, tmp_path):
-    bare, assets = named_files(code)
-    for name in assets:
-        assert softrobots_asset(name).is_file()
-    provided = set()
-    for name in bare:
-        try:
-            shutil.copy(softrobots_asset(name), tmp_path / name)
-            provided.add(name)
-        except SoftsimError:
-            pass  # not an asset: an output of the snippet
-    (tmp_path / "snippet.py").write_text(code, encoding="utf-8")
-    env = dict(os.environ, MPLBACKEND="Agg",
-               PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-    proc = subprocess.run([sys.executable, "snippet.py"], cwd=tmp_path, env=env, capture_output=True, text=True,
-                          timeout=600)
-    assert proc.returncode == 0, f"docs/{page} line {line}: the ```python block fails:\n{proc.stderr[-3000:]}"
-    missing = sorted(n for n in bare - provided if not (tmp_path / n).is_file())
-    assert not missing, f"docs/{page} line {line}: the block names {missing} but did not write them"
+    run_python_block(code, tmp_path, f"docs/{page} line {line}")
 
 
 def test_docs_command_lines_name_real_subcommands_and_options():

@@ -82,8 +82,9 @@ def test_the_readme_has_python_blocks_and_command_lines():
     assert len(COMMAND_LINES) >= 6, f"too few softsim command lines found: {COMMAND_LINES}"
 
 
-@pytest.mark.parametrize("line, code", PYTHON_BLOCKS, ids=[f"line{n}" for n, _ in PYTHON_BLOCKS])
-def test_python_block_runs(line, code, tmp_path):
+def run_python_block(code, tmp_path, where):
+    """Run a ```python block as a script in ``tmp_path`` (the SoftRobots assets it names copied
+    there): it must exit 0 and write every other file it names. ``where`` names it in messages."""
     bare, assets = named_files(code)
     for name in assets:
         assert softrobots_asset(name).is_file()
@@ -99,9 +100,14 @@ def test_python_block_runs(line, code, tmp_path):
                PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
     proc = subprocess.run([sys.executable, "snippet.py"], cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=600)
-    assert proc.returncode == 0, f"README.md line {line}: the ```python block fails:\n{proc.stderr[-3000:]}"
+    assert proc.returncode == 0, f"{where}: the ```python block fails:\n{proc.stderr[-3000:]}"
     missing = sorted(n for n in bare - provided if not (tmp_path / n).is_file())
-    assert not missing, f"README.md line {line}: the block names {missing} but did not write them"
+    assert not missing, f"{where}: the block names {missing} but did not write them"
+
+
+@pytest.mark.parametrize("line, code", PYTHON_BLOCKS, ids=[f"line{n}" for n, _ in PYTHON_BLOCKS])
+def test_python_block_runs(line, code, tmp_path):
+    run_python_block(code, tmp_path, f"README.md line {line}")
 
 
 def script_lines(text: str) -> list[tuple[int, str, str]]:
