@@ -10,6 +10,7 @@ a measured marker pulls a model (calibration).
 """
 import numpy as np
 
+from ..terms.pattern import DiagonalPattern
 from .base import PotentialForce
 from .fixed import selected_vertices
 
@@ -50,6 +51,7 @@ class RestShapeSprings(PotentialForce):
         self.targets = self._checked(targets)
         self._committed = self._requested = self.targets.copy()
         self._dofs = (3 * self.vertices[:, None] + np.arange(3)).ravel()
+        self._diagonal = None
 
     def _checked(self, targets):
         t = np.asarray(targets, float)
@@ -73,15 +75,14 @@ class RestShapeSprings(PotentialForce):
         """(k, 3) N: the springs' forces on their vertices, k (t − x)."""
         return self.stiffness[:, None] * (self.targets - x[self.vertices])
 
-    def hessian_dofs(self):
-        return self._dofs
-
-    def hessian_structure(self):
-        n = len(self._dofs)
-        return np.eye(n, dtype=bool)
+    def pattern(self):
+        """The Hessian k I is diagonal: one value per dof (no dense block)."""
+        if self._diagonal is None:
+            self._diagonal = DiagonalPattern(self._dofs)
+        return self._diagonal
 
     def hessian(self, x, project=False):
-        return np.diag(np.repeat(self.stiffness, 3))
+        return np.repeat(self.stiffness, 3)
 
     def control_values(self, which="applied"):
         t = {"applied": self.targets, "requested": self._requested, "committed": self._committed}[which]
